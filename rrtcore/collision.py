@@ -1,0 +1,308 @@
+"""Exact collision checking of points and straight segments against axis-aligned boxes and balls.
+
+Works in any dimension: a 2D rectangle is a box, a circle is a ball. Segment tests are exact, not
+point-sampled: the slab method for boxes and the entry root of the ray-sphere quadratic for balls,
+vectorised over all obstacles (and over many segments at once) with numpy. Obstacles are closed sets:
+touching counts.
+
+One-segment queries are the planners' hot path. A numpy call costs about a microsecond whatever the
+array size, and the vectorised one-segment test needs ~20 of them (about 25 us), while a plain float
+loop costs about 0.3 us per obstacle: so for 2D and 3D worlds of at most ``SCALAR_MAX_OBSTACLES``
+obstacles the one-segment and one-point queries run the same formulas as an unrolled float loop
+(about 4 us on the report's scene). Batches and larger worlds always take the numpy path; a test
+checks that both paths agree.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = ["CollisionChecker", "ObstacleChecker"]
+
+# Replaces zero direction components in the slab test: keeps (lo - a) / d finite and sign-safe.
+_TINY = 1e-200
+# Inverse of a zero direction component in the fused single-segment slab test.
+_HUGE = 1e200
+#: Up to this many obstacles, one-segment/one-point queries in 2D/3D use the float-loop path.
+SCALAR_MAX_OBSTACLES = 48
+
+
+@runtime_checkable
+class CollisionChecker(Protocol):
+    """What a planner needs from a world: validity of points and of straight segments.
+
+    ``first_hit`` returns, per segment a->b, the fraction t in [0, 1] of the way to b at which the
+    segment first touches an obstacle, or ``inf`` when the whole segment is free.
+    """
+
+    dim: int
+
+    def points_free(self, points: NDArray[np.float64]) -> NDArray[np.bool_]: ...
+
+    def segments_first_hit(self, a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]: ...
+
+    def point_free(self, p: NDArray[np.float64]) -> bool: ...
+
+    def segment_first_hit(self, a: NDArray[np.float64], b: NDArray[np.float64]) -> float: ...
+
+    def segment_free(self, a: NDArray[np.float64], b: NDArray[np.float64]) -> bool: ...
+
+    def segments_free(self, a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.bool_]: ...
+
+
+class ObstacleChecker:
+    """Closed axis-aligned boxes and balls inside an axis-aligned bounding region.
+
+    Args:
+        bounds: (d, 2) lower and upper limit per axis; points outside are not free.
+        box_lo, box_hi: (m, d) min and max corners of the boxes (already inflated).
+        ball_centers: (k, d) centres; ball_radii: (k,) radii (already inflated).
+    """
+
+    def __init__(
+        self,
+        bounds: ArrayLike,
+        box_lo: ArrayLike | None = None,
+        box_hi: ArrayLike | None = None,
+        ball_centers: ArrayLike | None = None,
+        ball_radii: ArrayLike | None = None,
+    ) -> None:
+        self.bounds = np.asarray(bounds, dtype=float).reshape(-1, 2)  # (d, 2)
+        self.dim = int(self.bounds.shape[0])
+        d = self.dim
+        self.box_lo = np.asarray(box_lo if box_lo is not None else np.empty((0, d)), float).reshape(-1, d)
+        self.box_hi = np.asarray(box_hi if box_hi is not None else np.empty((0, d)), float).reshape(-1, d)
+        self.ball_centers = np.asarray(
+            ball_centers if ball_centers is not None else np.empty((0, d)), float
+        ).reshape(-1, d)
+        self.ball_radii = np.asarray(ball_radii if ball_radii is not None else np.empty(0), float).reshape(-1)
+        if self.box_lo.shape != self.box_hi.shape:
+            raise ValueError(f"box_lo {self.box_lo.shape} and box_hi {self.box_hi.shape} differ in shape")
+        if self.ball_centers.shape[0] != self.ball_radii.shape[0]:
+            raise ValueError("ball_centers and ball_radii differ in length")
+        self._r2 = self.ball_radii**2
+        self._has_boxes = self.box_lo.shape[0] > 0
+        self._has_balls = self.ball_centers.shape[0] > 0
+        self._m = self.box_lo.shape[0]
+        m = self._m
+        # (2m, d+1) box planes for the fused slab test: rows lo then hi, last column the [0, 1] slab
+        self._planes = np.zeros((2 * m, d + 1))
+        self._planes[:m, :d] = self.box_lo
+        self._planes[m:, :d] = self.box_hi
+        self._planes[m:, d] = 1.0
+        self._box_rows = [tuple(r) for r in np.hstack([self.box_lo, self.box_hi]).tolist()]
+        self._ball_rows = [tuple(r) for r in np.hstack([self.ball_centers, self._r2[:, None]]).tolist()]
+        self._lo_b = self.bounds[:, 0].tolist()
+        self._hi_b = self.bounds[:, 1].tolist()
+        if d in (2, 3) and m + self.ball_centers.shape[0] <= SCALAR_MAX_OBSTACLES:
+            # instance attributes shadow the numpy methods (see the module docstring)
+            self.segment_first_hit = self._first_hit_2d if d == 2 else self._first_hit_3d  # type: ignore[method-assign]
+            self.point_free = self._point_free_scalar  # type: ignore[method-assign]
+
+    # -- points -------------------------------------------------------------------------------
+    def points_free(self, points: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """(n,) True where a point of (n, d) is inside the bounds and outside every obstacle."""
+        p = np.asarray(points, dtype=float).reshape(-1, self.dim)
+        free = np.all((p >= self.bounds[:, 0]) & (p <= self.bounds[:, 1]), axis=1)
+        if self._has_boxes:
+            inside = np.all((p[:, None, :] >= self.box_lo) & (p[:, None, :] <= self.box_hi), axis=2)
+            free &= ~inside.any(axis=1)
+        if self._has_balls:
+            d2 = ((p[:, None, :] - self.ball_centers) ** 2).sum(axis=2)
+            free &= ~(d2 <= self._r2).any(axis=1)
+        return free
+
+    def point_free(self, p: NDArray[np.float64]) -> bool:
+        """True when one point (d,) is inside the bounds and outside every obstacle."""
+        p = np.asarray(p, dtype=float)
+        if np.any(p < self.bounds[:, 0]) or np.any(p > self.bounds[:, 1]):
+            return False
+        if self._has_boxes and np.any(np.all((p >= self.box_lo) & (p <= self.box_hi), axis=1)):
+            return False
+        return not (self._has_balls and np.any(((p - self.ball_centers) ** 2).sum(axis=1) <= self._r2))
+
+    def clearances(self, points: NDArray[np.float64]) -> NDArray[np.float64]:
+        """(n,) exact Euclidean distance from each point of (n, d) to the nearest obstacle.
+
+        0 for a point inside an obstacle; ``inf`` when there are no obstacles. Bounds are not
+        obstacles here (planners never leave them). A segment from p shorter than clearance(p) is free.
+        """
+        p = np.asarray(points, dtype=float).reshape(-1, self.dim)
+        out = np.full(p.shape[0], np.inf)
+        if self._has_boxes:
+            gap = np.maximum(np.maximum(self.box_lo - p[:, None, :], p[:, None, :] - self.box_hi), 0.0)
+            out = np.minimum(out, np.sqrt((gap * gap).sum(axis=2)).min(axis=1))
+        if self._has_balls:
+            dc = np.sqrt(((p[:, None, :] - self.ball_centers) ** 2).sum(axis=2)) - self.ball_radii
+            out = np.minimum(out, np.maximum(dc, 0.0).min(axis=1))
+        return out
+
+    # -- segments -----------------------------------------------------------------------------
+    def segment_first_hit(self, a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
+        """Fraction t in [0, 1] along a->b where it first touches an obstacle; ``inf`` if free.
+
+        The hot path of every planner, so it is written for few numpy calls: the slab test runs on a
+        (2m, d+1) array of box planes whose extra column is a fake slab [0, 1], which folds the clamp of
+        the segment parameter to [0, 1] into the same min/max reductions.
+        """
+        av = a.tolist()
+        dv = [bi - ai for ai, bi in zip(av, b.tolist(), strict=True)]
+        best = math.inf
+        if self._has_boxes:
+            inv = [1.0 / x if x != 0.0 else _HUGE for x in dv]
+            inv.append(1.0)
+            off = [ai * ii for ai, ii in zip(av, inv, strict=False)]
+            off.append(0.0)
+            t = self._planes * inv - off  # (2m, d+1): plane crossings, plus the [0, 1] column
+            m = self._m
+            entry = np.minimum(t[:m], t[m:]).max(axis=1)  # (m,) >= 0
+            leave = np.maximum(t[:m], t[m:]).min(axis=1)  # (m,) <= 1
+            hit = entry <= leave
+            if hit.any():
+                best = float(entry[hit].min())
+                if best == 0.0:
+                    return 0.0
+        if self._has_balls:
+            f = a - self.ball_centers  # (k, d)
+            bq = f @ np.array(dv)  # (k,)
+            c = (f * f).sum(axis=1) - self._r2  # (k,) > 0 outside
+            dd2 = sum(x * x for x in dv)
+            disc = bq * bq - dd2 * c
+            if disc.max() >= 0.0:
+                if c.min() <= 0.0:
+                    return 0.0
+                ok = (disc >= 0.0) & (bq < 0.0)
+                if dd2 > 0.0 and ok.any():
+                    t_ball = (-bq[ok] - np.sqrt(disc[ok])) / dd2
+                    t_min = float(t_ball.min())
+                    if t_min <= 1.0:
+                        best = min(best, t_min)
+        return best
+
+    def _first_hit_2d(self, a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
+        """Float-loop twin of :meth:`segment_first_hit` for d = 2 (same formulas)."""
+        ax, ay = a.tolist()
+        bx, by = b.tolist()
+        dx, dy = bx - ax, by - ay
+        ix = 1.0 / dx if dx != 0.0 else _HUGE
+        iy = 1.0 / dy if dy != 0.0 else _HUGE
+        best = math.inf
+        for lx, ly, hx, hy in self._box_rows:
+            t1, t2 = (lx - ax) * ix, (hx - ax) * ix
+            if t1 > t2:
+                t1, t2 = t2, t1
+            s1, s2 = (ly - ay) * iy, (hy - ay) * iy
+            if s1 > s2:
+                s1, s2 = s2, s1
+            e = max(t1, s1, 0.0)
+            if e <= min(t2, s2, 1.0) and e < best:
+                best = e
+        dd = dx * dx + dy * dy
+        for cx, cy, r2 in self._ball_rows:
+            fx, fy = ax - cx, ay - cy
+            c = fx * fx + fy * fy - r2
+            if c <= 0.0:
+                return 0.0
+            bq = fx * dx + fy * dy
+            if bq >= 0.0:
+                continue
+            disc = bq * bq - dd * c
+            if disc >= 0.0:
+                t = (-bq - math.sqrt(disc)) / dd
+                if t <= 1.0 and t < best:
+                    best = t
+        return best
+
+    def _first_hit_3d(self, a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
+        """Float-loop twin of :meth:`segment_first_hit` for d = 3 (same formulas)."""
+        ax, ay, az = a.tolist()
+        bx, by, bz = b.tolist()
+        dx, dy, dz = bx - ax, by - ay, bz - az
+        ix = 1.0 / dx if dx != 0.0 else _HUGE
+        iy = 1.0 / dy if dy != 0.0 else _HUGE
+        iz = 1.0 / dz if dz != 0.0 else _HUGE
+        best = math.inf
+        for lx, ly, lz, hx, hy, hz in self._box_rows:
+            t1, t2 = (lx - ax) * ix, (hx - ax) * ix
+            if t1 > t2:
+                t1, t2 = t2, t1
+            s1, s2 = (ly - ay) * iy, (hy - ay) * iy
+            if s1 > s2:
+                s1, s2 = s2, s1
+            u1, u2 = (lz - az) * iz, (hz - az) * iz
+            if u1 > u2:
+                u1, u2 = u2, u1
+            e = max(t1, s1, u1, 0.0)
+            if e <= min(t2, s2, u2, 1.0) and e < best:
+                best = e
+        dd = dx * dx + dy * dy + dz * dz
+        for cx, cy, cz, r2 in self._ball_rows:
+            fx, fy, fz = ax - cx, ay - cy, az - cz
+            c = fx * fx + fy * fy + fz * fz - r2
+            if c <= 0.0:
+                return 0.0
+            bq = fx * dx + fy * dy + fz * dz
+            if bq >= 0.0:
+                continue
+            disc = bq * bq - dd * c
+            if disc >= 0.0:
+                t = (-bq - math.sqrt(disc)) / dd
+                if t <= 1.0 and t < best:
+                    best = t
+        return best
+
+    def _point_free_scalar(self, p: NDArray[np.float64]) -> bool:
+        """Float-loop twin of :meth:`point_free`."""
+        q = p.tolist()
+        for v, lo, hi in zip(q, self._lo_b, self._hi_b, strict=True):
+            if v < lo or v > hi:
+                return False
+        d = len(q)
+        for row in self._box_rows:
+            if all(row[i] <= q[i] <= row[d + i] for i in range(d)):
+                return False
+        for row in self._ball_rows:  # noqa: SIM110 (a plain loop is faster here)
+            if sum((q[i] - row[i]) ** 2 for i in range(d)) <= row[d]:
+                return False
+        return True
+
+    def segment_free(self, a: NDArray[np.float64], b: NDArray[np.float64]) -> bool:
+        """True when the closed segment a->b touches no obstacle."""
+        return self.segment_first_hit(a, b) > 1.0
+
+    def segments_first_hit(self, a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
+        """(n,) first-hit fraction of each segment a[i]->b[i] (a, b: (n, d)); ``inf`` where free."""
+        a = np.asarray(a, dtype=float).reshape(-1, self.dim)
+        b = np.asarray(b, dtype=float).reshape(-1, self.dim)
+        out = np.full(a.shape[0], np.inf)
+        d = b - a  # (n, d)
+        if self._has_boxes:
+            dd = np.where(np.abs(d) < _TINY, _TINY, d)[:, None, :]
+            t1 = (self.box_lo - a[:, None, :]) / dd  # (n, m, d)
+            t2 = (self.box_hi - a[:, None, :]) / dd
+            tmin = np.minimum(t1, t2).max(axis=2)  # (n, m)
+            tmax = np.maximum(t1, t2).min(axis=2)
+            hit = (tmin <= tmax) & (tmax >= 0.0) & (tmin <= 1.0)
+            t_box = np.where(hit, np.maximum(tmin, 0.0), np.inf).min(axis=1)
+            out = np.minimum(out, t_box)
+        if self._has_balls:
+            f = a[:, None, :] - self.ball_centers  # (n, k, d)
+            c = np.einsum("nkd,nkd->nk", f, f) - self._r2
+            dd2 = np.einsum("nd,nd->n", d, d)[:, None]  # (n, 1)
+            bq = np.einsum("nkd,nd->nk", f, d)
+            disc = bq * bq - dd2 * c
+            ok = (disc >= 0.0) & (bq < 0.0) & (dd2 > 0.0)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                t = (-bq - np.sqrt(np.where(ok, disc, 0.0))) / np.where(dd2 > 0.0, dd2, 1.0)
+            t = np.where(ok & (t <= 1.0), t, np.inf)
+            t = np.where(c <= 0.0, 0.0, t)
+            out = np.minimum(out, t.min(axis=1))
+        return out
+
+    def segments_free(self, a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """(n,) True where segment a[i]->b[i] touches no obstacle."""
+        return self.segments_first_hit(a, b) > 1.0

@@ -1,0 +1,104 @@
+"""Classic and goal-biased RRT (LaValle 1998; the report's Algorithms 1.1 and 2.1).
+
+With probability ``goal_bias`` the sample is the goal, otherwise uniform in the bounds (P = 0 is the
+classic algorithm). The nearest node steers toward the sample by at most ``step``; the new node is kept
+when the edge is free (exact check). The run stops at the first node that can finish the path: within
+``step`` of the goal with a free straight leg to it (the leg is added), or within the goal tolerance.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..events import OnTreeEvent
+from ..problem import Problem
+from ..result import PlanResult
+from ..sampling import UniformSampler
+from ..tree import Tree
+from .base import Budget, as_rng, check_fraction, check_positive, goal_join, resolve_step, steer
+
+__all__ = ["RRTOptions", "plan_rrt"]
+
+
+@dataclass(frozen=True)
+class RRTOptions:
+    """Options of :func:`plan_rrt`.
+
+    step: maximum edge length [m]; None = 0.2 x the extent of the space (OMPL's default range).
+    goal_bias: probability P in [0, 1] that a sample is the goal (0 = classic RRT).
+    max_iter: iteration budget.
+    time_limit: wall-time budget [s]; None = no limit.
+    """
+
+    step: float | None = None
+    goal_bias: float = 0.05
+    max_iter: int = 200_000
+    time_limit: float | None = None
+
+    def __post_init__(self) -> None:
+        check_positive("step", self.step)
+        check_fraction("goal_bias", self.goal_bias)
+        check_positive("max_iter", self.max_iter, allow_none=False)
+        check_positive("time_limit", self.time_limit)
+
+
+def grow_rrt(tree: Tree, problem: Problem, options: RRTOptions, rng: np.random.Generator,
+             budget: Budget, *, checker=None, bias_points=None, bias_prob: float = 0.0) -> tuple[int, float, int]:
+    """Grow ``tree`` until a node can finish the path; returns (node, goal leg, iterations), node -1 on
+    budget exhaustion. ``bias_points``/``bias_prob``: extra sampling of given points (waypoint cache)."""
+    checker = checker or problem.checker
+    step = resolve_step(options.step, problem)
+    sample = UniformSampler(problem.bounds, rng)
+    goal = problem.goal
+    bias = options.goal_bias
+    seg_free = checker.segment_free
+    n_bias = 0 if bias_points is None else len(bias_points)
+    it = 0
+    while it < options.max_iter:
+        it += 1
+        tree.iteration = it
+        u = rng.random()
+        if u < bias:
+            target = goal
+        elif n_bias and u < bias + bias_prob:
+            target = bias_points[int(rng.integers(n_bias))]
+        else:
+            target = sample()
+        i_near, _ = tree.nearest_alive(target)
+        x_near = tree.points[i_near]
+        x_new, dist = steer(x_near, target, step)
+        if dist <= 0.0 or not seg_free(x_near, x_new):
+            if (it & 63) == 0 and budget.out_of_time():
+                break
+            continue
+        i_new = tree.add(x_new, i_near, dist)
+        leg = goal_join(x_new, problem, checker, step)
+        if leg is not None:
+            return i_new, leg, it
+        if (it & 63) == 0 and budget.out_of_time():
+            break
+    return -1, 0.0, it
+
+
+def finish_path(tree: Tree, node: int, leg: float, goal: np.ndarray) -> np.ndarray:
+    """Tree path to ``node``, plus the goal when the last leg has length."""
+    path = tree.path_to(node)
+    return np.vstack([path, goal]) if leg > 0 else path
+
+
+def plan_rrt(problem: Problem, options: RRTOptions | None = None, rng: np.random.Generator | int | None = None,
+             on_event: OnTreeEvent | None = None) -> PlanResult:
+    """Plan with goal-biased RRT; stops at the first solution."""
+    options = options or RRTOptions()
+    rng = as_rng(rng)
+    budget = Budget(options.max_iter, options.time_limit).start()
+    tree = Tree(problem.start.astype(float), on_event=on_event)
+    node, leg, it = grow_rrt(tree, problem, options, rng, budget)
+    elapsed = budget.elapsed()
+    if node < 0:
+        return PlanResult("rrt", False, f"no solution: {budget.reason(it)}", np.empty((0, problem.dim)),
+                          None, elapsed, it, tree.n)
+    path = finish_path(tree, node, leg, problem.goal)
+    return PlanResult("rrt", True, "solved", path, elapsed, elapsed, it, tree.n)

@@ -1,0 +1,112 @@
+"""RRT-Connect (Kuffner & LaValle 2000; the report's Algorithm 2.2).
+
+Two trees, rooted at the start and at the goal, take turns: the active tree extends one ``step``
+toward a sample, then the other tree CONNECTs greedily toward the new node, repeating extensions until
+it reaches the node (solved) or is blocked. The greedy connect is computed in one exact check: the
+first obstacle contact along the segment tells how many whole steps are free, and those nodes are
+added at once. ``greedy`` is the report's greedy parameter: the probability that the active tree's
+sample is the other tree's root instead of a uniform point.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..events import OnTreeEvent
+from ..problem import Problem
+from ..result import PlanResult
+from ..sampling import UniformSampler
+from ..tree import Tree
+from .base import Budget, as_rng, check_fraction, check_positive, resolve_step, steer
+
+__all__ = ["RRTConnectOptions", "plan_rrt_connect"]
+
+
+@dataclass(frozen=True)
+class RRTConnectOptions:
+    """Options of :func:`plan_rrt_connect`.
+
+    step: maximum edge length [m]; None = 0.2 x the extent of the space (OMPL's default range).
+    greedy: probability in [0, 1] that the active tree samples the other tree's root (report: 0.2).
+    max_iter: iteration budget (one iteration = one extend + one connect).
+    time_limit: wall-time budget [s]; None = no limit.
+    """
+
+    step: float | None = None
+    greedy: float = 0.2
+    max_iter: int = 200_000
+    time_limit: float | None = None
+
+    def __post_init__(self) -> None:
+        check_positive("step", self.step)
+        check_fraction("greedy", self.greedy)
+        check_positive("max_iter", self.max_iter, allow_none=False)
+        check_positive("time_limit", self.time_limit)
+
+
+def _connect(tree: Tree, target: np.ndarray, step: float, checker) -> tuple[int, bool]:
+    """Extend ``tree`` toward ``target`` until reached or blocked; returns (last node, reached)."""
+    i_near, dist = tree.nearest_alive(target)
+    if dist == 0.0:
+        return i_near, True
+    a = tree.points[i_near].copy()
+    t_hit = checker.segment_first_hit(a, target)
+    direction = (target - a) / dist
+    reach = dist if t_hit > 1.0 else t_hit * dist  # free length along the segment
+    # whole steps strictly before the first contact (a step ending on the contact is blocked)
+    n_full = math.floor(reach / step) if t_hit > 1.0 else math.ceil(reach / step) - 1
+    last = i_near
+    for k in range(1, n_full + 1):
+        s = k * step
+        if s >= dist:
+            break
+        last = tree.add(a + direction * s, last, step)
+    if t_hit > 1.0:
+        prev = tree.points[last]
+        last = tree.add(target.copy(), last, float(np.linalg.norm(target - prev)))
+        return last, True
+    return last, False
+
+
+def plan_rrt_connect(problem: Problem, options: RRTConnectOptions | None = None,
+                     rng: np.random.Generator | int | None = None,
+                     on_event: OnTreeEvent | None = None) -> PlanResult:
+    """Plan with RRT-Connect; stops at the first solution."""
+    options = options or RRTConnectOptions()
+    rng = as_rng(rng)
+    budget = Budget(options.max_iter, options.time_limit).start()
+    checker = problem.checker
+    step = resolve_step(options.step, problem)
+    trees = [Tree(problem.start.astype(float), tree_id=0, on_event=on_event),
+             Tree(problem.goal.astype(float), tree_id=1, on_event=on_event)]
+    sample = UniformSampler(problem.bounds, rng)
+    greedy = options.greedy
+    seg_free = checker.segment_free
+    it = 0
+    active = 0
+    while it < options.max_iter:
+        it += 1
+        ta, tb = trees[active], trees[1 - active]
+        ta.iteration = tb.iteration = it
+        target = tb.points[0] if rng.random() < greedy else sample()
+        i_near, _ = ta.nearest_alive(target)
+        x_near = ta.points[i_near]
+        x_new, dist = steer(x_near, target, step)
+        if dist > 0.0 and seg_free(x_near, x_new):
+            i_new = ta.add(x_new, i_near, dist)
+            j, reached = _connect(tb, x_new, step, checker)
+            if reached:
+                # both trees end at x_new; join start-tree path with the reversed goal-tree path
+                pa, pb = ta.path_to(i_new), tb.path_to(j)
+                path = np.vstack([pa, pb[::-1][1:]]) if active == 0 else np.vstack([pb, pa[::-1][1:]])
+                elapsed = budget.elapsed()
+                return PlanResult("rrt_connect", True, "solved", path, elapsed, elapsed, it,
+                                  trees[0].n + trees[1].n)
+        if (it & 63) == 0 and budget.out_of_time():
+            break
+        active = 1 - active
+    return PlanResult("rrt_connect", False, f"no solution: {budget.reason(it)}", np.empty((0, problem.dim)),
+                      None, budget.elapsed(), it, trees[0].n + trees[1].n)

@@ -1,0 +1,88 @@
+"""Samplers: uniform in a box, and uniform in the informed ellipsoid of Gammell et al. (2014)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["InformedSampler", "UniformSampler", "unit_ball_volume"]
+
+
+def unit_ball_volume(d: int) -> float:
+    """Lebesgue measure of the unit ball in R^d (zeta_d)."""
+    return math.pi ** (d / 2) / math.gamma(d / 2 + 1)
+
+
+class UniformSampler:
+    """Uniform points in the box ``bounds`` (d, 2), drawn from ``rng`` in blocks (same stream, faster)."""
+
+    def __init__(self, bounds: NDArray[np.float64], rng: np.random.Generator, block: int = 256) -> None:
+        self._lo = bounds[:, 0]
+        self._span = bounds[:, 1] - bounds[:, 0]
+        self._rng = rng
+        self._block = block
+        self._buf = np.empty((0, bounds.shape[0]))
+        self._i = 0
+
+    def __call__(self) -> NDArray[np.float64]:
+        if self._i == self._buf.shape[0]:
+            self._buf = self._lo + self._span * self._rng.random((self._block, self._lo.shape[0]))
+            self._i = 0
+        self._i += 1
+        return self._buf[self._i - 1]
+
+
+class InformedSampler:
+    """Uniform points in the prolate hyperspheroid {x : |x - a| + |x - b| <= c_best}, inside ``bounds``.
+
+    Direct sampling: a uniform point of the unit ball, scaled by the ellipsoid radii and rotated so
+    its first axis runs from a to b. Points outside the bounds are rejected and redrawn.
+    """
+
+    def __init__(self, a: NDArray[np.float64], b: NDArray[np.float64], bounds: NDArray[np.float64],
+                 rng: np.random.Generator, block: int = 128) -> None:
+        self._a, self._b = a, b
+        self._bounds = bounds
+        self._rng = rng
+        self._block = block
+        self.c_min = float(np.linalg.norm(b - a))
+        self._center = (a + b) / 2
+        d = a.shape[0]
+        self._d = d
+        # Rotation C with C @ e1 = (b - a) / c_min (SVD construction of Gammell et al.)
+        a1 = ((b - a) / self.c_min).reshape(d, 1) if self.c_min > 0 else np.eye(d)[:, :1]
+        u, _, vt = np.linalg.svd(a1 @ np.eye(d)[:1, :])
+        diag = np.ones(d)
+        diag[-1] = np.linalg.det(u) * np.linalg.det(vt.T)
+        self._rot = u @ np.diag(diag) @ vt
+        self._buf = np.empty((0, d))
+        self._i = 0
+        self._c_best = math.inf
+
+    def set_cost(self, c_best: float) -> None:
+        """Shrink (or set) the ellipsoid to the current best solution cost."""
+        if c_best != self._c_best:
+            self._c_best = c_best
+            self._buf = np.empty((0, self._d))
+            self._i = 0
+
+    def _refill(self) -> None:
+        d, n = self._d, self._block
+        g = self._rng.standard_normal((n, d))
+        g /= np.linalg.norm(g, axis=1, keepdims=True)
+        ball = g * self._rng.random((n, 1)) ** (1.0 / d)
+        c = self._c_best
+        radii = np.full(d, math.sqrt(max(c * c - self.c_min**2, 0.0)) / 2)
+        radii[0] = c / 2
+        pts = (ball * radii) @ self._rot.T + self._center
+        inside = np.all((pts >= self._bounds[:, 0]) & (pts <= self._bounds[:, 1]), axis=1)
+        self._buf = pts[inside]
+        self._i = 0
+
+    def __call__(self) -> NDArray[np.float64]:
+        while self._i == self._buf.shape[0]:
+            self._refill()
+        self._i += 1
+        return self._buf[self._i - 1]
