@@ -102,6 +102,7 @@ class ObstacleChecker:
             # instance attributes shadow the numpy methods (see the module docstring)
             self.segment_first_hit = self._first_hit_2d if d == 2 else self._first_hit_3d  # type: ignore[method-assign]
             self.point_free = self._point_free_scalar  # type: ignore[method-assign]
+            self.clearance = self._clearance_scalar  # type: ignore[method-assign]
 
     # -- points -------------------------------------------------------------------------------
     def points_free(self, points: NDArray[np.float64]) -> NDArray[np.bool_]:
@@ -140,6 +141,33 @@ class ObstacleChecker:
             dc = np.sqrt(((p[:, None, :] - self.ball_centers) ** 2).sum(axis=2)) - self.ball_radii
             out = np.minimum(out, np.maximum(dc, 0.0).min(axis=1))
         return out
+
+    def clearance(self, p: NDArray[np.float64]) -> float:
+        """Exact distance from one point (d,) to the nearest obstacle (0 inside; ``inf`` if none)."""
+        return float(self.clearances(p[None])[0])
+
+    def _clearance_scalar(self, p: NDArray[np.float64]) -> float:
+        """Float-loop twin of :meth:`clearance`."""
+        q = p.tolist()
+        d = len(q)
+        best2 = math.inf
+        for row in self._box_rows:
+            g2 = 0.0
+            for i in range(d):
+                v = q[i]
+                lo, hi = row[i], row[d + i]
+                if v < lo:
+                    g2 += (lo - v) ** 2
+                elif v > hi:
+                    g2 += (v - hi) ** 2
+            if g2 < best2:
+                best2 = g2
+        best = math.sqrt(best2)
+        for row in self._ball_rows:
+            dc = math.sqrt(sum((q[i] - row[i]) ** 2 for i in range(d))) - math.sqrt(row[d])
+            if dc < best:
+                best = max(dc, 0.0)
+        return best
 
     # -- segments -----------------------------------------------------------------------------
     def segment_first_hit(self, a: NDArray[np.float64], b: NDArray[np.float64]) -> float:

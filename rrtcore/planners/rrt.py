@@ -8,9 +8,14 @@ when the edge is free (exact check). The run stops at the first node that can fi
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
+
+from ..collision import CollisionChecker
 
 from ..events import OnTreeEvent
 from ..problem import Problem
@@ -45,11 +50,21 @@ class RRTOptions:
 
 
 def grow_rrt(tree: Tree, problem: Problem, options: RRTOptions, rng: np.random.Generator,
-             budget: Budget, *, checker=None, bias_points=None, bias_prob: float = 0.0) -> tuple[int, float, int]:
-    """Grow ``tree`` until a node can finish the path; returns (node, goal leg, iterations), node -1 on
-    budget exhaustion. ``bias_points``/``bias_prob``: extra sampling of given points (waypoint cache)."""
+             budget: Budget, *, checker: CollisionChecker | None = None,
+             finish: Callable[[NDArray[np.float64]], Any] | None = None,
+             bias_points: NDArray[np.float64] | None = None, bias_prob: float = 0.0) -> tuple[int, Any, int]:
+    """Grow ``tree`` until a new node can finish the path; returns (node, what ``finish`` said, iterations),
+    node -1 when the budget ran out.
+
+    finish(x) returns None when x cannot finish, anything else when it can; by default it is
+    :func:`goal_join` (the length of the last leg to the goal). ``bias_points``/``bias_prob``: extra
+    sampling of given points (a waypoint cache).
+    """
     checker = checker or problem.checker
     step = resolve_step(options.step, problem)
+    if finish is None:
+        def finish(x: NDArray[np.float64]) -> float | None:
+            return goal_join(x, problem, checker, step)
     sample = UniformSampler(problem.bounds, rng)
     goal = problem.goal
     bias = options.goal_bias
@@ -74,12 +89,12 @@ def grow_rrt(tree: Tree, problem: Problem, options: RRTOptions, rng: np.random.G
                 break
             continue
         i_new = tree.add(x_new, i_near, dist)
-        leg = goal_join(x_new, problem, checker, step)
-        if leg is not None:
-            return i_new, leg, it
+        done = finish(x_new)
+        if done is not None:
+            return i_new, done, it
         if (it & 63) == 0 and budget.out_of_time():
             break
-    return -1, 0.0, it
+    return -1, None, it
 
 
 def finish_path(tree: Tree, node: int, leg: float, goal: np.ndarray) -> np.ndarray:

@@ -14,7 +14,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
+from ..collision import CollisionChecker
 from ..events import OnTreeEvent
 from ..problem import Problem
 from ..result import PlanResult
@@ -71,23 +73,18 @@ def _connect(tree: Tree, target: np.ndarray, step: float, checker) -> tuple[int,
     return last, False
 
 
-def plan_rrt_connect(problem: Problem, options: RRTConnectOptions | None = None,
-                     rng: np.random.Generator | int | None = None,
-                     on_event: OnTreeEvent | None = None) -> PlanResult:
-    """Plan with RRT-Connect; stops at the first solution."""
-    options = options or RRTConnectOptions()
-    rng = as_rng(rng)
-    budget = Budget(options.max_iter, options.time_limit).start()
-    checker = problem.checker
-    step = resolve_step(options.step, problem)
-    trees = [Tree(problem.start.astype(float), tree_id=0, on_event=on_event),
-             Tree(problem.goal.astype(float), tree_id=1, on_event=on_event)]
+def join_trees(start_tree: Tree, goal_tree: Tree, problem: Problem, step: float, greedy: float,
+               rng: np.random.Generator, budget: Budget, checker: CollisionChecker | None = None,
+               max_iter: int = 200_000) -> tuple[NDArray[np.float64] | None, int]:
+    """Alternate extend/connect between two trees until they meet; returns (path start -> goal root, or
+    None when the budget ran out, iterations)."""
+    checker = checker or problem.checker
+    trees = (start_tree, goal_tree)
     sample = UniformSampler(problem.bounds, rng)
-    greedy = options.greedy
     seg_free = checker.segment_free
     it = 0
     active = 0
-    while it < options.max_iter:
+    while it < max_iter:
         it += 1
         ta, tb = trees[active], trees[1 - active]
         ta.iteration = tb.iteration = it
@@ -102,11 +99,26 @@ def plan_rrt_connect(problem: Problem, options: RRTConnectOptions | None = None,
                 # both trees end at x_new; join start-tree path with the reversed goal-tree path
                 pa, pb = ta.path_to(i_new), tb.path_to(j)
                 path = np.vstack([pa, pb[::-1][1:]]) if active == 0 else np.vstack([pb, pa[::-1][1:]])
-                elapsed = budget.elapsed()
-                return PlanResult("rrt_connect", True, "solved", path, elapsed, elapsed, it,
-                                  trees[0].n + trees[1].n)
+                return path, it
         if (it & 63) == 0 and budget.out_of_time():
             break
         active = 1 - active
-    return PlanResult("rrt_connect", False, f"no solution: {budget.reason(it)}", np.empty((0, problem.dim)),
-                      None, budget.elapsed(), it, trees[0].n + trees[1].n)
+    return None, it
+
+
+def plan_rrt_connect(problem: Problem, options: RRTConnectOptions | None = None,
+                     rng: np.random.Generator | int | None = None,
+                     on_event: OnTreeEvent | None = None) -> PlanResult:
+    """Plan with RRT-Connect; stops at the first solution."""
+    options = options or RRTConnectOptions()
+    rng = as_rng(rng)
+    budget = Budget(options.max_iter, options.time_limit).start()
+    step = resolve_step(options.step, problem)
+    ts = Tree(problem.start.astype(float), tree_id=0, on_event=on_event)
+    tg = Tree(problem.goal.astype(float), tree_id=1, on_event=on_event)
+    path, it = join_trees(ts, tg, problem, step, options.greedy, rng, budget, max_iter=options.max_iter)
+    elapsed = budget.elapsed()
+    if path is None:
+        return PlanResult("rrt_connect", False, f"no solution: {budget.reason(it)}", np.empty((0, problem.dim)),
+                          None, elapsed, it, ts.n + tg.n)
+    return PlanResult("rrt_connect", True, "solved", path, elapsed, elapsed, it, ts.n + tg.n)

@@ -1,0 +1,266 @@
+"""`sapling bench`: run a planner over many seeds on a scene, optionally side by side with OMPL."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import OptionsError, RRTCoreError
+from ..planners import PLANNERS, get_planner
+from ..planners.base import resolve_step
+from ..problem import Problem
+from ..scene import Scene, resolve_scene, shipped_scenes
+from .runner import run_trial, summarize
+
+__all__ = ["add_arguments", "build_options", "main", "run"]
+
+_SWEEPABLE = {"goal-bias": "goal_bias", "step": "step"}
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The `sapling bench` options (a contract: other tools call it exactly like this)."""
+    p.add_argument("--scene", required=True,
+                   help=f"scene JSON file, or the name of a shipped scene ({', '.join(shipped_scenes())})")
+    p.add_argument("--planner", required=True, choices=list(PLANNERS), help="planner to run")
+    p.add_argument("--trials", type=int, default=20, help="number of trials (default 20)")
+    p.add_argument("--seed", type=int, default=0, help="trial i uses seed SEED+i (default 0)")
+    p.add_argument("--goal-bias", type=float, default=None,
+                   help="probability P of sampling the goal (rrt_connect: its greedy parameter, the chance of "
+                        "sampling the other tree's root); defaults: 0.05, rrt_connect 0.2")
+    p.add_argument("--step", type=float, default=None,
+                   help="maximum edge length [m] (default 0.2 x the scene's diagonal, as OMPL's range)")
+    p.add_argument("--max-iter", type=int, default=None, help="iteration budget per trial")
+    p.add_argument("--max-nodes", type=int, default=None,
+                   help="node budget (rrt_star default 10000; informed_rrt_star none)")
+    p.add_argument("--time-limit", type=float, default=None,
+                   help="time budget per trial [s] (informed_rrt_star default 2 s)")
+    p.add_argument("--json", type=Path, default=None, metavar="OUT", help="write every trial and the summary here")
+    p.add_argument("--plot", type=Path, default=None, metavar="PNG",
+                   help="cost vs time (optimising planners) or time vs the swept value (--sweep)")
+    p.add_argument("--vs", choices=["ompl"], default=None,
+                   help="also run OMPL's equivalent planner on the same trials and print both side by side")
+    p.add_argument("--sweep", default=None, metavar="PARAM=V1,V2,...",
+                   help="repeat the benchmark for each value, e.g. goal-bias=0,0.05,0.1,0.2,0.3,0.5,0.8")
+
+
+def build_options(planner: str, args: argparse.Namespace, **override: Any) -> Any:
+    """The planner's options object from the command-line flags; errors name the flag."""
+    spec = get_planner(planner)
+    values: dict[str, Any] = {}
+    bias = override.get("goal_bias", args.goal_bias)
+    step = override.get("step", args.step)
+    if bias is not None:
+        values["greedy" if planner == "rrt_connect" else "goal_bias"] = bias
+    if step is not None:
+        values["step"] = step
+    if args.max_iter is not None:
+        values["max_iter"] = args.max_iter
+    if args.time_limit is not None:
+        values["time_limit"] = args.time_limit
+    if args.max_nodes is not None:
+        if not spec.optimising:
+            raise OptionsError(f"--max-nodes applies to rrt_star and informed_rrt_star, not {planner}")
+        values["max_nodes"] = args.max_nodes
+    elif planner == "rrt_star" and args.time_limit is not None:
+        values["max_nodes"] = None  # a time budget alone: no default node budget
+    try:
+        return spec.make_options(**values)
+    except (OptionsError, RRTCoreError) as exc:
+        raise OptionsError(f"bad option for {planner}: {exc}") from None
+
+
+class _Progress:
+    """A one-line progress bar on stderr for runs long enough to need one."""
+
+    def __init__(self, label: str, enabled: bool) -> None:
+        self.label = label
+        self.enabled = enabled
+
+    def __call__(self, done: int, total: int) -> None:
+        if not self.enabled:
+            return
+        width = 30
+        fill = round(width * done / total)
+        end = "\n" if done == total else ""
+        sys.stderr.write(f"\r{self.label} [{'#' * fill}{'.' * (width - fill)}] {done}/{total}{end}")
+        sys.stderr.flush()
+
+
+def _run_ours(scene: Scene, planner: str, options: Any, trials: int, seed: int, label: str) -> list[dict[str, Any]]:
+    problem = Problem.from_scene(scene)
+    bar = _Progress(label, sys.stderr.isatty() or trials >= 10)
+    out = []
+    for i in range(trials):
+        out.append(run_trial(problem, planner, options, seed + i))
+        bar(i + 1, trials)
+    return out
+
+
+def _run_ompl(scene: Scene, planner: str, options: Any, trials: int, seed: int) -> list[dict[str, Any]]:
+    from .ompl_peer import run_ompl
+
+    problem = Problem.from_scene(scene)
+    step = resolve_step(getattr(options, "step", None), problem)
+    bias = getattr(options, "goal_bias", getattr(options, "greedy", 0.05))
+    spec = get_planner(planner)
+    time_limit = getattr(options, "time_limit", None) or (30.0 if spec.optimising else 60.0)
+    max_nodes = getattr(options, "max_nodes", None)
+    bar = _Progress("ompl", sys.stderr.isatty() or trials >= 10)
+    out = []
+    for i in range(trials):
+        t = run_ompl(problem, planner, seed=seed + i, step=step, goal_bias=bias, time_limit=time_limit,
+                     max_nodes=max_nodes, record_cost_curve=spec.optimising)
+        out.append({"seed": seed + i, "success": t.success, "time_s": t.time_s, "elapsed_s": t.elapsed_s,
+                    "nodes": t.nodes, "path": np.round(t.path, 6).tolist() if t.success else [],
+                    "path_length": t.path_length if t.success else None, "smoothed_length": None,
+                    "cost_curve": [[round(a, 6), c] for a, c in t.cost_curve]})
+        bar(i + 1, trials)
+    return out
+
+
+def _fmt(v: float | None, unit: str = "", scale: float = 1.0, digits: int = 3) -> str:
+    return "-" if v is None else f"{v * scale:.{digits}f}{unit}"
+
+
+def _print_table(rows: list[tuple[str, dict[str, Any]]], out=sys.stdout) -> None:
+    head = f"{'':<18}{'success':>8}{'t median':>12}{'t p90':>12}{'whole trial':>13}{'length':>10}{'smoothed':>10}{'nodes':>8}"
+    print(head, file=out)
+    for label, s in rows:
+        print(f"{label:<18}{s['success_rate'] * 100:>7.0f}%{_fmt(s['time_median_s'], ' ms', 1e3, 2):>12}"
+              f"{_fmt(s['time_p90_s'], ' ms', 1e3, 2):>12}{_fmt(s['elapsed_median_s'], ' ms', 1e3, 1):>13}"
+              f"{_fmt(s['length_median'], '', 1, 2):>10}{_fmt(s['smoothed_length_median'], '', 1, 2):>10}"
+              f"{_fmt(s['nodes_median'], '', 1, 0):>8}", file=out)
+        if "replan_time_median_s" in s:
+            print(f"{'':<18}replan needed in {s['replan_needed_rate'] * 100:.0f}% of trials; repair median "
+                  f"{_fmt(s['replan_time_median_s'], ' ms', 1e3, 2)}, fresh plan median "
+                  f"{_fmt(s.get('scratch_time_median_s'), ' ms', 1e3, 2)}, ratio "
+                  f"{_fmt(s.get('replan_to_scratch_ratio'), '', 1, 3)}", file=out)
+
+
+def _parse_sweep(text: str) -> tuple[str, list[float]]:
+    name, sep, values = text.partition("=")
+    if not sep or name not in _SWEEPABLE:
+        raise OptionsError(f"--sweep must look like PARAM=V1,V2,... with PARAM one of {', '.join(_SWEEPABLE)}; "
+                           f"got {text!r}")
+    try:
+        return name, [float(v) for v in values.split(",") if v.strip()]
+    except ValueError:
+        raise OptionsError(f"--sweep values must be numbers, got {values!r}") from None
+
+
+def _plot(path: Path, planner: str, scene: str, ours: list[dict[str, Any]], ompl: list[dict[str, Any]] | None,
+          sweep: list[dict[str, Any]] | None, sweep_name: str | None) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(8, 5))
+    if sweep is not None:
+        xs = [s["value"] for s in sweep]
+        med = [s["summary"]["time_median_s"] for s in sweep]
+        p90 = [s["summary"]["time_p90_s"] for s in sweep]
+        ax.plot(xs, [m * 1e3 if m is not None else np.nan for m in med], "o-", label="median")
+        ax.plot(xs, [m * 1e3 if m is not None else np.nan for m in p90], "s--", alpha=0.6, label="p90")
+        ax.set_xlabel(sweep_name)
+        ax.set_ylabel("time to first solution [ms]")
+        ax.set_title(f"{planner} on {scene}: time vs {sweep_name}")
+    else:
+        for label, trials, colour in (("rrtcore", ours, "tab:green"), ("OMPL", ompl or [], "tab:blue")):
+            for k, t in enumerate(trials):
+                curve = np.array(t["cost_curve"]) if t["cost_curve"] else None
+                if curve is not None and len(curve):
+                    ax.step(curve[:, 0], curve[:, 1], where="post", color=colour, alpha=0.35,
+                            label=label if k == 0 else None)
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel("best path length [m]")
+        ax.set_title(f"{planner} on {scene}: best cost over time (one line per trial)")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Execute `sapling bench`; returns the exit code."""
+    if args.trials < 1:
+        raise OptionsError(f"--trials must be at least 1, got {args.trials}")
+    scene = resolve_scene(args.scene)
+    planner = args.planner
+    if planner == "dynamic_rrt" and not scene.has_dynamic:
+        raise OptionsError(f"dynamic_rrt needs a scene with a 'dynamic' section; {scene.name} has none "
+                           "(try --scene seed_2d_dynamic)")
+    params = {k: v for k, v in vars(build_options(planner, args)).items()}
+    doc: dict[str, Any] = {"scene": scene.name, "planner": planner, "params": params}
+    print(f"{planner} on {scene.name} ({scene.source}): {args.trials} trials, seeds {args.seed}.."
+          f"{args.seed + args.trials - 1}, step {resolve_step(params.get('step'), Problem.from_scene(scene)):.3g}")
+    if args.sweep:
+        name, values = _parse_sweep(args.sweep)
+        sweep = []
+        rows = []
+        for v in values:
+            opts = build_options(planner, args, **{_SWEEPABLE[name]: v})
+            trials = _run_ours(scene, planner, opts, args.trials, args.seed, f"{name}={v:g}")
+            summary = summarize(trials)
+            sweep.append({"value": v, "params": dict(vars(opts)), "trials": trials, "summary": summary})
+            rows.append((f"{name}={v:g}", summary))
+        _print_table(rows)
+        doc["sweep"] = {"param": name, "results": sweep}
+        doc["trials"] = []
+        doc["summary"] = {}
+        if args.plot:
+            _plot(args.plot, planner, scene.name, [], None, sweep, name)
+    else:
+        options = build_options(planner, args)
+        trials = _run_ours(scene, planner, options, args.trials, args.seed, "rrtcore")
+        doc["trials"] = trials
+        doc["summary"] = summarize(trials)
+        rows = [("rrtcore " + planner, doc["summary"])]
+        ompl_trials = None
+        if args.vs == "ompl":
+            from .ompl_peer import OMPL_PLANNERS
+
+            ompl_trials = _run_ompl(scene, planner, options, args.trials, args.seed)
+            doc["ompl"] = {"planner": OMPL_PLANNERS[planner], "trials": ompl_trials,
+                           "summary": summarize(ompl_trials)}
+            rows.append(("OMPL " + OMPL_PLANNERS[planner], doc["ompl"]["summary"]))
+        _print_table(rows)
+        if ompl_trials is not None:
+            a, b = doc["summary"]["time_median_s"], doc["ompl"]["summary"]["time_median_s"]
+            la, lb = doc["summary"]["length_median"], doc["ompl"]["summary"]["length_median"]
+            if a and b:
+                print(f"median time to first solution: rrtcore / OMPL = {a / b:.2f} "
+                      f"({'rrtcore' if a < b else 'OMPL'} faster by {max(a, b) / min(a, b):.2f}x)")
+            if la and lb:
+                print(f"median path length: rrtcore / OMPL = {la / lb:.4f}")
+        if args.plot:
+            _plot(args.plot, planner, scene.name, trials, ompl_trials, None, None)
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(doc, indent=1, default=float))
+        print(f"wrote {args.json}")
+    if args.plot:
+        print(f"wrote {args.plot}")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Stand-alone entry (``python -m rrtcore.bench.cli``); `sapling bench` calls :func:`run`."""
+    parser = argparse.ArgumentParser(prog="sapling bench", description=__doc__)
+    add_arguments(parser)
+    args = parser.parse_args(argv)
+    try:
+        return run(args)
+    except RRTCoreError as exc:
+        print(f"sapling bench: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

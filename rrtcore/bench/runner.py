@@ -1,0 +1,97 @@
+"""Benchmark trials: run a planner over seeds S, S+1, ... and summarise, in the `sapling bench` JSON shape."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from ..planners import get_planner
+from ..problem import Problem
+from ..result import PlanResult
+from ..scene import Scene
+from ..smoothing import smooth_path
+
+__all__ = ["run_trial", "run_trials", "summarize", "trial_record"]
+
+
+def _pts(path: np.ndarray | None) -> list[list[float]] | None:
+    return None if path is None else np.round(path, 6).tolist()
+
+
+def trial_record(seed: int, result: PlanResult, smoothed: np.ndarray | None) -> dict[str, Any]:
+    """One trial in the JSON contract of ``sapling bench --json``."""
+    from ..result import path_length
+
+    ok = result.success
+    return {
+        "seed": seed,
+        "success": ok,
+        "message": result.message,
+        "time_s": result.time_to_first_s,
+        "elapsed_s": result.elapsed_s,
+        "iterations": result.iterations,
+        "nodes": result.nodes,
+        "path": _pts(result.path) if ok else [],
+        "path_length": result.path_length if ok else None,
+        "smoothed_path": _pts(smoothed) if ok and smoothed is not None else [],
+        "smoothed_length": path_length(smoothed) if ok and smoothed is not None else None,
+        "cost_curve": [[round(t, 6), c] for t, c in result.cost_curve],
+        "replan_time_s": result.replan_time_s,
+        "scratch_time_s": result.scratch_time_s,
+        "replan_needed": result.replan_needed,
+        "final_path": _pts(result.final_path),
+    }
+
+
+def run_trial(problem: Problem, planner: str, options: Any, seed: int, smooth: bool = True) -> dict[str, Any]:
+    """Plan once with ``np.random.default_rng(seed)`` and smooth the path (not timed) when asked."""
+    spec = get_planner(planner)
+    result = spec.plan(problem, options, np.random.default_rng(seed))
+    smoothed = None
+    if smooth and result.success:
+        smoothed = smooth_path(result.path, problem.checker, np.random.default_rng(seed + 1_000_003))
+    return trial_record(seed, result, smoothed)
+
+
+def run_trials(scene: Scene, planner: str, options: Any, trials: int, seed: int,
+               progress: Callable[[int, int], None] | None = None) -> list[dict[str, Any]]:
+    """Trials i = 0 .. trials-1 with seed ``seed + i``."""
+    problem = Problem.from_scene(scene)
+    out = []
+    for i in range(trials):
+        out.append(run_trial(problem, planner, options, seed + i))
+        if progress is not None:
+            progress(i + 1, trials)
+    return out
+
+
+def _median(values: list[float]) -> float | None:
+    return float(np.median(values)) if values else None
+
+
+def summarize(trials: list[dict[str, Any]]) -> dict[str, Any]:
+    """Success rate and medians (p90 of time) over the successful trials."""
+    ok = [t for t in trials if t["success"]]
+    times = [t["time_s"] for t in ok if t["time_s"] is not None]
+    out: dict[str, Any] = {
+        "success_rate": len(ok) / len(trials) if trials else 0.0,
+        "time_median_s": _median(times),
+        "time_p90_s": float(np.percentile(times, 90)) if times else None,
+        "elapsed_median_s": _median([t["elapsed_s"] for t in trials]),
+        "length_median": _median([t["path_length"] for t in ok]),
+        "smoothed_length_median": _median([t["smoothed_length"] for t in ok if t["smoothed_length"] is not None]),
+        "nodes_median": _median([t["nodes"] for t in trials]),
+    }
+    replans = [t for t in ok if t.get("replan_time_s") is not None]
+    if replans:
+        needed = [t for t in replans if t["replan_needed"]]
+        out["replan_needed_rate"] = len(needed) / len(replans)
+        rep = [t["replan_time_s"] for t in needed]
+        scr = [t["scratch_time_s"] for t in needed if t["scratch_time_s"] is not None]
+        out["replan_time_median_s"] = _median(rep)
+        out["scratch_time_median_s"] = _median(scr)
+        if rep and scr:
+            out["replan_to_scratch_ratio"] = float(np.median(rep) / np.median(scr))
+    return out

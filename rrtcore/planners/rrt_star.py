@@ -1,0 +1,265 @@
+"""RRT* (Karaman & Frazzoli 2011; the report's Algorithm 2.3), anytime, to a node or time budget.
+
+Each new node takes the neighbour that gives it the cheapest cost-to-come as parent (ChooseParent),
+then every neighbour that gets cheaper through the new node is rewired to it; the cost change reaches
+all of the neighbour's descendants. Neighbours are the k nearest with k = k_rrt log n,
+k_rrt = f (e + e/d), or those within r = min(step, gamma (log n / n)^(1/d)) with
+gamma = f (2 (1 + 1/d) mu(X_free) / zeta_d)^(1/d), f = ``rewire_factor`` (OMPL's constants).
+
+Edge checks are lazy (candidate parents in cost order, stopping at the first free one; rewiring only
+where it pays) and skip the exact test when an edge is shorter than a node's clearance (exact
+distance to the nearest obstacle), which proves it free.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import OptionsError
+from ..events import OnTreeEvent
+from ..problem import Problem
+from ..result import PlanResult
+from ..sampling import InformedSampler, UniformSampler, unit_ball_volume
+from ..tree import Tree
+from .base import Budget, as_rng, check_fraction, check_positive, resolve_step, steer
+
+__all__ = ["NEIGHBOUR_RULES", "RRTStarOptions", "plan_rrt_star"]
+
+NEIGHBOUR_RULES = ("k_nearest", "radius")
+
+
+@dataclass(frozen=True)
+class RRTStarOptions:
+    """Options of :func:`plan_rrt_star`.
+
+    step: maximum edge length [m]; None = 0.2 x the extent of the space (OMPL's default range).
+    goal_bias: probability in [0, 1] that a sample is the goal.
+    max_nodes: stop when the tree holds this many nodes (None: no node budget).
+    time_limit: stop after this wall time [s] (None: no time budget).
+    max_iter: iteration budget (always applies).
+    neighbours: ``"k_nearest"`` or ``"radius"`` (the Karaman-Frazzoli rules).
+    rewire_factor: multiplier f >= 1 on the rule's constant (OMPL uses 1.1; 1.5 measured shorter
+        paths and faster runs on seed_2d: more rewiring per node, fewer wasted nodes).
+    stop_at_first: stop at the first solution (for comparisons with non-optimising planners).
+    """
+
+    step: float | None = None
+    goal_bias: float = 0.05
+    max_nodes: int | None = 10_000
+    time_limit: float | None = None
+    max_iter: int = 2_000_000
+    neighbours: str = "k_nearest"
+    rewire_factor: float = 1.5
+    stop_at_first: bool = False
+
+    def __post_init__(self) -> None:
+        check_positive("step", self.step)
+        check_fraction("goal_bias", self.goal_bias)
+        check_positive("max_nodes", self.max_nodes)
+        check_positive("time_limit", self.time_limit)
+        check_positive("max_iter", self.max_iter, allow_none=False)
+        if self.neighbours not in NEIGHBOUR_RULES:
+            raise OptionsError(f"unknown neighbours rule {self.neighbours!r}; choose one of: "
+                               + ", ".join(NEIGHBOUR_RULES))
+        if not self.rewire_factor >= 1.0:
+            raise OptionsError(f"rewire_factor must be >= 1, got {self.rewire_factor!r}")
+
+
+def free_volume(problem: Problem, rng: np.random.Generator, samples: int = 4000) -> float:
+    """Monte-Carlo estimate of mu(X_free) [m^d] (at least 1% of the bounds' volume)."""
+    lo, hi = problem.bounds[:, 0], problem.bounds[:, 1]
+    vol = float(np.prod(hi - lo))
+    pts = lo + (hi - lo) * rng.random((samples, problem.dim))
+    return vol * max(float(problem.checker.points_free(pts).mean()), 0.01)
+
+
+class RRTStarSearch:
+    """The RRT* loop; :mod:`informed_rrt_star` switches on informed sampling and pruning."""
+
+    name = "rrt_star"
+
+    def __init__(self, problem: Problem, options: RRTStarOptions, rng: np.random.Generator,
+                 on_event: OnTreeEvent | None, *, informed: bool = False, prune_ratio: float = 0.0) -> None:
+        self.problem = problem
+        self.options = options
+        self.rng = rng
+        self.informed = informed
+        self.prune_ratio = prune_ratio
+        self.tree = Tree(problem.start.astype(float), on_event=on_event)
+        self.checker = problem.checker
+        # optional: checkers that know exact clearance let short edges skip the exact test
+        clearance = getattr(self.checker, "clearance", None)
+        self._clear_fn = clearance
+        self.clear = np.zeros(1024)
+        if clearance is not None:
+            self.clear[0] = clearance(problem.start)
+        self.goal_nodes: list[int] = []
+        self.goal_legs: list[float] = []
+        self.best_cost = math.inf
+        self.best_node = -1
+        self.cost_curve: list[tuple[float, float]] = []
+        self.time_to_first: float | None = None
+        self.pruned = 0
+
+    def _neighbours(self, x: NDArray[np.float64], n: int, step: float, d: int, k_rrt: float,
+                    r_rrt: float) -> NDArray[np.intp]:
+        index = self.tree.index
+        if self.options.neighbours == "k_nearest":
+            nb = index.k_nearest(x, math.ceil(k_rrt * math.log(n + 1)))
+        else:
+            r = min(step, r_rrt * (math.log(n + 1) / (n + 1)) ** (1.0 / d))
+            nb = index.within(x, r)
+        return nb[self.tree.alive[nb]] if self.pruned else nb
+
+    def _update_best(self, now: float) -> None:
+        nodes = np.asarray(self.goal_nodes)
+        totals = self.tree.cost[nodes] + np.asarray(self.goal_legs)
+        j = int(totals.argmin())
+        if totals[j] < self.best_cost - 1e-12:
+            if self.time_to_first is None:
+                self.time_to_first = now
+            self.best_cost = float(totals[j])
+            self.best_node = int(nodes[j])
+            self.cost_curve.append((now, self.best_cost))
+
+    def _prune(self) -> None:
+        """Drop every subtree whose root cannot lead to a better solution: cost + |x - goal| > c_best
+        (descendants then cannot either, by the triangle inequality)."""
+        tree, goal = self.tree, self.problem.goal
+        n = tree.n
+        alive = np.flatnonzero(tree.alive[:n])
+        h = np.linalg.norm(tree.points[alive] - goal, axis=1)
+        doomed = alive[tree.cost[alive] + h > self.best_cost * (1 + 1e-9)]
+        if doomed.size == 0:
+            return
+        doomed_set = set(doomed.tolist())
+        # remove only subtree roots (a doomed node whose parent survives); the rest go with them
+        for i in doomed.tolist():
+            if tree.alive[i] and int(tree.parent[i]) not in doomed_set:
+                self.pruned += len(tree.remove_subtree(i))
+        keep = [(g, leg) for g, leg in zip(self.goal_nodes, self.goal_legs, strict=True) if tree.alive[g]]
+        self.goal_nodes = [g for g, _ in keep]
+        self.goal_legs = [leg for _, leg in keep]
+
+    def run(self) -> PlanResult:
+        opts, problem, tree, rng = self.options, self.problem, self.tree, self.rng
+        budget = Budget(opts.max_iter, opts.time_limit).start()
+        d = problem.dim
+        step = resolve_step(opts.step, problem)
+        k_rrt = opts.rewire_factor * (math.e + math.e / d)
+        r_rrt = 0.0
+        if opts.neighbours == "radius":
+            mu = free_volume(problem, np.random.default_rng(0))
+            r_rrt = opts.rewire_factor * (2 * (1 + 1 / d) * mu / unit_ball_volume(d)) ** (1 / d)
+        uniform = UniformSampler(problem.bounds, rng)
+        informed = InformedSampler(problem.start, problem.goal, problem.bounds, rng) if self.informed else None
+        goal, tol = problem.goal, problem.goal_tolerance
+        seg_free = self.checker.segment_free
+        clear_fn = self._clear_fn
+        max_nodes = opts.max_nodes if opts.max_nodes is not None else math.inf
+        c_min = float(np.linalg.norm(goal - problem.start))
+        last_prune_cost = math.inf
+        it = 0
+        stop = ""
+        while True:
+            if it >= opts.max_iter:
+                stop = f"iteration budget of {opts.max_iter} used up"
+                break
+            if tree.n >= max_nodes:
+                stop = f"node budget of {opts.max_nodes} reached"
+                break
+            if (it & 31) == 0 and budget.out_of_time():
+                stop = f"time limit of {opts.time_limit:g} s reached"
+                break
+            it += 1
+            tree.iteration = it
+            if rng.random() < opts.goal_bias:
+                x_rand = goal
+            elif informed is not None and self.best_cost < math.inf:
+                x_rand = informed()
+            else:
+                x_rand = uniform()
+            i_near, _ = tree.nearest_alive(x_rand)
+            pts = tree.points
+            x_near = pts[i_near]
+            x_new, dist = steer(x_near, x_rand, step)
+            if dist <= 0.0:
+                continue
+            clear = self.clear
+            if dist > clear[i_near] and not seg_free(x_near, x_new):
+                continue
+            nb = self._neighbours(x_new, tree.n, step, d, k_rrt, r_rrt)
+            diff = pts[nb] - x_new
+            dists = np.sqrt(np.einsum("ij,ij->i", diff, diff))
+            through = tree.cost[nb] + dists
+            parent, new_cost = i_near, float(tree.cost[i_near]) + dist
+            parent_leg = dist
+            if nb.size:
+                for j in np.argsort(through).tolist():
+                    c = float(through[j])
+                    if c >= new_cost:
+                        break
+                    p = int(nb[j])
+                    dj = float(dists[j])
+                    if dj <= clear[p] or seg_free(pts[p], x_new):
+                        parent, new_cost, parent_leg = p, c, dj
+                        break
+            i_new = tree.add(x_new, parent, parent_leg)
+            if i_new >= clear.shape[0]:
+                self.clear = clear = np.resize(clear, 2 * clear.shape[0])
+            c_new = clear_fn(x_new) if clear_fn is not None else 0.0
+            clear[i_new] = c_new
+            if nb.size:
+                better = np.flatnonzero(new_cost + dists < tree.cost[nb] - 1e-12)
+                pts = tree.points
+                for j in better.tolist():
+                    p = int(nb[j])
+                    if p == parent:
+                        continue
+                    dj = float(dists[j])
+                    # costs may have dropped through an earlier rewire in this loop: re-test
+                    if new_cost + dj >= tree.cost[p] - 1e-12:
+                        continue
+                    if dj <= max(c_new, clear[p]) or seg_free(x_new, pts[p]):
+                        tree.rewire(p, i_new, dj)
+            gap = float(np.linalg.norm(x_new - goal))
+            if gap <= tol:
+                self.goal_nodes.append(i_new)
+                self.goal_legs.append(gap)
+            if self.goal_nodes:
+                self._update_best(budget.elapsed())
+                if opts.stop_at_first:
+                    stop = "first solution found"
+                    break
+                if informed is not None:
+                    informed.set_cost(self.best_cost)
+                    if self.best_cost <= c_min * (1 + 1e-9):
+                        stop = "the straight line to the goal is free: optimal"
+                        break
+                    if self.prune_ratio and self.best_cost < last_prune_cost * (1 - self.prune_ratio):
+                        self._prune()
+                        last_prune_cost = self.best_cost
+        return self._result(budget.elapsed(), it, stop)
+
+    def _result(self, elapsed: float, it: int, stop: str) -> PlanResult:
+        problem, tree = self.problem, self.tree
+        extra = {"pruned": float(self.pruned)}
+        if self.best_node < 0:
+            return PlanResult(self.name, False, f"no solution: {stop}", np.empty((0, problem.dim)), None,
+                              elapsed, it, int(tree.alive[: tree.n].sum()), extra=extra)
+        path = tree.path_to(self.best_node)
+        if np.linalg.norm(path[-1] - problem.goal) > 0 and self.checker.segment_free(path[-1], problem.goal):
+            path = np.vstack([path, problem.goal])
+        return PlanResult(self.name, True, f"solved; {stop}", path, self.time_to_first, elapsed, it,
+                          int(tree.alive[: tree.n].sum()), tuple(self.cost_curve), extra=extra)
+
+
+def plan_rrt_star(problem: Problem, options: RRTStarOptions | None = None,
+                  rng: np.random.Generator | int | None = None,
+                  on_event: OnTreeEvent | None = None) -> PlanResult:
+    """Plan with RRT*; runs to the node budget, time budget or iteration budget and returns the best path."""
+    return RRTStarSearch(problem, options or RRTStarOptions(), as_rng(rng), on_event).run()

@@ -1,0 +1,56 @@
+"""The `sapling` command: one entry point, one subcommand per job.
+
+Today: ``sapling bench`` (rrtcore benchmarks, side by side with OMPL). The runtime (``up``, ``status``,
+``stop``, ``explore``, ``swap``, ``replay``, ``arm-plan``) arrives with the runtime, exploration and arm
+issues.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from rrtcore.bench import cli as bench_cli
+from rrtcore.errors import RRTCoreError
+
+__all__ = ["build_parser", "main"]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of `sapling` with every subcommand."""
+    parser = argparse.ArgumentParser(
+        prog="sapling",
+        description="Sapling: RRT-family planning for a MuJoCo mobile manipulator.",
+        epilog="Run 'sapling COMMAND --help' for a command's options.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    bench = sub.add_parser(
+        "bench", help="benchmark an rrtcore planner on a scene (optionally side by side with OMPL)",
+        description="Run a planner over trials with seeds SEED, SEED+1, ... on a scene; print a table of "
+                    "success, time to first solution, path length (raw and smoothed); optionally write "
+                    "JSON, a plot, a parameter sweep, or OMPL's figures beside ours.",
+    )
+    bench_cli.add_arguments(bench)
+    bench.set_defaults(handler=bench_cli.run)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the `sapling` console script."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if getattr(args, "handler", None) is None:
+        parser.print_help()
+        return 2
+    try:
+        return int(args.handler(args))
+    except RRTCoreError as exc:
+        print(f"sapling {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"sapling {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
