@@ -160,8 +160,7 @@ class ObstacleChecker:
                     g2 += (lo - v) ** 2
                 elif v > hi:
                     g2 += (v - hi) ** 2
-            if g2 < best2:
-                best2 = g2
+            best2 = min(best2, g2)
         best = math.sqrt(best2)
         for row in self._ball_rows:
             dc = math.sqrt(sum((q[i] - row[i]) ** 2 for i in range(d))) - math.sqrt(row[d])

@@ -127,8 +127,10 @@ def _fmt(v: float | None, unit: str = "", scale: float = 1.0, digits: int = 3) -
     return "-" if v is None else f"{v * scale:.{digits}f}{unit}"
 
 
-def _print_table(rows: list[tuple[str, dict[str, Any]]], out=sys.stdout) -> None:
-    head = f"{'':<18}{'success':>8}{'t median':>12}{'t p90':>12}{'whole trial':>13}{'length':>10}{'smoothed':>10}{'nodes':>8}"
+def _print_table(rows: list[tuple[str, dict[str, Any]]], out: Any = None) -> None:
+    out = out or sys.stdout
+    head = (f"{'':<18}{'success':>8}{'t median':>12}{'t p90':>12}{'whole trial':>13}{'length':>10}"
+            f"{'smoothed':>10}{'nodes':>8}")
     print(head, file=out)
     for label, s in rows:
         print(f"{label:<18}{s['success_rate'] * 100:>7.0f}%{_fmt(s['time_median_s'], ' ms', 1e3, 2):>12}"

@@ -9,7 +9,7 @@ import numpy as np
 
 from ..planners import get_planner
 from ..problem import Problem
-from ..result import PlanResult
+from ..result import PlanResult, path_length
 from ..scene import Scene
 from ..smoothing import smooth_path
 
@@ -22,8 +22,6 @@ def _pts(path: np.ndarray | None) -> list[list[float]] | None:
 
 def trial_record(seed: int, result: PlanResult, smoothed: np.ndarray | None) -> dict[str, Any]:
     """One trial in the JSON contract of ``sapling bench --json``."""
-    from ..result import path_length
-
     ok = result.success
     return {
         "seed": seed,

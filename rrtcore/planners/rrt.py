@@ -16,7 +16,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..collision import CollisionChecker
-
 from ..events import OnTreeEvent
 from ..problem import Problem
 from ..result import PlanResult

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -9,7 +11,10 @@ from rrtcore import PLANNERS, OptionsError, PlannerError, Problem, get_planner, 
 from rrtcore.events import EventRecorder
 
 STATIC = ["rrt", "rrt_connect", "rrt_star", "informed_rrt_star"]
-FAST_OPTIONS = {"rrt_star": {"max_nodes": 1500}, "informed_rrt_star": {"time_limit": 0.3}}
+# node budgets, not time budgets: the outcome must not depend on the machine's load
+FAST_OPTIONS = {"rrt_star": {"max_nodes": 2500}, "informed_rrt_star": {"max_nodes": 2500, "time_limit": None}}
+# the maze's 14 narrow gaps need ~8,000 RRT* nodes before the first solution
+MAZE_OPTIONS = {"rrt_star": {"max_nodes": 12_000}, "informed_rrt_star": {"max_nodes": 12_000, "time_limit": None}}
 
 
 def independent_collides(scene, points: np.ndarray) -> np.ndarray:
@@ -29,7 +34,7 @@ def assert_valid_path(scene, path: np.ndarray, dynamic: bool = False) -> None:
     np.testing.assert_allclose(path[0], scene.start)
     assert np.linalg.norm(path[-1] - scene.goal) <= scene.goal_tolerance + 1e-9
     # dense sampling of every segment: 2 cm spacing, checked by the independent test above
-    for a, b in zip(path[:-1], path[1:], strict=True):
+    for a, b in itertools.pairwise(path):
         n = max(2, int(np.linalg.norm(b - a) / 0.02) + 2)
         t = np.linspace(0, 1, n)[:, None]
         samples = a + t * (b - a)
@@ -47,14 +52,15 @@ def assert_valid_path(scene, path: np.ndarray, dynamic: bool = False) -> None:
 @pytest.mark.parametrize("planner", STATIC)
 def test_every_planner_solves_every_scene(planner: str, scene_name: str) -> None:
     scene = resolve_scene(scene_name)
-    result = plan(Problem.from_scene(scene), planner, rng=7, **FAST_OPTIONS.get(planner, {}))
+    budgets = MAZE_OPTIONS if scene_name == "maze_2d" else FAST_OPTIONS
+    result = plan(Problem.from_scene(scene), planner, rng=7, **budgets.get(planner, {}))
     assert result.success, result.message
     assert result.time_to_first_s is not None and result.time_to_first_s <= result.elapsed_s
     assert result.nodes >= 2 and result.iterations >= 1
     assert_valid_path(scene, result.path)
 
 
-@pytest.mark.parametrize("planner", STATIC + ["dynamic_rrt"])
+@pytest.mark.parametrize("planner", [*STATIC, "dynamic_rrt"])
 def test_same_seed_same_path(planner: str) -> None:
     scene = resolve_scene("seed_2d_dynamic" if planner == "dynamic_rrt" else "seed_2d")
     problem = Problem.from_scene(scene)
@@ -71,8 +77,8 @@ def test_rrt_star_cost_curve_decreases_and_matches_path(seed_problem: Problem) -
     costs = [c for _, c in r.cost_curve]
     times = [t for t, _ in r.cost_curve]
     assert len(costs) >= 2
-    assert all(b < a for a, b in zip(costs, costs[1:], strict=False))
-    assert all(b >= a for a, b in zip(times, times[1:], strict=False))
+    assert all(b < a for a, b in itertools.pairwise(costs))
+    assert all(b >= a for a, b in itertools.pairwise(times))
     assert r.path_length == pytest.approx(costs[-1], abs=1e-6)
     assert r.nodes == 3000
     assert "node budget" in r.message
@@ -97,7 +103,7 @@ def test_rrt_star_improves_on_rrt(seed_problem: Problem) -> None:
 
 
 def test_informed_prunes_and_stays_valid(seed_problem: Problem) -> None:
-    r = plan(seed_problem, "informed_rrt_star", rng=2, time_limit=0.6)
+    r = plan(seed_problem, "informed_rrt_star", rng=2, max_nodes=4000, time_limit=None)
     assert r.success and r.extra["pruned"] > 0
     assert_valid_path(resolve_scene("seed_2d"), r.path)
 
@@ -147,7 +153,7 @@ def test_3d_and_higher_dimensions() -> None:
 def test_unknown_planner_and_option_errors(seed_problem: Problem) -> None:
     with pytest.raises(PlannerError, match="unknown planner 'rrtstar'; choose one of: rrt, rrt_connect, rrt_star"):
         get_planner("rrtstar")
-    with pytest.raises(OptionsError, match="rrt has no option.*max_nodes"):
+    with pytest.raises(OptionsError, match=r"rrt has no option.*max_nodes"):
         plan(seed_problem, "rrt", rng=1, max_nodes=5)
     with pytest.raises(OptionsError, match=r"goal_bias must be in \[0, 1\], got 1.5"):
         plan(seed_problem, "rrt", rng=1, goal_bias=1.5)
