@@ -128,6 +128,9 @@ def load_scene(path: str | Path) -> Scene:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise SceneError(f"cannot read the file: {exc.strerror or exc}", source=src) from None
+    except UnicodeDecodeError as exc:
+        bad = f"byte {exc.object[exc.start]:#04x} at offset {exc.start}"
+        raise SceneError(f"the file is not UTF-8 text: {bad}", source=src) from None
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
@@ -140,7 +143,12 @@ def _fmt(value: Any) -> str:
 
 
 def _number(value: Any, src: str, fld: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+    ok = isinstance(value, int | float) and not isinstance(value, bool)
+    try:
+        ok = ok and math.isfinite(value)
+    except OverflowError:  # an integer too large for a float
+        ok = False
+    if not ok:
         raise SceneError(f"must be a finite number, got {_fmt(value)}", source=src, field=fld)
     return float(value)
 
@@ -148,8 +156,8 @@ def _number(value: Any, src: str, fld: str) -> float:
 def _vector(value: Any, n: int, src: str, fld: str, what: str = "") -> NDArray[np.float64]:
     if not isinstance(value, list) or len(value) != n:
         shape = what or f"{n} numbers"
-        got = f"{len(value)} values" if isinstance(value, list) else _fmt(value)
-        raise SceneError(f"must be a list of {shape}, got {got}: {_fmt(value)}", source=src, field=fld)
+        got = f"{len(value)} values: {_fmt(value)}" if isinstance(value, list) else _fmt(value)
+        raise SceneError(f"must be a list of {shape}, got {got}", source=src, field=fld)
     return np.array([_number(v, src, f"{fld}[{i}]") for i, v in enumerate(value)])
 
 
@@ -216,7 +224,7 @@ def parse_scene(data: Any, *, source: str = "<memory>") -> Scene:
         if key not in data:
             raise SceneError("is missing (required: dim, bounds, start, goal)", source=src, field=key)
     d = data["dim"]
-    if d not in (2, 3) or isinstance(d, bool):
+    if d not in (2, 3) or not isinstance(d, int) or isinstance(d, bool):
         raise SceneError(f"must be 2 or 3, got {_fmt(d)}", source=src, field="dim")
     for key, allowed in ((_BOX_KEY[5 - d], _BOX_KEY[d]), (_BALL_KEY[5 - d], _BALL_KEY[d])):
         if key in data:
@@ -253,11 +261,14 @@ def parse_scene(data: Any, *, source: str = "<memory>") -> Scene:
     name = data.get("name", Path(source).stem)
     if not isinstance(name, str) or not name:
         raise SceneError(f"must be a non-empty string, got {_fmt(name)}", source=src, field="name")
+    description = data.get("description", "")
+    if not isinstance(description, str):
+        raise SceneError(f"must be a string, got {_fmt(description)}", source=src, field="description")
     scene = Scene(
         name=name, dim=d, bounds=bounds, start=start, goal=goal, goal_tolerance=tol, clearance=clearance,
         box_lo=box_lo, box_hi=box_hi, ball_centers=centers, ball_radii=radii,
         dynamic_box_lo=dlo, dynamic_box_hi=dhi, dynamic_ball_centers=dc, dynamic_ball_radii=dr,
-        description=str(data.get("description", "")), source=src,
+        description=description, source=src,
     )
     for key, p in (("start", start), ("goal", goal)):
         if np.any(p < bounds[:, 0]) or np.any(p > bounds[:, 1]):

@@ -47,14 +47,19 @@ def test_rrt_connect_path_states_are_free(problem: Problem, connect_trial: OmplT
 
 
 # Not strict: the path of a seed depends on the platform's C++ random distributions.
-@pytest.mark.xfail(
-    strict=False,
-    reason="OMPL checks motions at 1% of the extent (0.58 m on seed_2d), not exactly: with seed 1 (Linux "
-    "wheel) segment 5 of the RRT-Connect path cuts a 0.14 m chord through an inflated obstacle",
-)
-def test_rrt_connect_segments_free_exactly(problem: Problem, connect_trial: OmplTrial) -> None:
-    path = connect_trial.path
-    assert problem.checker.segments_free(path[:-1], path[1:]).all()
+def test_fine_validity_resolution_reduces_corner_clipping(problem: Problem) -> None:
+    """OMPL checks motions by sampling (1% of the extent by default): some of its edges clip inflated
+    corners, which the exact checker sees. A 10x finer resolution must clip no more often."""
+    step = 0.2 * problem.extent
+
+    def clipped(resolution: float | None) -> int:
+        bad = 0
+        for seed in range(12):
+            t = run_ompl(problem, "rrt_connect", seed=seed, step=step, validity_resolution=resolution)
+            bad += int(not problem.checker.segments_free(t.path[:-1], t.path[1:]).all())
+        return bad
+
+    assert clipped(0.001) <= clipped(None)
 
 
 def test_same_seed_same_path(problem: Problem, connect_trial: OmplTrial) -> None:
