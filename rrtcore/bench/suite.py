@@ -104,12 +104,13 @@ def main(argv: list[str] | None = None) -> int:
     row("  smoothed", _num(a["smoothed_length_median"]), "-", "", None, {})
     optimum = visibility_optimum(resolve_scene("seed_2d"))
     row("seed_2d exact optimum (visibility graph)", f"{optimum:.3f}", "-", "reference", None, {"optimum": optimum})
-    for step in (None, 2.0):
+    for scene, step in (("seed_2d_dynamic", None), ("seed_2d_dynamic", 2.0), ("seed_2d_detour", None),
+                        ("seed_2d_detour", 2.0)):
         opts = {} if step is None else {"step": step}
-        a = _ours("seed_2d_dynamic", "dynamic_rrt", n_fast, **opts)
+        a = _ours(scene, "dynamic_rrt", n_fast, **opts)
         ratio = a.get("replan_to_scratch_ratio")
         label = "default step" if step is None else f"step {step:g}"
-        row(f"dynamic_rrt seed_2d_dynamic ({label}): repair/fresh", _num(ratio),
+        row(f"dynamic_rrt {scene} ({label}): repair/fresh", _num(ratio),
             "-", "<= 0.30", None if ratio is None else ratio <= 0.30,
             {"ours": a, "repair_median_s": a.get("replan_time_median_s"),
              "fresh_median_s": a.get("scratch_time_median_s")})

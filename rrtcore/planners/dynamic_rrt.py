@@ -57,18 +57,55 @@ class DynamicRRTOptions:
                           time_limit=self.time_limit)
 
 
-def _invalidate(tree: Tree, added) -> tuple[int, list[int]]:
-    """Cut every subtree hanging from an edge that the added obstacles block; returns (edges checked,
-    removed nodes)."""
+def _blocked_edges(tree: Tree, added) -> tuple[int, set[int]]:
+    """Nodes whose edge from their parent the added obstacles block (one batch); (edges checked, nodes)."""
     n = tree.n
     child = np.flatnonzero(tree.alive[:n] & (tree.parent[:n] >= 0))
     pts = tree.points
     blocked = ~added.segments_free(pts[tree.parent[child]], pts[child])
-    removed: list[int] = []
-    for i in child[blocked].tolist():
-        if tree.alive[i]:
-            removed.extend(tree.remove_subtree(i))
-    return int(child.size), removed
+    return int(child.size), set(child[blocked].tolist())
+
+
+def _goal_tree(tree: Tree, chain: list[int], blocked: set[int], goal: np.ndarray, leg: float | None) -> Tree:
+    """The part of the old tree that still reaches the goal, re-rooted at the goal.
+
+    ``chain``: the old solution's nodes, start first. The subtree below the last blocked edge on it is
+    cut off from the start but still connected to the goal through the old path; every node of it that
+    is joined to that path without crossing a blocked edge is kept, so the repair reuses the whole
+    explored region beyond the obstacle, not only the path (the goal-rooted tree of Ferguson's DRRT).
+    ``leg``: length of the old path's last leg from its last node to the goal (0: the path ends at that
+    node, which is then the root); None when the appeared obstacles block that leg.
+    """
+    cut = max((k for k, i in enumerate(chain) if i in blocked), default=None)
+    pts = tree.points
+    last = chain[-1]
+    root = pts[last] if leg == 0 else goal
+    goal_tree = Tree(root.astype(float), tree_id=1, on_event=tree.on_event)
+    if cut is None or leg is None:  # nothing of the old tree reaches the goal any more
+        return goal_tree
+    members: set[int] = set()
+    stack = [chain[cut]]
+    while stack:  # the orphan subtree, without the branches below other blocked edges
+        i = stack.pop()
+        members.add(i)
+        stack.extend(c for c in tree.children[i] if c not in blocked)
+    if last not in members:
+        return goal_tree
+    adjacency: dict[int, list[int]] = {i: [] for i in members}
+    for i in members:
+        p = int(tree.parent[i])
+        if p in members:
+            adjacency[i].append(p)
+            adjacency[p].append(i)
+    # breadth first from the old path's end, re-rooting the subtree there
+    new_id = {last: goal_tree.add(pts[last].copy(), 0, leg) if leg > 0 else 0}
+    queue = [last]
+    for i in queue:
+        for j in adjacency[i]:
+            if j not in new_id:
+                new_id[j] = goal_tree.add(pts[j].copy(), new_id[i], float(np.linalg.norm(pts[j] - pts[i])))
+                queue.append(j)
+    return goal_tree
 
 
 def plan_dynamic_rrt(problem: Problem, options: DynamicRRTOptions | None = None,
@@ -96,22 +133,28 @@ def plan_dynamic_rrt(problem: Problem, options: DynamicRRTOptions | None = None,
 
     # -- the world changes: repair -------------------------------------------------------------
     t0 = time.perf_counter()
-    checked, removed = _invalidate(tree, problem.added_checker)
-    edge_ok = problem.added_checker.segments_free(first_path[:-1], first_path[1:])
-    path_ok = bool(edge_ok.all())
+    checked, blocked = _blocked_edges(tree, problem.added_checker)
+    chain = []
+    i = node
+    while i >= 0:
+        chain.append(i)
+        i = int(tree.parent[i])
+    chain.reverse()
+    last_leg_ok = leg == 0 or problem.added_checker.segment_free(first_path[-2], first_path[-1])
+    path_ok = last_leg_ok and not any(i in blocked for i in chain)
     it2 = 0
+    removed: list[int] = []
     if path_ok:
         final_path = first_path
         repair_message = "first path still valid"
+        for i in blocked:
+            if tree.alive[i]:
+                removed.extend(tree.remove_subtree(i))
     else:
-        # the old path after its last blocked edge is still valid: reaching any of its waypoints
-        # finishes the repair (the role of the goal-rooted tree in Ferguson's DRRT)
-        tail = first_path[int(np.flatnonzero(~edge_ok)[-1]) + 1 :].copy()
-        # a goal tree made of the valid tail, joined to the surviving tree RRT-Connect style
-        goal_tree = Tree(tail[-1], tree_id=1, on_event=tree.on_event)
-        prev = 0
-        for p in tail[-2::-1]:
-            prev = goal_tree.add(p, prev, float(np.linalg.norm(p - goal_tree.points[prev])))
+        goal_tree = _goal_tree(tree, chain, blocked, problem.goal, leg if last_leg_ok else None)
+        for i in blocked:
+            if tree.alive[i]:
+                removed.extend(tree.remove_subtree(i))
         repair_budget = Budget(options.max_iter, options.time_limit).start()
         changed_problem = Problem(changed, problem.bounds, problem.start, problem.goal, problem.goal_tolerance,
                                   name=problem.name)
@@ -124,8 +167,8 @@ def plan_dynamic_rrt(problem: Problem, options: DynamicRRTOptions | None = None,
                               t_first, elapsed, it1 + it2, int(tree.alive[: tree.n].sum()),
                               replan_time_s=time.perf_counter() - t0, replan_needed=True)
         final_path = final
-        repair_message = (f"repaired after cutting {len(removed)} of {checked + 1} nodes, "
-                          f"rejoining the {tail.shape[0]} still-valid last waypoints of the old path")
+        repair_message = (f"repaired after cutting {len(removed)} of {checked + 1} nodes, reusing "
+                          f"{goal_tree.n - 1} of them as a goal tree")
     replan_time = time.perf_counter() - t0
 
     # -- for comparison: a fresh plan on the changed world -------------------------------------
