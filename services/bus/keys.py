@@ -1,0 +1,109 @@
+"""The one registry of key expressions. Every key lives under ``sapling/<robot>/`` so robots can share a bus.
+
+    keys = Keys("robot0")
+    keys.scan            -> "sapling/robot0/sim/scan"
+    keys.alive("mapper") -> "sapling/robot0/alive/mapper/<instance>"
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import uuid
+from dataclasses import dataclass
+
+from . import messages as m
+
+__all__ = ["KEYS", "KeySpec", "Keys", "valid_robot_name"]
+
+ROOT = "sapling"
+
+
+@dataclass(frozen=True)
+class KeySpec:
+    """One key: its path under the robot prefix, its message type, who publishes it, how often."""
+
+    name: str
+    path: str
+    message: type[m.Message] | None
+    publisher: str
+    kind: str = "topic"  # "topic" | "query"
+    rate_hz: float | None = None
+    description: str = ""
+
+
+KEYS: dict[str, KeySpec] = {
+    s.name: s
+    for s in (
+        KeySpec("clock", "sim/clock", m.Clock, "sim", rate_hz=50, description="sim time"),
+        KeySpec("odom", "sim/odom", m.Odometry, "sim", rate_hz=50, description="base pose and velocity"),
+        KeySpec("scan", "sim/scan", m.LaserScan, "sim", rate_hz=10, description="2D lidar scan"),
+        KeySpec("joint_states", "sim/joint_states", m.JointState, "sim", rate_hz=50, description="arm joints"),
+        KeySpec("ground_truth", "sim/ground_truth", m.Odometry, "sim", rate_hz=10,
+                description="true base pose (metrics only)"),
+        KeySpec("collisions", "sim/collisions", m.Collision, "sim", description="robot-world contacts"),
+        KeySpec("cmd_base", "cmd/base", m.BaseCommand, "controller", rate_hz=20,
+                description="body-frame base velocity command"),
+        KeySpec("cmd_arm", "cmd/arm", m.ArmTrajectory, "arm_planner", description="timed arm trajectory"),
+        KeySpec("map", "map/full", m.OccupancyGrid, "mapper", rate_hz=0.5, description="whole occupancy grid"),
+        KeySpec("map_update", "map/update", m.GridUpdate, "mapper", rate_hz=10, description="changed grid region"),
+        KeySpec("path", "nav/path", m.Path, "controller", description="the path being followed"),
+        KeySpec("goal", "nav/goal", m.Points, "controller", description="the current goal"),
+        KeySpec("log", "log", m.LogLine, "any", description="readable log lines of every service"),
+        KeySpec("stats", "stats", m.ServiceStats, "any", rate_hz=1, description="rates, errors, CPU per service"),
+    )
+}
+
+_NAME = re.compile(r"^[A-Za-z0-9_\-]+$")
+
+
+def valid_robot_name(name: str) -> bool:
+    """A robot or service name usable as one key chunk (letters, digits, _ and -)."""
+    return bool(_NAME.match(name))
+
+
+class Keys:
+    """Full key expressions of one robot. Attribute access gives a registered key's full expression."""
+
+    def __init__(self, robot: str = "robot0") -> None:
+        if not valid_robot_name(robot):
+            raise ValueError(f"robot name {robot!r} must be letters, digits, '_' or '-'")
+        self.robot = robot
+        self.prefix = f"{ROOT}/{robot}"
+
+    def __getattr__(self, name: str) -> str:
+        try:
+            spec = KEYS[name]
+        except KeyError:
+            raise AttributeError(f"no key {name!r}; registered keys: {', '.join(KEYS)}") from None
+        return f"{self.prefix}/{spec.path}"
+
+    def spec_of(self, key: str) -> KeySpec | None:
+        """The registered spec whose key is ``key`` (per-service suffixes of log/stats included)."""
+        rel = key.removeprefix(self.prefix + "/")
+        for spec in KEYS.values():
+            if rel == spec.path or rel.startswith(spec.path + "/"):
+                return spec
+        return None
+
+    def of(self, name: str, *suffix: str) -> str:
+        """A registered key with extra chunks, e.g. ``of("log", "mapper")``."""
+        return "/".join([getattr(self, name), *suffix])
+
+    def alive(self, service: str, instance: str | None = None) -> str:
+        """Liveliness token key of a service instance (``*`` matches every instance)."""
+        return f"{self.prefix}/alive/{service}/{instance or '*'}"
+
+    def query(self, name: str) -> str:
+        """Key of a request/reply endpoint (plan, arm_plan, swap, status, ...)."""
+        return f"{self.prefix}/rpc/{name}"
+
+    @property
+    def everything(self) -> str:
+        """Wildcard over every key of this robot (what the recorder subscribes to)."""
+        return f"{self.prefix}/**"
+
+
+def new_instance_id() -> str:
+    """A short unique id for one running service instance."""
+    return f"{os.getpid()}-{uuid.uuid4().hex[:6]}"
