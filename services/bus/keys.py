@@ -41,6 +41,7 @@ KEYS: dict[str, KeySpec] = {
         KeySpec("joint_states", "sim/joint_states", m.JointState, "sim", rate_hz=50, description="arm joints"),
         KeySpec("ground_truth", "sim/ground_truth", m.Odometry, "sim", rate_hz=10,
                 description="true base pose (metrics only)"),
+        KeySpec("world", "sim/world", m.WorldInfo, "sim", rate_hz=0.5, description="static world geometry"),
         KeySpec("collisions", "sim/collisions", m.Collision, "sim", description="robot-world contacts"),
         KeySpec("cmd_base", "cmd/base", m.BaseCommand, "controller", rate_hz=20,
                 description="body-frame base velocity command"),

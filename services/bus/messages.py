@@ -40,6 +40,7 @@ __all__ = [
     "Points",
     "ServiceStats",
     "TreeEdges",
+    "WorldInfo",
     "decode",
     "encode",
 ]
@@ -228,10 +229,22 @@ class ErrorReply(Message):
     reason: str = ""
 
 
+@dataclass
+class WorldInfo(Message):
+    """The world's static geometry, published by the sim at start and every few seconds (for late joiners):
+    ``boxes`` (n, 6) as centre x, y, z and full size sx, sy, sz [m], axis aligned; ``bounds`` (2, 2)
+    [[xmin, xmax], [ymin, ymax]] of the ground truth raster."""
+
+    TYPE_ID: ClassVar[int] = 16
+    name: str = ""
+    boxes: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 6)))
+    bounds: NDArray[np.float64] = field(default_factory=lambda: np.zeros((2, 2)))
+
+
 MESSAGE_TYPES: dict[int, type[Message]] = {
     cls.TYPE_ID: cls
     for cls in (Clock, Odometry, LaserScan, JointState, BaseCommand, ArmTrajectory, Collision, OccupancyGrid,
-                GridUpdate, Path, Points, TreeEdges, LogLine, ServiceStats, ErrorReply)
+                GridUpdate, Path, Points, TreeEdges, LogLine, ServiceStats, ErrorReply, WorldInfo)
 }
 
 
