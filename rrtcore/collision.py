@@ -25,8 +25,10 @@ __all__ = ["CollisionChecker", "ObstacleChecker"]
 
 # Replaces zero direction components in the slab test: keeps (lo - a) / d finite and sign-safe.
 _TINY = 1e-200
-# Inverse of a zero direction component in the fused single-segment slab test.
+# Inverse of a zero direction component in the fused single-segment slab test (patched after).
 _HUGE = 1e200
+# A ball entry root up to this is a touch at the segment's end (the root's rounding can exceed 1).
+_T_END = 1.0 + 1e-12
 #: Up to this many obstacles, one-segment/one-point queries in 2D/3D use the float-loop path.
 SCALAR_MAX_OBSTACLES = 48
 
@@ -186,6 +188,11 @@ class ObstacleChecker:
             off.append(0.0)
             t = self._planes * inv - off  # (2m, d+1): plane crossings, plus the [0, 1] column
             m = self._m
+            for i, x in enumerate(dv):
+                if x == 0.0:  # parallel to axis i: inside the slab for all t, or never
+                    inside = (self.box_lo[:, i] <= av[i]) & (av[i] <= self.box_hi[:, i])
+                    t[:m, i] = np.where(inside, -np.inf, np.inf)
+                    t[m:, i] = np.inf
             entry = np.minimum(t[:m], t[m:]).max(axis=1)  # (m,) >= 0
             leave = np.maximum(t[:m], t[m:]).min(axis=1)  # (m,) <= 1
             hit = entry <= leave
@@ -206,8 +213,8 @@ class ObstacleChecker:
                 if dd2 > 0.0 and ok.any():
                     t_ball = (-bq[ok] - np.sqrt(disc[ok])) / dd2
                     t_min = float(t_ball.min())
-                    if t_min <= 1.0:
-                        best = min(best, t_min)
+                    if t_min <= _T_END:
+                        best = min(best, t_min, 1.0)
         return best
 
     def _first_hit_2d(self, a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
@@ -215,16 +222,28 @@ class ObstacleChecker:
         ax, ay = a.tolist()
         bx, by = b.tolist()
         dx, dy = bx - ax, by - ay
-        ix = 1.0 / dx if dx != 0.0 else _HUGE
-        iy = 1.0 / dy if dy != 0.0 else _HUGE
-        best = math.inf
+        zx, zy = dx == 0.0, dy == 0.0
+        ix = 1.0 / dx if not zx else 0.0
+        iy = 1.0 / dy if not zy else 0.0
+        inf = math.inf
+        best = inf
         for lx, ly, hx, hy in self._box_rows:
-            t1, t2 = (lx - ax) * ix, (hx - ax) * ix
-            if t1 > t2:
-                t1, t2 = t2, t1
-            s1, s2 = (ly - ay) * iy, (hy - ay) * iy
-            if s1 > s2:
-                s1, s2 = s2, s1
+            if zx:  # parallel to x = const: inside that slab for every t, or never
+                if ax < lx or ax > hx:
+                    continue
+                t1, t2 = -inf, inf
+            else:
+                t1, t2 = (lx - ax) * ix, (hx - ax) * ix
+                if t1 > t2:
+                    t1, t2 = t2, t1
+            if zy:
+                if ay < ly or ay > hy:
+                    continue
+                s1, s2 = -inf, inf
+            else:
+                s1, s2 = (ly - ay) * iy, (hy - ay) * iy
+                if s1 > s2:
+                    s1, s2 = s2, s1
             e = max(t1, s1, 0.0)
             if e <= min(t2, s2, 1.0) and e < best:
                 best = e
@@ -235,13 +254,13 @@ class ObstacleChecker:
             if c <= 0.0:
                 return 0.0
             bq = fx * dx + fy * dy
-            if bq >= 0.0:
+            if bq >= 0.0 or dd == 0.0:
                 continue
             disc = bq * bq - dd * c
             if disc >= 0.0:
                 t = (-bq - math.sqrt(disc)) / dd
-                if t <= 1.0 and t < best:
-                    best = t
+                if t <= _T_END and t < best:
+                    best = min(t, 1.0)
         return best
 
     def _first_hit_3d(self, a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
@@ -249,20 +268,37 @@ class ObstacleChecker:
         ax, ay, az = a.tolist()
         bx, by, bz = b.tolist()
         dx, dy, dz = bx - ax, by - ay, bz - az
-        ix = 1.0 / dx if dx != 0.0 else _HUGE
-        iy = 1.0 / dy if dy != 0.0 else _HUGE
-        iz = 1.0 / dz if dz != 0.0 else _HUGE
-        best = math.inf
+        zx, zy, zz = dx == 0.0, dy == 0.0, dz == 0.0
+        ix = 1.0 / dx if not zx else 0.0
+        iy = 1.0 / dy if not zy else 0.0
+        iz = 1.0 / dz if not zz else 0.0
+        inf = math.inf
+        best = inf
         for lx, ly, lz, hx, hy, hz in self._box_rows:
-            t1, t2 = (lx - ax) * ix, (hx - ax) * ix
-            if t1 > t2:
-                t1, t2 = t2, t1
-            s1, s2 = (ly - ay) * iy, (hy - ay) * iy
-            if s1 > s2:
-                s1, s2 = s2, s1
-            u1, u2 = (lz - az) * iz, (hz - az) * iz
-            if u1 > u2:
-                u1, u2 = u2, u1
+            if zx:
+                if ax < lx or ax > hx:
+                    continue
+                t1, t2 = -inf, inf
+            else:
+                t1, t2 = (lx - ax) * ix, (hx - ax) * ix
+                if t1 > t2:
+                    t1, t2 = t2, t1
+            if zy:
+                if ay < ly or ay > hy:
+                    continue
+                s1, s2 = -inf, inf
+            else:
+                s1, s2 = (ly - ay) * iy, (hy - ay) * iy
+                if s1 > s2:
+                    s1, s2 = s2, s1
+            if zz:
+                if az < lz or az > hz:
+                    continue
+                u1, u2 = -inf, inf
+            else:
+                u1, u2 = (lz - az) * iz, (hz - az) * iz
+                if u1 > u2:
+                    u1, u2 = u2, u1
             e = max(t1, s1, u1, 0.0)
             if e <= min(t2, s2, u2, 1.0) and e < best:
                 best = e
@@ -273,13 +309,13 @@ class ObstacleChecker:
             if c <= 0.0:
                 return 0.0
             bq = fx * dx + fy * dy + fz * dz
-            if bq >= 0.0:
+            if bq >= 0.0 or dd == 0.0:
                 continue
             disc = bq * bq - dd * c
             if disc >= 0.0:
                 t = (-bq - math.sqrt(disc)) / dd
-                if t <= 1.0 and t < best:
-                    best = t
+                if t <= _T_END and t < best:
+                    best = min(t, 1.0)
         return best
 
     def _point_free_scalar(self, p: NDArray[np.float64]) -> bool:
@@ -308,9 +344,15 @@ class ObstacleChecker:
         out = np.full(a.shape[0], np.inf)
         d = b - a  # (n, d)
         if self._has_boxes:
-            dd = np.where(np.abs(d) < _TINY, _TINY, d)[:, None, :]
+            zero = np.abs(d) < _TINY  # (n, d): parallel to that axis
+            dd = np.where(zero, 1.0, d)[:, None, :]
             t1 = (self.box_lo - a[:, None, :]) / dd  # (n, m, d)
             t2 = (self.box_hi - a[:, None, :]) / dd
+            if zero.any():  # inside the slab for every t, or never
+                z = np.broadcast_to(zero[:, None, :], t1.shape)
+                inside = (self.box_lo <= a[:, None, :]) & (a[:, None, :] <= self.box_hi)
+                t1 = np.where(z, np.where(inside, -np.inf, np.inf), t1)
+                t2 = np.where(z, np.inf, t2)
             tmin = np.minimum(t1, t2).max(axis=2)  # (n, m)
             tmax = np.maximum(t1, t2).min(axis=2)
             hit = (tmin <= tmax) & (tmax >= 0.0) & (tmin <= 1.0)
@@ -325,7 +367,7 @@ class ObstacleChecker:
             ok = (disc >= 0.0) & (bq < 0.0) & (dd2 > 0.0)
             with np.errstate(invalid="ignore", divide="ignore"):
                 t = (-bq - np.sqrt(np.where(ok, disc, 0.0))) / np.where(dd2 > 0.0, dd2, 1.0)
-            t = np.where(ok & (t <= 1.0), t, np.inf)
+            t = np.where(ok & (t <= _T_END), np.minimum(t, 1.0), np.inf)
             t = np.where(c <= 0.0, 0.0, t)
             out = np.minimum(out, t.min(axis=1))
         return out
