@@ -1,0 +1,58 @@
+"""sim: the MuJoCo side of Sapling: the mobile manipulator's model (generated from the MDH table), worlds, lidar
+and the stepping loop. No Zenoh or Rerun imports here.
+
+Quick start::
+
+    import mujoco
+    from sim import RobotIndices, robot_mjcf
+
+    model = mujoco.MjModel.from_xml_string(robot_mjcf())
+    idx = RobotIndices.from_model(model)
+
+Importing ``sim`` needs neither a GL context nor Pinocchio (``build_pinocchio_model`` imports it on use).
+"""
+
+from . import robot_constants
+from .mdh import MDHKinematics, fk_mdh, fk_mdh_batch, joint_placements, mdh_transform
+from .robot_constants import MDH_TABLE, NAMES, MDHRow, RobotNames
+from .robot_model import (
+    BaseGains,
+    LinkShape,
+    RobotIndices,
+    base_actuator_gains,
+    base_twist_to_ctrl,
+    build_pinocchio_model,
+    export_urdf,
+    link_inertia,
+    link_shapes,
+    robot_actuators_xml,
+    robot_body_xml,
+    robot_mjcf,
+    robot_urdf,
+)
+
+__all__ = [
+    "MDH_TABLE",
+    "NAMES",
+    "BaseGains",
+    "LinkShape",
+    "MDHKinematics",
+    "MDHRow",
+    "RobotIndices",
+    "RobotNames",
+    "base_actuator_gains",
+    "base_twist_to_ctrl",
+    "build_pinocchio_model",
+    "export_urdf",
+    "fk_mdh",
+    "fk_mdh_batch",
+    "joint_placements",
+    "link_inertia",
+    "link_shapes",
+    "mdh_transform",
+    "robot_actuators_xml",
+    "robot_body_xml",
+    "robot_constants",
+    "robot_mjcf",
+    "robot_urdf",
+]
