@@ -31,6 +31,7 @@ __all__ = [
     "ErrorReply",
     "GridUpdate",
     "JointState",
+    "JsonText",
     "LaserScan",
     "LogLine",
     "Message",
@@ -241,10 +242,22 @@ class WorldInfo(Message):
     bounds: NDArray[np.float64] = field(default_factory=lambda: np.zeros((2, 2)))
 
 
+@dataclass
+class JsonText(Message):
+    """A small JSON document (status reports, control requests like stop or swap)."""
+
+    TYPE_ID: ClassVar[int] = 17
+    text: str = "{}"
+
+    def data(self) -> Any:
+        """The decoded JSON (raises ValueError for bad JSON)."""
+        return json.loads(self.text)
+
+
 MESSAGE_TYPES: dict[int, type[Message]] = {
     cls.TYPE_ID: cls
     for cls in (Clock, Odometry, LaserScan, JointState, BaseCommand, ArmTrajectory, Collision, OccupancyGrid,
-                GridUpdate, Path, Points, TreeEdges, LogLine, ServiceStats, ErrorReply, WorldInfo)
+                GridUpdate, Path, Points, TreeEdges, LogLine, ServiceStats, ErrorReply, WorldInfo, JsonText)
 }
 
 

@@ -25,10 +25,10 @@ def test_bench_json_has_the_contract_fields(tmp_path: Path, capsys: pytest.Captu
     assert doc["params"]["goal_bias"] == 0.1
     assert [t["seed"] for t in doc["trials"]] == [5, 6, 7]
     for t in doc["trials"]:
-        assert TRIAL_FIELDS <= set(t)
+        assert set(t) >= TRIAL_FIELDS
         assert t["success"] and t["path"][0] == [2.0, 2.0]
         assert t["smoothed_length"] <= t["path_length"] + 1e-9
-    assert SUMMARY_FIELDS <= set(doc["summary"])
+    assert set(doc["summary"]) >= SUMMARY_FIELDS
     assert doc["summary"]["success_rate"] == 1.0
     table = capsys.readouterr().out
     assert "rrtcore rrt" in table and "success" in table and "100%" in table
