@@ -13,6 +13,8 @@ import sys
 from rrtcore.bench import cli as bench_cli
 from rrtcore.errors import RRTCoreError
 
+from .supervisor import commands
+
 __all__ = ["build_parser", "main"]
 
 
@@ -32,6 +34,18 @@ def build_parser() -> argparse.ArgumentParser:
     )
     bench_cli.add_arguments(bench)
     bench.set_defaults(handler=bench_cli.run)
+
+    up = sub.add_parser("up", help="start a run: every service of a launch file as its own process",
+                        description="Start the services of a launch file, watch and restart them, record the run, "
+                                    "and stop everything when the scenario ends (or on Ctrl-C).")
+    commands.add_up_arguments(up)
+    up.set_defaults(handler=commands.handle(commands.run_up))
+    status = sub.add_parser("status", help="show the services of the running run")
+    commands.add_status_arguments(status)
+    status.set_defaults(handler=commands.handle(commands.run_status))
+    stop = sub.add_parser("stop", help="stop the running run")
+    commands.add_stop_arguments(stop)
+    stop.set_defaults(handler=commands.handle(commands.run_stop))
     return parser
 
 

@@ -1,0 +1,170 @@
+"""`sapling up`, `sapling status`, `sapling stop`: the supervisor's command-line face."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import socket
+import sys
+import time
+from pathlib import Path
+
+from ..bus import BusConfig, Node, RequestError
+from ..bus import messages as m
+from ..bus.session import DEFAULT_ENDPOINT
+from .launch import LaunchError, load_launch, shipped_launch
+from .supervisor import Supervisor
+
+__all__ = ["add_status_arguments", "add_stop_arguments", "add_up_arguments", "run_status", "run_stop", "run_up"]
+
+
+class CommandError(RuntimeError):
+    """A user mistake on the command line (printed as one line, exit code 2)."""
+
+
+def _endpoint_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--endpoint", default=DEFAULT_ENDPOINT,
+                   help=f"the run's rendezvous endpoint, where the supervisor listens (default {DEFAULT_ENDPOINT})")
+    p.add_argument("--robot", default="robot0", help="robot namespace (default robot0)")
+
+
+def add_up_arguments(p: argparse.ArgumentParser) -> None:
+    """The `sapling up` options (a contract)."""
+    p.add_argument("--launch", default="tour", metavar="FILE|NAME",
+                   help="launch file (TOML) or a shipped one's name (default tour)")
+    p.add_argument("--world", default="default", help="world name or map_server YAML path (default: default)")
+    p.add_argument("--start", default=None, metavar="X,Y,YAW", help="start pose (default: the world's)")
+    p.add_argument("--scenario", default="tour", choices=["tour"], help="what the robot does (default tour)")
+    p.add_argument("--speed", default="1", metavar="F|max", help="sim speed: real-time factor or 'max' (default 1)")
+    p.add_argument("--max-sim-time", type=float, default=600.0, metavar="S", help="end after S s of sim time")
+    p.add_argument("--record", type=Path, default=None, metavar="DIR",
+                   help="write the run here (default recordings/<date-time>-<scenario>)")
+    p.add_argument("--seed", type=int, default=0, help="random seed of the run")
+    p.add_argument("--max-wall-time", type=float, default=None, metavar="S", help="give up after S s of wall time")
+    _endpoint_args(p)
+
+
+def add_status_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--json", action="store_true", help="print the status as JSON")
+    _endpoint_args(p)
+
+
+def add_stop_arguments(p: argparse.ArgumentParser) -> None:
+    _endpoint_args(p)
+
+
+def _port_in_use(endpoint: str) -> bool:
+    host, _, port = endpoint.removeprefix("tcp/").rpartition(":")
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.settimeout(0.3)
+        return s.connect_ex((host.strip("[]") or "127.0.0.1", int(port))) == 0
+
+
+def _check_speed(text: str) -> str:
+    if text == "max":
+        return text
+    try:
+        value = float(text)
+    except ValueError:
+        raise CommandError(f"--speed must be a positive number or 'max', got {text!r}") from None
+    if value <= 0:
+        raise CommandError(f"--speed must be a positive number or 'max', got {text!r}")
+    return text
+
+
+def _check_start(text: str | None) -> str:
+    if text is None:
+        return ""
+    parts = text.split(",")
+    try:
+        if len(parts) != 3:
+            raise ValueError
+        [float(p) for p in parts]
+    except ValueError:
+        raise CommandError(f"--start must be X,Y,YAW (three numbers), got {text!r}") from None
+    return text
+
+
+def run_up(args: argparse.Namespace) -> int:
+    """Start the run of a launch file and watch it to the end."""
+    try:
+        launch_path = Path(args.launch) if Path(args.launch).is_file() else shipped_launch(args.launch)
+        launch = load_launch(launch_path)
+    except LaunchError as exc:
+        raise CommandError(str(exc)) from None
+    values = {"world": args.world, "start": _check_start(args.start), "speed": _check_speed(args.speed),
+              "max_sim_time": f"{args.max_sim_time:g}", "seed": str(args.seed), "scenario": args.scenario,
+              "robot": args.robot}
+    if _port_in_use(args.endpoint):
+        raise CommandError(f"{args.endpoint} is in use: another run is going (stop it with 'sapling stop') or pass "
+                           "--endpoint tcp/127.0.0.1:PORT")
+    run_dir = args.record or Path("recordings") / f"{time.strftime('%Y%m%d-%H%M%S')}-{args.scenario}"
+    run_dir = run_dir.resolve()
+    values["run_dir"] = str(run_dir)
+    bus = BusConfig(robot=args.robot, listen=(args.endpoint,), connect=())
+    sup = Supervisor(launch, run_dir, bus, values)
+    print(f"[sapling] run {launch.name} ({launch_path}) -> {run_dir}", flush=True)
+    code = sup.run(max_wall_s=args.max_wall_time)
+    for name in ("run.rrd", "run.mcap", "metrics.json", "map.yaml"):
+        if (run_dir / name).exists():
+            print(f"[sapling] {name}: {run_dir / name}")
+    print(f"[sapling] logs: {run_dir / 'logs'}")
+    return code
+
+
+def _client(args: argparse.Namespace) -> Node:
+    return Node("cli", BusConfig(robot=args.robot, listen=(), connect=(args.endpoint,)), handle_signals=False,
+                stats_period_s=3600)
+
+
+def _ask(args: argparse.Namespace, name: str) -> dict:
+    if not _port_in_use(args.endpoint):
+        raise CommandError(f"no run is listening on {args.endpoint} (start one with 'sapling up')")
+    with _client(args) as node:
+        for attempt in range(20):
+            try:
+                reply = node.request(name, m.JsonText(text="{}"), m.JsonText, timeout_s=2.0)
+                return reply.data()
+            except RequestError:
+                if attempt == 19:
+                    raise
+                time.sleep(0.1)
+    raise CommandError("unreachable")
+
+
+def run_status(args: argparse.Namespace) -> int:
+    """Print each service's name, pid, state, restarts, uptime and message rates."""
+    try:
+        status = _ask(args, "status")
+    except RequestError as exc:
+        raise CommandError(f"the supervisor did not answer: {exc}") from None
+    if args.json:
+        print(json.dumps(status, indent=1))
+        return 0
+    print(f"run {status['run']} in {status['run_dir']}, up {status['uptime_s']:.0f} s")
+    print(f"{'service':<16}{'state':<10}{'pid':>8}{'restarts':>10}{'uptime':>10}  {'impl':<14}{'out msg/s':>10}")
+    for s in status["services"]:
+        out = sum(s.get("rates", {}).get("out", {}).values())
+        print(f"{s['name']:<16}{s['state']:<10}{s['pid'] or '-':>8}{s['restarts']:>10}{s['uptime_s']:>9.0f}s  "
+              f"{s['impl'] or '-':<14}{out:>10.1f}")
+    return 0
+
+
+def run_stop(args: argparse.Namespace) -> int:
+    """Ask the running supervisor to stop the run."""
+    try:
+        _ask(args, "stop")
+    except RequestError as exc:
+        raise CommandError(f"the supervisor did not answer: {exc}") from None
+    print("stopping the run")
+    return 0
+
+
+def handle(func):  # pragma: no cover - thin adapter
+    def wrapped(args: argparse.Namespace) -> int:
+        try:
+            return func(args)
+        except CommandError as exc:
+            print(f"sapling {args.command}: error: {exc}", file=sys.stderr)
+            return 2
+    return wrapped

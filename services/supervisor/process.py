@@ -1,0 +1,99 @@
+"""One child OS process of a run: started in its own process group, logged to its own file."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import subprocess
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+__all__ = ["ChildProcess", "ProcessState"]
+
+
+@dataclass
+class ProcessState:
+    """What the supervisor knows of one service."""
+
+    name: str
+    state: str = "pending"  # pending | starting | ready | exited | backoff | stopped | failed
+    pid: int | None = None
+    restarts: int = 0
+    started_at: float | None = None
+    ready_at: float | None = None
+    exit_code: int | None = None
+    last_reason: str = ""
+    impl: str = ""
+    instance: str | None = None
+    cpu_s: float = 0.0
+    decode_errors: int = 0
+    rates: dict[str, dict[str, float]] = field(default_factory=dict)
+
+    def uptime(self, now: float | None = None) -> float:
+        return 0.0 if self.started_at is None else (now or time.monotonic()) - self.started_at
+
+
+class ChildProcess:
+    """A service process: ``start`` with stdout/stderr appended to ``log_path``; ``stop`` sends SIGTERM to
+    its process group, then SIGKILL after ``grace_s``; nothing is left behind."""
+
+    def __init__(self, name: str, argv: list[str], env: dict[str, str], log_path: Path, grace_s: float = 5.0) -> None:
+        self.name = name
+        self.argv = argv
+        self.env = env
+        self.log_path = log_path
+        self.grace_s = grace_s
+        self.proc: subprocess.Popen[bytes] | None = None
+
+    def start(self) -> int:
+        self.log_path.parent.mkdir(parents=True, exist_ok=True)
+        with self.log_path.open("ab") as log:
+            log.write(f"\n==== {time.strftime('%Y-%m-%d %H:%M:%S')} start: {' '.join(self.argv)}\n".encode())
+            log.flush()
+            self.proc = subprocess.Popen(self.argv, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
+                                         env={**os.environ, **self.env}, start_new_session=True)
+        return self.proc.pid
+
+    @property
+    def pid(self) -> int | None:
+        return None if self.proc is None else self.proc.pid
+
+    def poll(self) -> int | None:
+        """Exit code if the process has ended, else None."""
+        return None if self.proc is None else self.proc.poll()
+
+    def _signal_group(self, sig: int) -> None:
+        if self.proc is None:
+            return
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(self.proc.pid, sig)
+
+    def kill(self) -> None:
+        """SIGKILL the whole process group at once."""
+        self._signal_group(signal.SIGKILL)
+        if self.proc is not None:
+            self.proc.wait()
+
+    def stop(self) -> int | None:
+        """SIGTERM, wait up to ``grace_s``, then SIGKILL; returns the exit code."""
+        if self.proc is None:
+            return None
+        if self.proc.poll() is None:
+            self._signal_group(signal.SIGTERM)
+            try:
+                self.proc.wait(self.grace_s)
+            except subprocess.TimeoutExpired:
+                self._signal_group(signal.SIGKILL)
+                self.proc.wait()
+        # the group may still hold grandchildren
+        self._signal_group(signal.SIGKILL)
+        return self.proc.returncode
+
+    def tail(self, lines: int = 15) -> str:
+        """The last lines of the log file (for error messages)."""
+        try:
+            return "\n".join(self.log_path.read_text(errors="replace").splitlines()[-lines:])
+        except OSError:
+            return ""

@@ -1,0 +1,188 @@
+"""The supervisor with real child processes on loopback: start, ready, restart, status, stop, no orphans."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from services.bus import free_tcp_endpoint
+from services.supervisor import LaunchError, load_launch
+
+WORKER = Path(__file__).with_name("worker_script.py")
+
+
+def write_launch(tmp_path: Path, services: list[dict]) -> Path:
+    lines = ['[run]\nname = "test"\n']
+    for s in services:
+        lines.append("[[service]]")
+        for k, v in s.items():
+            lines.append(f"{k} = {json.dumps(v)}")
+        lines.append("")
+    path = tmp_path / "launch.toml"
+    path.write_text("\n".join(lines))
+    return path
+
+
+def worker(name: str, *extra: str, **fields) -> dict:
+    return {"name": name, "command": [sys.executable, str(WORKER), name, *extra], "ready_timeout_s": 20,
+            "grace_s": 2, **fields}
+
+
+def sapling(*args: str, timeout: float = 60) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "services.cli", *args], capture_output=True, text=True,
+                          timeout=timeout, check=False)
+
+
+def start_up(launch: Path, run_dir: Path, endpoint: str, *extra: str) -> subprocess.Popen[str]:
+    return subprocess.Popen([sys.executable, "-m", "services.cli", "up", "--launch", str(launch), "--record",
+                             str(run_dir), "--endpoint", endpoint, *extra], stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+
+
+def wait_status(endpoint: str, predicate, timeout: float = 30.0) -> dict:
+    end = time.monotonic() + timeout
+    status: dict = {}
+    while time.monotonic() < end:
+        out = sapling("status", "--json", "--endpoint", endpoint, timeout=20)
+        if out.returncode == 0:
+            status = json.loads(out.stdout)
+            if predicate(status):
+                return status
+        time.sleep(0.3)
+    raise AssertionError(f"status never matched; last: {status}")
+
+
+def by_name(status: dict) -> dict[str, dict]:
+    return {s["name"]: s for s in status["services"]}
+
+
+def pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+def test_scenario_end_stops_everything_and_exits_zero(tmp_path: Path) -> None:
+    launch = write_launch(tmp_path, [worker("helper"), worker("scenario", "--exit-after", "2", role="scenario")])
+    run_dir = tmp_path / "run"
+    proc = start_up(launch, run_dir, free_tcp_endpoint())
+    out, _ = proc.communicate(timeout=90)
+    assert proc.returncode == 0, out
+    assert "scenario scenario finished" in out
+    status = json.loads((run_dir / "status.json").read_text())
+    states = by_name(status)
+    assert states["helper"]["state"] == "stopped" and states["scenario"]["state"] == "exited"
+    assert (run_dir / "logs" / "helper.log").exists() and (run_dir / "logs" / "scenario.log").exists()
+    assert not pid_alive(states["helper"]["pid"])
+
+
+def test_killed_service_is_restarted_and_run_completes(tmp_path: Path) -> None:
+    endpoint = free_tcp_endpoint()
+    launch = write_launch(tmp_path, [worker("victim"), worker("scenario", "--exit-after", "8", role="scenario")])
+    proc = start_up(launch, tmp_path / "run", endpoint)
+    try:
+        status = wait_status(endpoint, lambda s: all(x["state"] == "ready" for x in s["services"]))
+        first_pid = by_name(status)["victim"]["pid"]
+        os.kill(first_pid, signal.SIGKILL)
+        status = wait_status(endpoint, lambda s: by_name(s)["victim"]["restarts"] == 1
+                             and by_name(s)["victim"]["state"] == "ready")
+        assert by_name(status)["victim"]["pid"] != first_pid
+        out, _ = proc.communicate(timeout=60)
+        assert proc.returncode == 0, out
+        assert "victim exited with code -9; restarting" in out
+    finally:
+        proc.kill()
+
+
+def test_lost_liveliness_gets_the_process_killed_and_restarted(tmp_path: Path) -> None:
+    endpoint = free_tcp_endpoint()
+    launch = write_launch(tmp_path, [worker("zombie", "--drop-token-after", "1"),
+                                     worker("scenario", "--exit-after", "12", role="scenario")])
+    proc = start_up(launch, tmp_path / "run", endpoint)
+    try:
+        wait_status(endpoint, lambda s: by_name(s)["zombie"]["restarts"] >= 1, timeout=40)
+        sapling("stop", "--endpoint", endpoint)
+        out, _ = proc.communicate(timeout=60)
+        assert "lost its liveliness token" in out
+    finally:
+        proc.kill()
+
+
+def test_status_and_stop(tmp_path: Path) -> None:
+    endpoint = free_tcp_endpoint()
+    launch = write_launch(tmp_path, [worker("a"), worker("b")])
+    proc = start_up(launch, tmp_path / "run", endpoint)
+    try:
+        status = wait_status(endpoint, lambda s: all(x["state"] == "ready" for x in s["services"]))
+        for s in status["services"]:
+            assert {"name", "pid", "state", "restarts", "uptime_s", "impl"} <= set(s)
+            assert s["impl"] == "" and pid_alive(s["pid"])
+        table = sapling("status", "--endpoint", endpoint)
+        assert table.returncode == 0 and "a" in table.stdout and "ready" in table.stdout
+        pids = [s["pid"] for s in status["services"]]
+        assert sapling("stop", "--endpoint", endpoint).returncode == 0
+        out, _ = proc.communicate(timeout=60)
+        assert "stopped by request" in out
+        assert proc.returncode == 0
+        assert not any(pid_alive(p) for p in pids)
+    finally:
+        proc.kill()
+
+
+def test_crash_loop_backs_off(tmp_path: Path) -> None:
+    endpoint = free_tcp_endpoint()
+    launch = write_launch(tmp_path, [worker("ok"), worker("flaky", "--exit-after", "0.2", "--code", "4",
+                                                         wait_ready=False)])
+    proc = start_up(launch, tmp_path / "run", endpoint)
+    try:
+        status = wait_status(endpoint, lambda s: by_name(s)["flaky"]["restarts"] >= 3, timeout=40)
+        assert by_name(status)["ok"]["restarts"] == 0
+        sapling("stop", "--endpoint", endpoint)
+        out, _ = proc.communicate(timeout=60)
+        assert "restarting in 0.5 s" in out and "restarting in 1.0 s" in out and "restarting in 2.0 s" in out
+    finally:
+        proc.kill()
+
+
+def test_service_that_never_gets_ready_fails_the_run_clearly(tmp_path: Path) -> None:
+    launch = write_launch(tmp_path, [worker("broken", "--crash-at-start")])
+    proc = start_up(launch, tmp_path / "run", free_tcp_endpoint())
+    out, _ = proc.communicate(timeout=60)
+    assert proc.returncode == 1
+    assert "broken did not start: exited with code 3 before it was ready" in out
+    assert "crashing on purpose" in out  # the log tail is shown
+
+
+def test_cli_errors(tmp_path: Path) -> None:
+    out = sapling("status", "--endpoint", free_tcp_endpoint())
+    assert out.returncode == 2 and "no run is listening on" in out.stderr
+    out = sapling("up", "--launch", "nope")
+    assert out.returncode == 2 and "no shipped launch file 'nope'" in out.stderr
+    out = sapling("up", "--launch", str(write_launch(tmp_path, [worker("a")])), "--speed", "fast")
+    assert out.returncode == 2 and "--speed must be a positive number or 'max', got 'fast'" in out.stderr
+
+
+@pytest.mark.parametrize(("text", "message"), [
+    ("[[service]]\nname = 'a'\n", "needs exactly one of 'module' or 'command'"),
+    ("[[service]]\nname = 'a b'\nmodule = 'x'\n", "service[0].name: must be letters"),
+    ("[[service]]\nname = 'a'\nmodule = 'x'\nrestart = 'sometimes'\n", "restart: must be one of always"),
+    ("[[service]]\nname = 'a'\nmodule = 'x'\nspeed = 1\n", "unknown field(s) speed"),
+    ("[[service]]\nname = 'a'\nmodule = 'x'\n[[service]]\nname = 'a'\nmodule = 'y'\n", "'a' appears twice"),
+    ("[run]\n", "needs at least one [[service]]"),
+    ("[[service]\n", "bad TOML"),
+])
+def test_launch_file_errors(tmp_path: Path, text: str, message: str) -> None:
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(LaunchError) as info:
+        load_launch(path)
+    assert message in str(info.value) and str(path) in str(info.value)
