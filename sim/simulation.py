@@ -1,0 +1,182 @@
+"""The stepping loop: one MuJoCo model of a world with the robot, driven by base and arm commands.
+
+No bus here: the sim service wires this object to Zenoh. Time is sim time; the caller decides how
+fast to step it (real time, a factor, or as fast as possible).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Protocol
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from .robot_constants import (
+    ARM_LOWER_LIMITS,
+    ARM_UPPER_LIMITS,
+    BASE_ACCEL_LIMITS,
+    BASE_VELOCITY_LIMITS,
+    ROBOT_GEOM_GROUP,
+)
+from .robot_model import RobotIndices, base_twist_to_ctrl
+
+__all__ = ["CMD_TIMEOUT_S", "Contact", "Scanner", "Simulation"]
+
+#: A base command older than this (sim time) is dropped and the base brakes to a stop.
+CMD_TIMEOUT_S = 0.5
+
+
+class Scanner(Protocol):
+    """What the sim needs from a lidar: ranges (n,) [m] (inf: no return) from the current state."""
+
+    angles: NDArray[np.float64]
+    max_range: float
+
+    def scan(self, data: mujoco.MjData) -> NDArray[np.float32]: ...
+
+
+@dataclass(frozen=True)
+class Contact:
+    """A contact between a robot geom and a world geom (the floor excluded)."""
+
+    robot_geom: str
+    world_geom: str
+    position: tuple[float, float, float]
+    depth: float  # penetration [m] (> 0 when the geoms overlap)
+
+
+class Simulation:
+    """A world with the robot. ``model_xml``: a compiled-ready MJCF string (world + robot).
+
+    Args:
+        start: initial base pose (x [m], y [m], yaw [rad]).
+        lidar_factory: builds the lidar from the compiled model (optional).
+        floor_geom: the floor's geom name, ignored in contact reports.
+    """
+
+    def __init__(self, model_xml: str, start: tuple[float, float, float] = (0.0, 0.0, 0.0),
+                 lidar_factory: Callable[[mujoco.MjModel], Scanner] | None = None,
+                 floor_geom: str = "floor") -> None:
+        self.model = mujoco.MjModel.from_xml_string(model_xml)
+        self.data = mujoco.MjData(self.model)
+        self.idx = RobotIndices.from_model(self.model)
+        self.dt = float(self.model.opt.timestep)
+        self.lidar = lidar_factory(self.model) if lidar_factory is not None else None
+        self._floor = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, floor_geom)
+        self._robot_geom = self.model.geom_group == ROBOT_GEOM_GROUP  # (ngeom,) bool
+        self._cmd = np.zeros(3)  # body-frame twist asked for
+        self._cmd_time = -math.inf
+        self._applied = np.zeros(3)  # body-frame twist being applied (acceleration limited)
+        self._traj: tuple[float, NDArray[np.float64], NDArray[np.float64]] | None = None
+        self.reset(start)
+
+    # -- state ------------------------------------------------------------------------------------
+    def reset(self, start: tuple[float, float, float]) -> None:
+        """Put the base at ``start`` with the arm at home, at rest, time 0."""
+        mujoco.mj_resetData(self.model, self.data)
+        self.data.qpos[self.idx.base_qpos] = start
+        self.data.ctrl[self.idx.arm_ctrl] = self.data.qpos[self.idx.arm_qpos]
+        mujoco.mj_forward(self.model, self.data)
+        self._cmd[:] = 0.0
+        self._applied[:] = 0.0
+        self._cmd_time = -math.inf
+        self._traj = None
+
+    @property
+    def time(self) -> float:
+        """Sim time [s]."""
+        return float(self.data.time)
+
+    @property
+    def time_ns(self) -> int:
+        """Sim time [ns]."""
+        return round(self.data.time * 1e9)
+
+    def base_pose(self) -> tuple[float, float, float]:
+        """(x [m], y [m], yaw [rad]) of the base in the world."""
+        x, y, yaw = self.data.qpos[self.idx.base_qpos]
+        return float(x), float(y), float(math.atan2(math.sin(yaw), math.cos(yaw)))
+
+    def base_twist(self) -> tuple[float, float, float]:
+        """Body-frame velocity (vx [m/s], vy [m/s], wz [rad/s]) of the base."""
+        vxw, vyw, wz = self.data.qvel[self.idx.base_dof]
+        yaw = float(self.data.qpos[self.idx.base_qpos[2]])
+        c, s = math.cos(yaw), math.sin(yaw)
+        return float(c * vxw + s * vyw), float(-s * vxw + c * vyw), float(wz)
+
+    def joint_state(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Arm joint positions [rad] and velocities [rad/s], (6,) each."""
+        return self.data.qpos[self.idx.arm_qpos].copy(), self.data.qvel[self.idx.arm_dof].copy()
+
+    def lidar_pose(self) -> tuple[float, float, float]:
+        """World (x, y, yaw) of the lidar site."""
+        pos = self.data.site_xpos[self.idx.lidar_site]
+        mat = self.data.site_xmat[self.idx.lidar_site].reshape(3, 3)
+        return float(pos[0]), float(pos[1]), float(math.atan2(mat[1, 0], mat[0, 0]))
+
+    # -- commands ---------------------------------------------------------------------------------
+    def command_base(self, vx: float, vy: float, wz: float) -> None:
+        """Body-frame velocity command, clipped to the base limits; expires after CMD_TIMEOUT_S of sim time."""
+        self._cmd[:] = np.clip([vx, vy, wz], -BASE_VELOCITY_LIMITS, BASE_VELOCITY_LIMITS)
+        self._cmd_time = self.time
+
+    def command_arm(self, t: NDArray[np.float64], q: NDArray[np.float64]) -> None:
+        """Follow a timed joint trajectory ``q`` (n, 6) at times ``t`` (n,) [s from now] (linear between
+        samples, held at the end). Raises ValueError for a malformed or out-of-limits trajectory."""
+        t = np.asarray(t, dtype=float)
+        q = np.asarray(q, dtype=float)
+        if t.ndim != 1 or q.shape != (t.shape[0], 6) or t.shape[0] == 0:
+            raise ValueError(f"arm trajectory needs t (n,) and q (n, 6), got {t.shape} and {q.shape}")
+        if np.any(np.diff(t) < 0) or not np.all(np.isfinite(q)) or not np.all(np.isfinite(t)):
+            raise ValueError("arm trajectory times must be finite and non-decreasing, positions finite")
+        if np.any(q < ARM_LOWER_LIMITS - 1e-9) or np.any(q > ARM_UPPER_LIMITS + 1e-9):
+            raise ValueError("arm trajectory leaves the joint limits")
+        self._traj = (self.time, t, q)
+
+    def arm_busy(self) -> bool:
+        """True while an arm trajectory is still running."""
+        return self._traj is not None and self.time - self._traj[0] <= self._traj[1][-1]
+
+    # -- stepping ---------------------------------------------------------------------------------
+    def step(self, n: int = 1) -> None:
+        """Advance ``n`` physics steps, applying the commands."""
+        for _ in range(n):
+            self._apply_commands()
+            mujoco.mj_step(self.model, self.data)
+
+    def _apply_commands(self) -> None:
+        target = self._cmd if self.time - self._cmd_time <= CMD_TIMEOUT_S else np.zeros(3)
+        dv = np.clip(target - self._applied, -BASE_ACCEL_LIMITS * self.dt, BASE_ACCEL_LIMITS * self.dt)
+        self._applied += dv
+        yaw = float(self.data.qpos[self.idx.base_qpos[2]])
+        self.data.ctrl[self.idx.base_ctrl] = base_twist_to_ctrl(self._applied, yaw)
+        if self._traj is not None:
+            t0, t, q = self._traj
+            s = self.time - t0
+            self.data.ctrl[self.idx.arm_ctrl] = [np.interp(s, t, q[:, j]) for j in range(6)]
+
+    def scan(self) -> NDArray[np.float32]:
+        """A lidar scan at the current state (needs a lidar)."""
+        if self.lidar is None:
+            raise RuntimeError("this simulation has no lidar")
+        return self.lidar.scan(self.data)
+
+    def contacts(self) -> list[Contact]:
+        """Contacts of robot geoms with world geoms (not the floor) at the current state."""
+        out = []
+        model, data = self.model, self.data
+        for i in range(data.ncon):
+            c = data.contact[i]
+            g1, g2 = int(c.geom1), int(c.geom2)
+            r1, r2 = self._robot_geom[g1], self._robot_geom[g2]
+            if r1 == r2 or self._floor in (g1, g2):
+                continue
+            robot, world = (g1, g2) if r1 else (g2, g1)
+            out.append(Contact(mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, robot) or f"geom{robot}",
+                               mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, world) or f"geom{world}",
+                               tuple(float(v) for v in c.pos), float(-c.dist)))
+        return out
