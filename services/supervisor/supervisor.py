@@ -25,6 +25,7 @@ import zenoh
 
 from ..bus import BusConfig, Node
 from ..bus import messages as m
+from ..runinfo import merge_metrics
 from .launch import LaunchFile, ServiceSpec
 from .process import ChildProcess, ProcessState
 
@@ -233,7 +234,14 @@ class Supervisor:
             finally:
                 self.stop_all()
                 self._write_status()
+                self._write_metrics()
                 self.say(f"run ended: {self.done_reason or 'stopped'}")
+
+    def _write_metrics(self) -> None:
+        services = {st.name: {"restarts": st.restarts, "decode_errors": st.decode_errors, "cpu_s": st.cpu_s,
+                              "exit_code": st.exit_code, "state": st.state} for st in self.states.values()}
+        merge_metrics(self.run_dir, {"run": self.launch.name, "done_reason": self.done_reason,
+                                     "wall_time_s": round(time.monotonic() - self.t0, 3), "services": services})
 
     def stop_all(self) -> None:
         """Stop every child, the last started first (the recorder is usually last, so it hears the end)."""
