@@ -9,8 +9,10 @@ One-segment queries are the planners' hot path. A numpy call costs about a micro
 array size, and the vectorised one-segment test needs ~20 of them (about 25 us), while a plain float
 loop costs about 0.3 us per obstacle: so for 2D and 3D worlds of at most ``SCALAR_MAX_OBSTACLES``
 obstacles the one-segment and one-point queries run the same formulas as an unrolled float loop
-(about 4 us on the report's scene). Batches and larger worlds always take the numpy path; a test
-checks that both paths agree.
+(about 4 us on the report's scene). Larger 2D/3D worlds first keep, in one vectorised comparison,
+the obstacles whose bounding box overlaps the segment's, then run the loop on those (about 14 us on
+the 75 obstacles of cluttered_2d, against 31 us vectorised). Batches and other dimensions take the
+numpy path; tests check that every path agrees.
 """
 
 from __future__ import annotations
@@ -105,6 +107,14 @@ class ObstacleChecker:
             self.segment_first_hit = self._first_hit_2d if d == 2 else self._first_hit_3d  # type: ignore[method-assign]
             self.point_free = self._point_free_scalar  # type: ignore[method-assign]
             self.clearance = self._clearance_scalar  # type: ignore[method-assign]
+        elif d in (2, 3):
+            # many obstacles: a vectorised bounding-box filter, then the float loop on the candidates
+            lo = np.vstack([self.box_lo, self.ball_centers - self.ball_radii[:, None]])  # (m + k, d)
+            hi = np.vstack([self.box_hi, self.ball_centers + self.ball_radii[:, None]])
+            self._aabb = np.vstack([lo.T, -hi.T])  # (2d, m + k): overlap iff aabb <= [seg_hi; -seg_lo]
+            self._loop = self._first_hit_2d if d == 2 else self._first_hit_3d
+            self.segment_first_hit = self._first_hit_filtered  # type: ignore[method-assign]
+            self.point_free = self._point_free_filtered  # type: ignore[method-assign]
 
     # -- points -------------------------------------------------------------------------------
     def points_free(self, points: NDArray[np.float64]) -> NDArray[np.bool_]:
@@ -217,8 +227,11 @@ class ObstacleChecker:
                         best = min(best, t_min, 1.0)
         return best
 
-    def _first_hit_2d(self, a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
-        """Float-loop twin of :meth:`segment_first_hit` for d = 2 (same formulas)."""
+    def _first_hit_2d(self, a: NDArray[np.float64], b: NDArray[np.float64],
+                      boxes: list[tuple[float, ...]] | None = None,
+                      balls: list[tuple[float, ...]] | None = None) -> float:
+        """Float-loop twin of :meth:`segment_first_hit` for d = 2 (same formulas), over all obstacles or
+        the given rows."""
         ax, ay = a.tolist()
         bx, by = b.tolist()
         dx, dy = bx - ax, by - ay
@@ -227,7 +240,7 @@ class ObstacleChecker:
         iy = 1.0 / dy if not zy else 0.0
         inf = math.inf
         best = inf
-        for lx, ly, hx, hy in self._box_rows:
+        for lx, ly, hx, hy in self._box_rows if boxes is None else boxes:
             if zx:  # parallel to x = const: inside that slab for every t, or never
                 if ax < lx or ax > hx:
                     continue
@@ -248,7 +261,7 @@ class ObstacleChecker:
             if e <= min(t2, s2, 1.0) and e < best:
                 best = e
         dd = dx * dx + dy * dy
-        for cx, cy, r2 in self._ball_rows:
+        for cx, cy, r2 in self._ball_rows if balls is None else balls:
             fx, fy = ax - cx, ay - cy
             c = fx * fx + fy * fy - r2
             if c <= 0.0:
@@ -263,8 +276,11 @@ class ObstacleChecker:
                     best = min(t, 1.0)
         return best
 
-    def _first_hit_3d(self, a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
-        """Float-loop twin of :meth:`segment_first_hit` for d = 3 (same formulas)."""
+    def _first_hit_3d(self, a: NDArray[np.float64], b: NDArray[np.float64],
+                      boxes: list[tuple[float, ...]] | None = None,
+                      balls: list[tuple[float, ...]] | None = None) -> float:
+        """Float-loop twin of :meth:`segment_first_hit` for d = 3 (same formulas), over all obstacles or
+        the given rows."""
         ax, ay, az = a.tolist()
         bx, by, bz = b.tolist()
         dx, dy, dz = bx - ax, by - ay, bz - az
@@ -274,7 +290,7 @@ class ObstacleChecker:
         iz = 1.0 / dz if not zz else 0.0
         inf = math.inf
         best = inf
-        for lx, ly, lz, hx, hy, hz in self._box_rows:
+        for lx, ly, lz, hx, hy, hz in self._box_rows if boxes is None else boxes:
             if zx:
                 if ax < lx or ax > hx:
                     continue
@@ -303,7 +319,7 @@ class ObstacleChecker:
             if e <= min(t2, s2, u2, 1.0) and e < best:
                 best = e
         dd = dx * dx + dy * dy + dz * dz
-        for cx, cy, cz, r2 in self._ball_rows:
+        for cx, cy, cz, r2 in self._ball_rows if balls is None else balls:
             fx, fy, fz = ax - cx, ay - cy, az - cz
             c = fx * fx + fy * fy + fz * fz - r2
             if c <= 0.0:
@@ -318,17 +334,43 @@ class ObstacleChecker:
                     best = min(t, 1.0)
         return best
 
-    def _point_free_scalar(self, p: NDArray[np.float64]) -> bool:
-        """Float-loop twin of :meth:`point_free`."""
+    def _first_hit_filtered(self, a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
+        """:meth:`segment_first_hit` for large 2D/3D worlds: only obstacles whose bounding box overlaps
+        the segment's are tested, by the float loop."""
+        av, bv = a.tolist(), b.tolist()
+        bound = [max(u, v) for u, v in zip(av, bv, strict=True)] + [-min(u, v) for u, v in zip(av, bv, strict=True)]
+        idx = np.flatnonzero((self._aabb <= np.array(bound)[:, None]).all(axis=0)).tolist()
+        if not idx:
+            return math.inf
+        m = self._m
+        return self._loop(a, b, [self._box_rows[i] for i in idx if i < m],
+                          [self._ball_rows[i - m] for i in idx if i >= m])
+
+    def _point_free_filtered(self, p: NDArray[np.float64]) -> bool:
+        """:meth:`point_free` for large 2D/3D worlds: the bounding-box filter, then the float loop."""
+        q = p.tolist()
+        for v, lo, hi in zip(q, self._lo_b, self._hi_b, strict=True):
+            if v < lo or v > hi:
+                return False
+        idx = np.flatnonzero((self._aabb <= np.array(q + [-v for v in q])[:, None]).all(axis=0)).tolist()
+        if not idx:
+            return True
+        m = self._m
+        return self._point_free_scalar(p, [self._box_rows[i] for i in idx if i < m],
+                                       [self._ball_rows[i - m] for i in idx if i >= m])
+
+    def _point_free_scalar(self, p: NDArray[np.float64], boxes: list[tuple[float, ...]] | None = None,
+                           balls: list[tuple[float, ...]] | None = None) -> bool:
+        """Float-loop twin of :meth:`point_free` (over all obstacles or the given rows)."""
         q = p.tolist()
         for v, lo, hi in zip(q, self._lo_b, self._hi_b, strict=True):
             if v < lo or v > hi:
                 return False
         d = len(q)
-        for row in self._box_rows:
+        for row in self._box_rows if boxes is None else boxes:
             if all(row[i] <= q[i] <= row[d + i] for i in range(d)):
                 return False
-        for row in self._ball_rows:  # noqa: SIM110 (a plain loop is faster here)
+        for row in self._ball_rows if balls is None else balls:
             if sum((q[i] - row[i]) ** 2 for i in range(d)) <= row[d]:
                 return False
         return True

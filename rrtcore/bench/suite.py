@@ -79,10 +79,11 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     print(f"{'measure':<44}{'rrtcore':>16}{'OMPL':>16}  {'target':<28}met")
     for scene in ("seed_2d", "maze_2d", "cluttered_2d", "boxes_3d"):
-        a = _ours(scene, "rrt_connect", n_fast)
-        b = _ompl(scene, "rrt_connect", n_fast)
+        n = n_fast if scene != "maze_2d" else max(n_fast // 3, 5)  # a maze trial takes ~1 s on either side
+        a = _ours(scene, "rrt_connect", n)
+        b = _ompl(scene, "rrt_connect", n)
         ok = a["success_rate"] == 1.0 and (b is None or (a["time_median_s"] or 1e9) <= (b["time_median_s"] or 0))
-        row(f"rrt_connect {scene}: median time (success)", f"{_ms(a['time_median_s'])} ({a['success_rate']:.0%})",
+        row(f"rrt_connect {scene} (n={n}): median time", f"{_ms(a['time_median_s'])} ({a['success_rate']:.0%})",
             "-" if b is None else f"{_ms(b['time_median_s'])} ({b['success_rate']:.0%})",
             "<= OMPL, 100% success", ok, {"ours": a, "ompl": b})
     a = _ours("seed_2d", "rrt", n_fast, goal_bias=0.05)

@@ -190,11 +190,13 @@ def all_paths(world: dict, a: np.ndarray, b: np.ndarray) -> dict[str, float]:
     small = make(world)
     big = make(world, n_dummies=collision.SCALAR_MAX_OBSTACLES + 1)
     assert small.segment_first_hit.__name__.startswith("_first_hit_")  # the float-loop fast path is in use
-    assert big.segment_first_hit.__func__ is ObstacleChecker.segment_first_hit  # type: ignore[attr-defined]
+    filtered = big.segment_first_hit.__name__ == "_first_hit_filtered"  # 2D/3D: bounding-box filter + loop
+    assert filtered == (world["dim"] in (2, 3))
     return {
         "float loop": small.segment_first_hit(a, b),
         "numpy one-segment": ObstacleChecker.segment_first_hit(small, a, b),  # the class method: numpy code
-        "big world": big.segment_first_hit(a, b),  # numpy path because of the obstacle count
+        "big world": big.segment_first_hit(a, b),  # filtered loop (2D/3D) or numpy, by the obstacle count
+        "big world numpy": ObstacleChecker.segment_first_hit(big, a, b),
         "batched": float(small.segments_first_hit(a[None], b[None])[0]),
         "big world batched": float(big.segments_first_hit(a[None], b[None])[0]),
     }
@@ -210,6 +212,9 @@ def test_exact_vs_dense_sampling_and_paths_agree(case: tuple[dict, np.ndarray, n
     small = make(world)
     assert small.segment_free(a, b) == (results["float loop"] > 1.0)
     assert small.point_free(a) == bool(small.points_free(a[None])[0]) == ObstacleChecker.point_free(small, a)
+    big = make(world, n_dummies=collision.SCALAR_MAX_OBSTACLES + 1)
+    for p in (a, b, (a + b) / 2):
+        assert big.point_free(p) == bool(big.points_free(p[None])[0]) == ObstacleChecker.point_free(big, p)
 
 
 @settings(max_examples=80, deadline=None)
