@@ -1,0 +1,112 @@
+"""A local copy of the mapper's occupancy grid, kept current from full grids and region updates.
+
+Both recording writers need the whole grid to draw it while the mapper sends mostly small
+:class:`~services.bus.messages.GridUpdate` regions; :class:`GridMirror` applies them (growing the grid when the
+update's metadata says it grew) and renders the cells as grey levels (-1 unknown grey, 0 free white,
+100 occupied black, values in between shaded).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from services.bus import messages as m
+
+__all__ = ["UNKNOWN_GREY", "GridMirror", "occupancy_to_grey"]
+
+UNKNOWN_GREY = 128
+"""Grey level (0-255) of an unknown cell."""
+
+
+def _grey_lut() -> NDArray[np.uint8]:
+    lut = np.full(256, UNKNOWN_GREY, np.uint8)  # indexed by the cell's int8 value viewed as uint8
+    values = np.arange(101)
+    lut[values] = np.round(255.0 - values * 2.55).astype(np.uint8)  # 0 free -> 255 white, 100 -> 0 black
+    return lut
+
+
+_LUT = _grey_lut()
+
+
+def occupancy_to_grey(data: NDArray[np.int8]) -> NDArray[np.uint8]:
+    """(h, w) int8 occupancy (-1, 0..100) -> (h, w) uint8 grey, same row order (row 0 = min y)."""
+    return _LUT[np.ascontiguousarray(data, dtype=np.int8).view(np.uint8)]
+
+
+class GridMirror:
+    """The latest known grid: ``data`` (height, width) int8, row = y, column = x (ROS convention).
+
+    ``version`` increases with every change; ``stamp_ns`` is the sim stamp of the latest message applied.
+    """
+
+    def __init__(self) -> None:
+        self.data: NDArray[np.int8] = np.zeros((0, 0), np.int8)
+        self.resolution = 0.05  # [m] per cell
+        self.origin_x = 0.0  # [m] world position of cell (0, 0)'s lower-left corner
+        self.origin_y = 0.0
+        self.version = 0
+        self.stamp_ns = 0
+
+    @property
+    def empty(self) -> bool:
+        return self.data.size == 0
+
+    def apply_full(self, msg: m.OccupancyGrid) -> None:
+        """Replace the grid with a whole one."""
+        data = np.asarray(msg.data, dtype=np.int8)
+        if data.ndim != 2:
+            raise ValueError(f"occupancy grid data must be 2D (height, width); got shape {data.shape}")
+        if not msg.resolution > 0:
+            raise ValueError(f"occupancy grid resolution must be > 0; got {msg.resolution}")
+        self.data = data.copy()
+        self.resolution, self.origin_x, self.origin_y = float(msg.resolution), float(msg.origin_x), float(msg.origin_y)
+        self.stamp_ns = msg.stamp_ns
+        self.version += 1
+
+    def apply_update(self, msg: m.GridUpdate) -> None:
+        """Paste a region; first resize (keeping the known cells in place) when the grid's metadata changed."""
+        patch = np.asarray(msg.data, dtype=np.int8)
+        if patch.ndim != 2:
+            raise ValueError(f"grid update data must be 2D (h, w); got shape {patch.shape}")
+        if msg.width <= 0 or msg.height <= 0 or not msg.resolution > 0:
+            raise ValueError(f"grid update describes a {msg.width}x{msg.height} grid at resolution "
+                             f"{msg.resolution}; all must be > 0")
+        h, w = patch.shape
+        if msg.row0 < 0 or msg.col0 < 0 or msg.row0 + h > msg.height or msg.col0 + w > msg.width:
+            raise ValueError(f"grid update of {h}x{w} cells at row {msg.row0}, column {msg.col0} does not fit "
+                             f"the {msg.height}x{msg.width} grid it describes")
+        self._reshape(float(msg.resolution), float(msg.origin_x), float(msg.origin_y), msg.height, msg.width)
+        self.data[msg.row0 : msg.row0 + h, msg.col0 : msg.col0 + w] = patch
+        self.stamp_ns = msg.stamp_ns
+        self.version += 1
+
+    def _reshape(self, resolution: float, origin_x: float, origin_y: float, height: int, width: int) -> None:
+        same_res = np.isclose(resolution, self.resolution, rtol=1e-9, atol=0.0)
+        if (same_res and self.data.shape == (height, width) and origin_x == self.origin_x
+                and origin_y == self.origin_y):
+            return
+        grown = np.full((height, width), -1, np.int8)
+        if same_res and not self.empty:
+            # Where the old cell (0, 0) lands in the new grid, in whole cells.
+            dc = round((self.origin_x - origin_x) / resolution)
+            dr = round((self.origin_y - origin_y) / resolution)
+            oh, ow = self.data.shape
+            r0, r1 = max(dr, 0), min(dr + oh, height)
+            c0, c1 = max(dc, 0), min(dc + ow, width)
+            if r0 < r1 and c0 < c1:
+                grown[r0:r1, c0:c1] = self.data[r0 - dr : r1 - dr, c0 - dc : c1 - dc]
+        self.data = grown
+        self.resolution, self.origin_x, self.origin_y = resolution, origin_x, origin_y
+
+    def grey(self) -> NDArray[np.uint8]:
+        """(height, width) uint8 grey image of the grid, row 0 = min y."""
+        return occupancy_to_grey(self.data)
+
+    def known_fraction(self) -> float:
+        """Fraction of cells that are known (not -1), 0 for an empty grid."""
+        return float(np.count_nonzero(self.data != -1)) / self.data.size if self.data.size else 0.0
+
+    def known_area_m2(self) -> float:
+        """Known area [m^2]."""
+        return float(np.count_nonzero(self.data != -1)) * self.resolution**2

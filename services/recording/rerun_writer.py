@@ -1,0 +1,571 @@
+"""Bus messages -> a Rerun recording (``run.rrd``) with a blueprint: map, 3D scene, time series, text log.
+
+Entity tree (``<src>`` is the message's key relative to ``sapling/<robot>/``, e.g. ``nav/path``)::
+
+    map/                      origin of the 2D map view (Rerun's 2D views are y-down)
+    map/world                 static Transform3D scale (1, -1, 1): children are world metres with +y up
+    map/world/grid            Transform3D(translation=origin, scale=resolution) + Image (row 0 = min y)
+    map/world/robot           Transform3D of the base pose; children: footprint and heading (static, robot frame)
+    map/world/trail, map/world/scan, map/world/walls, map/world/ground_truth, map/world/collisions
+    map/world/<src>           paths (LineStrips2D), points (Points2D), tree edges (LineStrips2D)
+    world/                    3D view, z up: walls (Boxes3D), robot (Transform3D) with base box and arm strip
+    rates/<service>/<in|out>/<key>, timings/..., health/..., metrics/..., commands/base, arm/q   time series
+    log/<service>             TextLog
+
+Timelines: ``sim_time`` (duration, from each message's ``stamp_ns``) and ``wall_time`` (timestamp, when the
+recorder received it). The file is streamed: :meth:`RerunWriter.flush` pushes everything logged so far into
+the file, so a recorder killed with SIGKILL leaves a file readable up to its last flush (without the footer,
+which :meth:`RerunWriter.close` writes). Not thread-safe: call from one thread.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import time
+import zlib
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+from numpy.typing import NDArray
+
+from services.bus import messages as m
+from services.bus.keys import KEYS, ROOT
+
+from .grid_mirror import GridMirror
+
+__all__ = ["MAP", "MAP_FRAME", "WORLD", "RerunWriter", "RobotModel", "make_blueprint", "relative_key"]
+
+MAP = "map"
+"""Origin of the 2D map view."""
+MAP_FRAME = "map/world"
+"""World coordinates [m], +y up, inside the 2D view (this entity flips y for Rerun's y-down 2D space)."""
+WORLD = "world"
+"""Origin of the 3D view (z up)."""
+
+_log = logging.getLogger("sapling.recording")
+
+_PALETTE = np.array([[31, 119, 180], [255, 127, 14], [44, 160, 44], [214, 39, 40], [148, 103, 189],
+                     [140, 86, 75], [227, 119, 194], [23, 190, 207], [188, 189, 34]], np.uint8)
+_ROBOT = (230, 120, 20)
+_SCAN = (220, 30, 30)
+_WALL = (150, 160, 180)
+_TEXT_LEVELS = {"debug": "DEBUG", "info": "INFO", "warn": "WARN", "warning": "WARN", "error": "ERROR",
+                "critical": "CRITICAL", "fatal": "CRITICAL", "trace": "TRACE"}
+_FIXED_COLORS = {"plan": (20, 90, 230), "path": (20, 90, 230), "goal": (0, 200, 80), "frontier": (240, 200, 0),
+                 "tour": (160, 40, 200), "tree": (120, 110, 210), "rrt": (120, 110, 210)}
+
+
+def relative_key(key: str) -> str:
+    """``sapling/<robot>/a/b`` -> ``a/b`` (other keys are returned unchanged)."""
+    parts = key.split("/")
+    return "/".join(parts[2:]) if len(parts) > 2 and parts[0] == ROOT else key
+
+
+def _spec_name(rel: str) -> str | None:
+    for spec in KEYS.values():
+        if rel == spec.path or rel.startswith(spec.path + "/"):
+            return spec.name
+    return None
+
+
+def _entity(base: str, rel: str) -> str:
+    parts = [rr.escape_entity_path_part(p) for p in rel.split("/") if p]
+    return "/".join([base, *parts]) if parts else f"{base}/unnamed"
+
+
+def _color(name: str) -> tuple[int, int, int]:
+    leaf = name.rsplit("/", 1)[-1]
+    for word, rgb in _FIXED_COLORS.items():
+        if word in leaf:
+            return rgb
+    r, g, b = _PALETTE[zlib.crc32(name.encode()) % len(_PALETTE)]
+    return int(r), int(g), int(b)
+
+
+def _value_colors(values: NDArray[np.float64]) -> NDArray[np.uint8]:
+    """(n,) values -> (n, 3) colours from dark purple (low) to yellow (high), a viridis-like ramp."""
+    lo, hi = float(np.min(values)), float(np.max(values))
+    t = (values - lo) / (hi - lo) if hi > lo else np.full(values.shape, 0.5)
+    stops = np.array([[68, 1, 84], [59, 82, 139], [33, 145, 140], [94, 201, 98], [253, 231, 37]], float)
+    x = t * (len(stops) - 1)
+    i = np.clip(x.astype(int), 0, len(stops) - 2)
+    f = (x - i)[:, None]
+    return np.round(stops[i] * (1 - f) + stops[i + 1] * f).astype(np.uint8)
+
+
+class RobotModel:
+    """What the recorder draws of the robot: base box, lidar height, and the arm's forward kinematics.
+
+    Reads ``sim.robot_constants`` and ``sim.mdh.fk_mdh`` when they import; otherwise it keeps default base
+    sizes and ``arm_points`` returns None (the arm is then not drawn), with one warning saying why.
+    """
+
+    def __init__(self) -> None:
+        self.base_size = np.array([0.5, 0.4, 0.28])  # [m] length, width, height of the base box
+        self.base_clearance = 0.02  # [m] box bottom above the floor
+        self.lidar_z = 0.33  # [m] lidar height above the floor
+        self.mount_pos = np.array([0.1, 0.0, 0.30])  # [m] arm frame {0} in the base frame
+        self.mount_yaw = 0.0  # [rad]
+        self.arm_dof: int | None = None
+        self.fk: Callable[[NDArray[np.float64]], Any] | None = None
+        self.unavailable = ""
+        self._last: tuple[bytes, NDArray[np.float64]] | None = None
+        try:
+            from sim import robot_constants as rc
+
+            self.base_size = np.array([rc.BASE.length, rc.BASE.width, rc.BASE.height], float)
+            self.base_clearance = float(rc.BASE.clearance)
+            self.lidar_z = float(np.asarray(rc.LIDAR_MOUNT_POS)[2])
+            self.mount_pos = np.asarray(rc.ARM_MOUNT_POS, float).copy()
+            self.mount_yaw = float(rc.ARM_MOUNT_YAW)
+            self.arm_dof = int(rc.ARM_DOF)
+        except Exception as exc:  # another engineer's module, maybe mid-edit: draw default sizes, say so
+            _log.warning(f"sim.robot_constants is not usable ({exc!r}); drawing a default-sized base")
+        try:
+            from sim.mdh import fk_mdh
+
+            self.fk = fk_mdh
+        except Exception as exc:  # same: the arm is skipped, not the recording
+            self.unavailable = f"sim.mdh.fk_mdh is not importable ({exc!r})"
+            _log.warning(f"{self.unavailable}; the arm will not be drawn")
+
+    def arm_points(self, q: NDArray[np.float64]) -> NDArray[np.float64] | None:
+        """(k, 3) [m] the arm's joint frame origins in the base frame, from the mount to the tool; None
+        without forward kinematics. Raises ValueError for a joint vector of the wrong size."""
+        if self.fk is None:
+            return None
+        q = np.asarray(q, dtype=np.float64)
+        if self.arm_dof is not None and q.shape != (self.arm_dof,):
+            raise ValueError(f"joint state has {q.size} positions; the arm has {self.arm_dof} joints")
+        key = q.tobytes()
+        if self._last is not None and self._last[0] == key:  # both writers ask for the same joint state
+            return self._last[1]
+        result = self.fk(q)
+        frames = getattr(result, "frames", result)
+        mats = [np.asarray(t, float) for t in frames]
+        ee = getattr(result, "ee", None)
+        if ee is not None:
+            mats.append(np.asarray(ee, float))
+        stack = np.stack(mats)
+        if stack.shape[-2:] != (4, 4):
+            raise ValueError(f"fk_mdh returned frames of shape {stack.shape}; expected (n, 4, 4)")
+        origins = np.vstack([np.zeros(3), stack[:, :3, 3]])  # frame {0} first
+        keep = np.r_[True, np.linalg.norm(np.diff(origins, axis=0), axis=1) > 1e-9]
+        c, s = math.cos(self.mount_yaw), math.sin(self.mount_yaw)
+        rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        pts = self.mount_pos + origins[keep] @ rz.T
+        self._last = (key, pts)
+        return pts
+
+
+def make_blueprint() -> rrb.Blueprint:
+    """The default layout: 3D scene and time series (left), map with the text log below it (right)."""
+    map_view = rrb.Spatial2DView(origin=MAP, name="map")
+    scene = rrb.Spatial3DView(origin=WORLD, name="3D scene")
+    rates = rrb.TimeSeriesView(origin="rates", name="message rates [Hz]")
+    timings = rrb.Tabs(
+        rrb.TimeSeriesView(origin="timings", name="timings"),
+        rrb.TimeSeriesView(origin="metrics", name="coverage"),
+        rrb.TimeSeriesView(origin="health", name="health"),
+        rrb.TimeSeriesView(origin="commands", name="base command"),
+        rrb.TimeSeriesView(origin="arm", name="arm joints [rad]"),
+    )
+    logs = rrb.TextLogView(origin="log", name="log")
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Vertical(scene, rates, timings, row_shares=[2, 1, 1]),
+            rrb.Vertical(map_view, logs, row_shares=[3, 1]),
+            column_shares=[1, 1],
+        ),
+        rrb.BlueprintPanel(state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
+        rrb.TimePanel(state="collapsed", timeline="sim_time", play_state="following"),
+    )
+
+
+class RerunWriter:
+    """Writes bus messages to a streamed ``.rrd`` file. One ``log_*`` method per message type, and
+    :meth:`record` to dispatch by type and key.
+
+    ``path``: the ``.rrd`` file (its directory is created); ``run_name`` names the recording and is its
+    recording id, so the parts of a run (a restarted recorder writes a new file) merge in the viewer.
+    ``grid_period_s``: the grid image is re-logged at most this often [s of wall time].
+    """
+
+    def __init__(self, path: Path, app_id: str = "sapling", run_name: str | None = None, *,
+                 grid_period_s: float = 0.5, trail_period_s: float = 1.0, robot: RobotModel | None = None) -> None:
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.run_name = run_name or self.path.parent.name
+        self.grid_period_ns = int(grid_period_s * 1e9)
+        self.trail_period_ns = int(trail_period_s * 1e9)
+        self.robot = robot or RobotModel()
+        self.grid = GridMirror()
+        self.counts: dict[str, int] = {}
+        self._rec = rr.RecordingStream(app_id, recording_id=self.run_name)
+        self._rec.save(self.path, default_blueprint=make_blueprint())
+        self._rec.set_log_time_enabled(False)  # our own wall_time timeline replaces log_time / log_tick
+        self._rec.set_log_tick_enabled(False)
+        self._rec.send_recording_name(self.run_name)
+        self._closed = False
+        self._grid_logged_version = 0
+        self._grid_last_log_ns = -(1 << 62)
+        self._grid_wall_ns = 0
+        self._trail: list[tuple[float, float]] = []
+        self._trail_dirty = False
+        self._trail_last_log_ns = -(1 << 62)
+        self._last_pose = (0, 0)  # (stamp, wall) of the latest odometry
+        self._world_digest = 0
+        self._cpu: dict[tuple[str, str], tuple[float, int]] = {}
+        self._clock: tuple[int, int] | None = None
+        self._series: set[str] = set()
+        self._static_setup()
+
+    # -- plumbing ---------------------------------------------------------------------------------
+    def _static_setup(self) -> None:
+        log = self._rec.log
+        log(MAP_FRAME, rr.Transform3D(scale=[1.0, -1.0, 1.0]), static=True)
+        log(WORLD, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        size = self.robot.base_size
+        hx, hy = size[:2] / 2
+        foot = [[hx, hy], [-hx, hy], [-hx, -hy], [hx, -hy], [hx, hy]]
+        log(f"{MAP_FRAME}/robot/footprint", rr.LineStrips2D([foot], colors=[_ROBOT], radii=0.02, draw_order=40),
+            static=True)
+        log(f"{MAP_FRAME}/robot/heading", rr.Arrows2D(origins=[[0.0, 0.0]], vectors=[[0.4, 0.0]], colors=[_ROBOT],
+                                                      radii=0.025, draw_order=41), static=True)
+        # Styles of the high-rate entities are logged once (static); each message then logs geometry only.
+        log(f"{MAP_FRAME}/scan", rr.Points2D.from_fields(radii=0.03, colors=[_SCAN], draw_order=30), static=True)
+        log(f"{WORLD}/scan", rr.Points3D.from_fields(radii=0.02, colors=[_SCAN]), static=True)
+        if self.robot.fk is not None:
+            log(f"{WORLD}/robot/arm", rr.LineStrips3D.from_fields(colors=[(60, 60, 70)], radii=0.03),
+                rr.Points3D.from_fields(radii=0.04, colors=[(40, 40, 200)]), static=True)
+        log(f"{WORLD}/robot/base", rr.Boxes3D(centers=[[0.0, 0.0, self.robot.base_clearance + size[2] / 2]],
+                                              sizes=[size], colors=[_ROBOT], fill_mode="solid"), static=True)
+
+    def _at(self, stamp_ns: int, wall_ns: int | None) -> int:
+        wall = time.time_ns() if wall_ns is None else int(wall_ns)
+        self._rec.set_time("sim_time", duration=np.timedelta64(int(stamp_ns), "ns"))
+        self._rec.set_time("wall_time", timestamp=np.datetime64(wall, "ns"))
+        return wall
+
+    def _scalar(self, entity: str, value: float, label: str) -> None:
+        """One time-series point; the series gets its readable name the first time it appears."""
+        if entity not in self._series:
+            self._series.add(entity)
+            self._rec.log(entity, rr.SeriesLines(names=label), static=True)
+        self._rec.log(entity, rr.Scalars(value))
+
+    def _count(self, kind: str) -> None:
+        self.counts[kind] = self.counts.get(kind, 0) + 1
+
+    # -- dispatch ---------------------------------------------------------------------------------
+    def record(self, key: str, msg: m.Message, wall_ns: int | None = None) -> bool:
+        """Log ``msg`` received on ``key`` (full Zenoh key); False for a type this writer does not draw."""
+        rel = relative_key(key)
+        spec = _spec_name(rel)
+        if isinstance(msg, m.Odometry):
+            self.log_odom(msg, wall_ns, role="ground_truth" if spec == "ground_truth" else "odom")
+        elif isinstance(msg, m.LaserScan):
+            self.log_scan(msg, wall_ns)
+        elif isinstance(msg, m.OccupancyGrid):
+            self.log_grid(msg, wall_ns)
+        elif isinstance(msg, m.GridUpdate):
+            self.log_grid_update(msg, wall_ns)
+        elif isinstance(msg, m.JointState):
+            self.log_joint_state(msg, wall_ns)
+        elif isinstance(msg, m.WorldInfo):
+            self.log_world(msg, wall_ns)
+        elif isinstance(msg, m.Path):
+            self.log_path(msg, wall_ns, source=rel)
+        elif isinstance(msg, m.Points):
+            self.log_points(msg, wall_ns, source=rel)
+        elif isinstance(msg, m.TreeEdges):
+            self.log_tree(msg, wall_ns, source=rel)
+        elif isinstance(msg, m.LogLine):
+            self.log_log_line(msg, wall_ns)
+        elif isinstance(msg, m.ServiceStats):
+            self.log_stats(msg, wall_ns)
+        elif isinstance(msg, m.Collision):
+            self.log_collision(msg, wall_ns)
+        elif isinstance(msg, m.Clock):
+            self.log_clock(msg, wall_ns)
+        elif isinstance(msg, m.BaseCommand):
+            self.log_base_command(msg, wall_ns)
+        elif isinstance(msg, m.ArmTrajectory):
+            self.log_arm_trajectory(msg, wall_ns)
+        elif isinstance(msg, m.ErrorReply):
+            self._at(msg.stamp_ns, wall_ns)
+            self._rec.log(_entity("log", rel), rr.TextLog(f"error reply on {rel}: {msg.reason}", level="ERROR"))
+        else:
+            self._count("unhandled")
+            return False
+        return True
+
+    # -- one method per message type -------------------------------------------------------------
+    def log_scan(self, msg: m.LaserScan, wall_ns: int | None = None) -> None:
+        """Scan hits in world metres (2D map and 3D at the lidar height); no-return rays are left out."""
+        self._at(msg.stamp_ns, wall_ns)
+        r = np.asarray(msg.ranges, np.float64)  # (n,)
+        ang = msg.sensor_yaw + msg.angle_min + np.arange(r.size) * msg.angle_increment
+        ok = np.isfinite(r) & (r >= msg.range_min) & (r < msg.range_max)
+        xy = np.column_stack([msg.sensor_x + r[ok] * np.cos(ang[ok]), msg.sensor_y + r[ok] * np.sin(ang[ok])])
+        self._rec.log(f"{MAP_FRAME}/scan", rr.Points2D(xy))  # style: static, see _static_setup
+        self._rec.log(f"{WORLD}/scan", rr.Points3D(np.column_stack([xy, np.full(len(xy), self.robot.lidar_z)])))
+        self._count("scan")
+
+    def log_odom(self, msg: m.Odometry, wall_ns: int | None = None, *, role: str = "odom") -> None:
+        """The base pose: footprint, heading arrow and trail in the map; the robot transform in 3D.
+        ``role="ground_truth"`` draws only a thin arrow at ``map/world/ground_truth``."""
+        wall = self._at(msg.stamp_ns, wall_ns)
+        c, s = math.cos(msg.yaw), math.sin(msg.yaw)
+        if role == "ground_truth":
+            self._rec.log(f"{MAP_FRAME}/ground_truth", rr.Arrows2D(
+                origins=[[msg.x, msg.y]], vectors=[[0.3 * c, 0.3 * s]], colors=[(0, 170, 0)], radii=0.015,
+                draw_order=40))
+            self._count("ground_truth")
+            return
+        # One transform per pose moves the footprint and arrow logged once (static) in the robot frame.
+        pose = rr.Transform3D(translation=[msg.x, msg.y, 0.0],
+                              quaternion=[0.0, 0.0, math.sin(msg.yaw / 2), math.cos(msg.yaw / 2)])  # xyzw
+        self._rec.log(f"{MAP_FRAME}/robot", pose)
+        self._rec.log(f"{WORLD}/robot", pose)
+        if not self._trail or math.hypot(msg.x - self._trail[-1][0], msg.y - self._trail[-1][1]) > 0.05:
+            self._trail.append((msg.x, msg.y))
+            if len(self._trail) > 4000:
+                self._trail = self._trail[::2]
+            self._trail_dirty = True
+        self._last_pose = (msg.stamp_ns, wall)
+        if self._trail_dirty and wall - self._trail_last_log_ns >= self.trail_period_ns:
+            self._log_trail()
+        self._count("odom")
+
+    def _log_trail(self) -> None:
+        stamp, wall = self._last_pose
+        self._at(stamp, wall)
+        self._rec.log(f"{MAP_FRAME}/trail", rr.LineStrips2D([self._trail], colors=[(*_ROBOT, 120)], radii=0.01,
+                                                            draw_order=25))
+        self._trail_dirty = False
+        self._trail_last_log_ns = wall
+
+    def log_grid(self, msg: m.OccupancyGrid, wall_ns: int | None = None) -> None:
+        """A whole grid: replaces the local copy; the image is re-logged at most every ``grid_period_s``."""
+        self.grid.apply_full(msg)
+        self._grid_changed(wall_ns)
+        self._count("grid")
+
+    def log_grid_update(self, msg: m.GridUpdate, wall_ns: int | None = None) -> None:
+        """A grid region: applied to the local copy; the image is re-logged at most every ``grid_period_s``."""
+        self.grid.apply_update(msg)
+        self._grid_changed(wall_ns)
+        self._count("grid_update")
+
+    def _grid_changed(self, wall_ns: int | None) -> None:
+        self._grid_wall_ns = time.time_ns() if wall_ns is None else int(wall_ns)
+        if self._grid_wall_ns - self._grid_last_log_ns >= self.grid_period_ns:
+            self._log_grid_image()
+
+    def _log_grid_image(self) -> None:
+        g = self.grid
+        if g.version == self._grid_logged_version or g.empty:
+            return
+        self._at(g.stamp_ns, self._grid_wall_ns)
+        # Row 0 of the grid is min y; with MAP_FRAME's y flip the image needs no flip of its own.
+        place = rr.Transform3D(translation=[g.origin_x, g.origin_y, 0.0], scale=[g.resolution, g.resolution, 1.0])
+        self._rec.log(f"{MAP_FRAME}/grid", place, rr.Image(g.grey(), color_model="L", draw_order=-100))
+        self._scalar("metrics/known_area_m2", g.known_area_m2(), "known area [m²]")
+        self._grid_logged_version = g.version
+        self._grid_last_log_ns = self._grid_wall_ns
+
+    def log_joint_state(self, msg: m.JointState, wall_ns: int | None = None) -> None:
+        """Joint angles as time series; the arm as a line strip through its joint frames (needs sim.mdh)."""
+        self._at(msg.stamp_ns, wall_ns)
+        q = np.asarray(msg.position, np.float64)
+        if "arm/q" not in self._series:  # one entity, one series per joint
+            self._series.add("arm/q")
+            self._rec.log("arm/q", rr.SeriesLines(names=[f"q{i + 1}" for i in range(len(q))]), static=True)
+        self._rec.log("arm/q", rr.Scalars(q))
+        pts = self.robot.arm_points(q)
+        if pts is not None:
+            self._rec.log(f"{WORLD}/robot/arm", rr.LineStrips3D([pts]), rr.Points3D(pts))
+        self._count("joint_state")
+
+    def log_world(self, msg: m.WorldInfo, wall_ns: int | None = None) -> None:
+        """Walls as solid boxes in 3D and outlines in the map (static; re-logged only when they change)."""
+        boxes = np.asarray(msg.boxes, np.float64).reshape(-1, 6)
+        digest = zlib.crc32(boxes.tobytes() + np.asarray(msg.bounds, np.float64).tobytes() + msg.name.encode())
+        self._count("world")
+        if digest == self._world_digest:
+            return
+        self._world_digest = digest
+        self._at(msg.stamp_ns, wall_ns)
+        centers, sizes = boxes[:, :3], boxes[:, 3:]
+        self._rec.log(f"{WORLD}/walls", rr.Boxes3D(centers=centers, sizes=sizes, colors=[_WALL], fill_mode="solid"),
+                      static=True)
+        self._rec.log(f"{MAP_FRAME}/walls", rr.Boxes2D(mins=centers[:, :2] - sizes[:, :2] / 2, sizes=sizes[:, :2],
+                                                      colors=[(90, 120, 200, 160)], radii=0.01, draw_order=10),
+                      static=True)
+        self._rec.log("log/world", rr.TextLog(f"world {msg.name!r}: {len(boxes)} boxes", level="INFO"))
+
+    def log_path(self, msg: m.Path, wall_ns: int | None = None, *, source: str = "") -> None:
+        """A polyline in the map and in 3D (at z = 2 cm for 2D paths); an empty path clears the old one."""
+        self._at(msg.stamp_ns, wall_ns)
+        name = source or f"paths/{msg.kind or 'path'}"
+        pts = np.asarray(msg.points, np.float64)
+        if pts.ndim != 2 or pts.shape[0] == 0:
+            self._rec.log(_entity(MAP_FRAME, name), rr.Clear(recursive=False))
+            self._rec.log(_entity(WORLD, name), rr.Clear(recursive=False))
+            return
+        color = _color(msg.kind or name)
+        self._rec.log(_entity(MAP_FRAME, name), rr.LineStrips2D([pts[:, :2]], colors=[color], radii=0.03,
+                                                                labels=[msg.kind] if msg.kind else None, draw_order=35))
+        xyz = pts[:, :3] if pts.shape[1] >= 3 else np.column_stack([pts[:, :2], np.full(len(pts), 0.02)])
+        self._rec.log(_entity(WORLD, name), rr.LineStrips3D([xyz], colors=[color], radii=0.02))
+        self._count("path")
+
+    def log_points(self, msg: m.Points, wall_ns: int | None = None, *, source: str = "") -> None:
+        """Points (frontiers, goals) in the map and 3D, coloured by ``values`` when present."""
+        self._at(msg.stamp_ns, wall_ns)
+        name = source or f"points/{msg.kind or 'points'}"
+        pts = np.asarray(msg.points, np.float64)
+        if pts.ndim != 2 or pts.shape[1] < 2:
+            raise ValueError(f"points on {name} must have shape (n, d >= 2); got {pts.shape}")
+        values = np.asarray(msg.values, np.float64)
+        colors: Any = _value_colors(values) if values.shape == (len(pts),) and len(pts) else [_color(msg.kind or name)]
+        radius = 0.12 if "goal" in name else 0.06
+        self._rec.log(_entity(MAP_FRAME, name), rr.Points2D(pts[:, :2], radii=radius, colors=colors, draw_order=45))
+        xyz = pts[:, :3] if pts.shape[1] >= 3 else np.column_stack([pts[:, :2], np.full(len(pts), 0.05)])
+        self._rec.log(_entity(WORLD, name), rr.Points3D(xyz, radii=radius / 2, colors=colors))
+        self._count("points")
+
+    def log_tree(self, msg: m.TreeEdges, wall_ns: int | None = None, *, source: str = "") -> None:
+        """Planner tree edges as line segments in the map (and in 3D for 3D trees)."""
+        self._at(msg.stamp_ns, wall_ns)
+        name = source or f"trees/{msg.kind or 'tree'}"
+        seg = np.asarray(msg.segments, np.float64)
+        if seg.ndim != 3 or seg.shape[1] != 2:
+            raise ValueError(f"tree edges on {name} must have shape (n, 2, d); got {seg.shape}")
+        color = (*_color(msg.kind or name), 200)
+        self._rec.log(_entity(MAP_FRAME, name), rr.LineStrips2D(seg[:, :, :2], colors=[color], radii=0.012,
+                                                                draw_order=20))
+        if seg.shape[2] >= 3:
+            self._rec.log(_entity(WORLD, name), rr.LineStrips3D(seg[:, :, :3], colors=[color], radii=0.005))
+        self._count("tree")
+
+    def log_log_line(self, msg: m.LogLine, wall_ns: int | None = None) -> None:
+        """A readable log record at ``log/<service>``."""
+        self._at(msg.stamp_ns, wall_ns)
+        level = _TEXT_LEVELS.get(msg.level.lower(), "INFO")
+        self._rec.log(_entity("log", msg.service or "unknown"), rr.TextLog(msg.text, level=level))
+        self._count("log")
+
+    def log_stats(self, msg: m.ServiceStats, wall_ns: int | None = None) -> None:
+        """Message rates per key, CPU use and decode errors per service, and any timings it reports.
+
+        ``rates_json`` holds ``{"in": {key: Hz}, "out": {key: Hz}}``; any other member that is a number or
+        an object of numbers is drawn under ``timings/<service>/...``."""
+        wall = self._at(msg.stamp_ns, wall_ns)
+        service = msg.service or "unknown"
+        try:
+            rates = json.loads(msg.rates_json or "{}")
+        except ValueError as exc:
+            raise ValueError(f"stats of {service}: rates_json is not JSON: {exc}") from None
+        if not isinstance(rates, dict):
+            raise ValueError(f"stats of {service}: rates_json must be an object, got {type(rates).__name__}")
+        for member, value in rates.items():
+            if member in ("in", "out") and isinstance(value, dict):
+                for key, hz in value.items():
+                    if isinstance(hz, int | float):
+                        self._scalar(_entity(f"rates/{_entity_part(service)}/{member}", relative_key(key)),
+                                     float(hz), f"{service} {member} {relative_key(key)}")
+            elif isinstance(value, dict):
+                group = f"timings/{_entity_part(service)}"
+                if not member.startswith("timing"):  # {"timings": {...}} needs no extra level
+                    group += f"/{_entity_part(member)}"
+                for name, v in value.items():
+                    if isinstance(v, int | float):
+                        self._scalar(_entity(group, str(name)), float(v), f"{service} {name}")
+            elif isinstance(value, int | float) and not isinstance(value, bool):
+                self._scalar(_entity(f"timings/{_entity_part(service)}", member), float(value), f"{service} {member}")
+        ident = (service, msg.instance)
+        prev = self._cpu.get(ident)
+        if prev is not None and wall > prev[1]:
+            self._scalar(f"health/{_entity_part(service)}/cpu_percent",
+                         100.0 * (msg.cpu_s - prev[0]) / ((wall - prev[1]) / 1e9), f"{service} CPU [%]")
+        self._cpu[ident] = (msg.cpu_s, wall)
+        self._scalar(f"health/{_entity_part(service)}/decode_errors", float(msg.decode_errors),
+                     f"{service} decode errors")
+        self._count("stats")
+
+    def log_collision(self, msg: m.Collision, wall_ns: int | None = None) -> None:
+        """Contacts: a red mark in the map, a warning in the log, the count as a time series."""
+        self._at(msg.stamp_ns, wall_ns)
+        self._scalar("health/collisions", float(msg.count), "collisions")
+        if msg.count > 0:
+            self._rec.log(f"{MAP_FRAME}/collisions", rr.Points2D([[msg.x, msg.y]], radii=0.1, colors=[(255, 0, 0)],
+                                                                 draw_order=50))
+            self._rec.log("log/collisions", rr.TextLog(f"{msg.count} contact(s) at ({msg.x:.2f}, {msg.y:.2f}): "
+                                                       f"{msg.bodies}", level="WARN"))
+        self._count("collision")
+
+    def log_clock(self, msg: m.Clock, wall_ns: int | None = None) -> None:
+        """The sim's real-time factor (sim seconds per wall second, over windows of >= 1 s)."""
+        wall = self._at(msg.stamp_ns, wall_ns)
+        if self._clock is None or msg.stamp_ns < self._clock[0]:
+            self._clock = (msg.stamp_ns, wall)
+        elif wall - self._clock[1] >= 1_000_000_000:
+            rtf = (msg.stamp_ns - self._clock[0]) / (wall - self._clock[1])
+            self._scalar("health/sim/real_time_factor", rtf, "sim real-time factor")
+            self._clock = (msg.stamp_ns, wall)
+        self._count("clock")
+
+    def log_base_command(self, msg: m.BaseCommand, wall_ns: int | None = None) -> None:
+        """Base velocity command [m/s, m/s, rad/s] as time series."""
+        self._at(msg.stamp_ns, wall_ns)
+        if "commands/base" not in self._series:
+            self._series.add("commands/base")
+            self._rec.log("commands/base", rr.SeriesLines(names=["vx [m/s]", "vy [m/s]", "wz [rad/s]"]), static=True)
+        self._rec.log("commands/base", rr.Scalars([msg.vx, msg.vy, msg.wz]))
+        self._count("base_command")
+
+    def log_arm_trajectory(self, msg: m.ArmTrajectory, wall_ns: int | None = None) -> None:
+        """The planned tool path (forward kinematics of every waypoint) in the robot frame."""
+        self._at(msg.stamp_ns, wall_ns)
+        q = np.asarray(msg.q, np.float64)
+        if q.ndim == 2 and len(q) and self.robot.fk is not None:
+            tips = np.array([pts[-1] for pts in (self.robot.arm_points(row) for row in q) if pts is not None])
+            self._rec.log(f"{WORLD}/robot/arm_plan", rr.LineStrips3D([tips], colors=[(0, 160, 220)], radii=0.01))
+        self._count("arm_trajectory")
+
+    # -- lifecycle --------------------------------------------------------------------------------
+    def flush(self, timeout_s: float = 10.0) -> None:
+        """Log what throttling held back (grid image, trail) and push everything into the file."""
+        if self._closed:
+            return
+        self._log_grid_image()
+        if self._trail_dirty:
+            self._log_trail()
+        self._rec.flush(timeout_sec=timeout_s)
+
+    def close(self) -> None:
+        """Flush and finish the file (writes the footer); idempotent."""
+        if self._closed:
+            return
+        self.flush()
+        self._closed = True
+        self._rec.disconnect()
+
+    def __enter__(self) -> RerunWriter:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def _entity_part(text: str) -> str:
+    return rr.escape_entity_path_part(text) if text else "unnamed"
