@@ -98,6 +98,10 @@ TOOL_TRANSFORM = _ro(np.eye(4))
 ARM_HOME = _ro(np.zeros(ARM_DOF))
 """(6,) [rad] the home configuration: the MDH zero pose (inside every limit)."""
 
+ARM_STOW = _ro([0.0, 0.0, np.pi / 2, 0.0, 0.0, 0.0])
+"""(6,) [rad] the arm folded upright while the base drives: every link stays over the base footprint
+(at the MDH zero pose the forearm reaches 0.13 m past the base's front and hits walls on turns)."""
+
 # ---------------------------------------------------------------------------------------------- arm limits
 ARM_LOWER_LIMITS = _ro(np.deg2rad([-170.0, -90.0, -80.0, -170.0, -120.0, -180.0]))
 """(6,) [rad] lower joint position limits."""

@@ -17,6 +17,7 @@ from numpy.typing import NDArray
 
 from .robot_constants import (
     ARM_LOWER_LIMITS,
+    ARM_STOW,
     ARM_UPPER_LIMITS,
     BASE_ACCEL_LIMITS,
     BASE_VELOCITY_LIMITS,
@@ -76,10 +77,11 @@ class Simulation:
 
     # -- state ------------------------------------------------------------------------------------
     def reset(self, start: tuple[float, float, float]) -> None:
-        """Put the base at ``start`` with the arm at home, at rest, time 0."""
+        """Put the base at ``start`` with the arm stowed (``ARM_STOW``), at rest, time 0."""
         mujoco.mj_resetData(self.model, self.data)
         self.data.qpos[self.idx.base_qpos] = start
-        self.data.ctrl[self.idx.arm_ctrl] = self.data.qpos[self.idx.arm_qpos]
+        self.data.qpos[self.idx.arm_qpos] = ARM_STOW
+        self.data.ctrl[self.idx.arm_ctrl] = ARM_STOW
         mujoco.mj_forward(self.model, self.data)
         self._cmd[:] = 0.0
         self._applied[:] = 0.0

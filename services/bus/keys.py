@@ -50,6 +50,8 @@ KEYS: dict[str, KeySpec] = {
         KeySpec("map_update", "map/update", m.GridUpdate, "mapper", rate_hz=10, description="changed grid region"),
         KeySpec("path", "nav/path", m.Path, "controller", description="the path being followed"),
         KeySpec("goal", "nav/goal", m.Points, "controller", description="the current goal"),
+        KeySpec("run_state", "run/state", m.JsonText, "supervisor", rate_hz=1,
+                description='{"state": "starting" | "running" | "stopping"}: the sim steps only while running'),
         KeySpec("log", "log", m.LogLine, "any", description="readable log lines of every service"),
         KeySpec("stats", "stats", m.ServiceStats, "any", rate_hz=1, description="rates, errors, CPU per service"),
     )

@@ -215,6 +215,7 @@ class Supervisor:
                         self.exit_code = 1
                         return 1
                     self.say(f"{spec.name} is up (pid {self.states[spec.name].pid})")
+                self.say("every service is up: the run starts")
                 last_status = 0.0
                 while not node.stopping.is_set() and not self.done_reason:
                     with self._lock:
@@ -222,6 +223,8 @@ class Supervisor:
                             self._check(spec)
                     if time.monotonic() - last_status > 1.0:
                         self._write_status()
+                        # repeated, so a restarted service hears it too
+                        node.publish("run_state", m.JsonText(text='{"state": "running"}'))
                         last_status = time.monotonic()
                     if max_wall_s is not None and time.monotonic() - self.t0 > max_wall_s:
                         self.done_reason = f"wall-time limit of {max_wall_s:g} s reached"

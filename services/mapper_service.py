@@ -1,0 +1,109 @@
+"""The mapper process: scans + poses in, occupancy grid out (full at a low rate, changed regions per scan).
+
+    python -m services.mapper_service [--resolution 0.05] [--full-period 2] [--run-dir DIR] [--world NAME]
+
+At exit it saves ``DIR/map.yaml`` + ``map.pgm`` (map_server format) and, given the world, its
+accuracy against the ground truth in ``DIR/metrics/mapper.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+from sim.mapping import OccupancyMapper, map_accuracy
+
+from .bus import BusConfig, Node, add_bus_arguments
+from .bus import messages as m
+from .runinfo import write_service_metrics
+
+__all__ = ["MapperService", "main"]
+
+
+class MapperService:
+    """Wires an :class:`OccupancyMapper` to the bus (the core has no idea there is one)."""
+
+    def __init__(self, node: Node, mapper: OccupancyMapper, full_period_s: float) -> None:
+        self.node = node
+        self.mapper = mapper
+        self.full_period_ns = int(full_period_s * 1e9)
+        self._last_full_ns = -(1 << 62)
+        self._angles: tuple[float, float, int, np.ndarray] | None = None
+        self._lock = threading.Lock()
+        self.scan_times: list[float] = []
+
+    def _beam_angles(self, msg: m.LaserScan) -> np.ndarray:
+        key = (msg.angle_min, msg.angle_increment, msg.ranges.shape[0])
+        if self._angles is None or self._angles[:3] != key:
+            self._angles = (*key, msg.angle_min + msg.angle_increment * np.arange(key[2]))
+        return self._angles[3]
+
+    def on_scan(self, msg: m.LaserScan) -> None:
+        with self._lock:
+            t0 = time.perf_counter()
+            info = self.mapper.integrate(msg.ranges, self._beam_angles(msg),
+                                         (msg.sensor_x, msg.sensor_y, msg.sensor_yaw),
+                                         max_range=msg.range_max, min_range=msg.range_min)
+            self.scan_times.append(time.perf_counter() - t0)
+            meta = self.mapper.metadata
+            if info.grew or msg.stamp_ns - self._last_full_ns >= self.full_period_ns:
+                self._last_full_ns = msg.stamp_ns
+                if info.grew:
+                    self.node.info(f"map grew to {meta.width} x {meta.height} cells, origin {meta.origin}")
+                self.node.publish("map", m.OccupancyGrid(stamp_ns=msg.stamp_ns, resolution=meta.resolution,
+                                                         origin_x=meta.origin[0], origin_y=meta.origin[1],
+                                                         data=self.mapper.to_ros_grid()))
+            elif not info.bbox.empty:
+                self.node.publish("map_update", m.GridUpdate(
+                    stamp_ns=msg.stamp_ns, resolution=meta.resolution, origin_x=meta.origin[0],
+                    origin_y=meta.origin[1], width=meta.width, height=meta.height, row0=info.bbox.row0,
+                    col0=info.bbox.col0, data=self.mapper.region(info.bbox)))
+
+    def finish(self, run_dir: Path | None, world: str | None) -> None:
+        """Save the map and its metrics (called once, at exit)."""
+        if run_dir is None:
+            return
+        with self._lock:
+            grid = self.mapper.to_ros_grid()
+            meta = self.mapper.metadata
+            yaml_path, _ = self.mapper.save_map_server(run_dir / "map")
+        data = {"scans": self.mapper.scans, "resolution": meta.resolution, "width": meta.width,
+                "height": meta.height, "map_file": str(yaml_path),
+                "integrate_ms_median": float(np.median(self.scan_times) * 1e3) if self.scan_times else None,
+                "observed_cells": int((grid >= 0).sum())}
+        if world:
+            from sim.worlds import resolve_world
+
+            w = resolve_world(world)
+            data["map_accuracy"] = map_accuracy(grid, meta.origin, meta.resolution, w.occupied, w.origin,
+                                                w.resolution)
+        write_service_metrics(run_dir, "mapper", data)
+        self.node.info(f"saved {yaml_path}; {data}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m services.mapper_service", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--resolution", type=float, default=0.05, help="cell size [m] (default 0.05)")
+    p.add_argument("--size", default="30,30", metavar="W,H", help="initial grid size [m] (default 30,30)")
+    p.add_argument("--full-period", type=float, default=2.0, help="sim seconds between full grids (default 2)")
+    p.add_argument("--run-dir", type=Path, default=None, help="save map.yaml/map.pgm and metrics here at exit")
+    p.add_argument("--world", default=None, help="world name/path, for the accuracy against ground truth")
+    add_bus_arguments(p)
+    args = p.parse_args(argv)
+    w, h = (float(v) for v in args.size.split(","))
+    with Node("mapper", BusConfig.from_args(args), impl="log-odds") as node:
+        service = MapperService(node, OccupancyMapper(resolution=args.resolution, size_m=(w, h)), args.full_period)
+        node.subscribe("scan", m.LaserScan, service.on_scan)
+        node.ready()
+        node.spin()
+        service.finish(args.run_dir, args.world)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

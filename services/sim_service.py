@@ -1,0 +1,243 @@
+"""The sim process: steps MuJoCo, publishes clock, odometry, scans, joint states, ground truth, world and
+collisions; takes base velocity commands and timed arm trajectories.
+
+    python -m services.sim_service --world NAME|PATH.yaml [--start X,Y,YAW] [--speed F|max] [--run-dir DIR]
+
+Sim time is the run's clock: everything is stamped with it. ``--speed 1`` keeps pace with the wall
+clock, ``--speed 4`` runs four times faster, ``--speed max`` as fast as the machine allows.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import queue
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+from sim.lidar import Lidar
+from sim.robot_model import robot_actuators_xml, robot_body_xml
+from sim.simulation import Simulation
+from sim.worlds import resolve_world, world_mjcf
+
+from .bus import BusConfig, Node, add_bus_arguments
+from .bus import messages as m
+from .runinfo import write_service_metrics
+
+__all__ = ["SimService", "main"]
+
+#: A controller silent for this long [s of wall time] no longer holds the sim back.
+CONTROLLER_SILENCE_S = 1.0
+
+
+class SimService:
+    """Wires a :class:`Simulation` to the bus; publication periods are in sim time."""
+
+    def __init__(self, node: Node, sim: Simulation, world_msg: m.WorldInfo, *, chunk_s: float = 0.01,
+                 clock_hz: float = 50.0, odom_hz: float = 50.0, scan_hz: float = 10.0, joints_hz: float = 50.0,
+                 truth_hz: float = 10.0, world_period_s: float = 2.0, max_lag_s: float = 0.15) -> None:
+        self.node = node
+        self.sim = sim
+        self.world_msg = world_msg
+        self.steps_per_chunk = max(1, round(chunk_s / sim.dt))
+        ns = 1e9
+        self.periods = {"clock": int(ns / clock_hz), "odom": int(ns / odom_hz), "scan": int(ns / scan_hz),
+                        "joint_states": int(ns / joints_hz), "ground_truth": int(ns / truth_hz),
+                        "world": int(world_period_s * ns)}
+        self.next_due = dict.fromkeys(self.periods, 0)
+        # commands arrive on Zenoh's threads; they are queued and applied by the stepping thread only, so
+        # a callback never waits for the physics (a blocked callback stalls the session's receive path)
+        self.inbox: queue.SimpleQueue[m.Message] = queue.SimpleQueue()
+        self.running = threading.Event()
+        self.stepping_wall = (0.0, 0.0)  # wall times [s] of the first and last step
+        # closed-loop pacing: while a controller is talking, the sim runs at most max_lag ahead of the
+        # sim time its latest command answered (a command is stamped with the odometry it reacts to)
+        self.max_lag_ns = int(max_lag_s * 1e9)
+        self.last_cmd_stamp = 0
+        self.last_cmd_wall = -math.inf
+        self.lag_waits = 0
+        self.collisions = 0  # contact events (a new touch), not steps in contact
+        self._touching: set[tuple[str, str]] = set()
+        self.scan_ms: list[float] = []
+
+    # -- inputs -----------------------------------------------------------------------------------
+    def on_command(self, msg: m.Message) -> None:
+        """Zenoh callback for base and arm commands: queue only."""
+        self.inbox.put(msg)
+
+    def apply_commands(self) -> None:
+        """Apply the queued commands (stepping thread)."""
+        while True:
+            try:
+                msg = self.inbox.get_nowait()
+            except queue.Empty:
+                return
+            if isinstance(msg, m.BaseCommand):
+                self.sim.command_base(msg.vx, msg.vy, msg.wz)
+                self.last_cmd_stamp = max(self.last_cmd_stamp, msg.stamp_ns)
+                self.last_cmd_wall = time.monotonic()
+            elif isinstance(msg, m.ArmTrajectory):
+                try:
+                    self.sim.command_arm(msg.t, msg.q)
+                except ValueError as exc:
+                    self.node.warn(f"rejected an arm trajectory: {exc}")
+                    continue
+                self.node.info(f"executing an arm trajectory of {msg.t.shape[0]} samples, {float(msg.t[-1]):.2f} s")
+
+    # -- outputs ----------------------------------------------------------------------------------
+    def _due(self, name: str, now: int) -> bool:
+        if now >= self.next_due[name]:
+            self.next_due[name] = now + self.periods[name]
+            return True
+        return False
+
+    def publish_due(self) -> None:
+        sim, node = self.sim, self.node
+        now = sim.time_ns
+        node.sim_time_ns = now  # the sim owns the clock
+        if self._due("clock", now):
+            node.publish("clock", m.Clock(stamp_ns=now))
+        if self._due("odom", now):
+            x, y, yaw = sim.base_pose()
+            vx, vy, wz = sim.base_twist()
+            node.publish("odom", m.Odometry(stamp_ns=now, x=x, y=y, yaw=yaw, vx=vx, vy=vy, wz=wz))
+        if self._due("ground_truth", now):
+            x, y, yaw = sim.base_pose()
+            node.publish("ground_truth", m.Odometry(stamp_ns=now, x=x, y=y, yaw=yaw))
+        if self._due("joint_states", now):
+            q, qd = sim.joint_state()
+            node.publish("joint_states", m.JointState(stamp_ns=now, position=q, velocity=qd))
+        if self._due("scan", now) and sim.lidar is not None:
+            t0 = time.perf_counter()
+            ranges = sim.scan()
+            self.scan_ms.append((time.perf_counter() - t0) * 1e3)
+            lx, ly, lyaw = sim.lidar_pose()
+            lid = sim.lidar
+            node.publish("scan", m.LaserScan(stamp_ns=now, angle_min=lid.angle_min,
+                                             angle_increment=lid.angle_increment, range_min=lid.min_range,
+                                             range_max=lid.max_range, sensor_x=lx, sensor_y=ly, sensor_yaw=lyaw,
+                                             ranges=ranges))
+        if self._due("world", now):
+            self.world_msg.stamp_ns, self.world_msg.seq = now, 0
+            node.publish("world", self.world_msg)
+
+    def check_contacts(self) -> None:
+        contacts = self.sim.contacts()
+        pairs = {(c.robot_geom, c.world_geom) for c in contacts}
+        new = pairs - self._touching
+        self._touching = pairs
+        if new:
+            self.collisions += len(new)
+            c = contacts[0]
+            names = ", ".join(f"{r}-{w}" for r, w in sorted(new))
+            self.node.publish("collisions", m.Collision(count=len(contacts), bodies=names, x=c.position[0],
+                                                        y=c.position[1]))
+            self.node.warn(f"collision: {names} at ({c.position[0]:.2f}, {c.position[1]:.2f})")
+
+    def on_run_state(self, msg: m.JsonText) -> None:
+        if msg.data().get("state") == "running":
+            self.running.set()
+
+    def run(self, speed: float | None, max_sim_time: float | None) -> None:
+        """Step until stopped; ``speed`` None = as fast as possible. Holds still after ``max_sim_time``.
+        Waits for the run to start (every service up) unless ``running`` is already set."""
+        while not self.running.is_set() and not self.node.stopping.is_set():
+            self.publish_due()  # the clock, pose and world at t = 0, for the others to start from
+            self.next_due = dict.fromkeys(self.periods, 0)
+            self.running.wait(0.5)
+        if not self.node.stopping.is_set():
+            self.node.info("the run is running: stepping")
+        t_wall0, t_sim0 = time.monotonic(), self.sim.time
+        self.stepping_wall = (t_wall0, t_wall0)
+        held = False
+        while not self.node.stopping.is_set():
+            if max_sim_time is not None and self.sim.time >= max_sim_time:
+                if not held:
+                    held = True
+                    self.stepping_wall = (t_wall0, time.monotonic())
+                    self.next_due = dict.fromkeys(self.periods, 0)  # one last message of each, at the end time
+                    self.publish_due()
+                    self.node.info(f"max sim time {max_sim_time:g} s reached: holding still")
+                self.node.stopping.wait(0.05)
+                continue
+            self.apply_commands()
+            if (time.monotonic() - self.last_cmd_wall < CONTROLLER_SILENCE_S
+                    and self.sim.time_ns - self.last_cmd_stamp > self.max_lag_ns):
+                self.lag_waits += 1
+                time.sleep(0.0005)  # let the controller catch up with sim time
+                continue
+            self.sim.step(self.steps_per_chunk)
+            self.check_contacts()
+            self.publish_due()
+            self.stepping_wall = (t_wall0, time.monotonic())
+            if speed is not None:
+                ahead = (self.sim.time - t_sim0) / speed - (time.monotonic() - t_wall0)
+                if ahead > 0:
+                    time.sleep(ahead)
+
+
+def world_info(world) -> m.WorldInfo:
+    """The WorldInfo message of a world."""
+    return m.WorldInfo(name=world.name, boxes=np.asarray(world.boxes, dtype=float), bounds=world.bounds)
+
+
+def parse_speed(text: str) -> float | None:
+    if text == "max":
+        return None
+    value = float(text)
+    if not value > 0:
+        raise ValueError(f"--speed must be > 0 or 'max', got {text!r}")
+    return value
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m services.sim_service", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--world", default="default", help="world name or map_server YAML path")
+    p.add_argument("--start", default="", metavar="X,Y,YAW", help="start pose (default: the world's)")
+    p.add_argument("--speed", default="1", metavar="F|max", help="real-time factor, or 'max'")
+    p.add_argument("--max-sim-time", type=float, default=None, help="hold still after this much sim time [s]")
+    p.add_argument("--scan-hz", type=float, default=10.0, help="lidar rate [Hz of sim time] (default 10)")
+    p.add_argument("--odom-hz", type=float, default=50.0, help="odometry and joint-state rate (default 50)")
+    p.add_argument("--beams", type=int, default=360, help="lidar beams (default 360)")
+    p.add_argument("--range", type=float, default=8.0, help="lidar range [m] (default 8)")
+    p.add_argument("--noise", type=float, default=0.0, help="lidar range noise std [m] (default 0)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the lidar noise")
+    p.add_argument("--run-dir", type=Path, default=None, help="write metrics/sim.json here at exit")
+    p.add_argument("--no-wait", action="store_true",
+                   help="step at once instead of waiting for the supervisor's 'running' (for standalone use)")
+    add_bus_arguments(p)
+    args = p.parse_args(argv)
+    speed = parse_speed(args.speed)
+    world = resolve_world(args.world)
+    start = tuple(float(v) for v in args.start.split(",")) if args.start else world.start
+    xml = world_mjcf(world, robot_body_xml(), robot_actuators_xml())
+    sim = Simulation(xml, start, lambda model: Lidar(model, n_beams=args.beams, max_range=args.range,
+                                                      noise_std=args.noise, rng=args.seed))
+    t_wall = time.monotonic()
+    with Node("sim", BusConfig.from_args(args), impl="mujoco") as node:
+        service = SimService(node, sim, world_info(world), scan_hz=args.scan_hz, odom_hz=args.odom_hz,
+                             joints_hz=args.odom_hz)
+        node.subscribe("cmd_base", m.BaseCommand, service.on_command)
+        node.subscribe("cmd_arm", m.ArmTrajectory, service.on_command)
+        node.subscribe("run_state", m.JsonText, service.on_run_state)
+        if args.no_wait:
+            service.running.set()
+        node.ready()
+        node.info(f"world {world.name}: {world.describe()}; start {start}; speed {args.speed}")
+        service.run(speed, args.max_sim_time)
+        wall = time.monotonic() - t_wall
+        stepping = service.stepping_wall[1] - service.stepping_wall[0]
+        write_service_metrics(args.run_dir, "sim", {
+            "world": world.name, "sim_time_s": sim.time, "wall_time_s": wall, "stepping_wall_time_s": stepping,
+            "real_time_factor": sim.time / stepping if stepping > 0 else math.nan, "collisions": service.collisions,
+            "scan_ms_median": float(np.median(service.scan_ms)) if service.scan_ms else None,
+            "waits_for_controller": service.lag_waits})
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
