@@ -1,8 +1,8 @@
 """The `sapling` command: one entry point, one subcommand per job.
 
-Today: ``sapling bench`` (rrtcore benchmarks, side by side with OMPL). The runtime (``up``, ``status``,
-``stop``, ``explore``, ``swap``, ``replay``, ``arm-plan``) arrives with the runtime, exploration and arm
-issues.
+``bench`` (rrtcore benchmarks beside OMPL), ``up`` / ``status`` / ``stop`` (the runtime through the
+supervisor) and ``replay`` (a recording back onto the bus). ``explore``, ``swap`` and ``arm-plan`` come
+with the exploration and arm issues.
 """
 
 from __future__ import annotations
@@ -13,6 +13,7 @@ import sys
 from rrtcore.bench import cli as bench_cli
 from rrtcore.errors import RRTCoreError
 
+from .recording import replay as replay_cli
 from .supervisor import commands
 
 __all__ = ["build_parser", "main"]
@@ -43,6 +44,11 @@ def build_parser() -> argparse.ArgumentParser:
     status = sub.add_parser("status", help="show the services of the running run")
     commands.add_status_arguments(status)
     status.set_defaults(handler=commands.handle(commands.run_status))
+    replay = sub.add_parser("replay", help="put a recorded run.mcap back onto the bus (or --list its channels)",
+                            description="Replay the raw bus messages of an MCAP recording onto the bus with their "
+                                        "original timing (scaled by --speed), to test a service against them.")
+    replay_cli.add_arguments(replay)
+    replay.set_defaults(handler=replay_cli.run)
     stop = sub.add_parser("stop", help="stop the running run")
     commands.add_stop_arguments(stop)
     stop.set_defaults(handler=commands.handle(commands.run_stop))

@@ -28,8 +28,18 @@ from services.bus.keys import KEYS, ROOT, valid_robot_name
 from .mcap_writer import RAW_ENCODING
 from .rerun_writer import relative_key
 
-__all__ = ["ChannelInfo", "ReadReport", "RecordedMessage", "ReplayResult", "iter_messages", "list_channels",
-           "main", "replay"]
+__all__ = [
+    "ChannelInfo",
+    "ReadReport",
+    "RecordedMessage",
+    "ReplayResult",
+    "add_arguments",
+    "iter_messages",
+    "list_channels",
+    "main",
+    "replay",
+    "run",
+]
 
 
 class ChannelInfo(NamedTuple):
@@ -230,9 +240,8 @@ def _wait_matching(pub: zenoh.Publisher, timeout_s: float, stop: threading.Event
         time.sleep(0.02)
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Command line: replay (or ``--list`` the channels of) an MCAP recording."""
-    parser = argparse.ArgumentParser(prog="python -m services.recording.replay", description=__doc__.split("\n")[0])
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options of `sapling replay` (and ``python -m services.recording.replay``)."""
     parser.add_argument("mcap", type=Path, help="the recording (run.mcap)")
     parser.add_argument("--list", action="store_true", help="list the channels and message counts, then exit")
     parser.add_argument("--speed", type=float, default=1.0, help="replay speed factor; 0 = as fast as possible")
@@ -240,7 +249,10 @@ def main(argv: list[str] | None = None) -> int:
                         help="replay only this key expression or registered name (repeatable)")
     parser.add_argument("--as-robot", default=None, metavar="NAME", help="re-prefix the keys to sapling/NAME/...")
     add_bus_arguments(parser)
-    args = parser.parse_args(argv)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Replay (or ``--list`` the channels of) an MCAP recording; returns the exit code."""
     if not args.mcap.is_file():
         print(f"replay: {args.mcap} does not exist", file=sys.stderr)
         return 2
@@ -257,6 +269,13 @@ def main(argv: list[str] | None = None) -> int:
     print(f"replayed {result.sent} messages in {result.duration_s:.1f} s ({result.skipped} skipped)"
           + ("" if result.complete else "; the file ends early (recorder killed?)"))
     return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command line: replay (or ``--list`` the channels of) an MCAP recording."""
+    parser = argparse.ArgumentParser(prog="python -m services.recording.replay", description=__doc__.split("\n")[0])
+    add_arguments(parser)
+    return run(parser.parse_args(argv))
 
 
 if __name__ == "__main__":

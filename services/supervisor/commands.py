@@ -92,6 +92,12 @@ def run_up(args: argparse.Namespace) -> int:
         launch = load_launch(launch_path)
     except LaunchError as exc:
         raise CommandError(str(exc)) from None
+    from sim.worlds import WorldError, resolve_world
+
+    try:
+        resolve_world(args.world)  # a bad world is the user's mistake: say so before starting anything
+    except (WorldError, OSError) as exc:
+        raise CommandError(f"--world {args.world}: {exc}") from None
     values = {"world": args.world, "start": _check_start(args.start), "speed": _check_speed(args.speed),
               "max_sim_time": f"{args.max_sim_time:g}", "seed": str(args.seed), "scenario": args.scenario,
               "robot": args.robot}

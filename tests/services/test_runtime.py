@@ -1,0 +1,133 @@
+"""The whole runtime through `sapling up`: real processes, real Zenoh on loopback, real MuJoCo, real files."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from services.bus import BusConfig, Node, free_tcp_endpoint
+from services.bus import messages as m
+from services.bus.keys import KEYS
+from services.recording.replay import list_channels
+from sim.mapping import load_map_server
+
+
+def up(run_dir: Path, endpoint: str, *args: str, speed: str = "max") -> subprocess.Popen[str]:
+    return subprocess.Popen([sys.executable, "-m", "services.cli", "up", "--speed", speed, "--record", str(run_dir),
+                             "--endpoint", endpoint, *args], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True)
+
+
+def status(endpoint: str) -> dict | None:
+    out = subprocess.run([sys.executable, "-m", "services.cli", "status", "--json", "--endpoint", endpoint],
+                         capture_output=True, text=True, timeout=30, check=False)
+    return json.loads(out.stdout) if out.returncode == 0 else None
+
+
+def wait_all_ready(endpoint: str, timeout: float = 90.0) -> dict:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        s = status(endpoint)
+        if s and all(x["state"] == "ready" for x in s["services"]):
+            return s
+        time.sleep(0.5)
+    raise AssertionError(f"the run never got ready: {s}")
+
+
+def test_tour_maps_the_default_world_and_leaves_a_recording(tmp_path: Path) -> None:
+    run = tmp_path / "run"
+    proc = up(run, free_tcp_endpoint(), "--max-sim-time", "400")
+    out, _ = proc.communicate(timeout=400)
+    assert proc.returncode == 0, out
+    metrics = json.loads((run / "metrics.json").read_text())
+    assert metrics["done_reason"] == "scenario tour finished", out
+    tour = metrics["by_service"]["tour"]
+    assert tour["done_reason"].startswith("tour complete"), tour
+    assert metrics["map_accuracy"] >= 0.95
+    assert metrics["collisions"] == 0
+    assert metrics["real_time_factor"] > 1.0  # the figure itself is a benchmark (README), not a test
+    assert all(s["restarts"] == 0 for s in metrics["services"].values())
+    # the map in map_server format
+    grid, resolution, _origin = load_map_server(run / "map.yaml")
+    assert resolution == pytest.approx(0.05) and (grid == 100).sum() > 1000 and (grid == 0).sum() > 10_000
+    # the recordings open
+    verify = subprocess.run(["rerun", "rrd", "verify", str(run / "run.rrd")], capture_output=True, text=True,
+                            timeout=120, check=False)
+    assert verify.returncode == 0, verify.stderr
+    channels = {c.topic: c for c in list_channels(run / "run.mcap")}
+    assert channels["/robot0/map"].schema_name == "foxglove.Grid"
+    assert channels["/robot0/scan"].schema_name == "foxglove.LaserScan"
+    raw = [c for c in channels.values() if c.encoding == "sapling"]
+    assert {"sapling/robot0/sim/scan", "sapling/robot0/sim/odom", "sapling/robot0/map/update"} <= {c.topic for c in raw}
+    assert all(c.count > 0 for c in raw)
+    for name in ("recorder", "sim", "mapper", "tour"):
+        assert (run / "logs" / f"{name}.log").stat().st_size > 0
+
+
+def test_a_service_killed_mid_run_is_restarted_and_the_run_completes(tmp_path: Path) -> None:
+    endpoint = free_tcp_endpoint()
+    run = tmp_path / "run"
+    proc = up(run, endpoint, "--world", "house_small", "--max-sim-time", "40", speed="4")  # ~10 s of wall time
+    try:
+        s = wait_all_ready(endpoint)
+        mapper = next(x for x in s["services"] if x["name"] == "mapper")
+        time.sleep(1.0)
+        os.kill(mapper["pid"], signal.SIGKILL)
+        out, _ = proc.communicate(timeout=300)
+        assert proc.returncode == 0, out
+        assert "mapper exited with code -9; restarting" in out
+        metrics = json.loads((run / "metrics.json").read_text())
+        assert metrics["services"]["mapper"]["restarts"] == 1
+        assert metrics["done_reason"] == "scenario tour finished"
+        assert metrics["map_accuracy"] >= 0.9  # the restarted mapper maps from its restart on
+    finally:
+        proc.kill()
+
+
+def test_garbage_on_every_key_crashes_nothing(tmp_path: Path) -> None:
+    endpoint = free_tcp_endpoint()
+    proc = up(tmp_path / "run", endpoint, "--world", "house_small", "--max-sim-time", "30", speed="3")
+    try:
+        before = wait_all_ready(endpoint)
+        rng = np.random.default_rng(0)
+        junk = [b"", b"\x00", rng.bytes(64), m.encode(m.Odometry())[:-2], b"SPL1" + rng.bytes(40),
+                m.encode(m.LogLine(text="wrong type on purpose"))]
+        with Node("vandal", BusConfig(robot="robot0", listen=(), connect=(endpoint,)), handle_signals=False) as node:
+            time.sleep(0.5)
+            keys = [getattr(node.keys, name) for name in KEYS] + [node.keys.query("status")]
+            for _ in range(3):
+                for key in keys:
+                    for payload in junk:
+                        node.session.put(key, payload)
+                time.sleep(0.2)
+        time.sleep(2.0)
+        after = status(endpoint)
+        assert after is not None, "the supervisor stopped answering"
+        pids = {s["name"]: s["pid"] for s in before["services"]}
+        for s in after["services"]:
+            assert s["state"] in ("ready", "exited"), s
+            assert s["restarts"] == 0 and (s["pid"] == pids[s["name"]] or s["state"] == "exited"), s
+        assert sum(s["decode_errors"] for s in after["services"]) > 0
+        out, _ = proc.communicate(timeout=200)
+        assert proc.returncode == 0, out
+    finally:
+        proc.kill()
+
+
+def test_bad_world_file_gets_a_clear_error(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("image: missing.pgm\nresolution: 0.05\norigin: [0, 0]\nnegate: 0\n"
+                   "occupied_thresh: 0.65\nfree_thresh: 0.196\n")
+    out = subprocess.run([sys.executable, "-m", "services.cli", "up", "--world", str(bad), "--endpoint",
+                          free_tcp_endpoint()], capture_output=True, text=True, timeout=60, check=False)
+    assert out.returncode == 2
+    assert out.stderr.startswith("sapling up: error: --world") and str(bad) in out.stderr
+    assert "Traceback" not in out.stderr
