@@ -96,6 +96,11 @@ class NearestIndex:
 
     def k_nearest(self, q: NDArray[np.float64], k: int) -> NDArray[np.intp]:
         """Indices of the (up to) k stored points nearest q, nearest first."""
+        idx, dist = self.k_nearest_unsorted(q, k)
+        return idx[np.argsort(dist, kind="stable")]
+
+    def k_nearest_unsorted(self, q: NDArray[np.float64], k: int) -> tuple[NDArray[np.intp], NDArray[np.float64]]:
+        """The (up to) k stored points nearest q, in no particular order: (indices, distances)."""
         k = min(k, self.n)
         cand_i: list[NDArray[np.intp]] = []
         cand_d: list[NDArray[np.float64]] = []
@@ -113,4 +118,4 @@ class NearestIndex:
         if idx.size > k:
             part = np.argpartition(dist, k - 1)[:k]
             idx, dist = idx[part], dist[part]
-        return idx[np.argsort(dist, kind="stable")]
+        return idx, dist

@@ -106,14 +106,20 @@ class RRTStarSearch:
         self.pruned = 0
 
     def _neighbours(self, x: NDArray[np.float64], n: int, step: float, d: int, k_rrt: float,
-                    r_rrt: float) -> NDArray[np.intp]:
+                    r_rrt: float) -> tuple[NDArray[np.intp], NDArray[np.float64]]:
+        """Living neighbours of x by the options' rule, and their distances (unordered)."""
         index = self.tree.index
         if self.options.neighbours == "k_nearest":
-            nb = index.k_nearest(x, math.ceil(k_rrt * math.log(n + 1)))
+            nb, dists = index.k_nearest_unsorted(x, math.ceil(k_rrt * math.log(n + 1)))
         else:
             r = min(step, r_rrt * (math.log(n + 1) / (n + 1)) ** (1.0 / d))
             nb = index.within(x, r)
-        return nb[self.tree.alive[nb]] if self.pruned else nb
+            diff = index.points[nb] - x
+            dists = np.sqrt(np.einsum("ij,ij->i", diff, diff))
+        if self.pruned:
+            keep = self.tree.alive[nb]
+            return nb[keep], dists[keep]
+        return nb, dists
 
     def _update_best(self, now: float) -> None:
         nodes = np.asarray(self.goal_nodes)
@@ -192,9 +198,7 @@ class RRTStarSearch:
             clear = self.clear
             if dist > clear[i_near] and not seg_free(x_near, x_new):
                 continue
-            nb = self._neighbours(x_new, tree.n, step, d, k_rrt, r_rrt)
-            diff = pts[nb] - x_new
-            dists = np.sqrt(np.einsum("ij,ij->i", diff, diff))
+            nb, dists = self._neighbours(x_new, tree.n, step, d, k_rrt, r_rrt)
             through = tree.cost[nb] + dists
             parent, new_cost = i_near, float(tree.cost[i_near]) + dist
             parent_leg = dist
