@@ -186,3 +186,20 @@ def test_launch_file_errors(tmp_path: Path, text: str, message: str) -> None:
     with pytest.raises(LaunchError) as info:
         load_launch(path)
     assert message in str(info.value) and str(path) in str(info.value)
+
+
+def test_sigterm_to_sapling_up_stops_every_child(tmp_path: Path) -> None:
+    endpoint = free_tcp_endpoint()
+    launch = write_launch(tmp_path, [worker("a"), worker("b")])
+    proc = start_up(launch, tmp_path / "run", endpoint)
+    try:
+        status = wait_status(endpoint, lambda s: all(x["state"] == "ready" for x in s["services"]))
+        pids = [s["pid"] for s in status["services"]]
+        proc.send_signal(signal.SIGTERM)
+        out, _ = proc.communicate(timeout=60)
+        assert proc.returncode == 130, out
+        assert "interrupted (SIGINT/SIGTERM)" in out
+        time.sleep(0.2)
+        assert not any(pid_alive(p) for p in pids)
+    finally:
+        proc.kill()

@@ -1,0 +1,61 @@
+"""The stepping loop in a real MuJoCo world: command timeout, arm trajectories, contacts."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sim.lidar import Lidar
+from sim.robot_constants import ARM_STOW
+from sim.robot_model import robot_actuators_xml, robot_body_xml
+from sim.simulation import CMD_TIMEOUT_S, Simulation
+from sim.worlds import resolve_world, world_mjcf
+
+
+@pytest.fixture(scope="module")
+def world_xml() -> str:
+    return world_mjcf(resolve_world("default"), robot_body_xml(), robot_actuators_xml())
+
+
+def test_base_command_expires_and_the_base_stops(world_xml: str) -> None:
+    sim = Simulation(world_xml, resolve_world("default").start)
+    x0 = sim.base_pose()[0]
+    sim.command_base(0.3, 0.0, 0.0)
+    sim.step(int(2.0 / sim.dt))  # 2 s of sim time, one command only
+    moved = sim.base_pose()[0] - x0
+    assert 0.05 < moved < 0.3 * (CMD_TIMEOUT_S + 0.3)  # it drove about CMD_TIMEOUT_S worth, then braked
+    assert abs(sim.base_twist()[0]) < 1e-3
+
+
+def test_arm_follows_a_timed_trajectory(world_xml: str) -> None:
+    sim = Simulation(world_xml, resolve_world("default").start)
+    np.testing.assert_allclose(sim.joint_state()[0], ARM_STOW, atol=1e-9)
+    target = ARM_STOW + np.array([0.4, -0.2, -0.3, 0.5, 0.3, -0.5])
+    t = np.linspace(0.0, 2.0, 21)
+    q = ARM_STOW + (target - ARM_STOW) * (t / 2.0)[:, None]
+    sim.command_arm(t, q)
+    assert sim.arm_busy()
+    sim.step(int(3.0 / sim.dt))
+    assert not sim.arm_busy()
+    np.testing.assert_allclose(sim.joint_state()[0], target, atol=0.01)
+    with pytest.raises(ValueError, match="leaves the joint limits"):
+        sim.command_arm(np.array([0.0, 1.0]), np.array([ARM_STOW, ARM_STOW + 10.0]))
+    with pytest.raises(ValueError, match=r"needs t \(n,\) and q \(n, 6\)"):
+        sim.command_arm(np.array([0.0, 1.0]), np.zeros((3, 6)))
+
+
+def test_driving_into_a_wall_is_reported_as_a_contact(world_xml: str) -> None:
+    world = resolve_world("default")
+    sim = Simulation(world_xml, world.start, Lidar)
+    ahead = float(sim.scan()[np.argmin(np.abs(sim.lidar.angles))])  # distance to what is straight ahead
+    assert np.isfinite(ahead)
+    contacts = []
+    for _ in range(int(20.0 / 0.1)):
+        sim.command_base(0.5, 0.0, 0.0)
+        sim.step(int(0.1 / sim.dt))
+        contacts = sim.contacts()
+        if contacts:
+            break
+    assert contacts, f"no contact after driving toward a wall {ahead:.2f} m ahead"
+    assert all(c.world_geom != "floor" for c in contacts)
+    assert contacts[0].robot_geom  # a named robot geom
