@@ -14,8 +14,6 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-import zenoh
-
 from services.bus import BusConfig, Node, add_bus_arguments
 from services.recording import RecordingSink
 
@@ -44,25 +42,15 @@ def main(argv: list[str] | None = None) -> int:
         def report(level: str, text: str) -> None:
             levels.get(level, node.error)(text)
 
-        def count_decode_error() -> None:
-            node.decode_errors += 1
-
         sink = RecordingSink(args.out, run_name=args.run_name, flush_every_s=args.flush_every, report=report,
-                             on_decode_error=count_decode_error).start()
-
-        def on_sample(sample: zenoh.Sample) -> None:
-            if sample.kind == zenoh.SampleKind.PUT:
-                sink.submit(str(sample.key_expr), sample.payload.to_bytes())
-
-        # Node.subscribe hands callbacks the decoded message only; the recorder needs the key and the exact
-        # bytes too, so it declares its own subscriber (and decodes, counts errors, in the sink).
-        subscriber = node.session.declare_subscriber(node.keys.everything, on_sample)
+                             on_decode_error=node.count_decode_error).start()
+        # the exact bytes and the key of everything: the sink decodes (and counts errors) on its own thread
+        node.subscribe_raw(node.keys.everything, sink.submit)
         try:
             node.info(f"recording {node.keys.everything} to {sink.rrd_path} and {sink.mcap_path}")
             node.ready()
             node.spin()
         finally:
-            subscriber.undeclare()
             sink.close()
     return 0
 

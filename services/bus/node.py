@@ -195,6 +195,31 @@ class Node:
 
         self._keep.append(self.session.declare_subscriber(full, on_sample))
 
+    def subscribe_raw(self, key: str, callback: Callable[[str, bytes], None]) -> None:
+        """Call ``callback(key, payload)`` with the exact bytes of each put on ``key`` (for the recorder);
+        counted in the stats like :meth:`subscribe`, exceptions logged, never raised."""
+        full = key if "/" in key else getattr(self.keys, key)
+
+        def on_sample(sample: zenoh.Sample) -> None:
+            if sample.kind != zenoh.SampleKind.PUT:
+                return
+            k = str(sample.key_expr)
+            with self._lock:
+                self._received[k] += 1
+            try:
+                callback(k, sample.payload.to_bytes())
+            except Exception as exc:  # a service survives a failing handler
+                self.handler_errors += 1
+                if self._limiter.allow(f"handler:{full}"):
+                    self.log.error(f"raw handler for {k} failed: {exc!r}")
+
+        self._keep.append(self.session.declare_subscriber(full, on_sample))
+
+    def count_decode_error(self) -> None:
+        """Count a payload that failed to decode outside :meth:`subscribe` (it shows in the stats)."""
+        with self._lock:
+            self.decode_errors += 1
+
     # -- requests ---------------------------------------------------------------------------------
     def serve(self, name: str, request_type: type[M], handler: Callable[[M], m.Message]) -> None:
         """Answer requests on ``rpc/<name>``: ``handler(request)`` returns the reply message; an exception
