@@ -115,7 +115,9 @@ def _run_ompl(scene: Scene, planner: str, options: Any, trials: int, seed: int) 
     for i in range(trials):
         t = run_ompl(problem, planner, seed=seed + i, step=step, goal_bias=bias, time_limit=time_limit,
                      max_nodes=max_nodes, record_cost_curve=spec.optimising)
-        out.append({"seed": seed + i, "success": t.success, "time_s": t.time_s, "elapsed_s": t.elapsed_s,
+        clips = bool(t.success and not problem.checker.segments_free(t.path[:-1], t.path[1:]).all())
+        out.append({"seed": seed + i, "success": t.success, "clips_obstacle": clips, "time_s": t.time_s,
+                    "elapsed_s": t.elapsed_s,
                     "nodes": t.nodes, "path": np.round(t.path, 6).tolist() if t.success else [],
                     "path_length": t.path_length if t.success else None, "smoothed_length": None,
                     "cost_curve": [[round(a, 6), c] for a, c in t.cost_curve]})
@@ -231,6 +233,8 @@ def run(args: argparse.Namespace) -> int:
             ompl_trials = _run_ompl(scene, planner, options, args.trials, args.seed)
             doc["ompl"] = {"planner": OMPL_PLANNERS[planner], "trials": ompl_trials,
                            "summary": summarize(ompl_trials)}
+            ok = [t for t in ompl_trials if t["success"]]
+            doc["ompl"]["summary"]["clipping_rate"] = sum(t["clips_obstacle"] for t in ok) / len(ok) if ok else 0.0
             rows.append(("OMPL " + OMPL_PLANNERS[planner], doc["ompl"]["summary"]))
         _print_table(rows)
         if ompl_trials is not None:
@@ -241,6 +245,8 @@ def run(args: argparse.Namespace) -> int:
                       f"({'rrtcore' if a < b else 'OMPL'} faster by {max(a, b) / min(a, b):.2f}x)")
             if la and lb:
                 print(f"median path length: rrtcore / OMPL = {la / lb:.4f}")
+            print(f"OMPL paths that cut an inflated obstacle (OMPL samples motions, rrtcore checks them exactly): "
+                  f"{doc['ompl']['summary']['clipping_rate']:.0%}")
         if args.plot:
             _plot(args.plot, planner, scene.name, trials, ompl_trials, None, None)
     if args.json:

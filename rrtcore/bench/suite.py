@@ -48,7 +48,10 @@ def _ompl(scene: str, planner: str, trials: int, *, time_limit: float = 30.0, go
             for s in range(trials)]
     ok = [r for r in runs if r.success]
     times = [r.time_s for r in ok if r.time_s is not None]
+    # OMPL checks motions by sampling states (1% of the extent apart): count paths our exact checker rejects
+    clipped = sum(not problem.checker.segments_free(r.path[:-1], r.path[1:]).all() for r in ok)
     return {"success_rate": len(ok) / len(runs), "time_median_s": float(np.median(times)) if times else None,
+            "clipping_rate": clipped / len(ok) if ok else 0.0,
             "length_median": float(np.median([r.path_length for r in ok])) if ok else None,
             "elapsed_median_s": float(np.median([r.elapsed_s for r in runs]))}
 
@@ -86,6 +89,8 @@ def main(argv: list[str] | None = None) -> int:
         row(f"rrt_connect {scene} (n={n}): median time", f"{_ms(a['time_median_s'])} ({a['success_rate']:.0%})",
             "-" if b is None else f"{_ms(b['time_median_s'])} ({b['success_rate']:.0%})",
             "<= OMPL, 100% success", ok, {"ours": a, "ompl": b})
+        if b is not None:
+            print(f"{'':<44}{'':>16}{b['clipping_rate']:>9.0%} clip  (OMPL paths that cut an inflated obstacle)")
     a = _ours("seed_2d", "rrt", n_fast, goal_bias=0.05)
     b = _ompl("seed_2d", "rrt", n_fast, goal_bias=0.05)
     row("rrt P=0.05 seed_2d: median time", _ms(a["time_median_s"]), "-" if b is None else _ms(b["time_median_s"]),
