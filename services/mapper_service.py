@@ -49,6 +49,7 @@ class MapperService:
                                          (msg.sensor_x, msg.sensor_y, msg.sensor_yaw),
                                          max_range=msg.range_max, min_range=msg.range_min)
             self.scan_times.append(time.perf_counter() - t0)
+            self.node.timing("integrate", self.scan_times[-1])
             meta = self.mapper.metadata
             if info.grew or msg.stamp_ns - self._last_full_ns >= self.full_period_ns:
                 self._last_full_ns = msg.stamp_ns

@@ -114,6 +114,7 @@ class SimService:
             t0 = time.perf_counter()
             ranges = sim.scan()
             self.scan_ms.append((time.perf_counter() - t0) * 1e3)
+            node.timing("lidar_scan", self.scan_ms[-1] / 1e3)
             lx, ly, lyaw = sim.lidar_pose()
             lid = sim.lidar
             node.publish("scan", m.LaserScan(stamp_ns=now, angle_min=lid.angle_min,

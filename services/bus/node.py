@@ -100,6 +100,7 @@ class Node:
         self._seq: Counter[str] = Counter()
         self._limiter = _Limiter()
         self._lock = threading.Lock()
+        self._timings: dict[str, list[float]] = {}
         self._stats_thread: threading.Thread | None = None
 
     # -- lifecycle ------------------------------------------------------------------------------
@@ -291,6 +292,12 @@ class Node:
         self.log.error(text)
         self._emit("error", text)
 
+    def timing(self, name: str, seconds: float) -> None:
+        """Report how long something took; the stats carry each name's median of the last second in ms
+        (``timings`` in ``rates_json``: the recording draws them)."""
+        with self._lock:
+            self._timings.setdefault(name, []).append(seconds)
+
     def rates(self) -> dict[str, dict[str, float]]:
         """Messages sent and received per key since start."""
         with self._lock:
@@ -305,8 +312,12 @@ class Node:
             dt = max(now - last_t, 1e-6)
             with self._lock:
                 sent, recv = Counter(self._sent), Counter(self._received)
+                timings = {f"{k}_ms": round(1e3 * sorted(v)[len(v) // 2], 4) for k, v in self._timings.items() if v}
+                self._timings = {}
             rates = {"out": {k: round((v - last_sent[k]) / dt, 2) for k, v in sent.items()},
                      "in": {k: round((v - last_recv[k]) / dt, 2) for k, v in recv.items()}}
+            if timings:
+                rates["timings"] = timings
             last_sent, last_recv, last_t = sent, recv, now
             with contextlib.suppress(Exception):  # the session may be closing
                 self.publish(self.keys.of("stats", self.service), m.ServiceStats(

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import threading
 import time
 
@@ -107,7 +108,9 @@ def test_stats_are_published(bus_pair) -> None:
         time.sleep(0.3)
         for _ in range(5):
             b.publish("odom", m.Odometry())
+            b.timing("work", 0.002)
         assert wait_for(lambda: any(s.impl == "test" and b.keys.odom in s.rates_json for s in stats))
+        assert wait_for(lambda: any(json.loads(s.rates_json).get("timings", {}).get("work_ms") == 2.0 for s in stats))
         assert stats[-1].service == "busy" and stats[-1].pid > 0
 
 
