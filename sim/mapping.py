@@ -1,26 +1,14 @@
 """Log-odds occupancy mapping from 2D laser scans: the mapper service's core, as a plain object.
 
 :class:`OccupancyMapper` keeps a growing grid of log-odds and integrates scans into it; it exports the
-ROS ``nav_msgs/OccupancyGrid`` int8 convention and writes / reads ROS ``map_server`` files. Nothing here
-imports Zenoh or MuJoCo.
-
-Conventions (the ROS ones, as in :mod:`rrtcore.grid`):
-
-* ``grid[row, col]``: ``row`` indexes y, ``col`` indexes x; ``origin`` is the world position [m] of the
-  lower-left corner of cell (0, 0); cell (row, col) covers
-  ``[ox + col*res, ox + (col+1)*res) x [oy + row*res, oy + (row+1)*res)`` (a point belongs to the cell
-  given by ``floor`` of its grid coordinates).
-* int8 export: -1 unknown, 0 free, 100 occupied.
+ROS ``nav_msgs/OccupancyGrid`` int8 convention (:mod:`sim.occupancy_grid`: ``grid[row, col]``, row 0 the
+lowest y, -1 unknown, 0 free, 100 occupied) and writes ROS ``map_server`` files. Nothing here imports
+Zenoh or MuJoCo.
 
 Scan integration (:meth:`OccupancyMapper.integrate`):
 
-* Every beam is traversed exactly: for each beam the grid-line parameters it crosses are computed in
-  closed form (vectorised over beams and crossings, padded to the longest beam), and the cell the beam
-  enters at each crossing is taken, plus the sensor's cell and the end point's cell. So the set of cells
-  is ``{cell holding p(t) : t in [0, 1]}`` for the segment ``p(t)`` from the sensor to the end point, up
-  to float rounding of the crossing positions (~1e-13 of a cell) and with one convention at exact grid
-  corners: where the beam passes exactly through a corner, the cells the beam leaves and enters are
-  taken (not the corner's own ``floor`` cell when only its corner point is touched). No point sampling.
+* Every beam is traversed exactly (:mod:`sim.ray_traversal`): the cells taken are those the segment from
+  the sensor to the end point passes through, up to float rounding (~1e-13 of a cell). No point sampling.
 * A beam with a return (``min_range <= range < max_range``) marks the cells before its end free and the
   end cell occupied; a no-return beam (``range >= max_range``, ``inf`` or ``nan``) marks every cell up
   to ``max_range`` free and nothing occupied; beams with ``range < min_range`` or ``range <= 0`` (or
@@ -37,23 +25,33 @@ computed in float64 into reused buffers, and the update touches only the scan's 
 add and clamp over it). ``python -m sim.bench_mapping`` measures it: about 1 ms per 360-beam, 8 m scan on
 a 5 cm grid on a 2-core machine.
 
-Map files (ROS ``map_server``): :func:`save_map_server` writes a P5 PGM (254 free, 0 occupied, 205
-unknown; image row 0 is the top, i.e. the largest y) and a YAML; :func:`load_map_server` reads PGM (P5,
-P2) without extra dependencies and PNG and other formats through Pillow, honouring ``negate``,
-``occupied_thresh``, ``free_thresh``, ``mode`` and ``origin``, like ``map_server`` does.
+This module is also the package's mapping front door: it re-exports the option and result types
+(:mod:`sim.mapper_types`, :mod:`sim.occupancy_grid`), :func:`ray_cells`, :func:`map_accuracy`, the map file
+functions (:mod:`sim.map_files`) and the errors (:mod:`sim.errors`).
 """
 
 from __future__ import annotations
 
 import math
-import re
-import warnings
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from .errors import MapFileError, MappingError, check_number
+from .map_accuracy import map_accuracy
+from .map_files import (
+    MAP_SERVER_FREE_THRESH,  # noqa: F401 (the constants are still importable from here, as before the split)
+    MAP_SERVER_OCCUPIED_THRESH,  # noqa: F401
+    PGM_FREE,  # noqa: F401
+    PGM_OCCUPIED,  # noqa: F401
+    PGM_UNKNOWN,  # noqa: F401
+    load_map_server,
+    save_map_server,
+)
+from .mapper_types import MapperOptions, UpdateInfo
+from .occupancy_grid import EMPTY_BOX, FREE, OCCUPIED, UNKNOWN, CellBox, MapMetadata
+from .ray_traversal import Workspace, ray_cells, traverse
 
 __all__ = [
     "CellBox",
@@ -69,310 +67,9 @@ __all__ = [
     "save_map_server",
 ]
 
-UNKNOWN = -1
-FREE = 0
-OCCUPIED = 100
-#: PGM pixel values written by :func:`save_map_server` (those of ROS ``map_saver``).
-PGM_FREE, PGM_OCCUPIED, PGM_UNKNOWN = 254, 0, 205
-#: Thresholds written into the YAML by :func:`save_map_server` (those of ROS ``map_saver``).
-MAP_SERVER_OCCUPIED_THRESH = 0.65
-MAP_SERVER_FREE_THRESH = 0.196
-_MAP_SERVER_MODES = ("trinary", "scale", "raw")
-
-
-# -- errors ---------------------------------------------------------------------------------------
-class MappingError(ValueError):
-    """An invalid mapper option or scan: the message names the argument and its value."""
-
-
-class MapFileError(MappingError):
-    """A map file (YAML or image) that cannot be used; the message names the file and the field."""
-
-    def __init__(self, message: str, *, source: str | Path | None = None, field: str | None = None) -> None:
-        self.source = None if source is None else str(source)
-        self.field = field
-        where = ": ".join(part for part in (self.source, field) if part)
-        super().__init__(f"{where}: {message}" if where else message)
-
-
-# -- small result types ---------------------------------------------------------------------------
-class CellBox(NamedTuple):
-    """A half-open box of cells: rows ``row0 <= r < row1``, columns ``col0 <= c < col1``."""
-
-    row0: int
-    col0: int
-    row1: int
-    col1: int
-
-    @property
-    def empty(self) -> bool:
-        """True when the box holds no cell."""
-        return self.row1 <= self.row0 or self.col1 <= self.col0
-
-    @property
-    def shape(self) -> tuple[int, int]:
-        """(rows, cols) of the box (0 for an empty box)."""
-        return max(self.row1 - self.row0, 0), max(self.col1 - self.col0, 0)
-
-    @property
-    def slices(self) -> tuple[slice, slice]:
-        """``grid[box.slices]`` is the box's sub-array."""
-        return slice(self.row0, self.row1), slice(self.col0, self.col1)
-
-
-EMPTY_BOX = CellBox(0, 0, 0, 0)
-
-
-class MapMetadata(NamedTuple):
-    """What a consumer needs to place the grid (``nav_msgs/MapMetaData``)."""
-
-    resolution: float  # [m/cell]
-    origin: tuple[float, float]  # world (x, y) [m] of the lower-left corner of cell (0, 0)
-    width: int  # columns (x)
-    height: int  # rows (y)
-
-
-@dataclass(frozen=True)
-class UpdateInfo:
-    """What one :meth:`OccupancyMapper.integrate` call changed.
-
-    Attributes:
-        bbox: the smallest box of cells holding every updated cell (in the grid after any growth);
-            empty when nothing was updated.
-        n_free: cells given the free update (``l_free``).
-        n_occupied: cells given the occupied update (``l_occ``).
-        n_beams: beams integrated (returns + no-returns).
-        n_returns: beams with a return (``min_range <= range < max_range``).
-        n_no_return: beams that cleared up to ``max_range`` (``range >= max_range``, ``inf``, ``nan``).
-        n_skipped: beams ignored (``range < min_range``, ``range <= 0``, ``-inf``).
-        grew: the grid was reallocated by this call: earlier exports and boxes are stale, publish anew.
-        shift: (cols, rows) added on the low-x and low-y sides when it grew: old cell (r, c) is now
-            (r + rows, c + cols). (0, 0) when it did not grow.
-    """
-
-    bbox: CellBox
-    n_free: int
-    n_occupied: int
-    n_beams: int
-    n_returns: int
-    n_no_return: int
-    n_skipped: int
-    grew: bool = False
-    shift: tuple[int, int] = (0, 0)
-
-
-def _number(owner: str, name: str, value: Any, *, positive: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
-        raise MappingError(f"{owner}: {name} must be a number, got {value!r}")
-    v = float(value)
-    if not math.isfinite(v):
-        raise MappingError(f"{owner}: {name} must be finite, got {value!r}")
-    if positive and v <= 0.0:
-        raise MappingError(f"{owner}: {name} must be > 0, got {value!r}")
-    return v
-
 
 def _logit(p: float) -> float:
     return math.log(p / (1.0 - p))
-
-
-@dataclass(frozen=True)
-class MapperOptions:
-    """Every parameter of :class:`OccupancyMapper`, validated.
-
-    Attributes:
-        resolution: cell edge [m/cell], > 0.
-        size_m: (x, y) extent [m] of the initial grid; it grows as needed.
-        l_occ: log-odds added to a hit cell, > 0 (0.85: one hit gives p = 0.70).
-        l_free: log-odds added to a crossed cell, < 0 (-0.4: one miss gives p = 0.40).
-        l_min, l_max: clamps of the log-odds, l_min < 0 < l_max (-2 and 3.5: p in [0.12, 0.97]), so a cell
-            can change its mind after a few contrary scans.
-        occupied_threshold: probability at or above which the int8 export says occupied (100).
-        free_threshold: probability at or below which the int8 export says free (0); between the two
-            thresholds (and never observed, p = 0.5) it says unknown (-1). The defaults 0.65 / 0.45
-            make one hit or one miss decide, and one of each leave the cell unknown.
-        max_range: sensor range [m] used when :meth:`OccupancyMapper.integrate` is not given one;
-            readings at or beyond it are no-returns.
-        grow_margin: [m] added beyond the needed extent when the grid grows (>= 0).
-        max_cells: the grid never grows beyond this many cells (memory guard against a bad pose).
-    """
-
-    resolution: float = 0.05
-    size_m: tuple[float, float] = (30.0, 30.0)
-    l_occ: float = 0.85
-    l_free: float = -0.4
-    l_min: float = -2.0
-    l_max: float = 3.5
-    occupied_threshold: float = 0.65
-    free_threshold: float = 0.45
-    max_range: float = 8.0
-    grow_margin: float = 5.0
-    max_cells: int = 100_000_000
-
-    def __post_init__(self) -> None:
-        own = "OccupancyMapper"
-        for name in ("resolution", "max_range"):
-            _number(own, name, getattr(self, name), positive=True)
-        size = self.size_m
-        if not isinstance(size, tuple | list) or len(size) != 2:
-            raise MappingError(f"{own}: size_m must be (x, y) [m], got {size!r}")
-        for i, s in enumerate(size):
-            _number(own, f"size_m[{i}]", s, positive=True)
-        for name in ("l_occ", "l_free", "l_min", "l_max", "occupied_threshold", "free_threshold", "grow_margin"):
-            _number(own, name, getattr(self, name))
-        if self.l_occ <= 0.0:
-            raise MappingError(f"{own}: l_occ must be > 0, got {self.l_occ!r}")
-        if self.l_free >= 0.0:
-            raise MappingError(f"{own}: l_free must be < 0, got {self.l_free!r}")
-        if not self.l_min < 0.0 < self.l_max:
-            raise MappingError(f"{own}: need l_min < 0 < l_max, got l_min={self.l_min!r}, l_max={self.l_max!r}")
-        if not 0.0 < self.free_threshold < 0.5 < self.occupied_threshold < 1.0:
-            raise MappingError(f"{own}: need 0 < free_threshold < 0.5 < occupied_threshold < 1, got "
-                               f"free_threshold={self.free_threshold!r}, occupied_threshold="
-                               f"{self.occupied_threshold!r}")
-        if self.grow_margin < 0.0:
-            raise MappingError(f"{own}: grow_margin must be >= 0 [m], got {self.grow_margin!r}")
-        if isinstance(self.max_cells, bool) or not isinstance(self.max_cells, int | np.integer) or self.max_cells < 1:
-            raise MappingError(f"{own}: max_cells must be a positive integer, got {self.max_cells!r}")
-        cells = [math.ceil(s / self.resolution - 1e-9) for s in size]
-        if cells[0] * cells[1] > self.max_cells:
-            raise MappingError(f"{own}: size_m {tuple(size)!r} at resolution {self.resolution!r} needs "
-                               f"{cells[0] * cells[1]} cells, more than max_cells={self.max_cells}")
-
-
-# -- exact ray traversal ----------------------------------------------------------------------------
-class _Workspace:
-    """Reusable scratch arrays (large temporaries are page-faulted afresh on every allocation)."""
-
-    def __init__(self) -> None:
-        self._bufs: dict[str, NDArray[Any]] = {}
-
-    def get(self, name: str, shape: tuple[int, ...], dtype: type) -> NDArray[Any]:
-        size = math.prod(shape)
-        buf = self._bufs.get(name)
-        if buf is None or buf.size < size:
-            buf = np.empty(max(size, 2 * (0 if buf is None else buf.size)), dtype=dtype)
-            self._bufs[name] = buf
-        return buf[:size].reshape(shape)
-
-    def arange(self, k: int) -> NDArray[np.float64]:
-        """(k, 1) float 0, 1, ..., k - 1."""
-        table = self._bufs.get("arange")
-        if table is None or table.size < k:
-            table = np.arange(max(k, 2 * (0 if table is None else table.size)), dtype=float)
-            self._bufs["arange"] = table
-        return table[:k, None]
-
-
-def _traverse(u: NDArray[np.float64], e: NDArray[np.float64], col0: int, row0: int, rows: int, cols: int,
-              work: _Workspace) -> NDArray[np.intp]:
-    """Flat indices (in a box of cells) of the cells every beam enters at a grid-line crossing.
-
-    Args:
-        u: (2,) the sensor in grid coordinates (x = col units, y = row units).
-        e: (n, 2) the beams' end points, same frame.
-        col0, row0, rows, cols: the box of cells the indices refer to. It must hold the cells of u and e
-            and one spare cell around them, so that crossings rounded across a grid line stay inside.
-        work: scratch buffers; the result is one of them (valid until the next call).
-
-    Returns:
-        (K, 2n) intp flat indices ``(row - row0)*cols + (col - col0)``: column j < n holds beam j's
-        crossings of vertical grid lines (x = k), column n + j its crossings of horizontal ones, in order
-        along the beam. Each column is padded by repeating its last crossing; a column without crossings
-        holds the sensor's cell. The sensor's and end points' own cells are not included otherwise.
-
-    For the crossing axis a (x for vertical lines) and the other axis b: a beam with da > 0 crosses the
-    lines k in (ua, ea) and enters column k there; with da < 0 it crosses k in (ea, ua] (a start exactly
-    on a line counts: the beam leaves that cell at once) and enters column k - 1. The cell along b is the
-    one the beam is in just after the crossing: ``floor(b)`` when db >= 0 and ``ceil(b) - 1 =
-    -floor(-b) - 1`` when db < 0 (the negation is folded into the per-beam constants, and is exact). All
-    the per-crossing arithmetic is on whole float64 arrays (integers stay exact below 2**53).
-    """
-    n = e.shape[0]
-    ua = np.empty(2 * n)
-    ua[:n], ua[n:] = u[0], u[1]
-    ub = ua[::-1].copy()  # (2n,) the other coordinate of the start: y for x-crossings, x for y-crossings
-    ea = np.concatenate((e[:, 0], e[:, 1]))
-    eb = np.concatenate((e[:, 1], e[:, 0]))
-    da = ea - ua
-    db = eb - ub
-    stride_a = np.empty(2 * n)
-    stride_a[:n], stride_a[n:] = 1.0, cols
-    stride_b = stride_a[::-1]
-    lo_a = np.empty(2 * n)
-    lo_a[:n], lo_a[n:] = col0, row0
-    lo_b = lo_a[::-1]
-
-    fa = np.floor(ua)
-    neg = da < 0.0
-    count = np.where(neg, fa - np.floor(ea), np.ceil(ea) - 1.0 - fa)  # lines crossed
-    none = (da == 0.0) | (count <= 0.0)
-    count[none] = 0.0
-    k0 = np.where(neg, fa, fa + 1.0)  # first line crossed
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        t0 = np.where(none, 0.0, (k0 - ua) / da)  # in [0, 1]: finite even for a tiny da
-        step = np.where(count > 1.0, db / np.abs(da), 0.0)  # b per line; |da| >= 1 when count > 1
-    b0 = ub + t0 * db  # (2n,) b at the first crossing
-    nb = (db < 0.0) & ~none
-    b_off = np.where(nb, -b0, b0)
-    b_step = np.where(nb, -step, step)
-    a_cell0 = np.where(none, fa, np.where(neg, k0 - 1.0, k0))  # first cell entered along a
-    # flat = floor(b_off + m*b_step) * b_mul + base + m * a_mul, with m clamped to count - 1
-    b_mul = np.where(nb, -stride_b, stride_b)
-    base = (np.where(nb, -1.0, 0.0) - lo_b) * stride_b + (a_cell0 - lo_a) * stride_a
-    a_mul = np.where(neg, -stride_a, stride_a)
-    last = np.maximum(count - 1.0, 0.0)
-
-    k = max(int(count.max()), 1)
-    m = work.get("m", (k, 2 * n), np.float64)
-    np.minimum(work.arange(k), last, out=m)
-    b = work.get("b", (k, 2 * n), np.float64)
-    np.multiply(m, b_step, out=b)
-    b += b_off
-    np.floor(b, out=b)
-    b *= b_mul
-    m *= a_mul
-    m += base
-    b += m
-    flat = work.get("flat", (k, 2 * n), np.intp)
-    np.copyto(flat, b, casting="unsafe")
-    return flat
-
-
-def ray_cells(start: ArrayLike, ends: ArrayLike) -> tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.intp]]:
-    """Every cell each segment from ``start`` to ``ends[i]`` passes through (the mapper's traversal).
-
-    Args:
-        start: (2,) the common start point, in grid coordinates (x in column units, y in row units; cell
-            (row, col) covers ``[col, col+1) x [row, row+1)``).
-        ends: (n, 2) end points, same frame.
-
-    Returns:
-        (beam, row, col), each (m,): the cells, sorted and unique per beam, including the start's and the
-        end point's cells. Rows and columns may be negative (the frame is unbounded).
-    """
-    u = np.asarray(start, dtype=float).reshape(2)
-    e = np.asarray(ends, dtype=float).reshape(-1, 2)
-    if not (np.isfinite(u).all() and np.isfinite(e).all()):
-        raise MappingError("ray_cells: start and ends must be finite")
-    n = e.shape[0]
-    if n == 0:
-        empty = np.empty(0, dtype=np.intp)
-        return empty, empty.copy(), empty.copy()
-    lo = np.floor(np.minimum(u, e.min(axis=0))) - 1.0  # (2,) a box with one spare cell around it all
-    hi = np.floor(np.maximum(u, e.max(axis=0))) + 2.0
-    cols, rows = (int(v) for v in hi - lo)
-    col0, row0 = int(lo[0]), int(lo[1])
-    flat = _traverse(u, e, col0, row0, rows, cols, _Workspace())  # (K, 2n)
-    beam = np.broadcast_to(np.tile(np.arange(n), 2), flat.shape)
-    own = np.floor(np.concatenate((u[None, :], e))).astype(np.intp) - (col0, row0)  # (1 + n, 2) own cells
-    own_flat = own[:, 1] * cols + own[:, 0]
-    all_beam = np.concatenate((beam.ravel(), np.arange(n), np.arange(n)))
-    all_flat = np.concatenate((flat.ravel(), np.full(n, own_flat[0]), own_flat[1:]))
-    key = np.unique(all_beam * (rows * cols) + all_flat)
-    beam_out, local = np.divmod(key, rows * cols)
-    row, col = np.divmod(local, cols)
-    return beam_out, row + row0, col + col0
 
 
 # -- the mapper ---------------------------------------------------------------------------------------
@@ -437,7 +134,7 @@ class OccupancyMapper:
         self._shift_cols, self._shift_rows = 0, 0
         self._occ_logit = _logit(opt.occupied_threshold)
         self._free_logit = _logit(opt.free_threshold)
-        self._work = _Workspace()
+        self._work = Workspace()
         self.scans = 0
 
     # -- geometry ------------------------------------------------------------------------------
@@ -539,9 +236,9 @@ class OccupancyMapper:
         p = np.asarray(pose, dtype=float).reshape(-1)
         if p.shape != (3,) or not np.isfinite(p).all():
             raise MappingError(f"integrate: pose must be finite (x, y, yaw), got {pose!r}")
-        rmax = self.options.max_range if max_range is None else _number("integrate", "max_range", max_range,
-                                                                        positive=True)
-        rmin = _number("integrate", "min_range", min_range)
+        rmax = self.options.max_range if max_range is None else check_number("integrate", "max_range", max_range,
+                                                                             positive=True)
+        rmin = check_number("integrate", "min_range", min_range)
         if not 0.0 <= rmin < rmax:
             raise MappingError(f"integrate: need 0 <= min_range < max_range, got min_range={min_range!r}, "
                                f"max_range={rmax!r}")
@@ -577,7 +274,7 @@ class OccupancyMapper:
             u, e = self._scan_ends(px, py, theta, reach)  # same formula as before, with the new shift
         c0, r0 = int(lo[0]), int(lo[1])
         wb, hb = int(hi[0]) - c0, int(hi[1]) - r0
-        flat = _traverse(u, e, c0, r0, hb, wb, self._work)  # (K, 2n) flat indices in the box
+        flat = traverse(u, e, c0, r0, hb, wb, self._work)  # (K, 2n) flat indices in the box
 
         # one value per cell: l_free where crossed, 0 where hit (occupied wins) or untouched
         n_local = hb * wb
@@ -655,330 +352,3 @@ class OccupancyMapper:
         ox, oy = self.origin
         return (f"OccupancyMapper({h} x {w} cells at {self.resolution:g} m, origin ({ox:g}, {oy:g}), "
                 f"{self.scans} scans)")
-
-
-# -- accuracy ---------------------------------------------------------------------------------------
-def map_accuracy(
-    grid_int8: ArrayLike,
-    grid_origin: ArrayLike,
-    resolution: float,
-    truth_occupied_bool: ArrayLike,
-    truth_origin: ArrayLike,
-    truth_resolution: float,
-    occupied_value: int = 50,
-) -> float:
-    """Fraction of the map's observed cells whose free/occupied state matches the ground truth.
-
-    The truth is sampled at each map cell's centre (the truth cell holding it, floor rule); a centre
-    outside the truth grid counts as free.
-
-    Args:
-        grid_int8: (rows, cols) map, ROS convention: -1 unknown (not counted), values >= ``occupied_value``
-            occupied, other values free.
-        grid_origin: (x, y) [m] lower-left corner of the map's cell (0, 0).
-        resolution: map cell edge [m].
-        truth_occupied_bool: (rows_t, cols_t) True where the world is occupied.
-        truth_origin: (x, y) [m] lower-left corner of truth cell (0, 0).
-        truth_resolution: truth cell edge [m].
-        occupied_value: map values at or above it are occupied.
-
-    Returns:
-        Matching fraction in [0, 1]; ``nan`` when the map has no observed cell.
-    """
-    g = np.asarray(grid_int8)
-    t = np.asarray(truth_occupied_bool, dtype=bool)
-    if g.ndim != 2 or t.ndim != 2:
-        raise MappingError(f"map_accuracy: grid {g.shape} and truth {t.shape} must be 2D")
-    res = _number("map_accuracy", "resolution", resolution, positive=True)
-    tres = _number("map_accuracy", "truth_resolution", truth_resolution, positive=True)
-    go = np.asarray(grid_origin, dtype=float).reshape(2)
-    to = np.asarray(truth_origin, dtype=float).reshape(2)
-    rows, cols = np.nonzero(g != UNKNOWN)
-    if rows.size == 0:
-        return math.nan
-    cx = go[0] + (cols + 0.5) * res
-    cy = go[1] + (rows + 0.5) * res
-    tc = np.floor((cx - to[0]) / tres).astype(np.intp)
-    tr = np.floor((cy - to[1]) / tres).astype(np.intp)
-    inside = (tc >= 0) & (tc < t.shape[1]) & (tr >= 0) & (tr < t.shape[0])
-    truth = np.zeros(rows.size, dtype=bool)
-    truth[inside] = t[tr[inside], tc[inside]]
-    mapped = g[rows, cols] >= occupied_value
-    return float(np.count_nonzero(mapped == truth) / rows.size)
-
-
-# -- ROS map_server files -----------------------------------------------------------------------------
-def save_map_server(path_stem: str | Path, grid: ArrayLike, resolution: float,
-                    origin: ArrayLike) -> tuple[Path, Path]:
-    """Write a ROS ``map_server`` map: ``<path_stem>.pgm`` and ``<path_stem>.yaml``.
-
-    Args:
-        path_stem: path without extension; its directory must exist.
-        grid: (rows, cols) int8 occupancy (-1 unknown, 0..100); row 0 is the lowest y.
-        resolution: [m/cell].
-        origin: (x, y) [m] of the lower-left corner of cell (0, 0).
-
-    The PGM is P5, 8-bit: 254 where ``0 <= value <= 19`` (free), 0 where ``value >= 65`` (occupied), 205
-    elsewhere (unknown), flipped so that image row 0 is the top (largest y), like ROS ``map_saver``; the
-    YAML names the image relative to itself, with ``negate: 0``, ``occupied_thresh: 0.65``,
-    ``free_thresh: 0.196`` and ``mode: trinary``, so :func:`load_map_server` (and ROS) read back the
-    same -1 / 0 / 100 grid.
-
-    Returns:
-        (yaml_path, pgm_path).
-    """
-    g = np.asarray(grid)
-    if g.ndim != 2 or g.size == 0:
-        raise MappingError(f"save_map_server: grid must be a non-empty 2D array, got shape {g.shape}")
-    res = _number("save_map_server", "resolution", resolution, positive=True)
-    o = np.asarray(origin, dtype=float).reshape(-1)
-    if o.shape != (2,) or not np.isfinite(o).all():
-        raise MappingError(f"save_map_server: origin must be finite (x, y) [m], got {origin!r}")
-    stem = Path(path_stem)
-    yaml_path, pgm_path = stem.with_name(stem.name + ".yaml"), stem.with_name(stem.name + ".pgm")
-    pixels = np.full(g.shape, PGM_UNKNOWN, dtype=np.uint8)
-    pixels[(g >= 0) & (g <= 19)] = PGM_FREE
-    pixels[g >= 65] = PGM_OCCUPIED
-    h, w = g.shape
-    header = f"P5\n# CREATOR: sapling sim.mapping {res:.6f} m/pix\n{w} {h}\n255\n".encode("ascii")
-    pgm_path.write_bytes(header + np.ascontiguousarray(pixels[::-1]).tobytes())
-    yaml_path.write_text(
-        f"image: {pgm_path.name}\n"
-        f"mode: trinary\n"
-        f"resolution: {res!r}\n"
-        f"origin: [{float(o[0])!r}, {float(o[1])!r}, 0.0]\n"
-        f"negate: 0\n"
-        f"occupied_thresh: {MAP_SERVER_OCCUPIED_THRESH}\n"
-        f"free_thresh: {MAP_SERVER_FREE_THRESH}\n",
-        encoding="utf-8",
-    )
-    return yaml_path, pgm_path
-
-
-_YAML_LINE = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)\s*:(?:\s+(.*))?$")
-
-
-def _yaml_scalar(text: str) -> Any:
-    t = text.strip()
-    if len(t) >= 2 and t[0] == t[-1] and t[0] in "'\"":
-        return t[1:-1]
-    low = t.lower()
-    if low in ("true", "yes", "on"):
-        return True
-    if low in ("false", "no", "off"):
-        return False
-    if low in ("", "~", "null"):
-        return None
-    try:
-        return int(t)
-    except ValueError:
-        pass
-    try:
-        return float(t)
-    except ValueError:
-        return t
-
-
-def _strip_comment(line: str) -> str:
-    quote = None
-    for i, ch in enumerate(line):
-        if quote:
-            if ch == quote:
-                quote = None
-        elif ch in "'\"":
-            quote = ch
-        elif ch == "#" and (i == 0 or line[i - 1].isspace()):
-            return line[:i]
-    return line
-
-
-def _parse_flat_yaml(text: str, source: Path) -> dict[str, Any]:
-    """The flat ``key: value`` YAML of map_server files (scalars and ``[a, b, c]`` lists), no dependency."""
-    out: dict[str, Any] = {}
-    for no, raw in enumerate(text.splitlines(), start=1):
-        line = _strip_comment(raw).rstrip()
-        if not line.strip() or line.strip() in ("---", "..."):
-            continue
-        m = _YAML_LINE.match(line)
-        if m is None:
-            raise MapFileError(f"line {no}: expected 'key: value', got {raw.strip()!r}", source=source)
-        key, value = m.group(1), (m.group(2) or "").strip()
-        if key in out:
-            raise MapFileError(f"line {no}: duplicate key", source=source, field=key)
-        if value.startswith("["):
-            if not value.endswith("]"):
-                raise MapFileError(f"line {no}: unterminated list {value!r}", source=source, field=key)
-            inner = value[1:-1].strip()
-            out[key] = [_yaml_scalar(v) for v in inner.split(",")] if inner else []
-        else:
-            out[key] = _yaml_scalar(value)
-    return out
-
-
-def _field_number(doc: dict[str, Any], key: str, source: Path, lo: float, hi: float, *,
-                  lo_open: bool = False) -> float:
-    if key not in doc:
-        raise MapFileError("missing field", source=source, field=key)
-    v = doc[key]
-    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-        raise MapFileError(f"must be a number, got {v!r}", source=source, field=key)
-    if not (lo < v if lo_open else lo <= v) or v > hi:
-        rng = f"{'(' if lo_open else '['}{lo:g}, {hi:g}]"
-        raise MapFileError(f"must be in {rng}, got {v!r}", source=source, field=key)
-    return float(v)
-
-
-def _read_pgm(path: Path) -> NDArray[np.float64]:
-    """(h, w) pixel values scaled to 0..255 from a P5 (8- or 16-bit) or P2 PGM."""
-    data = path.read_bytes()
-    tokens: list[bytes] = []
-    pos = 0
-    while len(tokens) < 4:  # magic, width, height, maxval; '#' comments run to the end of the line
-        while pos < len(data) and data[pos:pos + 1].isspace():
-            pos += 1
-        if pos >= len(data):
-            raise MapFileError("PGM header is truncated", source=path, field="image")
-        if data[pos:pos + 1] == b"#":
-            end = data.find(b"\n", pos)
-            pos = len(data) if end < 0 else end + 1
-            continue
-        start = pos
-        while pos < len(data) and not data[pos:pos + 1].isspace() and data[pos:pos + 1] != b"#":
-            pos += 1
-        tokens.append(data[start:pos])
-    magic = tokens[0]
-    if magic not in (b"P5", b"P2"):
-        raise MapFileError(f"not a PGM (P5 or P2) image: magic {magic[:8]!r}", source=path, field="image")
-    try:
-        w, h, maxval = (int(t) for t in tokens[1:])
-    except ValueError:
-        raise MapFileError(f"bad PGM header {b' '.join(tokens)!r}", source=path, field="image") from None
-    if w <= 0 or h <= 0 or not 0 < maxval < 65536:
-        raise MapFileError(f"bad PGM size {w} x {h} or maxval {maxval}", source=path, field="image")
-    if magic == b"P5":
-        pos += 1  # exactly one whitespace byte ends the header
-        dtype = np.dtype(np.uint8) if maxval < 256 else np.dtype(">u2")
-        need = w * h * dtype.itemsize
-        if len(data) - pos < need:
-            raise MapFileError(f"PGM pixel data is truncated: {len(data) - pos} bytes for {w} x {h} pixels",
-                               source=path, field="image")
-        pix = np.frombuffer(data, dtype=dtype, count=w * h, offset=pos).astype(float)
-    else:
-        body = re.sub(rb"#[^\n]*", b"", data[pos:])  # comments may appear anywhere in a plain PGM
-        try:
-            pix = np.array([int(t) for t in body.split()], dtype=float)
-        except ValueError:
-            raise MapFileError("P2 PGM pixel data holds a non-integer", source=path, field="image") from None
-        if pix.size < w * h:
-            raise MapFileError(f"P2 PGM pixel data is truncated: {pix.size} values for {w} x {h} pixels",
-                               source=path, field="image")
-        pix = pix[:w * h]
-    if pix.max(initial=0.0) > maxval:
-        raise MapFileError(f"PGM pixel value above maxval {maxval}", source=path, field="image")
-    return (pix * (255.0 / maxval)).reshape(h, w)
-
-
-def _read_image(path: Path) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
-    """(colour average 0..255 (h, w), alpha 0..255 (h, w) or None) of a map image."""
-    if not path.is_file():
-        raise MapFileError(f"image file {str(path)!r} does not exist", source=path, field="image")
-    with path.open("rb") as f:
-        magic = f.read(2)
-    if magic in (b"P5", b"P2"):
-        return _read_pgm(path), None
-    if path.suffix.lower() == ".pgm":
-        raise MapFileError(f"not a PGM (P5 or P2) image: magic {magic!r}", source=path, field="image")
-    try:
-        from PIL import Image
-    except ImportError:
-        raise MapFileError(f"reading {path.suffix or 'this'} images needs Pillow (pip install pillow); PGM "
-                           f"(P5/P2) needs nothing", source=path, field="image") from None
-    try:
-        with Image.open(path) as im:
-            im.load()
-            if im.mode.startswith(("I", "F")):  # 16/32-bit grey: scale 16-bit ranges down to 0..255
-                arr = np.asarray(im, dtype=float)
-                return (arr * (255.0 / 65535.0) if arr.max(initial=0.0) > 255.0 else arr), None
-            if im.mode in ("1", "L"):
-                return np.asarray(im.convert("L"), dtype=float), None
-            if im.mode == "LA":
-                arr = np.asarray(im, dtype=float)
-                return arr[..., 0], arr[..., 1]
-            has_alpha = "A" in im.mode or "transparency" in im.info
-            arr = np.asarray(im.convert("RGBA" if has_alpha else "RGB"), dtype=float)
-    except Exception as exc:  # Pillow raises many types for unreadable files
-        raise MapFileError(f"cannot read image: {exc}", source=path, field="image") from None
-    if has_alpha:
-        return arr[..., :3].mean(axis=2), arr[..., 3]
-    return arr.mean(axis=2), None
-
-
-def load_map_server(yaml_path: str | Path) -> tuple[NDArray[np.int8], float, tuple[float, float]]:
-    """Read a ROS ``map_server`` map (YAML + PGM/PNG/...) into an int8 grid.
-
-    Like ``map_server``: the pixel's colour average ``c`` (0..255, alpha excluded) is inverted unless
-    ``negate`` (``occ = (255 - c) / 255``, or ``c / 255`` with ``negate: 1``); ``occ > occupied_thresh`` is
-    100, ``occ < free_thresh`` is 0, anything else -1 (``mode: trinary``, the default), or
-    ``1 + 98 * (occ - free_thresh) / (occupied_thresh - free_thresh)`` (``mode: scale``; fully transparent
-    pixels stay -1), or ``c`` itself after ``negate`` (``mode: raw``). Image row 0 is the top (largest y).
-    A non-zero origin yaw is ignored with a warning (as ROS does).
-
-    Returns:
-        (grid (rows, cols) int8 with row 0 the lowest y, resolution [m/cell], origin (x, y) [m]).
-
-    Raises:
-        MapFileError: the YAML cannot be read or parsed, a field is missing or invalid, or the image
-            cannot be read; the message names the file and the field.
-    """
-    path = Path(yaml_path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise MapFileError(f"cannot read map YAML: {exc}", source=path) from None
-    doc = _parse_flat_yaml(text, path)
-
-    image = doc.get("image")
-    if "image" not in doc:
-        raise MapFileError("missing field", source=path, field="image")
-    if not isinstance(image, str) or not image.strip():
-        raise MapFileError(f"must be an image file name, got {image!r}", source=path, field="image")
-    res = _field_number(doc, "resolution", path, 0.0, math.inf, lo_open=True)
-    if "origin" not in doc:
-        raise MapFileError("missing field", source=path, field="origin")
-    origin = doc["origin"]
-    if (not isinstance(origin, list) or len(origin) not in (2, 3)
-            or any(isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) for v in origin)):
-        raise MapFileError(f"must be [x, y, yaw] (numbers), got {origin!r}", source=path, field="origin")
-    if len(origin) == 3 and origin[2] != 0:
-        warnings.warn(f"{path}: origin yaw {origin[2]!r} is ignored (the grid is axis-aligned, as in ROS)",
-                      stacklevel=2)
-    if "negate" not in doc:
-        raise MapFileError("missing field", source=path, field="negate")
-    negate = doc["negate"]
-    if negate not in (0, 1) or isinstance(negate, float):  # True/False are 1/0
-        raise MapFileError(f"must be 0 or 1, got {negate!r}", source=path, field="negate")
-    occ_th = _field_number(doc, "occupied_thresh", path, 0.0, 1.0)
-    free_th = _field_number(doc, "free_thresh", path, 0.0, 1.0)
-    if not free_th < occ_th:
-        raise MapFileError(f"must be below occupied_thresh {occ_th!r}, got {free_th!r}", source=path,
-                           field="free_thresh")
-    mode = doc.get("mode", "trinary")
-    if mode not in _MAP_SERVER_MODES:
-        raise MapFileError(f"unknown mode {mode!r}; choose one of: {', '.join(_MAP_SERVER_MODES)}", source=path,
-                           field="mode")
-
-    img_path = Path(image) if Path(image).is_absolute() else path.parent / image
-    colour, alpha = _read_image(img_path)
-    if negate:
-        colour = 255.0 - colour
-    if mode == "raw":
-        grid = np.clip(np.rint(colour), -128, 127).astype(np.int8)
-    else:
-        occ = (255.0 - colour) / 255.0
-        grid = np.full(colour.shape, UNKNOWN, dtype=np.int8)
-        if mode == "scale":
-            mid = np.clip(np.rint(1.0 + 98.0 * (occ - free_th) / (occ_th - free_th)), 1.0, 99.0)
-            grid[:] = mid if alpha is None else np.where(alpha >= 255.0, mid, UNKNOWN)
-        grid[occ > occ_th] = OCCUPIED
-        grid[occ < free_th] = FREE
-    return grid[::-1].copy(), res, (float(origin[0]), float(origin[1]))

@@ -1,0 +1,69 @@
+"""The exception tree of :mod:`sim`, and the check of numeric arguments that raises it.
+
+::
+
+    ValueError
+    ├── MappingError              an invalid mapper option, scan or map argument (sim.mapping)
+    │   └── MapFileError          a ROS map_server file that cannot be used (sim.map_files)
+    │       └── WorldFileError    ... when read as a World (sim.world_files); also a WorldError
+    └── WorldError                a world that cannot be built, loaded or found (sim.worlds)
+
+Every message names the bad value (and the file and field, for map files).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "MapFileError",
+    "MappingError",
+    "WorldError",
+    "WorldFileError",
+    "check_number",
+]
+
+
+class MappingError(ValueError):
+    """An invalid mapper option or scan: the message names the argument and its value."""
+
+
+class MapFileError(MappingError):
+    """A map file (YAML or image) that cannot be used; the message names the file and the field."""
+
+    def __init__(self, message: str, *, source: str | Path | None = None, field: str | None = None) -> None:
+        self.source = None if source is None else str(source)
+        self.field = field
+        where = ": ".join(part for part in (self.source, field) if part)
+        super().__init__(f"{where}: {message}" if where else message)
+
+
+class WorldError(ValueError):
+    """A world cannot be built, loaded or found; the message names the world, file or field and the value."""
+
+
+class WorldFileError(WorldError, MapFileError):
+    """A map file (YAML or image) cannot be used: also a :class:`sim.mapping.MapFileError`.
+
+    The message starts with the file and the field (``map.yaml: resolution: must be ...``).
+    """
+
+    def __init__(self, message: str, *, source: str | Path | None = None, field: str | None = None) -> None:
+        MapFileError.__init__(self, message, source=source, field=field)
+
+
+def check_number(owner: str, name: str, value: Any, *, positive: bool = False) -> float:
+    """``value`` as a finite float (``> 0`` when ``positive``), else :class:`MappingError` naming ``owner``
+    (the function or class) and the argument ``name``."""
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+        raise MappingError(f"{owner}: {name} must be a number, got {value!r}")
+    v = float(value)
+    if not math.isfinite(v):
+        raise MappingError(f"{owner}: {name} must be finite, got {value!r}")
+    if positive and v <= 0.0:
+        raise MappingError(f"{owner}: {name} must be > 0, got {value!r}")
+    return v

@@ -1,0 +1,246 @@
+"""ROS ``map_server`` map files: an int8 occupancy grid to and from a YAML + image pair.
+
+:func:`save_map_server` writes a P5 PGM (254 free, 0 occupied, 205 unknown; image row 0 is the top, i.e.
+the largest y) and a YAML; :func:`load_map_server` reads PGM (P5, P2) without extra dependencies and PNG
+and other formats through Pillow (:mod:`sim.map_images`), honouring ``negate``, ``occupied_thresh``,
+``free_thresh``, ``mode`` and ``origin``, like ``map_server`` does. :func:`parse_flat_yaml` reads the flat
+``key: value`` YAML of these files (it also carries the ``sapling_*`` keys of :mod:`sim.world_files`).
+Grids follow :mod:`sim.occupancy_grid` (row 0 is the lowest y; -1 unknown, 0 free, 100 occupied).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .errors import MapFileError, MappingError, check_number
+from .map_images import read_map_image
+from .occupancy_grid import FREE, OCCUPIED, UNKNOWN
+
+__all__ = [
+    "MAP_SERVER_FREE_THRESH",
+    "MAP_SERVER_OCCUPIED_THRESH",
+    "PGM_FREE",
+    "PGM_OCCUPIED",
+    "PGM_UNKNOWN",
+    "MapFileError",
+    "load_map_server",
+    "parse_flat_yaml",
+    "save_map_server",
+]
+
+#: PGM pixel values written by :func:`save_map_server` (those of ROS ``map_saver``).
+PGM_FREE, PGM_OCCUPIED, PGM_UNKNOWN = 254, 0, 205
+#: Thresholds written into the YAML by :func:`save_map_server` (those of ROS ``map_saver``).
+MAP_SERVER_OCCUPIED_THRESH = 0.65
+MAP_SERVER_FREE_THRESH = 0.196
+_MAP_SERVER_MODES = ("trinary", "scale", "raw")
+
+
+def save_map_server(path_stem: str | Path, grid: ArrayLike, resolution: float,
+                    origin: ArrayLike) -> tuple[Path, Path]:
+    """Write a ROS ``map_server`` map: ``<path_stem>.pgm`` and ``<path_stem>.yaml``.
+
+    Args:
+        path_stem: path without extension; its directory must exist.
+        grid: (rows, cols) int8 occupancy (-1 unknown, 0..100); row 0 is the lowest y.
+        resolution: [m/cell].
+        origin: (x, y) [m] of the lower-left corner of cell (0, 0).
+
+    The PGM is P5, 8-bit: 254 where ``0 <= value <= 19`` (free), 0 where ``value >= 65`` (occupied), 205
+    elsewhere (unknown), flipped so that image row 0 is the top (largest y), like ROS ``map_saver``; the
+    YAML names the image relative to itself, with ``negate: 0``, ``occupied_thresh: 0.65``,
+    ``free_thresh: 0.196`` and ``mode: trinary``, so :func:`load_map_server` (and ROS) read back the
+    same -1 / 0 / 100 grid.
+
+    Returns:
+        (yaml_path, pgm_path).
+    """
+    g = np.asarray(grid)
+    if g.ndim != 2 or g.size == 0:
+        raise MappingError(f"save_map_server: grid must be a non-empty 2D array, got shape {g.shape}")
+    res = check_number("save_map_server", "resolution", resolution, positive=True)
+    o = np.asarray(origin, dtype=float).reshape(-1)
+    if o.shape != (2,) or not np.isfinite(o).all():
+        raise MappingError(f"save_map_server: origin must be finite (x, y) [m], got {origin!r}")
+    stem = Path(path_stem)
+    yaml_path, pgm_path = stem.with_name(stem.name + ".yaml"), stem.with_name(stem.name + ".pgm")
+    pixels = np.full(g.shape, PGM_UNKNOWN, dtype=np.uint8)
+    pixels[(g >= 0) & (g <= 19)] = PGM_FREE
+    pixels[g >= 65] = PGM_OCCUPIED
+    h, w = g.shape
+    header = f"P5\n# CREATOR: sapling sim.mapping {res:.6f} m/pix\n{w} {h}\n255\n".encode("ascii")
+    pgm_path.write_bytes(header + np.ascontiguousarray(pixels[::-1]).tobytes())
+    yaml_path.write_text(
+        f"image: {pgm_path.name}\n"
+        f"mode: trinary\n"
+        f"resolution: {res!r}\n"
+        f"origin: [{float(o[0])!r}, {float(o[1])!r}, 0.0]\n"
+        f"negate: 0\n"
+        f"occupied_thresh: {MAP_SERVER_OCCUPIED_THRESH}\n"
+        f"free_thresh: {MAP_SERVER_FREE_THRESH}\n",
+        encoding="utf-8",
+    )
+    return yaml_path, pgm_path
+
+
+_YAML_LINE = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)\s*:(?:\s+(.*))?$")
+
+
+def _yaml_scalar(text: str) -> Any:
+    t = text.strip()
+    if len(t) >= 2 and t[0] == t[-1] and t[0] in "'\"":
+        return t[1:-1]
+    low = t.lower()
+    if low in ("true", "yes", "on"):
+        return True
+    if low in ("false", "no", "off"):
+        return False
+    if low in ("", "~", "null"):
+        return None
+    try:
+        return int(t)
+    except ValueError:
+        pass
+    try:
+        return float(t)
+    except ValueError:
+        return t
+
+
+def _strip_comment(line: str) -> str:
+    quote = None
+    for i, ch in enumerate(line):
+        if quote:
+            if ch == quote:
+                quote = None
+        elif ch in "'\"":
+            quote = ch
+        elif ch == "#" and (i == 0 or line[i - 1].isspace()):
+            return line[:i]
+    return line
+
+
+def parse_flat_yaml(text: str, source: Path) -> dict[str, Any]:
+    """The flat ``key: value`` YAML of map_server files (scalars and ``[a, b, c]`` lists), no dependency.
+
+    Args:
+        text: the YAML text; ``#`` comments and ``---`` / ``...`` lines are ignored.
+        source: the file the text came from, named in error messages.
+
+    Returns:
+        key -> value: quoted strings, booleans (``true``/``yes``/``on``, ...), None (``~``, ``null``, empty),
+        int, float, other strings, or a list of those for ``[a, b, c]``.
+
+    Raises:
+        MapFileError: a line that is not ``key: value``, a duplicate key or an unterminated list.
+    """
+    out: dict[str, Any] = {}
+    for no, raw in enumerate(text.splitlines(), start=1):
+        line = _strip_comment(raw).rstrip()
+        if not line.strip() or line.strip() in ("---", "..."):
+            continue
+        m = _YAML_LINE.match(line)
+        if m is None:
+            raise MapFileError(f"line {no}: expected 'key: value', got {raw.strip()!r}", source=source)
+        key, value = m.group(1), (m.group(2) or "").strip()
+        if key in out:
+            raise MapFileError(f"line {no}: duplicate key", source=source, field=key)
+        if value.startswith("["):
+            if not value.endswith("]"):
+                raise MapFileError(f"line {no}: unterminated list {value!r}", source=source, field=key)
+            inner = value[1:-1].strip()
+            out[key] = [_yaml_scalar(v) for v in inner.split(",")] if inner else []
+        else:
+            out[key] = _yaml_scalar(value)
+    return out
+
+
+def _field_number(doc: dict[str, Any], key: str, source: Path, lo: float, hi: float, *,
+                  lo_open: bool = False) -> float:
+    if key not in doc:
+        raise MapFileError("missing field", source=source, field=key)
+    v = doc[key]
+    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+        raise MapFileError(f"must be a number, got {v!r}", source=source, field=key)
+    if not (lo < v if lo_open else lo <= v) or v > hi:
+        rng = f"{'(' if lo_open else '['}{lo:g}, {hi:g}]"
+        raise MapFileError(f"must be in {rng}, got {v!r}", source=source, field=key)
+    return float(v)
+
+
+def load_map_server(yaml_path: str | Path) -> tuple[NDArray[np.int8], float, tuple[float, float]]:
+    """Read a ROS ``map_server`` map (YAML + PGM/PNG/...) into an int8 grid.
+
+    Like ``map_server``: the pixel's colour average ``c`` (0..255, alpha excluded) is inverted unless
+    ``negate`` (``occ = (255 - c) / 255``, or ``c / 255`` with ``negate: 1``); ``occ > occupied_thresh`` is
+    100, ``occ < free_thresh`` is 0, anything else -1 (``mode: trinary``, the default), or
+    ``1 + 98 * (occ - free_thresh) / (occupied_thresh - free_thresh)`` (``mode: scale``; fully transparent
+    pixels stay -1), or ``c`` itself after ``negate`` (``mode: raw``). Image row 0 is the top (largest y).
+    A non-zero origin yaw is ignored with a warning (as ROS does).
+
+    Returns:
+        (grid (rows, cols) int8 with row 0 the lowest y, resolution [m/cell], origin (x, y) [m]).
+
+    Raises:
+        MapFileError: the YAML cannot be read or parsed, a field is missing or invalid, or the image
+            cannot be read; the message names the file and the field.
+    """
+    path = Path(yaml_path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise MapFileError(f"cannot read map YAML: {exc}", source=path) from None
+    doc = parse_flat_yaml(text, path)
+
+    image = doc.get("image")
+    if "image" not in doc:
+        raise MapFileError("missing field", source=path, field="image")
+    if not isinstance(image, str) or not image.strip():
+        raise MapFileError(f"must be an image file name, got {image!r}", source=path, field="image")
+    res = _field_number(doc, "resolution", path, 0.0, math.inf, lo_open=True)
+    if "origin" not in doc:
+        raise MapFileError("missing field", source=path, field="origin")
+    origin = doc["origin"]
+    if (not isinstance(origin, list) or len(origin) not in (2, 3)
+            or any(isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) for v in origin)):
+        raise MapFileError(f"must be [x, y, yaw] (numbers), got {origin!r}", source=path, field="origin")
+    if len(origin) == 3 and origin[2] != 0:
+        warnings.warn(f"{path}: origin yaw {origin[2]!r} is ignored (the grid is axis-aligned, as in ROS)",
+                      stacklevel=2)
+    if "negate" not in doc:
+        raise MapFileError("missing field", source=path, field="negate")
+    negate = doc["negate"]
+    if negate not in (0, 1) or isinstance(negate, float):  # True/False are 1/0
+        raise MapFileError(f"must be 0 or 1, got {negate!r}", source=path, field="negate")
+    occ_th = _field_number(doc, "occupied_thresh", path, 0.0, 1.0)
+    free_th = _field_number(doc, "free_thresh", path, 0.0, 1.0)
+    if not free_th < occ_th:
+        raise MapFileError(f"must be below occupied_thresh {occ_th!r}, got {free_th!r}", source=path,
+                           field="free_thresh")
+    mode = doc.get("mode", "trinary")
+    if mode not in _MAP_SERVER_MODES:
+        raise MapFileError(f"unknown mode {mode!r}; choose one of: {', '.join(_MAP_SERVER_MODES)}", source=path,
+                           field="mode")
+
+    img_path = Path(image) if Path(image).is_absolute() else path.parent / image
+    colour, alpha = read_map_image(img_path)
+    if negate:
+        colour = 255.0 - colour
+    if mode == "raw":
+        grid = np.clip(np.rint(colour), -128, 127).astype(np.int8)
+    else:
+        occ = (255.0 - colour) / 255.0
+        grid = np.full(colour.shape, UNKNOWN, dtype=np.int8)
+        if mode == "scale":
+            mid = np.clip(np.rint(1.0 + 98.0 * (occ - free_th) / (occ_th - free_th)), 1.0, 99.0)
+            grid[:] = mid if alpha is None else np.where(alpha >= 255.0, mid, UNKNOWN)
+        grid[occ > occ_th] = OCCUPIED
+        grid[occ < free_th] = FREE
+    return grid[::-1].copy(), res, (float(origin[0]), float(origin[1]))

@@ -1,0 +1,35 @@
+"""Constants of the worlds: wall height, generator resolution, clearances, the robot's radius for
+connectivity, building kinds, the wall label and the shipped default world's file."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+__all__ = [
+    "BUILDING_KINDS",
+    "DEFAULT_RESOLUTION",
+    "DEFAULT_WALL_HEIGHT",
+    "DEFAULT_WORLD_YAML",
+    "ROBOT_RADIUS",
+    "START_CLEARANCE",
+    "TOUR_CLEARANCE",
+    "WALL_LABEL",
+]
+
+DEFAULT_WALL_HEIGHT = 1.0
+"""[m] height of the walls extruded from map files and of generated walls."""
+DEFAULT_RESOLUTION = 0.05
+"""[m/cell] raster resolution of generated buildings."""
+TOUR_CLEARANCE = 0.45
+"""[m] every tour segment keeps at least this distance from every obstacle."""
+START_CLEARANCE = 0.45
+"""[m] the start position is at least this far from every obstacle: the 0.5 x 0.4 m base (half diagonal
+0.32 m) fits at any yaw with 0.13 m to spare."""
+ROBOT_RADIUS = 0.35
+"""[m] inflation radius of the connectivity check (the base's half diagonal, 0.32 m, plus a margin)."""
+BUILDING_KINDS = ("house", "office")
+"""The kinds :func:`sim.building.generate_building` makes."""
+DEFAULT_WORLD_YAML = Path(__file__).with_name("worlds") / "default.yaml"
+"""The shipped default world (map_server YAML + PGM), written by ``python -m sim.worlds --write-default``."""
+WALL_LABEL = "wall"
+"""The label of wall boxes (:attr:`sim.world.World.labels`); every other label is furniture."""
