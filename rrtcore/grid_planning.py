@@ -1,0 +1,120 @@
+"""Plan a base path on an occupancy grid: the core of the global planner service.
+
+Checks the request first and refuses it with a reason a person can read (start or goal off the map,
+in an occupied or inflated cell, in unknown space), then plans with an rrtcore planner on an
+:class:`~rrtcore.grid.OccupancyGridChecker` (exact traversal of every crossed cell), and smooths the
+path (never longer, never colliding).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .errors import OptionsError
+from .grid import OccupancyGridChecker
+from .planners import get_planner
+from .planners.base import as_rng
+from .problem import Problem
+from .result import PlanResult, path_length
+from .smoothing import smooth_path
+
+__all__ = ["GRID_PLANNERS", "GridPlan", "GridPlanRequest", "plan_on_grid"]
+
+#: Planners the global planner offers, with the options it uses for each.
+GRID_PLANNERS: dict[str, dict[str, object]] = {
+    "rrt_star": {"max_nodes": None},  # with the request's time budget
+    "rrt_connect": {},
+    "informed_rrt_star": {"max_nodes": None},
+}
+
+
+@dataclass(frozen=True)
+class GridPlanRequest:
+    """start, goal: (x, y) [m]; inflation: robot radius + margin [m]; time_limit: budget [s];
+    step: maximum edge length [m] (None: the planner's default); goal_tolerance [m]."""
+
+    start: tuple[float, float]
+    goal: tuple[float, float]
+    planner: str = "rrt_star"
+    inflation: float = 0.35
+    time_limit: float = 0.5
+    step: float | None = 1.0
+    goal_tolerance: float = 0.1
+    unknown_is_free: bool = False
+
+    def __post_init__(self) -> None:
+        if self.planner not in GRID_PLANNERS:
+            raise OptionsError(f"unknown planner {self.planner!r}; choose one of: {', '.join(GRID_PLANNERS)}")
+        if not self.time_limit > 0:
+            raise OptionsError(f"time_limit must be > 0 [s], got {self.time_limit!r}")
+        if not self.inflation >= 0:
+            raise OptionsError(f"inflation must be >= 0 [m], got {self.inflation!r}")
+
+
+@dataclass(frozen=True)
+class GridPlan:
+    """success: a path was found; path: (k, 2) smoothed; raw_path: as the planner returned it;
+    error: why not, in words (empty on success)."""
+
+    success: bool
+    error: str
+    path: NDArray[np.float64]
+    raw_path: NDArray[np.float64]
+    length: float
+    raw_length: float
+    plan_time_s: float
+    result: PlanResult | None = None
+
+
+def _refuse(text: str) -> GridPlan:
+    empty = np.empty((0, 2))
+    return GridPlan(False, text, empty, empty, float("inf"), float("inf"), 0.0)
+
+
+def _where(checker: OccupancyGridChecker, p: NDArray[np.float64], what: str) -> str | None:
+    """Why point p cannot be a start/goal, or None when it can."""
+    x, y = (float(v) for v in p)
+    (xlo, xhi), (ylo, yhi) = checker.bounds.tolist()
+    if not (xlo <= x <= xhi and ylo <= y <= yhi):
+        return (f"{what} ({x:.2f}, {y:.2f}) is off the map, which spans x {xlo:.2f}..{xhi:.2f}, "
+                f"y {ylo:.2f}..{yhi:.2f}")
+    r, c = (int(v) for v in checker.cell_of(p[None])[0])
+    value = int(checker.grid[r, c])
+    if value >= checker.occupied_threshold:
+        return f"{what} is inside an obstacle at ({x:.2f}, {y:.2f})"
+    if value == -1 and not checker.unknown_is_free:
+        return f"{what} is in unknown space at ({x:.2f}, {y:.2f})"
+    if checker.blocked[r, c]:
+        return (f"{what} is within the inflation radius {checker.inflation_radius:g} m of an obstacle at "
+                f"({x:.2f}, {y:.2f})")
+    return None
+
+
+def plan_on_grid(grid: ArrayLike, resolution: float, origin: ArrayLike, request: GridPlanRequest,
+                 rng: np.random.Generator | int | None = None) -> GridPlan:
+    """Plan ``request`` on the grid; a refused or failed request comes back with ``error`` set."""
+    checker = OccupancyGridChecker(grid, resolution, origin, inflation_radius=request.inflation,
+                                   unknown_is_free=request.unknown_is_free)
+    start = np.asarray(request.start, dtype=float)
+    goal = np.asarray(request.goal, dtype=float)
+    for what, p in (("start", start), ("goal", goal)):
+        why = _where(checker, p, what)
+        if why:
+            return _refuse(why)
+    problem = Problem(checker, checker.bounds, start, goal, request.goal_tolerance, name="grid")
+    spec = get_planner(request.planner)
+    options = {**GRID_PLANNERS[request.planner], "time_limit": request.time_limit}
+    if request.step is not None:
+        options["step"] = request.step
+    rng = as_rng(rng)
+    result = spec.plan(problem, spec.make_options(**options), rng)
+    if not result.success:
+        return GridPlan(False, f"{request.planner} found no path within {request.time_limit:g} s "
+                        f"({result.message}; {result.nodes} nodes)", np.empty((0, 2)), np.empty((0, 2)),
+                        float("inf"), float("inf"), result.elapsed_s, result)
+    smooth = smooth_path(result.path, checker, rng)
+    return GridPlan(True, "", smooth, result.path, path_length(smooth), result.path_length, result.elapsed_s,
+                    result)

@@ -1,0 +1,64 @@
+"""Planning on occupancy grids: clear refusals and exact, smoothed paths."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from rrtcore.errors import OptionsError
+from rrtcore.grid import OccupancyGridChecker
+from rrtcore.grid_planning import GridPlanRequest, plan_on_grid
+
+RES = 0.1
+
+
+def room_with_wall() -> np.ndarray:
+    """10 x 6 m known room, walls around, an inner wall at x = 5 with a door at y 4..5; unknown beyond x 9."""
+    g = np.zeros((60, 100), dtype=np.int8)
+    g[0, :] = g[-1, :] = 100
+    g[:, 0] = g[:, -1] = 100
+    g[:, 50] = 100
+    g[40:50, 50] = 0  # the door
+    g[:, 90:99] = -1
+    return g
+
+
+@pytest.mark.parametrize("planner", ["rrt_star", "rrt_connect", "informed_rrt_star"])
+def test_plans_through_the_door_exactly(planner: str) -> None:
+    g = room_with_wall()
+    req = GridPlanRequest(start=(1.0, 1.0), goal=(8.0, 1.0), planner=planner, inflation=0.3, time_limit=0.5)
+    plan = plan_on_grid(g, RES, (0.0, 0.0), req, rng=3)
+    assert plan.success, plan.error
+    checker = OccupancyGridChecker(g, RES, (0.0, 0.0), inflation_radius=0.3)
+    assert checker.segments_free(plan.path[:-1], plan.path[1:]).all()
+    assert plan.length <= plan.raw_length + 1e-9
+    assert np.any(plan.path[:, 1] > 3.9)  # it had to go up through the door
+    np.testing.assert_allclose(plan.path[0], [1.0, 1.0])
+    assert np.linalg.norm(plan.path[-1] - [8.0, 1.0]) <= req.goal_tolerance + 1e-9
+
+
+@pytest.mark.parametrize(("goal", "message"), [
+    ((20.0, 1.0), r"goal \(20.00, 1.00\) is off the map, which spans x 0.00..10.00"),
+    ((5.02, 1.0), r"goal is inside an obstacle at \(5.02, 1.00\)"),
+    ((9.5, 3.0), r"goal is in unknown space at \(9.50, 3.00\)"),
+    ((5.2, 1.0), r"goal is within the inflation radius 0.3 m of an obstacle at \(5.20, 1.00\)"),
+])
+def test_refusals_say_why(goal: tuple[float, float], message: str) -> None:
+    plan = plan_on_grid(room_with_wall(), RES, (0.0, 0.0), GridPlanRequest(start=(1.0, 1.0), goal=goal, inflation=0.3))
+    assert not plan.success
+    assert pytest.importorskip("re").search(message, plan.error), plan.error
+
+
+def test_unreachable_goal_fails_with_the_budget_named() -> None:
+    g = room_with_wall()
+    g[40:50, 50] = 100  # close the door
+    plan = plan_on_grid(g, RES, (0.0, 0.0), GridPlanRequest(start=(1.0, 1.0), goal=(8.0, 1.0), planner="rrt_connect",
+                                                            time_limit=0.2), rng=1)
+    assert not plan.success and "found no path within 0.2 s" in plan.error
+
+
+def test_request_validation() -> None:
+    with pytest.raises(OptionsError, match="unknown planner 'astar'; choose one of: rrt_star, rrt_connect"):
+        GridPlanRequest(start=(0, 0), goal=(1, 1), planner="astar")
+    with pytest.raises(OptionsError, match="time_limit must be > 0"):
+        GridPlanRequest(start=(0, 0), goal=(1, 1), time_limit=0)
