@@ -1,0 +1,792 @@
+"""Frontier filter and exploration goal assigner (Umari & Mukhopadhyay, IROS 2017, done better).
+
+The assigner receives frontier points from the RRT frontier detectors, keeps them in a pool, and on every
+:meth:`Assigner.decide` re-filters the whole pool against the *current* map, clusters the survivors,
+snaps each cluster to a cell where the robot fits, scores the candidates and picks a goal:
+
+1. every pool point is checked on its own: a point outside the map, in an occupied cell, or with no
+   unknown cell within ``frontier_radius`` (explored) is removed from the pool for good; of several
+   points in one cell only the newest is kept;
+2. the survivors are clustered (connected components of the ``cluster_radius`` graph); each cluster is
+   represented by its member nearest the cluster's mean (a mean can lie off a curved frontier);
+3. each centre is snapped (:func:`snap_to_free`) to the nearest cell whose inflated footprint is free and
+   that is reachable from the robot (finite path cost) and sees the centre (no occupied cell in between),
+   within ``snap_radius``; a centre with no such cell is dropped as ``inflated`` (the robot fits nowhere
+   near it) or ``unreachable`` (it fits, but not where the robot can drive to);
+4. goals near a blacklisted goal are dropped (``blacklisted``), then goals whose information gain (unknown
+   area within ``info_radius`` of the goal, [m^2]) is below ``min_gain`` (``low gain``);
+5. the rest are scored by the strategy: ``revenue`` = lambda * h * gain - path cost (path cost from one
+   Dijkstra pass over the inflated grid, :func:`travel_cost`), ``umari`` = the same with the straight-line
+   distance (the original), ``nearest`` = the smallest path cost (explore_lite-like baseline). h is
+   ``hysteresis_gain`` for goals within ``hysteresis_radius`` of the robot, else 1 (Umari's hysteresis).
+
+A failed goal (:meth:`Assigner.report_result`) is blacklisted until the number of known cells in a window
+around it changes (the map there was updated) or ``blacklist_timeout_s`` passes. Exploration is *done*
+when ``done_cycles`` decisions in a row found no candidate. Every decision says why (:class:`Decision`).
+
+Grid conventions are :mod:`rrtcore.grid`'s (ROS): ``grid[row, col]`` with row = y, col = x, -1 unknown,
+0..100 occupancy [%], ``origin`` the world (x, y) [m] of the lower-left corner of cell (0, 0). A point's
+cell is ``floor((p - origin) / resolution)``. Cells outside the grid are treated as unknown for the
+"explored" test (a frontier may lie at the map's edge) and are not counted by the information gain.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.ndimage import distance_transform_edt
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components, dijkstra
+from scipy.spatial import cKDTree
+
+from .errors import OptionsError
+from .grid import OccupancyGridChecker
+
+__all__ = [
+    "DROP_BLACKLISTED",
+    "DROP_EXPLORED",
+    "DROP_INFLATED",
+    "DROP_LOW_GAIN",
+    "DROP_OCCUPIED",
+    "DROP_OUTSIDE",
+    "DROP_UNREACHABLE",
+    "STRATEGIES",
+    "Assigner",
+    "AssignerOptions",
+    "Candidate",
+    "Decision",
+    "Dropped",
+    "cluster_points",
+    "information_gain",
+    "snap_to_free",
+    "travel_cost",
+    "traversable_mask",
+    "visible_gain",
+]
+
+#: The scoring strategies :class:`AssignerOptions` accepts.
+STRATEGIES = ("revenue", "umari", "nearest")
+#: The gain measures :class:`AssignerOptions` accepts.
+GAIN_MODES = ("area", "visible")
+#: Reasons a candidate is dropped (``Dropped.reason``).
+DROP_OUTSIDE = "outside map"
+DROP_OCCUPIED = "occupied"
+DROP_EXPLORED = "explored"
+DROP_INFLATED = "inflated"
+DROP_UNREACHABLE = "unreachable"
+DROP_BLACKLISTED = "blacklisted"
+DROP_LOW_GAIN = "low gain"
+_UNKNOWN = -1
+_SQRT2 = math.sqrt(2.0)
+_RTOL = 1e-9  # radius tests include cells exactly on the circle despite rounding
+_GATHER_ELEMENTS = 1 << 22  # window elements per chunk of information_gain
+
+
+# -- options ------------------------------------------------------------------------------------------
+def _number(name: str, value: Any, *, low: float = 0.0, strict: bool = False, unit: str = "") -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+        raise OptionsError(f"AssignerOptions: {name} must be a number{unit}, got {value!r}")
+    v = float(value)
+    if not math.isfinite(v) or (v <= low if strict else v < low):
+        raise OptionsError(f"AssignerOptions: {name} must be a finite number {'>' if strict else '>='} {low:g}"
+                           f"{unit}, got {value!r}")
+    return v
+
+
+@dataclass(frozen=True)
+class AssignerOptions:
+    """Every setting of :class:`Assigner`; validated on construction (:class:`~rrtcore.errors.OptionsError`).
+
+    Attributes:
+        strategy: "revenue" (lambda * h * gain - path cost), "umari" (same with straight-line distance, the
+            original) or "nearest" (smallest path cost, explore_lite-like).
+        gain_weight: lambda [m per m^2]: how many metres of travel one m^2 of unknown area is worth, > 0.
+        hysteresis_gain: h >= 1, multiplies the gain of candidates within ``hysteresis_radius`` of the robot.
+        hysteresis_radius: [m], >= 0.
+        info_radius: [m], > 0: radius of the disk whose unknown area is a candidate's gain.
+        gain_mode: "area" (unknown area in the disk) or "visible" (unknown cells in the disk visible from
+            the goal by ray casting, :func:`visible_gain`).
+        visible_rays: rays per goal for ``gain_mode="visible"``, >= 8.
+        robot_radius: [m], >= 0: the inflation of occupied cells; the robot's centre may only be on cells
+            farther than this from every occupied cell.
+        min_gain: [m^2], >= 0: candidates with less gain are dropped ("low gain").
+        cluster_radius: [m], > 0: frontier points closer than this are one cluster (connected components).
+        frontier_radius: [m], >= 0: a point with no unknown cell within this distance is explored.
+        snap_radius: [m], > 0: how far a cluster centre may be moved to a cell where the robot fits.
+        blacklist_radius: [m], > 0: candidates within this distance of a failed goal are dropped.
+        blacklist_window: [m], > 0: half-size of the square around a failed goal whose count of known cells
+            is watched; the goal is released when the count changes by ``blacklist_min_change`` cells.
+        blacklist_min_change: cells, >= 1.
+        blacklist_timeout_s: [s] of sim time after which a blacklisted goal is released; None: never by time.
+        goal_timeout_s: [s] a goal may stay current before it counts as failed; None: no time budget.
+        done_cycles: K >= 1: exploration is done after K decisions in a row without a candidate.
+        max_pool_points: >= 1: the pool keeps at most this many frontier points (the newest).
+        occupied_threshold: values >= this (1..100) are occupied.
+    """
+
+    strategy: str = "revenue"
+    gain_weight: float = 3.0
+    hysteresis_gain: float = 2.0
+    hysteresis_radius: float = 3.0
+    info_radius: float = 1.0
+    gain_mode: str = "area"
+    visible_rays: int = 180
+    robot_radius: float = 0.3
+    min_gain: float = 0.25
+    cluster_radius: float = 0.5
+    frontier_radius: float = 0.15
+    snap_radius: float = 1.0
+    blacklist_radius: float = 0.5
+    blacklist_window: float = 1.0
+    blacklist_min_change: int = 10
+    blacklist_timeout_s: float | None = 120.0
+    goal_timeout_s: float | None = None
+    done_cycles: int = 5
+    max_pool_points: int = 20000
+    occupied_threshold: int = 50
+
+    def __post_init__(self) -> None:
+        if self.strategy not in STRATEGIES:
+            raise OptionsError(f"AssignerOptions: unknown strategy {self.strategy!r}; choose one of: "
+                               f"{', '.join(STRATEGIES)}")
+        if self.gain_mode not in GAIN_MODES:
+            raise OptionsError(f"AssignerOptions: unknown gain_mode {self.gain_mode!r}; choose one of: "
+                               f"{', '.join(GAIN_MODES)}")
+        _number("gain_weight", self.gain_weight, strict=True, unit=" [m/m^2]")
+        _number("hysteresis_gain", self.hysteresis_gain, low=1.0)
+        for name in ("hysteresis_radius", "robot_radius", "frontier_radius"):
+            _number(name, getattr(self, name), unit=" [m]")
+        for name in ("info_radius", "cluster_radius", "snap_radius", "blacklist_radius", "blacklist_window"):
+            _number(name, getattr(self, name), strict=True, unit=" [m]")
+        _number("min_gain", self.min_gain, unit=" [m^2]")
+        for name in ("blacklist_timeout_s", "goal_timeout_s"):
+            if getattr(self, name) is not None:
+                _number(name, getattr(self, name), strict=True, unit=" [s] (or None)")
+        for name, low in (("visible_rays", 8), ("blacklist_min_change", 1), ("done_cycles", 1),
+                          ("max_pool_points", 1)):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < low:
+                raise OptionsError(f"AssignerOptions: {name} must be an integer >= {low}, got {v!r}")
+        t = self.occupied_threshold
+        if isinstance(t, bool) or not isinstance(t, int | np.integer) or not 1 <= t <= 100:
+            raise OptionsError(f"AssignerOptions: occupied_threshold must be an integer in 1..100, got {t!r}")
+
+
+# -- grid helpers ---------------------------------------------------------------------------------------
+def _as_grid(grid: ArrayLike) -> NDArray[np.integer]:
+    g = np.asarray(grid)
+    if g.ndim != 2 or g.size == 0 or not np.issubdtype(g.dtype, np.integer):
+        raise OptionsError(f"grid must be a non-empty 2D integer (rows, cols) array, got shape {g.shape} and "
+                           f"dtype {g.dtype}")
+    return g
+
+
+def _cells(points: NDArray[np.float64], resolution: float, origin: ArrayLike) -> NDArray[np.intp]:
+    """(n, 2) integer (row, col) of world points (n, 2) [m] by the floor rule (may lie outside the grid)."""
+    u = np.floor((points - np.asarray(origin, dtype=float).reshape(2)) / resolution)
+    return u[:, ::-1].astype(np.intp)
+
+
+def _centres(cells: NDArray[np.intp], resolution: float, origin: ArrayLike) -> NDArray[np.float64]:
+    """(n, 2) world (x, y) [m] of the centres of cells (n, 2) given as (row, col)."""
+    return np.asarray(origin, dtype=float).reshape(2) + (cells[:, ::-1] + 0.5) * resolution
+
+
+def _inside(cells: NDArray[np.intp], shape: tuple[int, ...]) -> NDArray[np.bool_]:
+    return (cells[:, 0] >= 0) & (cells[:, 0] < shape[0]) & (cells[:, 1] >= 0) & (cells[:, 1] < shape[1])
+
+
+def _disk(radius_cells: float) -> NDArray[np.bool_]:
+    """(2R+1, 2R+1) cells whose centre is within ``radius_cells`` of the middle cell's centre."""
+    r = math.floor(radius_cells * (1.0 + _RTOL))
+    d = np.arange(-r, r + 1)
+    return (d[:, None] ** 2 + d[None, :] ** 2) <= (radius_cells * (1.0 + _RTOL)) ** 2
+
+
+def traversable_mask(grid: ArrayLike, resolution: float, inflation: float,
+                     occupied_threshold: int = 50) -> NDArray[np.bool_]:
+    """(rows, cols) True where the robot's centre may be: known free, farther than ``inflation`` [m] from
+    every occupied cell centre (exactly :class:`~rrtcore.grid.OccupancyGridChecker`'s unblocked cells)."""
+    checker = OccupancyGridChecker(_as_grid(grid), resolution, (0.0, 0.0), inflation_radius=inflation,
+                                   occupied_threshold=occupied_threshold)
+    return ~checker.blocked
+
+
+# -- pure functions -----------------------------------------------------------------------------------
+def _cluster_labels(p: NDArray[np.float64], radius: float) -> tuple[int, NDArray[np.intp]]:
+    """(k, labels (n,)): connected components of the radius graph, numbered by their first point."""
+    n = p.shape[0]
+    pairs = cKDTree(p).query_pairs(radius, output_type="ndarray")  # (e, 2)
+    graph = coo_matrix((np.ones(pairs.shape[0]), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    k, labels = connected_components(graph, directed=False)
+    _, first = np.unique(labels, return_index=True)  # first point of each label
+    rank = np.empty(k, dtype=np.intp)
+    rank[np.argsort(first, kind="stable")] = np.arange(k)
+    return k, rank[labels]
+
+
+def cluster_points(points: ArrayLike, radius: float, representative: str = "mean") -> NDArray[np.float64]:
+    """Cluster centres of 2D points: connected components of the graph linking points closer than ``radius``.
+
+    Args:
+        points: (n, 2) [m].
+        radius: [m], > 0; two points at distance <= radius are in the same cluster (and so, transitively,
+            are chains of such points).
+        representative: "mean" (the cluster's mean) or "member" (the cluster's point nearest its mean:
+            on a curved frontier the mean lies off the frontier, inside known space, the member does not).
+
+    Returns:
+        (k, 2) one centre per cluster [m], ordered by each cluster's first point in ``points``.
+    """
+    p = np.asarray(points, dtype=float).reshape(-1, 2)
+    if isinstance(radius, bool) or not isinstance(radius, int | float) or not radius > 0:
+        raise OptionsError(f"cluster_points: radius must be > 0 [m], got {radius!r}")
+    if representative not in ("mean", "member"):
+        raise OptionsError(f"cluster_points: unknown representative {representative!r}; choose one of: mean, member")
+    if p.shape[0] == 0:
+        return np.empty((0, 2))
+    k, labels = _cluster_labels(p, radius)
+    counts = np.bincount(labels, minlength=k)
+    sums = np.stack([np.bincount(labels, weights=p[:, i], minlength=k) for i in (0, 1)], axis=1)
+    means = sums / counts[:, None]  # (k, 2)
+    if representative == "mean":
+        return means
+    d = np.linalg.norm(p - means[labels], axis=1)
+    order = np.lexsort((d, labels))  # by label, then by distance to the mean
+    first = np.searchsorted(labels[order], np.arange(k))
+    return p[order[first]]
+
+
+def information_gain(grid: ArrayLike, resolution: float, origin: ArrayLike, points: ArrayLike,
+                     radius: float) -> NDArray[np.float64]:
+    """Unknown area [m^2] within ``radius`` of each point.
+
+    The gain of a point is ``resolution**2`` times the number of unknown (-1) grid cells whose centre is
+    within ``radius`` [m] of the centre of the point's cell. Vectorised: the disk windows of all points are
+    gathered from a padded unknown mask at once (in chunks bounding memory) and summed; no per-cell loop.
+
+    Args:
+        grid: (rows, cols) ROS occupancy.
+        resolution: [m/cell].
+        origin: (x, y) [m] of cell (0, 0)'s lower-left corner.
+        points: (k, 2) [m]; points off the grid count the grid cells within their disk (0 when far off).
+        radius: [m], > 0.
+
+    Returns:
+        (k,) unknown area [m^2].
+    """
+    g = _as_grid(grid)
+    p = np.asarray(points, dtype=float).reshape(-1, 2)
+    disk = _disk(radius / resolution)
+    r = disk.shape[0] // 2
+    unknown = np.pad(g == _UNKNOWN, 2 * r, constant_values=False)
+    cells = _cells(p, resolution, origin)  # (k, 2) (row, col)
+    ok = np.all((cells >= -r) & (cells < np.array(g.shape) + r), axis=1)  # windows that touch the grid
+    starts = np.where(ok[:, None], cells + r, 0)  # window's first (row, col) in the padded mask
+    out = np.zeros(p.shape[0])
+    idx = np.flatnonzero(ok)
+    dr, dc = np.nonzero(disk)  # (m,) offsets of the disk's cells in the window
+    flat = unknown.reshape(-1)
+    step = max(1, _GATHER_ELEMENTS // max(dr.size, 1))
+    for s in range(0, idx.size, step):
+        sl = idx[s:s + step]
+        base = starts[sl, 0] * unknown.shape[1] + starts[sl, 1]  # (c,)
+        offs = dr * unknown.shape[1] + dc  # (m,)
+        out[sl] = flat[base[:, None] + offs[None, :]].sum(axis=1)
+    return out * resolution ** 2
+
+
+def visible_gain(grid: ArrayLike, resolution: float, origin: ArrayLike, points: ArrayLike, radius: float,
+                 n_rays: int = 180, occupied_threshold: int = 50) -> NDArray[np.float64]:
+    """Unknown area [m^2] within ``radius`` of each point that is visible from it (ray casting).
+
+    ``n_rays`` rays leave the centre of each point's cell at equal angles; each is marched in steps of a
+    quarter cell up to ``radius`` and stops at the first occupied cell or the grid's edge. The gain is
+    ``resolution**2`` times the number of distinct unknown cells the rays of a point reach whose centre is
+    within ``radius`` of the start (so it never exceeds :func:`information_gain`; unknown cells do not
+    block: what is behind them is unknown too). Vectorised over points, rays and steps.
+
+    Note: rrtcore does not depend on ``sim`` (so not on ``sim.ray_traversal.ray_cells``); quarter-cell
+    marching can skip a cell a ray only clips at a corner, which is immaterial for a gain estimate.
+
+    Args:
+        grid, resolution, origin: the map (see :func:`information_gain`).
+        points: (k, 2) [m].
+        radius: [m], > 0.
+        n_rays: rays per point, >= 1.
+        occupied_threshold: values >= this are occupied (block rays).
+
+    Returns:
+        (k,) visible unknown area [m^2].
+    """
+    g = _as_grid(grid)
+    p = np.asarray(points, dtype=float).reshape(-1, 2)
+    k = p.shape[0]
+    rows, cols = g.shape
+    if k == 0:
+        return np.zeros(0)
+    start = _cells(p, resolution, origin)[:, ::-1] + 0.5  # (k, 2) (x, y) in grid units, cell centres
+    ang = np.linspace(0.0, 2.0 * math.pi, int(n_rays), endpoint=False)
+    dirs = np.stack([np.cos(ang), np.sin(ang)], axis=1)  # (a, 2)
+    steps = np.arange(1, math.floor(4.0 * radius / resolution) + 1) * 0.25  # (s,) in cells
+    r2 = (radius / resolution * (1.0 + _RTOL)) ** 2  # [cells^2]
+    out = np.zeros(k)
+    chunk = max(1, _GATHER_ELEMENTS // (dirs.shape[0] * max(steps.size, 1)))
+    for s0 in range(0, k, chunk):
+        st = start[s0:s0 + chunk]  # (c, 2)
+        xy = st[:, None, None, :] + dirs[None, :, None, :] * steps[None, None, :, None]  # (c, a, s, 2)
+        col = np.floor(xy[..., 0]).astype(np.intp)
+        row = np.floor(xy[..., 1]).astype(np.intp)
+        inside = (row >= 0) & (row < rows) & (col >= 0) & (col < cols)
+        val = np.where(inside, g[np.clip(row, 0, rows - 1), np.clip(col, 0, cols - 1)], occupied_threshold)
+        stop = ~inside | (val >= occupied_threshold)
+        alive = np.cumsum(stop, axis=2) == 0  # samples before the first stop along each ray
+        near = ((col + 0.5 - st[:, None, None, 0]) ** 2 + (row + 0.5 - st[:, None, None, 1]) ** 2
+                <= r2)  # the cell's centre is within the radius, as in information_gain
+        hit = alive & near & (val == _UNKNOWN)
+        c_idx, _, _ = np.nonzero(hit)
+        key = c_idx * (rows * cols) + row[hit] * cols + col[hit]
+        uniq = np.unique(key)
+        out[s0:s0 + st.shape[0]] = np.bincount(uniq // (rows * cols), minlength=st.shape[0])
+    return out * resolution ** 2
+
+
+def _travel_from_mask(free: NDArray[np.bool_], resolution: float, origin: ArrayLike, robot_xy: ArrayLike,
+                      escape_radius: float) -> NDArray[np.float64]:
+    rows, cols = free.shape
+    ids = np.full(free.shape, -1, dtype=np.intp)
+    n = int(free.sum())
+    ids[free] = np.arange(n)
+    src, dst, w = [], [], []
+    # (drow, dcol, length): right, up, and the two upward diagonals; undirected, so these cover all 8
+    for dr, dc, length in ((0, 1, 1.0), (1, 0, 1.0), (1, 1, _SQRT2), (1, -1, _SQRT2)):
+        r0, c0 = max(0, -dr), max(0, -dc)  # a = cells whose neighbour (row + dr, col + dc) is on the grid
+        a_sl = (slice(r0, rows - max(0, dr)), slice(c0, cols - max(0, dc)))
+        b_sl = (slice(r0 + dr, rows - max(0, dr) + dr), slice(c0 + dc, cols - max(0, dc) + dc))
+        ok = free[a_sl] & free[b_sl]
+        if dr and dc:  # no corner cutting: both cells beside the diagonal step must be free too
+            ok &= free[a_sl[0], b_sl[1]] & free[b_sl[0], a_sl[1]]
+        src.append(ids[a_sl][ok])
+        dst.append(ids[b_sl][ok])
+        w.append(np.full(int(ok.sum()), length * resolution))
+    # a virtual source (node n) linked to the robot's cell, or to the free cells near it when that is blocked
+    robot = np.asarray(robot_xy, dtype=float).reshape(1, 2)
+    cell = _cells(robot, resolution, origin)[0]
+    if 0 <= cell[0] < rows and 0 <= cell[1] < cols and free[cell[0], cell[1]]:
+        seeds = cell[None, :]
+    else:
+        rr = math.ceil(escape_radius / resolution) + 1
+        r_lo, r_hi = max(0, cell[0] - rr), min(rows, cell[0] + rr + 1)
+        c_lo, c_hi = max(0, cell[1] - rr), min(cols, cell[1] + rr + 1)
+        sr, sc = np.nonzero(free[r_lo:r_hi, c_lo:c_hi]) if r_lo < r_hi and c_lo < c_hi else ((), ())
+        seeds = np.stack([np.asarray(sr, dtype=np.intp) + r_lo, np.asarray(sc, dtype=np.intp) + c_lo], axis=1)
+    d0 = np.linalg.norm(_centres(seeds, resolution, origin) - robot, axis=1)  # (s,) [m]
+    if seeds.shape[0] and not (0 <= cell[0] < rows and 0 <= cell[1] < cols and free[cell[0], cell[1]]):
+        near = d0 <= escape_radius * (1.0 + _RTOL)
+        seeds, d0 = seeds[near], d0[near]
+    out = np.full(free.shape, np.inf)
+    if seeds.shape[0] == 0:
+        return out
+    src.append(np.full(seeds.shape[0], n))
+    dst.append(ids[seeds[:, 0], seeds[:, 1]])
+    w.append(np.maximum(d0, 1e-12))  # explicit zero weights would not be edges
+    graph = coo_matrix((np.concatenate(w), (np.concatenate(src), np.concatenate(dst))), shape=(n + 1, n + 1))
+    dist = dijkstra(graph.tocsr(), directed=False, indices=n)
+    out[free] = dist[:n]
+    return out
+
+
+def travel_cost(grid: ArrayLike, resolution: float, origin: ArrayLike, robot_xy: ArrayLike, inflation: float,
+                occupied_threshold: int = 50) -> NDArray[np.float64]:
+    """Path cost [m] from the robot to every cell: one Dijkstra pass over the inflated grid.
+
+    The graph's nodes are the traversable cells (:func:`traversable_mask`: known free, farther than
+    ``inflation`` from every occupied cell; unknown cells are not traversable). Each cell links to its 8
+    neighbours with the distance between their centres (``resolution`` or ``sqrt(2) * resolution``); a
+    diagonal step needs both cells beside it traversable (no corner cutting). The robot enters at its cell,
+    at the distance from ``robot_xy`` to the cell centre; if its cell is not traversable (mapping noise
+    inside the inflation), at every traversable cell within ``inflation + 2 * resolution``, at the straight
+    distance. ``scipy.sparse.csgraph.dijkstra`` on the whole grid graph (no Python loop over cells).
+
+    Args:
+        grid: (rows, cols) ROS occupancy.
+        resolution: [m/cell].
+        origin: (x, y) [m].
+        robot_xy: (2,) the robot's position [m].
+        inflation: [m], >= 0 (the robot's radius).
+        occupied_threshold: values >= this are occupied.
+
+    Returns:
+        (rows, cols) path cost [m]; ``inf`` where not traversable or not reachable.
+    """
+    free = traversable_mask(grid, resolution, inflation, occupied_threshold)
+    return _travel_from_mask(free, resolution, origin, robot_xy, inflation + 2.0 * resolution)
+
+
+def _snap_many(good: NDArray[np.bool_], los: OccupancyGridChecker | None, resolution: float, origin: ArrayLike,
+               points: NDArray[np.float64], max_radius: float) -> NDArray[np.float64]:
+    """(n, 2) the centre [m] of the nearest ``good`` cell to each point's cell within ``max_radius`` that
+    sees the point (``los``: segment free of occupied cells, the point's own cell excepted); NaN if none."""
+    out = np.full(points.shape, np.nan)
+    if points.shape[0] == 0 or not good.any():
+        return out
+    rows, cols = good.shape
+    cells = _cells(points, resolution, origin)
+    inside = _inside(cells, good.shape)
+    # fast path: the nearest good cell from one distance transform
+    _, (ir, ic) = distance_transform_edt(~good, return_indices=True)
+    cl = np.clip(cells, 0, [rows - 1, cols - 1])
+    near = np.stack([ir[cl[:, 0], cl[:, 1]], ic[cl[:, 0], cl[:, 1]]], axis=1)
+    cand = _centres(near, resolution, origin)
+    here = _centres(cells, resolution, origin)
+    ok = inside & (np.linalg.norm(cand - here, axis=1) <= max_radius * (1.0 + _RTOL))
+    if los is not None and ok.any():
+        ok[ok] = los.segments_first_hit(cand[ok], points[ok]) >= 1.0
+    out[ok] = cand[ok]
+    # slow path (points whose nearest good cell does not see them): every good cell in the window, by distance
+    disk = _disk(max_radius / resolution)
+    r = disk.shape[0] // 2
+    dr, dc = np.nonzero(disk)
+    dr, dc = dr - r, dc - r
+    order = np.argsort(dr ** 2 + dc ** 2, kind="stable")
+    dr, dc = dr[order], dc[order]
+    for i in np.flatnonzero(inside & ~ok):
+        rr, cc = cells[i, 0] + dr, cells[i, 1] + dc
+        m = (rr >= 0) & (rr < rows) & (cc >= 0) & (cc < cols)
+        rr, cc = rr[m], cc[m]
+        g = good[rr, cc]
+        if not g.any():
+            continue
+        c = _centres(np.stack([rr[g], cc[g]], axis=1), resolution, origin)
+        if los is None:
+            out[i] = c[0]
+            continue
+        seen = los.segments_first_hit(c, np.repeat(points[i:i + 1], c.shape[0], axis=0)) >= 1.0
+        if seen.any():
+            out[i] = c[int(np.argmax(seen))]
+    return out
+
+
+def snap_to_free(grid: ArrayLike, resolution: float, origin: ArrayLike, point: ArrayLike, robot_radius: float,
+                 reachable: ArrayLike | None = None, max_radius: float = 1.0,
+                 occupied_threshold: int = 50) -> NDArray[np.float64] | None:
+    """The nearest place near ``point`` where the robot fits: a cell centre, or None.
+
+    The cell must be traversable (:func:`traversable_mask` with ``robot_radius``: known free and its
+    inflated footprint free), reachable when ``reachable`` is given, within ``max_radius`` [m] of the centre
+    of ``point``'s cell, and must see ``point`` (the straight segment to it crosses no occupied cell except
+    ``point``'s own; unknown cells do not block), so a goal is never moved through a wall.
+
+    Args:
+        grid, resolution, origin: the map (ROS occupancy, [m/cell], (x, y) [m]).
+        point: (2,) [m].
+        robot_radius: [m], >= 0.
+        reachable: optional (rows, cols) bool mask, or a path-cost field [m] (finite = reachable).
+        max_radius: [m], > 0.
+        occupied_threshold: values >= this are occupied.
+
+    Returns:
+        (2,) the chosen cell's centre [m], or None when no cell qualifies.
+    """
+    g = _as_grid(grid)
+    good = traversable_mask(g, resolution, robot_radius, occupied_threshold)
+    if reachable is not None:
+        m = np.asarray(reachable)
+        good &= m if m.dtype == bool else np.isfinite(m)
+    los = OccupancyGridChecker(g, resolution, origin, unknown_is_free=True, occupied_threshold=occupied_threshold)
+    p = np.asarray(point, dtype=float).reshape(1, 2)
+    out = _snap_many(good, los, resolution, origin, p, max_radius)[0]
+    return None if np.isnan(out).any() else out
+
+
+# -- the assigner -------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Candidate:
+    """One scored goal candidate (a snapped cluster centre)."""
+
+    centre: tuple[float, float]  # cluster centre [m]
+    goal: tuple[float, float]  # snapped goal [m]
+    points: int  # frontier points in the cluster
+    gain: float  # information gain [m^2]
+    cost: float  # the strategy's cost [m]: path cost (revenue, nearest) or straight-line distance (umari)
+    path_cost: float  # path cost [m] from the distance field
+    hysteresis: float  # h factor applied (1 or hysteresis_gain)
+    revenue: float  # lambda * h * gain - cost; for "nearest", -cost
+
+
+@dataclass(frozen=True)
+class Dropped:
+    """A candidate (a pool point or a cluster) the filter dropped, and why."""
+
+    point: tuple[float, float]  # [m]
+    reason: str  # one of the DROP_* constants
+    detail: str  # a sentence a person can read
+
+
+@dataclass(frozen=True)
+class Decision:
+    """What :meth:`Assigner.decide` chose and why."""
+
+    goal: tuple[float, float] | None  # [m]
+    reason: str
+    strategy: str
+    gain: float | None = None  # [m^2] of the chosen goal
+    cost: float | None = None  # [m]
+    revenue: float | None = None
+    candidates: tuple[Candidate, ...] = ()  # the valid ones, best first
+    dropped: tuple[Dropped, ...] = ()
+    done: bool = False
+    done_reason: str | None = None
+    cycles_without_goal: int = 0
+    notes: tuple[str, ...] = ()  # events of this cycle: goals released from the blacklist, goal timeouts
+    pool_size: int = 0  # frontier points kept after this decision
+    elapsed_s: float = 0.0  # wall time of the decision [s]
+
+
+@dataclass
+class _Blacklisted:
+    goal: NDArray[np.float64]  # (2,) [m]
+    since_s: float
+    known: int  # known cells in the window when blacklisted
+    why: str
+
+
+@dataclass
+class _State:
+    pool: NDArray[np.float64] = field(default_factory=lambda: np.empty((0, 2)))
+    blacklist: list[_Blacklisted] = field(default_factory=list)
+    cycles_without_goal: int = 0
+    goal: NDArray[np.float64] | None = None
+    goal_since_s: float = 0.0
+    grid: NDArray[np.integer] | None = None
+    resolution: float = 1.0
+    origin: NDArray[np.float64] = field(default_factory=lambda: np.zeros(2))
+
+
+def _fmt(p: ArrayLike) -> str:
+    x, y = np.asarray(p, dtype=float).reshape(2)
+    return f"({x:.2f}, {y:.2f})"
+
+
+class Assigner:
+    """Frontier filter and goal assigner: a plain object, fed maps and frontier points, asked for goals.
+
+    Args:
+        options: the settings; None for the defaults.
+    """
+
+    def __init__(self, options: AssignerOptions | None = None) -> None:
+        self.options = options if options is not None else AssignerOptions()
+        self._s = _State()
+
+    @property
+    def pool(self) -> NDArray[np.float64]:
+        """(m, 2) the frontier points kept [m] (a copy)."""
+        return self._s.pool.copy()
+
+    @property
+    def blacklist(self) -> list[tuple[tuple[float, float], str]]:
+        """The blacklisted goals [m] and why."""
+        return [((float(b.goal[0]), float(b.goal[1])), b.why) for b in self._s.blacklist]
+
+    @property
+    def current_goal(self) -> tuple[float, float] | None:
+        """The last goal assigned and not yet reported, [m]."""
+        g = self._s.goal
+        return None if g is None else (float(g[0]), float(g[1]))
+
+    def _known_near(self, goal: NDArray[np.float64]) -> int:
+        s, w = self._s, self.options.blacklist_window
+        if s.grid is None:
+            return 0
+        lo = _cells((goal - w)[None, :], s.resolution, s.origin)[0]
+        hi = _cells((goal + w)[None, :], s.resolution, s.origin)[0] + 1
+        r0, c0 = max(0, lo[0]), max(0, lo[1])
+        r1, c1 = min(s.grid.shape[0], hi[0]), min(s.grid.shape[1], hi[1])
+        if r1 <= r0 or c1 <= c0:
+            return 0
+        return int(np.count_nonzero(s.grid[r0:r1, c0:c1] != _UNKNOWN))
+
+    def report_result(self, goal: ArrayLike, reached: bool, now_s: float, why: str = "") -> None:
+        """Tell the assigner how a goal ended; a failed goal is blacklisted.
+
+        Args:
+            goal: (2,) the goal [m] (as given in a :class:`Decision`).
+            reached: True when the robot got there.
+            now_s: sim time [s].
+            why: optional reason for a failure, kept with the blacklist entry.
+        """
+        g = np.asarray(goal, dtype=float).reshape(2)
+        s = self._s
+        if s.goal is not None and np.linalg.norm(s.goal - g) <= self.options.blacklist_radius:
+            s.goal = None
+        if not reached:
+            s.blacklist.append(_Blacklisted(g.copy(), float(now_s), self._known_near(g),
+                                            why or "the goal was not reached"))
+
+    def _update_blacklist(self, now_s: float) -> list[str]:
+        o, notes, keep = self.options, [], []
+        for b in self._s.blacklist:
+            known = self._known_near(b.goal)
+            if abs(known - b.known) >= o.blacklist_min_change:
+                notes.append(f"goal {_fmt(b.goal)} released from the blacklist: the map near it changed "
+                             f"({b.known} -> {known} known cells)")
+            elif o.blacklist_timeout_s is not None and now_s - b.since_s >= o.blacklist_timeout_s:
+                notes.append(f"goal {_fmt(b.goal)} released from the blacklist after {now_s - b.since_s:.1f} s")
+            else:
+                keep.append(b)
+        self._s.blacklist = keep
+        return notes
+
+    def decide(self, grid: ArrayLike, resolution: float, origin: ArrayLike, robot_xy: ArrayLike,
+               frontier_points: ArrayLike, now_s: float) -> Decision:
+        """Add the new frontier points to the pool, re-filter the pool on this map, and choose a goal.
+
+        Args:
+            grid: (rows, cols) ROS occupancy (-1 unknown, 0..100); not copied, not modified.
+            resolution: [m/cell], > 0.
+            origin: (x, y) [m] of cell (0, 0)'s lower-left corner.
+            robot_xy: (2,) the robot's position [m].
+            frontier_points: (n, 2) new frontier points [m] (may be empty).
+            now_s: sim time [s].
+
+        Returns:
+            The :class:`Decision`.
+        """
+        t0 = time.perf_counter()
+        o, s = self.options, self._s
+        g = _as_grid(grid)
+        res = float(resolution)
+        org = np.asarray(origin, dtype=float).reshape(2)
+        robot = np.asarray(robot_xy, dtype=float).reshape(2)
+        new = np.asarray(frontier_points, dtype=float).reshape(-1, 2)
+        new = new[np.isfinite(new).all(axis=1)]
+        s.grid, s.resolution, s.origin = g, res, org
+        notes = self._update_blacklist(now_s)
+        if s.goal is not None and o.goal_timeout_s is not None and now_s - s.goal_since_s > o.goal_timeout_s:
+            notes.append(f"goal {_fmt(s.goal)} timed out after {now_s - s.goal_since_s:.1f} s; blacklisted")
+            self.report_result(s.goal, False, now_s, why=f"not reached within {o.goal_timeout_s:g} s")
+
+        pool = np.concatenate([s.pool, new])[-o.max_pool_points:]
+        dropped: list[Dropped] = []
+
+        # 1. per point: outside, occupied, explored (removed from the pool)
+        cells = _cells(pool, res, org)
+        inside = _inside(cells, g.shape)
+        cl = np.clip(cells, 0, [g.shape[0] - 1, g.shape[1] - 1])
+        occupied = inside & (g[cl[:, 0], cl[:, 1]] >= o.occupied_threshold)
+        known = np.pad(g != _UNKNOWN, 1, constant_values=False)  # beyond the map is unknown
+        to_unknown = distance_transform_edt(known, sampling=res)[1:-1, 1:-1]
+        explored = inside & ~occupied & (to_unknown[cl[:, 0], cl[:, 1]] > o.frontier_radius * (1.0 + _RTOL))
+        for mask, reason, text in ((~inside, DROP_OUTSIDE, "outside the map"),
+                                   (occupied, DROP_OCCUPIED, "in an occupied cell"),
+                                   (explored, DROP_EXPLORED, f"no unknown cell within {o.frontier_radius:g} m")):
+            dropped.extend(Dropped((float(x), float(y)), reason, f"frontier point {_fmt((x, y))} is {text}")
+                           for x, y in pool[mask])
+        keep_pt = inside & ~occupied & ~explored
+        pool, cells = pool[keep_pt], cells[keep_pt]
+        # one point per cell (the newest): bounds the pool by the number of frontier cells
+        key = (cells[:, 0] * g.shape[1] + cells[:, 1])[::-1]
+        _, last = np.unique(key, return_index=True)
+        pool = pool[np.sort(pool.shape[0] - 1 - last)]
+        s.pool = pool
+
+        # 2. cluster; 3. snap to a reachable cell where the robot fits and that sees the centre
+        free = traversable_mask(g, res, o.robot_radius, o.occupied_threshold)
+        dist = _travel_from_mask(free, res, org, robot, o.robot_radius + 2.0 * res)
+        reachable = np.isfinite(dist)
+        centres = cluster_points(pool, o.cluster_radius, "member") if pool.shape[0] else np.empty((0, 2))
+        sizes = np.bincount(_cluster_labels(pool, o.cluster_radius)[1]) if pool.shape[0] else np.zeros(0, int)
+        # (sizes: frontier points per cluster, for the log)
+        los = OccupancyGridChecker(g, res, org, unknown_is_free=True, occupied_threshold=o.occupied_threshold)
+        goals = _snap_many(free & reachable, los, res, org, centres, o.snap_radius)
+        failed = np.isnan(goals).any(axis=1)
+        fits = np.zeros(centres.shape[0], dtype=bool)
+        if failed.any():
+            fits[failed] = ~np.isnan(_snap_many(free, los, res, org, centres[failed], o.snap_radius)).any(axis=1)
+        for i in np.flatnonzero(failed):
+            c = centres[i]
+            if fits[i]:
+                dropped.append(Dropped((float(c[0]), float(c[1])), DROP_UNREACHABLE,
+                                       f"cluster {_fmt(c)}: the robot fits within {o.snap_radius:g} m but no such "
+                                       f"place is reachable from {_fmt(robot)}"))
+            else:
+                dropped.append(Dropped((float(c[0]), float(c[1])), DROP_INFLATED,
+                                       f"cluster {_fmt(c)}: no free cell within {o.snap_radius:g} m where the robot "
+                                       f"(radius {o.robot_radius:g} m) fits"))
+        keep = np.flatnonzero(~failed)
+
+        # 4. blacklist, gain
+        if s.blacklist and keep.size:
+            bl = np.stack([b.goal for b in s.blacklist])
+            d_bl, j_bl = cKDTree(bl).query(goals[keep])
+            hit = d_bl <= o.blacklist_radius
+            for i, j in zip(keep[hit], j_bl[hit], strict=True):
+                dropped.append(Dropped((float(centres[i, 0]), float(centres[i, 1])), DROP_BLACKLISTED,
+                                       f"cluster {_fmt(centres[i])}: goal {_fmt(goals[i])} is within "
+                                       f"{o.blacklist_radius:g} m of failed goal {_fmt(bl[j])} "
+                                       f"({s.blacklist[j].why})"))
+            keep = keep[~hit]
+        if o.gain_mode == "visible":
+            gain = visible_gain(g, res, org, goals[keep], o.info_radius, o.visible_rays, o.occupied_threshold)
+        else:
+            gain = information_gain(g, res, org, goals[keep], o.info_radius)
+        low = gain < o.min_gain
+        for i, gi in zip(keep[low], gain[low], strict=True):
+            dropped.append(Dropped((float(centres[i, 0]), float(centres[i, 1])), DROP_LOW_GAIN,
+                                   f"cluster {_fmt(centres[i])}: gain {gi:.3f} m^2 at goal {_fmt(goals[i])} is below "
+                                   f"{o.min_gain:g} m^2"))
+        keep, gain = keep[~low], gain[~low]
+
+        # 5. score
+        gk = goals[keep]
+        gc = _cells(gk, res, org)
+        path = dist[gc[:, 0], gc[:, 1]] if keep.size else np.zeros(0)
+        straight = np.linalg.norm(gk - robot, axis=1)
+        h = np.where(straight <= o.hysteresis_radius * (1.0 + _RTOL), o.hysteresis_gain, 1.0)
+        cost = straight if o.strategy == "umari" else path
+        revenue = -cost if o.strategy == "nearest" else o.gain_weight * h * gain - cost
+        order = np.lexsort((cost, -revenue))  # best revenue first; ties: the cheaper
+        cands = tuple(Candidate((float(centres[i, 0]), float(centres[i, 1])), (float(goals[i, 0]), float(goals[i, 1])),
+                                int(sizes[i]), float(gain[j]), float(cost[j]), float(path[j]), float(h[j]),
+                                float(revenue[j])) for j, i in ((j, keep[j]) for j in order))
+
+        if not cands:
+            s.cycles_without_goal += 1
+            s.goal = None
+            counts = {}
+            for d in dropped:
+                counts[d.reason] = counts.get(d.reason, 0) + 1
+            why = ", ".join(f"{n} {r}" for r, n in sorted(counts.items())) or "no frontier points"
+            done = s.cycles_without_goal >= o.done_cycles
+            reason = f"no candidate ({why}); {s.cycles_without_goal} cycle(s) without a goal"
+            if not reachable.any():
+                reason += f"; the robot at {_fmt(robot)} is on no traversable cell"
+            return Decision(None, reason, o.strategy, candidates=(), dropped=tuple(dropped), done=done,
+                            done_reason=(f"no reachable frontier of useful gain for {o.done_cycles} cycles"
+                                         if done else None),
+                            cycles_without_goal=s.cycles_without_goal, notes=tuple(notes), pool_size=pool.shape[0],
+                            elapsed_s=time.perf_counter() - t0)
+
+        best = cands[0]
+        s.cycles_without_goal = 0
+        goal_arr = np.array(best.goal)
+        if s.goal is None or np.linalg.norm(s.goal - goal_arr) > o.blacklist_radius:
+            s.goal_since_s = float(now_s)
+        s.goal = goal_arr
+        if o.strategy == "nearest":
+            terms = f"path cost {best.cost:.2f} m (nearest reachable frontier), gain {best.gain:.2f} m^2"
+        else:
+            kind = "straight-line distance" if o.strategy == "umari" else "path cost"
+            terms = (f"revenue {best.revenue:.2f} = {o.gain_weight:g} x {best.hysteresis:g} x {best.gain:.2f} m^2 "
+                     f"- {best.cost:.2f} m {kind}")
+        reason = (f"goal {_fmt(best.goal)} (cluster {_fmt(best.centre)}, {best.points} point(s)): {terms}; best of "
+                  f"{len(cands)} candidate(s), {len(dropped)} dropped")
+        return Decision(best.goal, reason, o.strategy, gain=best.gain, cost=best.cost, revenue=best.revenue,
+                        candidates=cands, dropped=tuple(dropped), cycles_without_goal=0, notes=tuple(notes),
+                        pool_size=pool.shape[0], elapsed_s=time.perf_counter() - t0)
