@@ -38,6 +38,8 @@ __all__ = [
     "OccupancyGrid",
     "Odometry",
     "Path",
+    "PlanReply",
+    "PlanRequest",
     "Points",
     "ServiceStats",
     "TreeEdges",
@@ -254,10 +256,38 @@ class JsonText(Message):
         return json.loads(self.text)
 
 
+@dataclass
+class PlanRequest(Message):
+    """Ask the global planner for a base path from (start_x, start_y) to (goal_x, goal_y) [m] on the current
+    map; ``planner`` "" = the service's default; ``time_limit`` [s] (0 = the service's default)."""
+
+    TYPE_ID: ClassVar[int] = 18
+    start_x: float = 0.0
+    start_y: float = 0.0
+    goal_x: float = 0.0
+    goal_y: float = 0.0
+    planner: str = ""
+    time_limit: float = 0.0
+
+
+@dataclass
+class PlanReply(Message):
+    """A planned path (k, 2) [m] (smoothed), its length [m], the raw planner path's length, and how long
+    planning took [s]; failures come back as :class:`ErrorReply` with the reason."""
+
+    TYPE_ID: ClassVar[int] = 19
+    planner: str = ""
+    length: float = 0.0
+    raw_length: float = 0.0
+    plan_time_s: float = 0.0
+    path: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 2)))
+
+
 MESSAGE_TYPES: dict[int, type[Message]] = {
     cls.TYPE_ID: cls
     for cls in (Clock, Odometry, LaserScan, JointState, BaseCommand, ArmTrajectory, Collision, OccupancyGrid,
-                GridUpdate, Path, Points, TreeEdges, LogLine, ServiceStats, ErrorReply, WorldInfo, JsonText)
+                GridUpdate, Path, Points, TreeEdges, LogLine, ServiceStats, ErrorReply, WorldInfo, JsonText,
+                PlanRequest, PlanReply)
 }
 
 

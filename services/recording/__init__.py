@@ -6,7 +6,7 @@ Reading back lives in :mod:`services.recording.replay` (``replay``, ``list_chann
 it is not imported here so that ``python -m services.recording.replay`` runs cleanly.
 """
 
-from .grid_mirror import GridMirror, occupancy_to_grey
+from ..grid_mirror import GridMirror, occupancy_to_grey
 from .mcap_writer import RAW_ENCODING, McapWriter, raw_schema_name
 from .rerun_writer import RerunWriter, RobotModel, make_blueprint
 from .sink import RecordingSink, SinkCounts

@@ -68,7 +68,7 @@ from mcap_protobuf.schema import register_schema
 
 from services.bus import messages as m
 
-from .grid_mirror import GridMirror
+from ..grid_mirror import GridMirror
 from .rerun_writer import RobotModel, relative_key
 
 __all__ = ["RAW_ENCODING", "WORLD_FRAME", "McapWriter", "raw_schema_name"]

@@ -37,7 +37,7 @@ from numpy.typing import NDArray
 from services.bus import messages as m
 from services.bus.keys import KEYS, ROOT
 
-from .grid_mirror import GridMirror
+from ..grid_mirror import GridMirror
 
 __all__ = ["MAP", "MAP_FRAME", "WORLD", "RerunWriter", "RobotModel", "make_blueprint", "relative_key"]
 

@@ -1,0 +1,101 @@
+"""The global planner process: answers ``rpc/plan`` requests with a smoothed base path on the current map.
+
+    python -m services.global_planner [--planner rrt_star|rrt_connect|informed_rrt_star] [--inflation 0.35]
+
+It mirrors the mapper's grid (full grids and region updates) and plans with
+:func:`rrtcore.grid_planning.plan_on_grid`; every reply is a :class:`PlanReply` or an :class:`ErrorReply`
+whose reason says what was wrong (start or goal off the map, occupied, unknown, inflated; no map yet;
+no path within the budget).
+"""
+
+from __future__ import annotations
+
+import argparse
+import threading
+
+import numpy as np
+
+from rrtcore.grid_planning import GRID_PLANNERS, GridPlanRequest, plan_on_grid
+
+from .bus import BusConfig, Node, add_bus_arguments
+from .bus import messages as m
+from .grid_mirror import GridMirror
+
+__all__ = ["GlobalPlanner", "main"]
+
+
+class GlobalPlanner:
+    """Wires :func:`plan_on_grid` to the bus: a grid mirror in, plan replies out."""
+
+    def __init__(self, node: Node, planner: str, inflation: float, time_limit: float, step: float,
+                 seed: int = 0) -> None:
+        self.node = node
+        self.planner = planner
+        self.inflation = inflation
+        self.time_limit = time_limit
+        self.step = step
+        self.grid = GridMirror()
+        self.lock = threading.Lock()
+        self.rng = np.random.default_rng(seed)
+        self.requests = 0
+        self.failures = 0
+
+    def on_full(self, msg: m.OccupancyGrid) -> None:
+        with self.lock:
+            self.grid.apply_full(msg)
+
+    def on_update(self, msg: m.GridUpdate) -> None:
+        with self.lock:
+            self.grid.apply_update(msg)
+
+    def on_plan(self, req: m.PlanRequest) -> m.Message:
+        self.requests += 1
+        with self.lock:
+            if self.grid.empty:
+                self.failures += 1
+                return m.ErrorReply(reason="no map yet: the mapper has not published a grid")
+            grid = self.grid.data.copy()
+            res, origin = self.grid.resolution, (self.grid.origin_x, self.grid.origin_y)
+        planner = req.planner or self.planner
+        if planner not in GRID_PLANNERS:
+            self.failures += 1
+            return m.ErrorReply(reason=f"unknown planner {planner!r}; choose one of: {', '.join(GRID_PLANNERS)}")
+        request = GridPlanRequest(start=(req.start_x, req.start_y), goal=(req.goal_x, req.goal_y), planner=planner,
+                                  inflation=self.inflation, time_limit=req.time_limit or self.time_limit,
+                                  step=self.step)
+        plan = plan_on_grid(grid, res, origin, request, self.rng)
+        if not plan.success:
+            self.failures += 1
+            self.node.warn(f"plan ({req.start_x:.2f}, {req.start_y:.2f}) -> ({req.goal_x:.2f}, {req.goal_y:.2f}) "
+                           f"refused: {plan.error}")
+            return m.ErrorReply(reason=plan.error)
+        self.node.info(f"planned ({req.start_x:.2f}, {req.start_y:.2f}) -> ({req.goal_x:.2f}, {req.goal_y:.2f}) "
+                       f"with {planner}: {plan.length:.2f} m (raw {plan.raw_length:.2f} m) in {plan.plan_time_s:.3f} s")
+        self.node.timing("plan", plan.plan_time_s)
+        self.node.publish("path", m.Path(kind="plan", points=plan.path))
+        return m.PlanReply(planner=planner, length=plan.length, raw_length=plan.raw_length,
+                           plan_time_s=plan.plan_time_s, path=plan.path)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m services.global_planner", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--planner", default="rrt_star", choices=list(GRID_PLANNERS), help="default planner")
+    p.add_argument("--inflation", type=float, default=0.35, help="robot radius + margin [m] (default 0.35)")
+    p.add_argument("--time-limit", type=float, default=0.5, help="planning budget per request [s] (default 0.5)")
+    p.add_argument("--step", type=float, default=1.0, help="maximum edge length [m] (default 1.0)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the planner's random stream")
+    add_bus_arguments(p)
+    args = p.parse_args(argv)
+    with Node("global_planner", BusConfig.from_args(args), impl=args.planner) as node:
+        service = GlobalPlanner(node, args.planner, args.inflation, args.time_limit, args.step, args.seed)
+        node.subscribe("map", m.OccupancyGrid, service.on_full)
+        node.subscribe("map_update", m.GridUpdate, service.on_update)
+        node.serve("plan", m.PlanRequest, service.on_plan)
+        node.ready()
+        node.spin()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,73 @@
+"""The global planner as a real process: plans on the published map, and every refusal says why."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from rrtcore.grid import OccupancyGridChecker
+from services.bus import Node, RequestError
+from services.bus import messages as m
+
+
+def room() -> np.ndarray:
+    g = np.zeros((60, 100), dtype=np.int8)
+    g[0, :] = g[-1, :] = g[:, 0] = g[:, -1] = 100
+    g[:, 50] = 100
+    g[40:50, 50] = 0  # a door in the inner wall
+    return g
+
+
+@pytest.fixture
+def planner(bus_pair):
+    server_cfg, client_cfg = bus_pair
+    with Node("client", server_cfg, handle_signals=False) as node:
+        ready = threading.Event()
+        node._keep.append(node.session.liveliness().declare_subscriber(
+            node.keys.alive("global_planner"), lambda s: ready.set(), history=True))
+        proc = subprocess.Popen([sys.executable, "-m", "services.global_planner", "--robot", client_cfg.robot,
+                                 "--connect", client_cfg.connect[0], "--listen", "tcp/127.0.0.1:0",
+                                 "--time-limit", "0.5"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        try:
+            assert ready.wait(30), "the global planner did not come up"
+            yield node
+        finally:
+            proc.terminate()
+            proc.wait(10)
+
+
+def test_plans_and_refuses_with_reasons(planner: Node) -> None:
+    req = m.PlanRequest(start_x=1.0, start_y=1.0, goal_x=8.0, goal_y=1.0)
+    with pytest.raises(RequestError, match="no map yet"):
+        planner.request("plan", req, m.PlanReply, timeout_s=10)
+    grid = room()
+    planner.publish("map", m.OccupancyGrid(resolution=0.1, origin_x=0.0, origin_y=0.0, data=grid))
+    time.sleep(0.5)
+    reply = planner.request("plan", req, m.PlanReply, timeout_s=10)
+    assert reply.planner == "rrt_star" and reply.length <= reply.raw_length + 1e-9
+    checker = OccupancyGridChecker(grid, 0.1, (0.0, 0.0), inflation_radius=0.35)
+    assert checker.segments_free(reply.path[:-1], reply.path[1:]).all()
+    np.testing.assert_allclose(reply.path[0], [1.0, 1.0])
+    fast = planner.request("plan", m.PlanRequest(start_x=1.0, start_y=1.0, goal_x=8.0, goal_y=1.0,
+                                                  planner="rrt_connect"), m.PlanReply, timeout_s=10)
+    assert fast.planner == "rrt_connect" and fast.path.shape[0] >= 2
+    with pytest.raises(RequestError, match=r"goal is inside an obstacle at \(5.02, 1.00\)"):
+        planner.request("plan", m.PlanRequest(start_x=1.0, start_y=1.0, goal_x=5.02, goal_y=1.0), m.PlanReply)
+    with pytest.raises(RequestError, match="unknown planner 'dijkstra'"):
+        planner.request("plan", m.PlanRequest(goal_x=8.0, goal_y=1.0, start_x=1.0, start_y=1.0, planner="dijkstra"),
+                        m.PlanReply)
+    with pytest.raises(RequestError, match="bad request: expected PlanRequest, got Odometry"):
+        planner.request("plan", m.Odometry(), m.PlanReply)
+    # a region update closing the door makes the goal unreachable
+    closed = grid.copy()
+    closed[40:50, 50] = 100
+    planner.publish("map_update", m.GridUpdate(resolution=0.1, width=100, height=60, row0=0, col0=0, data=closed))
+    time.sleep(0.5)
+    with pytest.raises(RequestError, match="found no path within"):
+        planner.request("plan", m.PlanRequest(start_x=1.0, start_y=1.0, goal_x=8.0, goal_y=1.0, time_limit=0.3),
+                        m.PlanReply, timeout_s=10)
