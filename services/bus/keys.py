@@ -52,6 +52,10 @@ KEYS: dict[str, KeySpec] = {
         KeySpec("goal", "nav/goal", m.Points, "controller", description="the current goal"),
         KeySpec("run_state", "run/state", m.JsonText, "supervisor", rate_hz=1,
                 description='{"state": "starting" | "running" | "stopping"}: the sim steps only while running'),
+        KeySpec("frontiers", "explore/frontiers", m.Points, "frontier_detector", rate_hz=2,
+                description="frontier points, per detector: explore/frontiers/<global|local>"),
+        KeySpec("trees", "explore/tree", m.TreeEdges, "frontier_detector", rate_hz=0.5,
+                description="a detector's tree, throttled: explore/tree/<global|local>"),
         KeySpec("log", "log", m.LogLine, "any", description="readable log lines of every service"),
         KeySpec("stats", "stats", m.ServiceStats, "any", rate_hz=1, description="rates, errors, CPU per service"),
     )

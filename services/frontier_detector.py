@@ -1,0 +1,101 @@
+"""A frontier detector process (run twice: ``--mode global`` and ``--mode local``).
+
+    python -m services.frontier_detector --mode global|local [--step M] [--iterations N] [--period S]
+
+Every ``--period`` seconds of sim time it grows its RRT on the current map (mirrored from the mapper's
+full grids and region updates) from the robot's pose, and publishes the new frontier points on
+``explore/frontiers/<mode>``; its tree goes out on ``explore/tree/<mode>`` at most every
+``--tree-period`` seconds, for the recording to animate.
+"""
+
+from __future__ import annotations
+
+import argparse
+import threading
+
+import numpy as np
+
+from rrtcore.frontier import FRONTIER_MODES, FrontierDetector, FrontierDetectorOptions
+
+from .bus import BusConfig, Node, add_bus_arguments
+from .bus import messages as m
+from .grid_mirror import GridMirror
+
+__all__ = ["FrontierService", "main"]
+
+
+class FrontierService:
+    """Wires a :class:`FrontierDetector` to the bus; periods are in sim time."""
+
+    def __init__(self, node: Node, detector: FrontierDetector, mode: str, period_s: float,
+                 tree_period_s: float) -> None:
+        self.node = node
+        self.detector = detector
+        self.mode = mode
+        self.period_ns = int(period_s * 1e9)
+        self.tree_period_ns = int(tree_period_s * 1e9)
+        self.grid = GridMirror()
+        self.lock = threading.Lock()
+        self.pose: tuple[float, float] | None = None
+        self._next = 0
+        self._next_tree = 0
+        self.found = 0
+
+    def on_full(self, msg: m.OccupancyGrid) -> None:
+        with self.lock:
+            self.grid.apply_full(msg)
+
+    def on_update(self, msg: m.GridUpdate) -> None:
+        with self.lock:
+            self.grid.apply_update(msg)
+
+    def on_odom(self, msg: m.Odometry) -> None:
+        self.pose = (msg.x, msg.y)
+        if msg.stamp_ns < self._next:
+            return
+        self._next = msg.stamp_ns + self.period_ns
+        with self.lock:
+            if self.grid.empty:
+                return
+            grid = self.grid.data.copy()
+            res, origin = self.grid.resolution, (self.grid.origin_x, self.grid.origin_y)
+        result = self.detector.grow(grid, res, origin, self.pose)
+        self.node.timing("grow", result.elapsed_s)
+        if result.points.shape[0]:
+            self.found += result.points.shape[0]
+            self.node.publish(self.node.keys.of("frontiers", self.mode),
+                              m.Points(stamp_ns=msg.stamp_ns, kind=f"frontiers_{self.mode}", points=result.points))
+        if msg.stamp_ns >= self._next_tree:
+            self._next_tree = msg.stamp_ns + self.tree_period_ns
+            self.node.publish(self.node.keys.of("trees", self.mode),
+                              m.TreeEdges(stamp_ns=msg.stamp_ns, kind=f"tree_{self.mode}",
+                                          segments=self.detector.tree_edges()))
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m services.frontier_detector", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--mode", required=True, choices=list(FRONTIER_MODES), help="global or local tree")
+    p.add_argument("--step", type=float, default=None, help="tree edge length [m] (default 3 global, 1 local)")
+    p.add_argument("--iterations", type=int, default=200, help="RRT iterations per update (default 200)")
+    p.add_argument("--period", type=float, default=0.5, help="sim seconds between updates (default 0.5)")
+    p.add_argument("--tree-period", type=float, default=2.0, help="sim seconds between tree messages (default 2)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the detector's random stream")
+    add_bus_arguments(p)
+    args = p.parse_args(argv)
+    step = args.step if args.step is not None else (3.0 if args.mode == "global" else 1.0)
+    detector = FrontierDetector(FrontierDetectorOptions(mode=args.mode, step=step, iterations=args.iterations),
+                                np.random.default_rng(args.seed + (0 if args.mode == "global" else 1)))
+    with Node(f"frontier_{args.mode}", BusConfig.from_args(args), impl=f"rrt-{args.mode}") as node:
+        service = FrontierService(node, detector, args.mode, args.period, args.tree_period)
+        node.subscribe("map", m.OccupancyGrid, service.on_full)
+        node.subscribe("map_update", m.GridUpdate, service.on_update)
+        node.subscribe("odom", m.Odometry, service.on_odom)
+        node.ready()
+        node.spin()
+        node.info(f"found {service.found} frontier points")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

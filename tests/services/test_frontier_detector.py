@@ -1,0 +1,57 @@
+"""Both frontier detectors as real processes: a map and a pose in, frontier points and trees out."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from services.bus import Node
+from services.bus import messages as m
+
+
+def half_known_room() -> np.ndarray:
+    """10 x 6 m at 0.1 m: walls around, known free on the left half, unknown on the right half."""
+    g = np.zeros((60, 100), dtype=np.int8)
+    g[0, :] = g[-1, :] = g[:, 0] = g[:, -1] = 100
+    g[1:-1, 50:-1] = -1
+    return g
+
+
+@pytest.mark.parametrize("mode", ["global", "local"])
+def test_detector_publishes_frontiers_on_the_known_unknown_border(bus_pair, mode: str) -> None:
+    server_cfg, client_cfg = bus_pair
+    points: list[np.ndarray] = []
+    trees: list[m.TreeEdges] = []
+    with Node("world", server_cfg, handle_signals=False) as node:
+        ready = threading.Event()
+        node._keep.append(node.session.liveliness().declare_subscriber(
+            node.keys.alive(f"frontier_{mode}"), lambda s: ready.set(), history=True))
+        node.subscribe(node.keys.of("frontiers", mode), m.Points, lambda msg: points.append(msg.points))
+        node.subscribe(node.keys.of("trees", mode), m.TreeEdges, trees.append)
+        proc = subprocess.Popen([sys.executable, "-m", "services.frontier_detector", "--mode", mode, "--robot",
+                                 client_cfg.robot, "--connect", client_cfg.connect[0], "--listen", "tcp/127.0.0.1:0",
+                                 "--period", "0.1", "--tree-period", "0.1"])
+        try:
+            assert ready.wait(30)
+            grid = half_known_room()
+            node.publish("map", m.OccupancyGrid(resolution=0.1, data=grid))
+            time.sleep(0.3)
+            for k in range(1, 40):
+                node.publish("odom", m.Odometry(stamp_ns=k * 200_000_000, x=2.0, y=3.0))
+                time.sleep(0.05)
+                if len(points) >= 3 and trees:
+                    break
+            assert points, "no frontier points were published"
+            pts = np.vstack(points)
+            # on the border: the first unknown column (x in [5.0, 5.1)), inside the room
+            assert np.all((pts[:, 0] >= 5.0 - 1e-9) & (pts[:, 0] <= 5.1 + 1e-9)), pts
+            assert np.all((pts[:, 1] > 0.1) & (pts[:, 1] < 5.9))
+            assert trees and trees[-1].segments.shape[1:] == (2, 2)
+        finally:
+            proc.terminate()
+            proc.wait(10)
