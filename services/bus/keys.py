@@ -56,6 +56,9 @@ KEYS: dict[str, KeySpec] = {
                 description="frontier points, per detector: explore/frontiers/<global|local>"),
         KeySpec("trees", "explore/tree", m.TreeEdges, "frontier_detector", rate_hz=0.5,
                 description="a detector's tree, throttled: explore/tree/<global|local>"),
+        KeySpec("nav_status", "nav/status", m.JsonText, "controller",
+                description='the base controller\'s state: {"state": "idle"|"following"|"reached"|"blocked", '
+                            '"path_seq", "reason"}'),
         KeySpec("log", "log", m.LogLine, "any", description="readable log lines of every service"),
         KeySpec("stats", "stats", m.ServiceStats, "any", rate_hz=1, description="rates, errors, CPU per service"),
     )

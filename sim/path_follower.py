@@ -1,0 +1,133 @@
+"""Follow a planned base path and notice when something new blocks it: the base controller's core.
+
+Holonomic pure pursuit on the polyline (speed limited, slowing into the goal), plus a blockage test:
+scan returns (world points) closer than ``clearance`` to the part of the path still ahead, within
+``lookahead``, mean the path is blocked: the controller stops and the caller asks for a new plan
+(the report's dynamic replanning).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .robot_constants import BASE_VELOCITY_LIMITS
+
+__all__ = ["FollowState", "PathFollower", "PathFollowerOptions", "points_near_path"]
+
+
+@dataclass(frozen=True)
+class PathFollowerOptions:
+    """speed [m/s]; goal_tolerance [m]; carrot: pursuit distance along the path [m]; clearance: a scan point
+    closer than this to the path ahead blocks it [m]; lookahead: how much of the path ahead is watched [m];
+    k_yaw [1/s]: heading gain (the base turns to face where it drives)."""
+
+    speed: float = 0.45
+    goal_tolerance: float = 0.2
+    carrot: float = 0.6
+    clearance: float = 0.3
+    lookahead: float = 2.0
+    k_yaw: float = 2.0
+
+    def __post_init__(self) -> None:
+        for name in ("speed", "goal_tolerance", "carrot", "clearance", "lookahead", "k_yaw"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"PathFollowerOptions.{name} must be > 0, got {getattr(self, name)!r}")
+
+
+@dataclass(frozen=True)
+class FollowState:
+    """What the follower says each step: the command and the state ("following", "reached", "blocked")."""
+
+    state: str
+    vx: float = 0.0
+    vy: float = 0.0
+    wz: float = 0.0
+    reason: str = ""
+
+
+def points_near_path(points: NDArray[np.float64], path: NDArray[np.float64], radius: float) -> NDArray[np.bool_]:
+    """(n,) True where a point (n, 2) is within ``radius`` of the polyline ``path`` (k, 2), vectorised."""
+    if path.shape[0] < 2 or points.shape[0] == 0:
+        return np.zeros(points.shape[0], dtype=bool)
+    a, b = path[:-1], path[1:]  # (s, 2)
+    d = b - a
+    dd = np.maximum((d * d).sum(axis=1), 1e-18)
+    t = np.clip(((points[:, None, :] - a) * d).sum(axis=2) / dd, 0.0, 1.0)  # (n, s)
+    closest = a + t[..., None] * d
+    dist2 = ((points[:, None, :] - closest) ** 2).sum(axis=2)
+    return (dist2 <= radius * radius).any(axis=1)
+
+
+class PathFollower:
+    """Follows one path (k, 2) [m]; :meth:`step` takes the pose and (optionally) the scan's world points."""
+
+    def __init__(self, path: ArrayLike, options: PathFollowerOptions | None = None) -> None:
+        self.path = np.asarray(path, dtype=float).reshape(-1, 2)
+        if self.path.shape[0] < 1:
+            raise ValueError("a path needs at least one point")
+        self.options = options or PathFollowerOptions()
+        seg = np.linalg.norm(np.diff(self.path, axis=0), axis=1)
+        self._cum = np.concatenate([[0.0], np.cumsum(seg)])  # arc length at each vertex
+        self.progress = 0.0  # arc length of the closest point reached so far [m]
+
+    @property
+    def length(self) -> float:
+        return float(self._cum[-1])
+
+    def _point_at(self, s: float) -> NDArray[np.float64]:
+        s = min(max(s, 0.0), self.length)
+        i = int(np.searchsorted(self._cum, s, side="right") - 1)
+        i = min(i, self.path.shape[0] - 2)
+        if i < 0:
+            return self.path[0].copy()
+        seg = self._cum[i + 1] - self._cum[i]
+        u = 0.0 if seg <= 0 else (s - self._cum[i]) / seg
+        return self.path[i] + u * (self.path[i + 1] - self.path[i])
+
+    def _project(self, p: NDArray[np.float64]) -> float:
+        """Arc length of the point of the path closest to p, not going back behind ``progress``."""
+        if self.path.shape[0] < 2:
+            return 0.0
+        a, b = self.path[:-1], self.path[1:]
+        d = b - a
+        dd = np.maximum((d * d).sum(axis=1), 1e-18)
+        t = np.clip(((p - a) * d).sum(axis=1) / dd, 0.0, 1.0)
+        dist = np.linalg.norm(a + t[:, None] * d - p, axis=1)
+        s = self._cum[:-1] + t * np.sqrt(dd)
+        dist = np.where(s + 1e-9 >= self.progress - self.options.carrot, dist, np.inf)
+        return float(s[int(np.argmin(dist))])
+
+    def ahead(self) -> NDArray[np.float64]:
+        """The part of the path from the current progress to ``lookahead`` further on, (m, 2)."""
+        s0, s1 = self.progress, min(self.progress + self.options.lookahead, self.length)
+        inner = self.path[(self._cum > s0) & (self._cum < s1)]
+        return np.vstack([self._point_at(s0), inner, self._point_at(s1)])
+
+    def step(self, x: float, y: float, yaw: float, scan_points: NDArray[np.float64] | None = None) -> FollowState:
+        """The body-frame command for this pose; "blocked" when scan points lie on the path ahead."""
+        o = self.options
+        p = np.array([x, y])
+        self.progress = max(self.progress, self._project(p))
+        goal = self.path[-1]
+        if np.linalg.norm(goal - p) <= o.goal_tolerance:
+            return FollowState("reached", reason=f"within {o.goal_tolerance:g} m of the goal")
+        if scan_points is not None and scan_points.shape[0]:
+            near = points_near_path(scan_points, self.ahead(), o.clearance)
+            if near.any():
+                q = scan_points[int(np.argmax(near))]
+                return FollowState("blocked", reason=f"an obstacle at ({q[0]:.2f}, {q[1]:.2f}) is on the path ahead")
+        carrot = self._point_at(self.progress + o.carrot)
+        delta = carrot - p
+        dist = float(np.linalg.norm(delta))
+        remaining = float(np.linalg.norm(goal - p))
+        speed = min(o.speed, BASE_VELOCITY_LIMITS[0], 0.5 * remaining + 0.05)
+        vx_w, vy_w = (speed * delta / dist) if dist > 1e-9 else (0.0, 0.0)
+        heading = math.atan2(delta[1], delta[0]) if dist > 1e-9 else yaw
+        err = math.atan2(math.sin(heading - yaw), math.cos(heading - yaw))
+        wz = float(np.clip(o.k_yaw * err, -BASE_VELOCITY_LIMITS[2], BASE_VELOCITY_LIMITS[2]))
+        c, s = math.cos(yaw), math.sin(yaw)
+        return FollowState("following", float(c * vx_w + s * vy_w), float(-s * vx_w + c * vy_w), wz)

@@ -1,0 +1,56 @@
+"""The path follower drives the real MuJoCo base along a path and stops for a new obstacle."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from sim.lidar import Lidar
+from sim.path_follower import PathFollower, PathFollowerOptions, points_near_path
+from sim.robot_model import robot_actuators_xml, robot_body_xml
+from sim.simulation import Simulation
+from sim.worlds import resolve_world, world_mjcf
+
+
+def test_points_near_path_against_brute_force() -> None:
+    rng = np.random.default_rng(0)
+    path = rng.random((6, 2)) * 10
+    pts = rng.random((300, 2)) * 10
+    near = points_near_path(pts, path, 0.7)
+    dense = np.vstack([a + np.linspace(0, 1, 2000)[:, None] * (b - a) for a, b in itertools.pairwise(path)])
+    brute = np.linalg.norm(pts[:, None, :] - dense[None], axis=2).min(axis=1) <= 0.7
+    margin = np.abs(np.linalg.norm(pts[:, None, :] - dense[None], axis=2).min(axis=1) - 0.7) > 0.01
+    assert np.array_equal(near[margin], brute[margin])
+
+
+def test_follows_the_default_worlds_tour_as_a_path_in_mujoco() -> None:
+    world = resolve_world("default")
+    sim = Simulation(world_mjcf(world, robot_body_xml(), robot_actuators_xml()), world.start, Lidar)
+    path = np.vstack([np.array(world.start[:2]), np.asarray(world.tour[:12])])
+    follower = PathFollower(path)
+    state = None
+    for _ in range(int(90 / 0.05)):
+        x, y, yaw = sim.base_pose()
+        state = follower.step(x, y, yaw)
+        if state.state == "reached":
+            break
+        sim.command_base(state.vx, state.vy, state.wz)
+        sim.step(int(0.05 / sim.dt))
+        assert not sim.contacts(), f"collision at {sim.base_pose()}"
+    assert state is not None and state.state == "reached", f"stopped at {sim.base_pose()}, progress {follower.progress}"
+
+
+def test_blocked_when_a_scan_point_lies_on_the_path_ahead() -> None:
+    f = PathFollower([[0.0, 0.0], [5.0, 0.0]], PathFollowerOptions(lookahead=2.0, clearance=0.3))
+    assert f.step(0.0, 0.0, 0.0, np.array([[3.0, 0.1]])).state == "following"  # beyond the lookahead
+    blocked = f.step(0.0, 0.0, 0.0, np.array([[1.5, 0.1], [9.0, 9.0]]))
+    assert blocked.state == "blocked" and "(1.50, 0.10)" in blocked.reason
+    assert f.step(0.0, 0.0, 0.0, np.array([[1.5, 1.0]])).state == "following"  # beside the path
+    assert f.step(4.9, 0.0, 0.0).state == "reached"
+
+
+def test_bad_options() -> None:
+    with pytest.raises(ValueError, match=r"PathFollowerOptions.clearance must be > 0, got 0"):
+        PathFollowerOptions(clearance=0)
