@@ -100,11 +100,21 @@ def plan_on_grid(grid: ArrayLike, resolution: float, origin: ArrayLike, request:
                                    unknown_is_free=request.unknown_is_free)
     start = np.asarray(request.start, dtype=float)
     goal = np.asarray(request.goal, dtype=float)
-    for what, p in (("start", start), ("goal", goal)):
-        why = _where(checker, p, what)
-        if why:
-            return _refuse(why)
-    problem = Problem(checker, checker.bounds, start, goal, request.goal_tolerance, name="grid")
+    lead_in = None
+    why = _where(checker, start, "start")
+    if why and "inflation radius" in why:
+        # a robot that ended up inside the inflation zone (it is free, just close to a wall) leaves it along
+        # the shortest free straight segment to the nearest cell outside the zone, as costmaps allow
+        lead_in = _nearest_unblocked(checker, start, grid, resolution, origin)
+        if lead_in is not None:
+            why = None
+    if why:
+        return _refuse(why)
+    why = _where(checker, goal, "goal")
+    if why:
+        return _refuse(why)
+    plan_start = start if lead_in is None else lead_in
+    problem = Problem(checker, checker.bounds, plan_start, goal, request.goal_tolerance, name="grid")
     spec = get_planner(request.planner)
     options = {**GRID_PLANNERS[request.planner], "time_limit": request.time_limit}
     if request.step is not None:
@@ -116,5 +126,31 @@ def plan_on_grid(grid: ArrayLike, resolution: float, origin: ArrayLike, request:
                         f"({result.message}; {result.nodes} nodes)", np.empty((0, 2)), np.empty((0, 2)),
                         float("inf"), float("inf"), result.elapsed_s, result)
     smooth = smooth_path(result.path, checker, rng)
-    return GridPlan(True, "", smooth, result.path, path_length(smooth), result.path_length, result.elapsed_s,
-                    result)
+    raw = result.path
+    if lead_in is not None:
+        smooth, raw = np.vstack([start, smooth]), np.vstack([start, raw])
+    return GridPlan(True, "", smooth, raw, path_length(smooth), path_length(raw), result.elapsed_s, result)
+
+
+def _nearest_unblocked(checker: OccupancyGridChecker, start: NDArray[np.float64], grid: ArrayLike,
+                       resolution: float, origin: ArrayLike) -> NDArray[np.float64] | None:
+    """Centre of the nearest cell outside the inflation zone that ``start`` reaches by a straight segment
+    touching no occupied cell, within the inflation radius plus two cells; None if there is none."""
+    bare = OccupancyGridChecker(grid, resolution, origin, inflation_radius=0.0,
+                                unknown_is_free=checker.unknown_is_free)
+    reach = checker.inflation_radius + 2 * resolution
+    r0, c0 = (int(v) for v in checker.cell_of(start[None])[0])
+    n = int(np.ceil(reach / resolution)) + 1
+    rows = np.arange(max(r0 - n, 0), min(r0 + n + 1, checker.rows))
+    cols = np.arange(max(c0 - n, 0), min(c0 + n + 1, checker.cols))
+    rr, cc = np.meshgrid(rows, cols, indexing="ij")
+    ok = ~checker.blocked[rr, cc]
+    centres = np.column_stack([checker.origin[0] + (cc[ok] + 0.5) * resolution,
+                               checker.origin[1] + (rr[ok] + 0.5) * resolution])
+    if centres.shape[0] == 0:
+        return None
+    dist = np.linalg.norm(centres - start, axis=1)
+    for i in np.argsort(dist)[:64].tolist():
+        if dist[i] <= reach and bare.segment_free(start, centres[i]):
+            return centres[i]
+    return None

@@ -41,6 +41,12 @@ def build_parser() -> argparse.ArgumentParser:
                                     "and stop everything when the scenario ends (or on Ctrl-C).")
     commands.add_up_arguments(up)
     up.set_defaults(handler=commands.handle(commands.run_up))
+    explore = sub.add_parser("explore", help="explore a world autonomously (the whole stack, headless)",
+                             description="Run the exploration stack through the supervisor until exploration is "
+                                         "done, the coverage target is reached or the sim time is up; print "
+                                         "progress and write the figures as JSON.")
+    commands.add_explore_arguments(explore)
+    explore.set_defaults(handler=commands.handle(commands.run_explore))
     status = sub.add_parser("status", help="show the services of the running run")
     commands.add_status_arguments(status)
     status.set_defaults(handler=commands.handle(commands.run_status))

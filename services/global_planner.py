@@ -72,7 +72,7 @@ class GlobalPlanner:
         self.node.info(f"planned ({req.start_x:.2f}, {req.start_y:.2f}) -> ({req.goal_x:.2f}, {req.goal_y:.2f}) "
                        f"with {planner}: {plan.length:.2f} m (raw {plan.raw_length:.2f} m) in {plan.plan_time_s:.3f} s")
         self.node.timing("plan", plan.plan_time_s)
-        self.node.publish("path", m.Path(kind="plan", points=plan.path))
+        self.node.publish("path", m.Path(kind="planned", points=plan.path))  # shown; the explorer decides
         return m.PlanReply(planner=planner, length=plan.length, raw_length=plan.raw_length,
                            plan_time_s=plan.plan_time_s, path=plan.path)
 

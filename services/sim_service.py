@@ -59,6 +59,9 @@ class SimService:
         self.last_cmd_stamp = 0
         self.last_cmd_wall = -math.inf
         self.lag_waits = 0
+        # other deciders (the explorer) pace the sim the same way through run/pace/<service>
+        self.pace_inbox: queue.SimpleQueue[tuple[int, int, float]] = queue.SimpleQueue()
+        self.pace_limit: tuple[int, float] = (0, -math.inf)  # (sim ns the sim may not pass, wall time heard)
         self.collisions = 0  # contact events (a new touch), not steps in contact
         self._touching: set[tuple[str, str]] = set()
         self.scan_ms: list[float] = []
@@ -138,6 +141,10 @@ class SimService:
                                                         y=c.position[1]))
             self.node.warn(f"collision: {names} at ({c.position[0]:.2f}, {c.position[1]:.2f})")
 
+    def on_pace(self, msg: m.Clock) -> None:
+        """A decider says which sim time it has caught up with (stamp) and how far ahead the sim may run."""
+        self.pace_inbox.put((msg.stamp_ns, int(msg.speed * 1e9), time.monotonic()))
+
     def on_run_state(self, msg: m.JsonText) -> None:
         if msg.data().get("state") == "running":
             self.running.set()
@@ -165,8 +172,16 @@ class SimService:
                 self.node.stopping.wait(0.05)
                 continue
             self.apply_commands()
-            if (time.monotonic() - self.last_cmd_wall < CONTROLLER_SILENCE_S
-                    and self.sim.time_ns - self.last_cmd_stamp > self.max_lag_ns):
+            while True:
+                try:
+                    stamp, lag, heard = self.pace_inbox.get_nowait()
+                except queue.Empty:
+                    break
+                self.pace_limit = (max(stamp + lag, self.pace_limit[0]), heard)
+            paced = (time.monotonic() - self.pace_limit[1] < CONTROLLER_SILENCE_S * 3
+                     and self.sim.time_ns > self.pace_limit[0])
+            if paced or (time.monotonic() - self.last_cmd_wall < CONTROLLER_SILENCE_S
+                         and self.sim.time_ns - self.last_cmd_stamp > self.max_lag_ns):
                 self.lag_waits += 1
                 time.sleep(0.0005)  # let the controller catch up with sim time
                 continue
@@ -225,6 +240,7 @@ def main(argv: list[str] | None = None) -> int:
         node.subscribe("cmd_base", m.BaseCommand, service.on_command)
         node.subscribe("cmd_arm", m.ArmTrajectory, service.on_command)
         node.subscribe("run_state", m.JsonText, service.on_run_state)
+        node.subscribe(node.keys.of("pace", "**"), m.Clock, service.on_pace)
         if args.no_wait:
             service.running.set()
         node.ready()

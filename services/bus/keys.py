@@ -59,6 +59,9 @@ KEYS: dict[str, KeySpec] = {
         KeySpec("nav_status", "nav/status", m.JsonText, "controller",
                 description='the base controller\'s state: {"state": "idle"|"following"|"reached"|"blocked", '
                             '"path_seq", "reason"}'),
+        KeySpec("pace", "run/pace", m.Clock, "any",
+                description="run/pace/<service>: the sim time a slow decider has caught up with (stamp) and the "
+                            "lag it allows (speed field, [s]); the sim waits for it at --speed max"),
         KeySpec("log", "log", m.LogLine, "any", description="readable log lines of every service"),
         KeySpec("stats", "stats", m.ServiceStats, "any", rate_hz=1, description="rates, errors, CPU per service"),
     )

@@ -15,7 +15,8 @@ from ..bus.session import DEFAULT_ENDPOINT
 from .launch import LaunchError, load_launch, shipped_launch
 from .supervisor import Supervisor
 
-__all__ = ["add_status_arguments", "add_stop_arguments", "add_up_arguments", "run_status", "run_stop", "run_up"]
+__all__ = ["add_explore_arguments", "add_status_arguments", "add_stop_arguments", "add_up_arguments", "run_explore",
+           "run_status", "run_stop", "run_up"]
 
 
 class CommandError(RuntimeError):
@@ -85,10 +86,11 @@ def _check_start(text: str | None) -> str:
     return text
 
 
-def run_up(args: argparse.Namespace) -> int:
-    """Start the run of a launch file and watch it to the end."""
+def _start_run(args: argparse.Namespace, launch_name: str, extra: dict[str, str], label: str
+               ) -> tuple[Supervisor, Path, Path]:
+    """Validate the common options and build the supervisor of a run (not started)."""
     try:
-        launch_path = Path(args.launch) if Path(args.launch).is_file() else shipped_launch(args.launch)
+        launch_path = Path(launch_name) if Path(launch_name).is_file() else shipped_launch(launch_name)
         launch = load_launch(launch_path)
     except LaunchError as exc:
         raise CommandError(str(exc)) from None
@@ -99,23 +101,105 @@ def run_up(args: argparse.Namespace) -> int:
     except (WorldError, OSError) as exc:
         raise CommandError(f"--world {args.world}: {exc}") from None
     values = {"world": args.world, "start": _check_start(args.start), "speed": _check_speed(args.speed),
-              "max_sim_time": f"{args.max_sim_time:g}", "seed": str(args.seed), "scenario": args.scenario,
-              "robot": args.robot}
+              "max_sim_time": f"{args.max_sim_time:g}", "seed": str(args.seed), "robot": args.robot, **extra}
     if _port_in_use(args.endpoint):
         raise CommandError(f"{args.endpoint} is in use: another run is going (stop it with 'sapling stop') or pass "
                            "--endpoint tcp/127.0.0.1:PORT")
-    run_dir = args.record or Path("recordings") / f"{time.strftime('%Y%m%d-%H%M%S')}-{args.scenario}"
-    run_dir = run_dir.resolve()
+    run_dir = (args.record or Path("recordings") / f"{time.strftime('%Y%m%d-%H%M%S')}-{label}").resolve()
     values["run_dir"] = str(run_dir)
     bus = BusConfig(robot=args.robot, listen=(args.endpoint,), connect=())
-    sup = Supervisor(launch, run_dir, bus, values)
     print(f"[sapling] run {launch.name} ({launch_path}) -> {run_dir}", flush=True)
-    code = sup.run(max_wall_s=args.max_wall_time)
+    return Supervisor(launch, run_dir, bus, values), run_dir, launch_path
+
+
+def _print_outputs(run_dir: Path) -> None:
     for name in ("run.rrd", "run.mcap", "metrics.json", "map.yaml"):
         if (run_dir / name).exists():
             print(f"[sapling] {name}: {run_dir / name}")
     print(f"[sapling] logs: {run_dir / 'logs'}")
+
+
+def run_up(args: argparse.Namespace) -> int:
+    """Start the run of a launch file and watch it to the end."""
+    sup, run_dir, _ = _start_run(args, args.launch, {"scenario": args.scenario}, args.scenario)
+    code = sup.run(max_wall_s=args.max_wall_time)
+    _print_outputs(run_dir)
     return code
+
+
+def add_explore_arguments(p: argparse.ArgumentParser) -> None:
+    """The `sapling explore` options (a contract)."""
+    p.add_argument("--world", default="default", help="world name or map_server YAML path (default: default)")
+    p.add_argument("--start", default=None, metavar="X,Y,YAW", help="start pose (default: the world's)")
+    p.add_argument("--assigner", default="revenue", choices=["revenue", "umari", "nearest"],
+                   help="goal choice: revenue (ours), umari (the original), nearest (explore_lite-like)")
+    p.add_argument("--planner", default="rrt_star", choices=["rrt_star", "rrt_connect", "informed_rrt_star"],
+                   help="the global planner's algorithm (default rrt_star)")
+    p.add_argument("--until-coverage", type=float, default=1.0, metavar="F",
+                   help="stop when this fraction of the reachable free space is mapped (default: until done)")
+    p.add_argument("--max-sim-time", type=float, default=900.0, metavar="S", help="end after S s of sim time")
+    p.add_argument("--speed", default="max", metavar="F|max", help="sim speed (default max)")
+    p.add_argument("--seed", type=int, default=0, help="random seed of the run")
+    p.add_argument("--record", type=Path, default=None, metavar="DIR", help="write the run here")
+    p.add_argument("--json", type=Path, default=None, metavar="OUT", help="write the exploration figures here")
+    p.add_argument("--max-wall-time", type=float, default=None, metavar="S", help="give up after S s of wall time")
+    _endpoint_args(p)
+
+
+def run_explore(args: argparse.Namespace) -> int:
+    """Explore a world headless through the supervisor, until done, covered, or out of time."""
+    if not 0.0 < args.until_coverage <= 1.0:
+        raise CommandError(f"--until-coverage must be in (0, 1], got {args.until_coverage}")
+    extra = {"assigner": args.assigner, "planner": args.planner, "until_coverage": f"{args.until_coverage:g}"}
+    sup, run_dir, _ = _start_run(args, "explore", extra, f"explore-{args.assigner}")
+    progress = _ExploreProgress(args)
+    progress.start()
+    try:
+        code = sup.run(max_wall_s=args.max_wall_time)
+    finally:
+        progress.stop()
+    _print_outputs(run_dir)
+    piece = run_dir / "metrics" / "explore.json"
+    if not piece.exists():
+        print("[sapling] the explorer wrote no figures (see its log)", file=sys.stderr)
+        return code or 1
+    doc = json.loads(piece.read_text())
+    sim = run_dir / "metrics" / "sim.json"
+    doc["collisions"] = json.loads(sim.read_text()).get("collisions") if sim.exists() else None
+    print(f"[sapling] {doc['done_reason']}; coverage {doc['final_coverage']:.3f} at {doc['sim_time_s']:.0f} s of sim "
+          f"time; goals {doc['goals_reached']}/{doc['goals_assigned']}, plan failures {doc['plan_failures']}")
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(doc, indent=1))
+        print(f"[sapling] wrote {args.json}")
+    return code
+
+
+class _ExploreProgress:
+    """Prints the explorer's decisions (with coverage and sim time) while the run goes."""
+
+    def __init__(self, args: argparse.Namespace) -> None:
+        self.args = args
+        self.node: Node | None = None
+
+    def start(self) -> None:
+        import threading
+
+        def attach() -> None:
+            time.sleep(1.0)
+            try:
+                self.node = Node("progress", BusConfig(robot=self.args.robot, listen=(), connect=(self.args.endpoint,)),
+                                 handle_signals=False, stats_period_s=3600).__enter__()
+                self.node.subscribe(self.node.keys.of("log", "explorer"), m.LogLine,
+                                    lambda msg: print(f"[explore {msg.stamp_ns / 1e9:7.1f} s] {msg.text}", flush=True))
+            except Exception as exc:  # progress lines are a convenience; the run goes on without them
+                print(f"[sapling] no progress lines: {exc}", file=sys.stderr)
+
+        threading.Thread(target=attach, daemon=True).start()
+
+    def stop(self) -> None:
+        if self.node is not None:
+            self.node.__exit__(None, None, None)
 
 
 def _client(args: argparse.Namespace) -> Node:

@@ -62,3 +62,14 @@ def test_request_validation() -> None:
         GridPlanRequest(start=(0, 0), goal=(1, 1), planner="astar")
     with pytest.raises(OptionsError, match="time_limit must be > 0"):
         GridPlanRequest(start=(0, 0), goal=(1, 1), time_limit=0)
+
+
+def test_a_start_inside_the_inflation_zone_leaves_it() -> None:
+    g = room_with_wall()
+    plan = plan_on_grid(g, RES, (0.0, 0.0), GridPlanRequest(start=(4.85, 1.0), goal=(2.0, 1.0), inflation=0.3), rng=1)
+    assert plan.success, plan.error
+    np.testing.assert_allclose(plan.path[0], [4.85, 1.0])
+    bare = OccupancyGridChecker(g, RES, (0.0, 0.0))
+    assert bare.segments_free(plan.path[:-1], plan.path[1:]).all()
+    inflated = OccupancyGridChecker(g, RES, (0.0, 0.0), inflation_radius=0.3)
+    assert inflated.segments_free(plan.path[1:-1], plan.path[2:]).all()  # all but the lead-in segment

@@ -1,0 +1,235 @@
+"""The explorer process: the assigner of the exploration stack, and the run's scenario.
+
+    python -m services.explorer --world NAME [--assigner revenue|umari|nearest] [--planner rrt_star|...]
+        [--until-coverage F] [--max-sim-time S] [--run-dir DIR]
+
+Every cycle (1 s of sim time) it takes the frontier points both detectors found, lets
+:class:`rrtcore.assigner.Assigner` choose a goal (and logs why), asks the global planner for a path
+(``rpc/plan``), hands the path to the base controller (``nav/path``, kind "plan") and watches the
+controller's ``nav/status``: a reached goal frees it for the next decision, a blocked one is re-planned
+once and then blacklisted. It ends the run (exit 0) when the assigner says exploration is done, the
+coverage target is reached, or the sim time is up, and writes ``metrics/explore.json``.
+
+Coverage is the fraction of the ground truth's free cells reachable from the start that the map marks
+free (the ground truth is read from the world, for metrics only).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+from scipy import ndimage
+
+from rrtcore.assigner import Assigner, AssignerOptions
+from sim.worlds import resolve_world
+
+from .bus import BusConfig, Node, RequestError, add_bus_arguments
+from .bus import messages as m
+from .grid_mirror import GridMirror
+from .runinfo import write_service_metrics
+
+__all__ = ["CoverageMeter", "main"]
+
+CYCLE_NS = 1_000_000_000
+ROBOT_RADIUS = 0.3
+
+
+class CoverageMeter:
+    """Fraction of the reachable ground-truth free cells that a map marks free."""
+
+    def __init__(self, world, start_xy: tuple[float, float]) -> None:
+        occ = np.asarray(world.occupied, dtype=bool)
+        res = world.resolution
+        free = ~occ & ~np.asarray(world.unknown, dtype=bool) if world.unknown.size else ~occ
+        fits = ndimage.distance_transform_edt(~occ) * res > ROBOT_RADIUS
+        labels, _ = ndimage.label(fits)
+        c = int((start_xy[0] - world.origin[0]) / res)
+        r = int((start_xy[1] - world.origin[1]) / res)
+        reach = labels == labels[r, c] if labels[r, c] else np.zeros_like(fits)
+        # every free cell within the robot radius of the reachable region can be seen and counts
+        reach = ndimage.binary_dilation(reach, iterations=max(1, round(ROBOT_RADIUS / res) + 2)) & free
+        rows, cols = np.nonzero(reach)
+        self.points = np.column_stack([world.origin[0] + (cols + 0.5) * res, world.origin[1] + (rows + 0.5) * res])
+        self.total = self.points.shape[0]
+
+    def coverage(self, grid: GridMirror) -> float:
+        if grid.empty or self.total == 0:
+            return 0.0
+        c = np.floor((self.points[:, 0] - grid.origin_x) / grid.resolution).astype(np.intp)
+        r = np.floor((self.points[:, 1] - grid.origin_y) / grid.resolution).astype(np.intp)
+        h, w = grid.data.shape
+        inside = (r >= 0) & (r < h) & (c >= 0) & (c < w)
+        vals = grid.data[r[inside], c[inside]]
+        return float(np.count_nonzero((vals >= 0) & (vals < 50))) / self.total
+
+
+class Explorer:
+    """The exploration loop's state; callbacks only store, :meth:`cycle` decides (main thread)."""
+
+    def __init__(self, node: Node, assigner: Assigner, planner: str, meter: CoverageMeter) -> None:
+        self.node = node
+        self.assigner = assigner
+        self.planner = planner
+        self.meter = meter
+        self.grid = GridMirror()
+        self.lock = threading.Lock()
+        self.new_points: list[np.ndarray] = []
+        self.pose: tuple[float, float, float] | None = None
+        self.nav: dict = {"state": "idle"}
+        self.goal: tuple[float, float] | None = None
+        self.replanned = False
+        self.stats = {"goals_assigned": 0, "goals_reached": 0, "goals_failed": 0, "plan_requests": 0,
+                      "plan_failures": 0}
+        self.distance = 0.0
+        self.curve: list[list[float]] = []
+
+    def on_full(self, msg: m.OccupancyGrid) -> None:
+        with self.lock:
+            self.grid.apply_full(msg)
+
+    def on_update(self, msg: m.GridUpdate) -> None:
+        with self.lock:
+            self.grid.apply_update(msg)
+
+    def on_points(self, msg: m.Points) -> None:
+        with self.lock:
+            self.new_points.append(np.asarray(msg.points, dtype=float).reshape(-1, 2))
+
+    def on_odom(self, msg: m.Odometry) -> None:
+        if self.pose is not None:
+            self.distance += math.hypot(msg.x - self.pose[0], msg.y - self.pose[1])
+        self.pose = (msg.x, msg.y, msg.yaw)
+
+    def on_nav(self, msg: m.JsonText) -> None:
+        self.nav = msg.data()
+
+    def _plan_to(self, goal: tuple[float, float]) -> bool:
+        x, y, _ = self.pose  # type: ignore[misc]
+        self.stats["plan_requests"] += 1
+        try:
+            reply = self.node.request("plan", m.PlanRequest(start_x=x, start_y=y, goal_x=goal[0], goal_y=goal[1],
+                                                            planner=self.planner), m.PlanReply, timeout_s=10.0)
+        except RequestError as exc:
+            self.stats["plan_failures"] += 1
+            self.node.warn(f"no plan to ({goal[0]:.2f}, {goal[1]:.2f}): {exc}")
+            return False
+        self.node.publish("path", m.Path(kind="plan", points=reply.path))
+        self.node.publish("goal", m.Points(kind="goal", points=np.array([goal])))
+        return True
+
+    def cycle(self, now_s: float) -> str | None:
+        """One decision cycle; returns why exploration is over, or None."""
+        with self.lock:
+            points = np.vstack(self.new_points) if self.new_points else np.zeros((0, 2))
+            self.new_points = []
+            grid = self.grid.data.copy()
+            res, origin = self.grid.resolution, (self.grid.origin_x, self.grid.origin_y)
+            cov = self.meter.coverage(self.grid)
+        self.curve.append([round(now_s, 3), round(cov, 5)])
+        if grid.size == 0 or self.pose is None:
+            return None
+        state = self.nav.get("state")
+        if self.goal is not None:
+            if state == "reached":
+                self.stats["goals_reached"] += 1
+                # reached: if its frontier is still there, it cannot be seen from here; keep it out until the
+                # map near it changes (the blacklist's rule), instead of driving there again
+                self.assigner.report_result(self.goal, False, now_s, why="reached, frontier still unknown")
+                self.node.info(f"goal ({self.goal[0]:.2f}, {self.goal[1]:.2f}) reached; coverage {cov:.3f}")
+                self.goal = None
+            elif state == "blocked":
+                if not self.replanned and self._plan_to(self.goal):
+                    self.replanned = True
+                    self.nav = {"state": "following"}
+                    self.node.info(f"replanned around a new obstacle: {self.nav.get('reason', '')}")
+                    return None
+                self.stats["goals_failed"] += 1
+                self.assigner.report_result(self.goal, False, now_s, why="blocked")
+                self.goal = None
+            else:
+                return None
+        decision = self.assigner.decide(grid, res, origin, self.pose[:2], points, now_s)
+        if decision.done:
+            return decision.done_reason or "exploration done"
+        if decision.goal is None:
+            return None
+        if not self._plan_to(decision.goal):
+            self.stats["goals_failed"] += 1
+            self.assigner.report_result(decision.goal, False, now_s, why="no plan")
+            return None
+        self.goal, self.replanned = decision.goal, False
+        self.nav = {"state": "following"}
+        self.stats["goals_assigned"] += 1
+        self.node.info(f"goal ({decision.goal[0]:.2f}, {decision.goal[1]:.2f}): {decision.reason}; "
+                       f"{len(decision.candidates)} candidates, {len(decision.dropped)} dropped; coverage {cov:.3f}")
+        return None
+
+
+def first_time_at(curve: list[list[float]], level: float) -> float | None:
+    return next((t for t, c in curve if c >= level), None)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m services.explorer", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--world", default="default", help="world name or map_server YAML (for coverage)")
+    p.add_argument("--assigner", default="revenue", choices=["revenue", "umari", "nearest"])
+    p.add_argument("--planner", default="rrt_star", help="global planner to ask for (rrt_star, rrt_connect, ...)")
+    p.add_argument("--until-coverage", type=float, default=1.0, help="end when coverage reaches this fraction")
+    p.add_argument("--max-sim-time", type=float, default=900.0, help="end after this much sim time [s]")
+    p.add_argument("--inflation", type=float, default=0.35,
+                   help="robot radius + margin [m]; must match the global planner's (default 0.35)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--run-dir", type=Path, default=None, help="write metrics/explore.json here")
+    add_bus_arguments(p)
+    args = p.parse_args(argv)
+    world = resolve_world(args.world)
+    meter = CoverageMeter(world, world.start[:2])
+    t_wall = time.monotonic()
+    with Node("explorer", BusConfig.from_args(args), impl=args.assigner) as node:
+        options = AssignerOptions(strategy=args.assigner, robot_radius=args.inflation)
+        ex = Explorer(node, Assigner(options), args.planner, meter)
+        node.subscribe("map", m.OccupancyGrid, ex.on_full)
+        node.subscribe("map_update", m.GridUpdate, ex.on_update)
+        node.subscribe(node.keys.of("frontiers", "**"), m.Points, ex.on_points)
+        node.subscribe("odom", m.Odometry, ex.on_odom)
+        node.subscribe("nav_status", m.JsonText, ex.on_nav)
+        node.ready()
+        reason = None
+        next_cycle = 0
+        while not node.stopping.is_set() and reason is None:
+            now = node.now_ns()
+            if now / 1e9 >= args.max_sim_time:
+                reason = f"max sim time {args.max_sim_time:g} s reached"
+            elif now >= next_cycle and now > 0:
+                next_cycle = now + CYCLE_NS
+                reason = ex.cycle(now / 1e9)
+                cov = ex.curve[-1][1] if ex.curve else 0.0
+                if reason is None and cov >= args.until_coverage:
+                    reason = f"coverage {cov:.3f} reached the target {args.until_coverage:g}"
+                # the sim may run at most 2 cycles ahead of this decision
+                node.publish(node.keys.of("pace", "explorer"), m.Clock(stamp_ns=now, speed=2.0))
+            node.stopping.wait(0.01)
+        if reason is None:
+            return 0
+        node.publish("cmd_base", m.BaseCommand())
+        node.info(f"exploration ended: {reason}")
+        curve = ex.curve
+        write_service_metrics(args.run_dir, "explore", {
+            "world": world.name, "assigner": args.assigner, "planner": args.planner, "seed": args.seed,
+            "done_reason": reason, "final_coverage": curve[-1][1] if curve else 0.0,
+            "t90_s": first_time_at(curve, 0.90), "t95_s": first_time_at(curve, 0.95),
+            "sim_time_s": node.now_ns() / 1e9, "wall_time_s": time.monotonic() - t_wall,
+            "distance_m": ex.distance, **ex.stats, "coverage_curve": curve})
+        node.info(json.dumps({k: v for k, v in ex.stats.items()}))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
