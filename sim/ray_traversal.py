@@ -54,6 +54,9 @@ class Workspace:
         return table[:k, None]
 
 
+_SUBNORMAL = 1e-300
+
+
 def traverse(u: NDArray[np.float64], e: NDArray[np.float64], col0: int, row0: int, rows: int, cols: int,
              work: Workspace) -> NDArray[np.intp]:
     """Flat indices (in a box of cells) of the cells every beam enters at a grid-line crossing.
@@ -143,6 +146,9 @@ def ray_cells(start: ArrayLike, ends: ArrayLike) -> tuple[NDArray[np.intp], NDAr
     """
     u = np.asarray(start, dtype=float).reshape(2)
     e = np.asarray(ends, dtype=float).reshape(-1, 2)
+    # subnormal coordinates (|x| < 1e-300 cells) are flushed to 0: their crossing parameters underflow
+    u = np.where(np.abs(u) < _SUBNORMAL, 0.0, u)
+    e = np.where(np.abs(e) < _SUBNORMAL, 0.0, e)
     if not (np.isfinite(u).all() and np.isfinite(e).all()):
         raise MappingError("ray_cells: start and ends must be finite")
     n = e.shape[0]

@@ -469,3 +469,10 @@ def test_unreadable_png_and_missing_yaml(tmp_path: Path) -> None:
 def test_save_map_server_function_validates(tmp_path: Path) -> None:
     with pytest.raises(MappingError, match="origin must be finite"):
         save_map_server(tmp_path / "x", np.zeros((2, 2), np.int8), 0.05, (0.0, np.inf))
+
+
+def test_traversal_from_a_subnormal_start_at_a_grid_corner() -> None:
+    """Found by hypothesis: a start 5e-324 cells from the corner (0, 0) lost the cell it enters first."""
+    start, end = np.array([5e-324, 5e-324]), np.array([-2.12132034, -2.12132034])
+    _, rows, cols = ray_cells(start, end[None])
+    _check_beam(start, end, set(zip(rows.tolist(), cols.tolist(), strict=True)))
