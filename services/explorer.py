@@ -31,7 +31,7 @@ from sim.worlds import resolve_world
 
 from .bus import BusConfig, Node, RequestError, add_bus_arguments
 from .bus import messages as m
-from .grid_mirror import GridMirror
+from .grid_mirror import LiveMap
 from .runinfo import write_service_metrics
 
 __all__ = ["CoverageMeter", "main"]
@@ -58,14 +58,15 @@ class CoverageMeter:
         self.points = np.column_stack([world.origin[0] + (cols + 0.5) * res, world.origin[1] + (rows + 0.5) * res])
         self.total = self.points.shape[0]
 
-    def coverage(self, grid: GridMirror) -> float:
-        if grid.empty or self.total == 0:
+    def coverage(self, data: np.ndarray, resolution: float, origin: tuple[float, float]) -> float:
+        """Coverage of the map ``data`` (rows, cols) int8 with its resolution [m] and origin [m]."""
+        if data.size == 0 or self.total == 0:
             return 0.0
-        c = np.floor((self.points[:, 0] - grid.origin_x) / grid.resolution).astype(np.intp)
-        r = np.floor((self.points[:, 1] - grid.origin_y) / grid.resolution).astype(np.intp)
-        h, w = grid.data.shape
+        c = np.floor((self.points[:, 0] - origin[0]) / resolution).astype(np.intp)
+        r = np.floor((self.points[:, 1] - origin[1]) / resolution).astype(np.intp)
+        h, w = data.shape
         inside = (r >= 0) & (r < h) & (c >= 0) & (c < w)
-        vals = grid.data[r[inside], c[inside]]
+        vals = data[r[inside], c[inside]]
         return float(np.count_nonzero((vals >= 0) & (vals < 50))) / self.total
 
 
@@ -77,8 +78,8 @@ class Explorer:
         self.assigner = assigner
         self.planner = planner
         self.meter = meter
-        self.grid = GridMirror()
-        self.lock = threading.Lock()
+        self.map = LiveMap()
+        self.lock = threading.Lock()  # guards the frontier points
         self.new_points: list[np.ndarray] = []
         self.pose: tuple[float, float, float] | None = None
         self.nav: dict = {"state": "idle"}
@@ -88,14 +89,6 @@ class Explorer:
                       "plan_failures": 0}
         self.distance = 0.0
         self.curve: list[list[float]] = []
-
-    def on_full(self, msg: m.OccupancyGrid) -> None:
-        with self.lock:
-            self.grid.apply_full(msg)
-
-    def on_update(self, msg: m.GridUpdate) -> None:
-        with self.lock:
-            self.grid.apply_update(msg)
 
     def on_points(self, msg: m.Points) -> None:
         with self.lock:
@@ -128,12 +121,12 @@ class Explorer:
         with self.lock:
             points = np.vstack(self.new_points) if self.new_points else np.zeros((0, 2))
             self.new_points = []
-            grid = self.grid.data.copy()
-            res, origin = self.grid.resolution, (self.grid.origin_x, self.grid.origin_y)
-            cov = self.meter.coverage(self.grid)
+        snap = self.map.snapshot()
+        cov = 0.0 if snap is None else self.meter.coverage(*snap)
         self.curve.append([round(now_s, 3), round(cov, 5)])
-        if grid.size == 0 or self.pose is None:
+        if snap is None or self.pose is None:
             return None
+        grid, res, origin = snap
         state = self.nav.get("state")
         if self.goal is not None:
             if state == "reached":
@@ -195,8 +188,7 @@ def main(argv: list[str] | None = None) -> int:
     with Node("explorer", BusConfig.from_args(args), impl=args.assigner) as node:
         options = AssignerOptions(strategy=args.assigner, robot_radius=args.inflation)
         ex = Explorer(node, Assigner(options), args.planner, meter)
-        node.subscribe("map", m.OccupancyGrid, ex.on_full)
-        node.subscribe("map_update", m.GridUpdate, ex.on_update)
+        ex.map.attach(node)
         node.subscribe(node.keys.of("frontiers", "**"), m.Points, ex.on_points)
         node.subscribe("odom", m.Odometry, ex.on_odom)
         node.subscribe("nav_status", m.JsonText, ex.on_nav)

@@ -11,7 +11,6 @@ full grids and region updates) from the robot's pose, and publishes the new fron
 from __future__ import annotations
 
 import argparse
-import threading
 
 import numpy as np
 
@@ -19,7 +18,7 @@ from rrtcore.frontier import FRONTIER_MODES, FrontierDetector, FrontierDetectorO
 
 from .bus import BusConfig, Node, add_bus_arguments
 from .bus import messages as m
-from .grid_mirror import GridMirror
+from .grid_mirror import LiveMap
 
 __all__ = ["FrontierService", "main"]
 
@@ -34,31 +33,21 @@ class FrontierService:
         self.mode = mode
         self.period_ns = int(period_s * 1e9)
         self.tree_period_ns = int(tree_period_s * 1e9)
-        self.grid = GridMirror()
-        self.lock = threading.Lock()
+        self.map = LiveMap()
         self.pose: tuple[float, float] | None = None
         self._next = 0
         self._next_tree = 0
         self.found = 0
-
-    def on_full(self, msg: m.OccupancyGrid) -> None:
-        with self.lock:
-            self.grid.apply_full(msg)
-
-    def on_update(self, msg: m.GridUpdate) -> None:
-        with self.lock:
-            self.grid.apply_update(msg)
 
     def on_odom(self, msg: m.Odometry) -> None:
         self.pose = (msg.x, msg.y)
         if msg.stamp_ns < self._next:
             return
         self._next = msg.stamp_ns + self.period_ns
-        with self.lock:
-            if self.grid.empty:
-                return
-            grid = self.grid.data.copy()
-            res, origin = self.grid.resolution, (self.grid.origin_x, self.grid.origin_y)
+        snap = self.map.snapshot()
+        if snap is None:
+            return
+        grid, res, origin = snap
         result = self.detector.grow(grid, res, origin, self.pose)
         self.node.timing("grow", result.elapsed_s)
         if result.points.shape[0]:
@@ -88,8 +77,7 @@ def main(argv: list[str] | None = None) -> int:
                                 np.random.default_rng(args.seed + (0 if args.mode == "global" else 1)))
     with Node(f"frontier_{args.mode}", BusConfig.from_args(args), impl=f"rrt-{args.mode}") as node:
         service = FrontierService(node, detector, args.mode, args.period, args.tree_period)
-        node.subscribe("map", m.OccupancyGrid, service.on_full)
-        node.subscribe("map_update", m.GridUpdate, service.on_update)
+        service.map.attach(node)
         node.subscribe("odom", m.Odometry, service.on_odom)
         node.ready()
         node.spin()

@@ -11,7 +11,6 @@ no path within the budget).
 from __future__ import annotations
 
 import argparse
-import threading
 
 import numpy as np
 
@@ -19,7 +18,7 @@ from rrtcore.grid_planning import GRID_PLANNERS, GridPlanRequest, plan_on_grid
 
 from .bus import BusConfig, Node, add_bus_arguments
 from .bus import messages as m
-from .grid_mirror import GridMirror
+from .grid_mirror import LiveMap
 
 __all__ = ["GlobalPlanner", "main"]
 
@@ -34,28 +33,18 @@ class GlobalPlanner:
         self.inflation = inflation
         self.time_limit = time_limit
         self.step = step
-        self.grid = GridMirror()
-        self.lock = threading.Lock()
+        self.map = LiveMap()
         self.rng = np.random.default_rng(seed)
         self.requests = 0
         self.failures = 0
 
-    def on_full(self, msg: m.OccupancyGrid) -> None:
-        with self.lock:
-            self.grid.apply_full(msg)
-
-    def on_update(self, msg: m.GridUpdate) -> None:
-        with self.lock:
-            self.grid.apply_update(msg)
-
     def on_plan(self, req: m.PlanRequest) -> m.Message:
         self.requests += 1
-        with self.lock:
-            if self.grid.empty:
-                self.failures += 1
-                return m.ErrorReply(reason="no map yet: the mapper has not published a grid")
-            grid = self.grid.data.copy()
-            res, origin = self.grid.resolution, (self.grid.origin_x, self.grid.origin_y)
+        snap = self.map.snapshot()
+        if snap is None:
+            self.failures += 1
+            return m.ErrorReply(reason="no map yet: the mapper has not published a grid")
+        grid, res, origin = snap
         planner = req.planner or self.planner
         if planner not in GRID_PLANNERS:
             self.failures += 1
@@ -89,8 +78,7 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     with Node("global_planner", BusConfig.from_args(args), impl=args.planner) as node:
         service = GlobalPlanner(node, args.planner, args.inflation, args.time_limit, args.step, args.seed)
-        node.subscribe("map", m.OccupancyGrid, service.on_full)
-        node.subscribe("map_update", m.GridUpdate, service.on_update)
+        service.map.attach(node)
         node.serve("plan", m.PlanRequest, service.on_plan)
         node.ready()
         node.spin()

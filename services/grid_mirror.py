@@ -8,12 +8,15 @@ update's metadata says it grew) and renders the cells as grey levels (-1 unknown
 
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 from numpy.typing import NDArray
 
+from services.bus import Node
 from services.bus import messages as m
 
-__all__ = ["UNKNOWN_GREY", "GridMirror", "occupancy_to_grey"]
+__all__ = ["UNKNOWN_GREY", "GridMirror", "LiveMap", "occupancy_to_grey"]
 
 UNKNOWN_GREY = 128
 """Grey level (0-255) of an unknown cell."""
@@ -110,3 +113,35 @@ class GridMirror:
     def known_area_m2(self) -> float:
         """Known area [m^2]."""
         return float(np.count_nonzero(self.data != -1)) * self.resolution**2
+
+
+class LiveMap:
+    """A :class:`GridMirror` kept current from the bus, safe to read from another thread.
+
+    ``attach(node)`` subscribes to the mapper's full grids and region updates; :meth:`snapshot` gives a
+    consistent copy ``(data, resolution, (origin_x, origin_y))``, or None before the first grid.
+    """
+
+    def __init__(self) -> None:
+        self.mirror = GridMirror()
+        self.lock = threading.Lock()
+
+    def attach(self, node: Node) -> LiveMap:
+        node.subscribe("map", m.OccupancyGrid, self.on_full)
+        node.subscribe("map_update", m.GridUpdate, self.on_update)
+        return self
+
+    def on_full(self, msg: m.OccupancyGrid) -> None:
+        with self.lock:
+            self.mirror.apply_full(msg)
+
+    def on_update(self, msg: m.GridUpdate) -> None:
+        with self.lock:
+            self.mirror.apply_update(msg)
+
+    def snapshot(self) -> tuple[NDArray[np.int8], float, tuple[float, float]] | None:
+        with self.lock:
+            g = self.mirror
+            if g.empty:
+                return None
+            return g.data.copy(), g.resolution, (g.origin_x, g.origin_y)
