@@ -1,8 +1,8 @@
 """The `sapling` command: one entry point, one subcommand per job.
 
 ``bench`` (rrtcore benchmarks beside OMPL), ``up`` / ``status`` / ``stop`` (the runtime through the
-supervisor) and ``replay`` (a recording back onto the bus). ``explore``, ``swap`` and ``arm-plan`` come
-with the exploration and arm issues.
+supervisor), ``explore`` (autonomous exploration), ``swap`` (a service's implementation at runtime) and
+``replay`` (a recording back onto the bus).
 """
 
 from __future__ import annotations
@@ -55,6 +55,12 @@ def build_parser() -> argparse.ArgumentParser:
                                         "original timing (scaled by --speed), to test a service against them.")
     replay_cli.add_arguments(replay)
     replay.set_defaults(handler=replay_cli.run)
+    swap = sub.add_parser("swap", help="replace a running service's implementation without dropping a request",
+                          description="Start the service again with another implementation, wait until it is ready, "
+                                      "route new requests to it, let the old instance answer what it has, then stop "
+                                      "it. Example: sapling swap global_planner rrt_connect")
+    commands.add_swap_arguments(swap)
+    swap.set_defaults(handler=commands.handle(commands.run_swap))
     stop = sub.add_parser("stop", help="stop the running run")
     commands.add_stop_arguments(stop)
     stop.set_defaults(handler=commands.handle(commands.run_stop))

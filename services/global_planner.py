@@ -22,6 +22,9 @@ from .grid_mirror import LiveMap
 
 __all__ = ["GlobalPlanner", "main"]
 
+MAP_WAIT_S = 3.0
+"""[s] how long a request waits for the first grid of a planner that has just started (a restart or a swap)."""
+
 
 class GlobalPlanner:
     """Wires :func:`plan_on_grid` to the bus: a grid mirror in, plan replies out."""
@@ -40,7 +43,7 @@ class GlobalPlanner:
 
     def on_plan(self, req: m.PlanRequest) -> m.Message:
         self.requests += 1
-        snap = self.map.snapshot()
+        snap = self.map.snapshot() if self.map.wait(MAP_WAIT_S) else None
         if snap is None:
             self.failures += 1
             return m.ErrorReply(reason="no map yet: the mapper has not published a grid")
@@ -79,7 +82,7 @@ def main(argv: list[str] | None = None) -> int:
     with Node("global_planner", BusConfig.from_args(args), impl=args.planner) as node:
         service = GlobalPlanner(node, args.planner, args.inflation, args.time_limit, args.step, args.seed)
         service.map.attach(node)
-        node.serve("plan", m.PlanRequest, service.on_plan)
+        node.serve("plan", m.PlanRequest, service.on_plan, workers=1)
         node.ready()
         node.spin()
     return 0

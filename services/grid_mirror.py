@@ -9,11 +9,12 @@ update's metadata says it grew) and renders the cells as grey levels (-1 unknown
 from __future__ import annotations
 
 import threading
+import time
 
 import numpy as np
 from numpy.typing import NDArray
 
-from services.bus import Node
+from services.bus import Node, RequestError
 from services.bus import messages as m
 
 __all__ = ["UNKNOWN_GREY", "GridMirror", "LiveMap", "occupancy_to_grey"]
@@ -126,10 +127,41 @@ class LiveMap:
         self.mirror = GridMirror()
         self.lock = threading.Lock()
 
-    def attach(self, node: Node) -> LiveMap:
+    def attach(self, node: Node, *, fetch: bool = True, fetch_timeout_s: float = 10.0) -> LiveMap:
+        """Follow the mapper's grids; with ``fetch``, also ask the mapper (``rpc/map``) for the current grid
+        in the background, so a service that starts late (a restart, a swap) has a map at once."""
         node.subscribe("map", m.OccupancyGrid, self.on_full)
         node.subscribe("map_update", m.GridUpdate, self.on_update)
+        if fetch:
+            threading.Thread(target=self._fetch, args=(node, fetch_timeout_s), name="map-fetch", daemon=True).start()
         return self
+
+    def _fetch(self, node: Node, timeout_s: float) -> None:
+        end = time.monotonic() + timeout_s
+        while time.monotonic() < end and not node.stopping.is_set():
+            with self.lock:
+                if not self.mirror.empty:
+                    return  # a full grid came on the topic first
+            try:
+                grid = node.request("map", m.JsonText(text="{}"), m.OccupancyGrid, timeout_s=1.0)
+            except RequestError:
+                node.stopping.wait(0.5)  # no mapper yet
+                continue
+            with self.lock:
+                if self.mirror.empty:
+                    self.mirror.apply_full(grid)
+            return
+
+    def wait(self, timeout_s: float) -> bool:
+        """Wait up to ``timeout_s`` for the first grid; True once there is one."""
+        end = time.monotonic() + timeout_s
+        while time.monotonic() < end:
+            with self.lock:
+                if not self.mirror.empty:
+                    return True
+            time.sleep(0.05)
+        with self.lock:
+            return not self.mirror.empty
 
     def on_full(self, msg: m.OccupancyGrid) -> None:
         with self.lock:

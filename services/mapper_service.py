@@ -64,6 +64,13 @@ class MapperService:
                     origin_y=meta.origin[1], width=meta.width, height=meta.height, row0=info.bbox.row0,
                     col0=info.bbox.col0, data=self.mapper.region(info.bbox)))
 
+    def on_map_request(self, _req: m.JsonText) -> m.OccupancyGrid:
+        """The whole current grid (``rpc/map``), for a service that starts late or restarts."""
+        with self._lock:
+            meta = self.mapper.metadata
+            return m.OccupancyGrid(stamp_ns=self.node.now_ns(), resolution=meta.resolution, origin_x=meta.origin[0],
+                                   origin_y=meta.origin[1], data=self.mapper.to_ros_grid())
+
     def finish(self, run_dir: Path | None, world: str | None) -> None:
         """Save the map and its metrics (called once, at exit)."""
         if run_dir is None:
@@ -100,6 +107,7 @@ def main(argv: list[str] | None = None) -> int:
     with Node("mapper", BusConfig.from_args(args), impl="log-odds") as node:
         service = MapperService(node, OccupancyMapper(resolution=args.resolution, size_m=(w, h)), args.full_period)
         node.subscribe("scan", m.LaserScan, service.on_scan)
+        node.serve("map", m.JsonText, service.on_map_request)
         node.ready()
         node.spin()
         service.finish(args.run_dir, args.world)

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 from . import messages as m
 
-__all__ = ["KEYS", "KeySpec", "Keys", "valid_robot_name"]
+__all__ = ["KEYS", "QUERIES", "KeySpec", "Keys", "valid_robot_name"]
 
 ROOT = "sapling"
 
@@ -64,8 +64,22 @@ KEYS: dict[str, KeySpec] = {
                             "lag it allows (speed field, [s]); the sim waits for it at --speed max"),
         KeySpec("log", "log", m.LogLine, "any", description="readable log lines of every service"),
         KeySpec("stats", "stats", m.ServiceStats, "any", rate_hz=1, description="rates, errors, CPU per service"),
+        # request/reply endpoints (Zenoh queries) under rpc/<name>
+        KeySpec("plan", "rpc/plan", m.PlanRequest, "global_planner", kind="query",
+                description="a base path on the current map: PlanReply or ErrorReply (routed by the supervisor)"),
+        KeySpec("map_query", "rpc/map", m.JsonText, "mapper", kind="query",
+                description="the whole current occupancy grid, for a service that joins late"),
+        KeySpec("arm_plan", "rpc/arm_plan", m.JsonText, "arm_planner", kind="query",
+                description="an arm motion: ArmPlanReply or ErrorReply (routed by the supervisor)"),
+        KeySpec("status", "rpc/status", m.JsonText, "supervisor", kind="query", description="every service's state"),
+        KeySpec("stop", "rpc/stop", m.JsonText, "supervisor", kind="query", description="end the run"),
+        KeySpec("swap", "rpc/swap", m.JsonText, "supervisor", kind="query",
+                description='{"service", "impl"}: replace a service by another implementation without a dropped '
+                            'request'),
     )
 }
+QUERIES = {spec.path.removeprefix("rpc/"): spec for spec in KEYS.values() if spec.kind == "query"}
+"""The query endpoints by their rpc name (``plan``, ``map``, ``status``, ...)."""
 
 _NAME = re.compile(r"^[A-Za-z0-9_\-]+$")
 
@@ -108,8 +122,14 @@ class Keys:
         return f"{self.prefix}/alive/{service}/{instance or '*'}"
 
     def query(self, name: str) -> str:
-        """Key of a request/reply endpoint (plan, arm_plan, swap, status, ...)."""
+        """Key of a registered request/reply endpoint (plan, arm_plan, map, swap, status, stop)."""
+        if name not in QUERIES:
+            raise AttributeError(f"no query endpoint {name!r}; registered: {', '.join(QUERIES)}")
         return f"{self.prefix}/rpc/{name}"
+
+    def instance_query(self, instance: str, name: str) -> str:
+        """Where one instance of a routed service answers ``rpc/<name>`` (the supervisor forwards to it)."""
+        return f"{self.prefix}/inst/{instance}/rpc/{name}"
 
     @property
     def everything(self) -> str:

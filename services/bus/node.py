@@ -36,7 +36,15 @@ from . import messages as m
 from .keys import Keys, new_instance_id
 from .session import BusConfig, open_session
 
-__all__ = ["Node", "RequestError", "setup_logging"]
+__all__ = ["ROUTED_RPC_ENV", "Node", "RequestError", "routed_rpc_names", "setup_logging"]
+
+ROUTED_RPC_ENV = "SAPLING_ROUTED_RPC"
+"""Comma-separated rpc names the supervisor routes to this process (it answers them on its instance key)."""
+
+
+def routed_rpc_names() -> set[str]:
+    """The rpc names this process answers through the supervisor's router (from ``SAPLING_ROUTED_RPC``)."""
+    return {n for n in os.environ.get(ROUTED_RPC_ENV, "").split(",") if n}
 
 M = TypeVar("M", bound=m.Message)
 R = TypeVar("R", bound=m.Message)
@@ -102,6 +110,7 @@ class Node:
         self._lock = threading.Lock()
         self._timings: dict[str, list[float]] = {}
         self._stats_thread: threading.Thread | None = None
+        self.in_flight = 0  # requests being answered right now
 
     # -- lifecycle ------------------------------------------------------------------------------
     def __enter__(self) -> Node:
@@ -222,32 +231,67 @@ class Node:
             self.decode_errors += 1
 
     # -- requests ---------------------------------------------------------------------------------
-    def serve(self, name: str, request_type: type[M], handler: Callable[[M], m.Message]) -> None:
+    def serve(self, name: str, request_type: type[M], handler: Callable[[M], m.Message], *,
+              workers: int = 0) -> None:
         """Answer requests on ``rpc/<name>``: ``handler(request)`` returns the reply message; an exception
-        (or a bad request) becomes an :class:`ErrorReply` with its reason, never silence."""
+        (or a bad request) becomes an :class:`ErrorReply` with its reason, never silence.
+
+        ``workers`` 0 runs the handler in Zenoh's callback thread (fine for quick answers); ``workers`` > 0
+        hands each query to one of that many threads of this node (for handlers that block or wait on the
+        bus themselves). When the supervisor routes ``name`` to this service (it lists it in
+        ``SAPLING_ROUTED_RPC``), the node answers on its instance key instead and the supervisor forwards.
+        """
         key = self.keys.query(name)
+        listen = self.keys.instance_query(self.instance, name) if name in routed_rpc_names() else key
 
-        def on_query(query: zenoh.Query) -> None:
+        def answer(query: zenoh.Query) -> None:
+            with self._lock:
+                self.in_flight += 1
             try:
-                payload = query.payload
-                if payload is None:
-                    raise m.DecodeError("the request has no payload")
-                request = m.decode(payload.to_bytes(), request_type)
-            except m.DecodeError as exc:
-                self.decode_errors += 1
-                query.reply(key, m.encode(m.ErrorReply(stamp_ns=self.sim_time_ns, reason=f"bad request: {exc}")))
-                return
-            try:
-                reply = handler(request)
-            except Exception as exc:  # every failure becomes a readable error reply
-                self.handler_errors += 1
-                self.log.error(f"request on {key} failed: {exc!r}")
-                reply = m.ErrorReply(reason=f"{self.service} failed: {exc}")
-            if reply.stamp_ns == 0:
-                reply.stamp_ns = self.sim_time_ns
-            query.reply(key, m.encode(reply))
+                query.reply(listen, m.encode(self._handle(key, query, request_type, handler)))
+            finally:
+                with self._lock:
+                    self.in_flight -= 1
 
-        self._keep.append(self.session.declare_queryable(key, on_query))
+        if workers <= 0:
+            self._keep.append(self.session.declare_queryable(listen, answer))
+            return
+        queryable = self.session.declare_queryable(listen)
+        self._keep.append(queryable)
+
+        def work() -> None:
+            while not self.stopping.is_set():
+                try:
+                    query = queryable.recv()
+                except Exception:  # the queryable was undeclared: the node is closing
+                    return
+                try:
+                    answer(query)
+                finally:
+                    query.drop()
+
+        for i in range(workers):
+            threading.Thread(target=work, name=f"serve-{name}-{i}", daemon=True).start()
+
+    def _handle(self, key: str, query: zenoh.Query, request_type: type[M],
+                handler: Callable[[M], m.Message]) -> m.Message:
+        try:
+            payload = query.payload
+            if payload is None:
+                raise m.DecodeError("the request has no payload")
+            request = m.decode(payload.to_bytes(), request_type)
+        except m.DecodeError as exc:
+            self.decode_errors += 1
+            return m.ErrorReply(stamp_ns=self.sim_time_ns, reason=f"bad request: {exc}")
+        try:
+            reply = handler(request)
+        except Exception as exc:  # every failure becomes a readable error reply
+            self.handler_errors += 1
+            self.log.error(f"request on {key} failed: {exc!r}\n{traceback.format_exc()}")
+            reply = m.ErrorReply(reason=f"{self.service} failed: {exc}")
+        if reply.stamp_ns == 0:
+            reply.stamp_ns = self.sim_time_ns
+        return reply
 
     def request(self, name: str, msg: m.Message, reply_type: type[R], timeout_s: float = 5.0) -> R:
         """Send a request to ``rpc/<name>`` and return the reply; raises :class:`RequestError` with the

@@ -15,8 +15,8 @@ from ..bus.session import DEFAULT_ENDPOINT
 from .launch import LaunchError, load_launch, shipped_launch
 from .supervisor import Supervisor
 
-__all__ = ["add_explore_arguments", "add_status_arguments", "add_stop_arguments", "add_up_arguments", "run_explore",
-           "run_status", "run_stop", "run_up"]
+__all__ = ["add_explore_arguments", "add_status_arguments", "add_stop_arguments", "add_swap_arguments",
+           "add_up_arguments", "run_explore", "run_status", "run_stop", "run_swap", "run_up"]
 
 
 class CommandError(RuntimeError):
@@ -51,6 +51,15 @@ def add_status_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def add_stop_arguments(p: argparse.ArgumentParser) -> None:
+    _endpoint_args(p)
+
+
+def add_swap_arguments(p: argparse.ArgumentParser) -> None:
+    """The `sapling swap` options (a contract: ``sapling swap ROLE IMPL``)."""
+    p.add_argument("role", metavar="ROLE", help="the service to swap, e.g. global_planner or arm_planner")
+    p.add_argument("impl", metavar="IMPL", help="the implementation to switch to, e.g. rrt_connect")
+    p.add_argument("--timeout", type=float, default=180.0, metavar="S",
+                   help="give up waiting for the swap after S s (default 180)")
     _endpoint_args(p)
 
 
@@ -109,7 +118,11 @@ def _start_run(args: argparse.Namespace, launch_name: str, extra: dict[str, str]
     values["run_dir"] = str(run_dir)
     bus = BusConfig(robot=args.robot, listen=(args.endpoint,), connect=())
     print(f"[sapling] run {launch.name} ({launch_path}) -> {run_dir}", flush=True)
-    return Supervisor(launch, run_dir, bus, values), run_dir, launch_path
+    try:
+        sup = Supervisor(launch, run_dir, bus, values)
+    except LaunchError as exc:
+        raise CommandError(str(exc)) from None
+    return sup, run_dir, launch_path
 
 
 def _print_outputs(run_dir: Path) -> None:
@@ -232,11 +245,31 @@ def run_status(args: argparse.Namespace) -> int:
         print(json.dumps(status, indent=1))
         return 0
     print(f"run {status['run']} in {status['run_dir']}, up {status['uptime_s']:.0f} s")
-    print(f"{'service':<16}{'state':<10}{'pid':>8}{'restarts':>10}{'uptime':>10}  {'impl':<14}{'out msg/s':>10}")
+    print(f"{'service':<16}{'state':<10}{'pid':>8}{'restarts':>10}{'swaps':>7}{'uptime':>10}  {'impl':<18}"
+          f"{'out msg/s':>10}")
     for s in status["services"]:
         out = sum(s.get("rates", {}).get("out", {}).values())
-        print(f"{s['name']:<16}{s['state']:<10}{s['pid'] or '-':>8}{s['restarts']:>10}{s['uptime_s']:>9.0f}s  "
-              f"{s['impl'] or '-':<14}{out:>10.1f}")
+        print(f"{s['name']:<16}{s['state']:<10}{s['pid'] or '-':>8}{s['restarts']:>10}{s.get('swaps', 0):>7}"
+              f"{s['uptime_s']:>9.0f}s  {s['impl'] or '-':<18}{out:>10.1f}")
+    return 0
+
+
+def run_swap(args: argparse.Namespace) -> int:
+    """Ask the running supervisor to replace a service's implementation; print what changed."""
+    if not _port_in_use(args.endpoint):
+        raise CommandError(f"no run is listening on {args.endpoint} (start one with 'sapling up')")
+    with _client(args) as node:
+        try:
+            reply = node.request("swap", m.JsonText(text=json.dumps({"service": args.role, "impl": args.impl})),
+                                 m.JsonText, timeout_s=args.timeout)
+        except RequestError as exc:
+            raise CommandError(str(exc).split(": ", 1)[-1].removeprefix("supervisor failed: ")) from None
+    out = reply.data()
+    if not out.get("changed"):
+        print(f"{args.role} already runs {args.impl} (pid {out.get('pid')})")
+    else:
+        print(f"{args.role}: {out['previous']} -> {out['impl']} (pid {out['pid']}) in {out['swap_s']:.2f} s"
+              + ("" if out.get("drained", True) else "; the old instance was stopped with requests unanswered"))
     return 0
 
 

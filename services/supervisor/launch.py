@@ -9,8 +9,13 @@
     restart = "on-failure"             # always | on-failure | never
     ready_timeout_s = 60               # wait this long for the service's liveliness token
     env = { MUJOCO_GL = "egl" }
-    impl = "mujoco"                    # the implementation, shown by `sapling status`
+    impl = "mujoco"                    # the implementation, shown by `sapling status` (placeholders allowed)
     role = "scenario"                  # optional: when this service exits 0, the run is complete
+    routes = ["plan"]                  # optional: rpc endpoints the supervisor routes to this service's
+                                       #   current instance (so it can be restarted or swapped without a
+                                       #   dropped request)
+    impls = ["rrt_star", "rrt_connect"]  # optional: implementations `sapling swap` may switch to; the
+                                       #   {impl} placeholder in args is the one in use
 """
 
 from __future__ import annotations
@@ -28,7 +33,7 @@ RESTART_POLICIES = ("always", "on-failure", "never")
 ROLES = ("", "scenario")
 _PLACEHOLDER = re.compile(r"\{([a-z_]+)\}")
 _SERVICE_KEYS = {"name", "module", "command", "args", "restart", "ready_timeout_s", "env", "impl", "role",
-                 "grace_s", "wait_ready"}
+                 "grace_s", "wait_ready", "routes", "impls"}
 
 
 class LaunchError(ValueError):
@@ -48,17 +53,25 @@ class ServiceSpec:
     role: str = ""
     grace_s: float = 5.0
     wait_ready: bool = True
+    routes: tuple[str, ...] = ()
+    impls: tuple[str, ...] = ()
+
+    def fill(self, text: str, values: dict[str, str]) -> str:
+        """``text`` with its ``{placeholders}`` filled from ``values``."""
+        missing = [k for k in _PLACEHOLDER.findall(text) if k not in values]
+        if missing:
+            raise LaunchError(f"service {self.name}: no value for {{{missing[0]}}} in {text!r}; "
+                              f"known: {', '.join(sorted(values))}")
+        return _PLACEHOLDER.sub(lambda mt: values[mt.group(1)], text)
 
     def argv(self, values: dict[str, str]) -> list[str]:
         """The command with ``{placeholders}`` filled from ``values``."""
-        out = []
-        for part in self.command:
-            missing = [k for k in _PLACEHOLDER.findall(part) if k not in values]
-            if missing:
-                raise LaunchError(f"service {self.name}: no value for {{{missing[0]}}} in {part!r}; "
-                                  f"known: {', '.join(sorted(values))}")
-            out.append(_PLACEHOLDER.sub(lambda mt: values[mt.group(1)], part))
-        return out
+        return [self.fill(part, values) for part in self.command]
+
+    @property
+    def swappable(self) -> bool:
+        """Whether `sapling swap` can switch this service's implementation."""
+        return bool(self.impls)
 
 
 @dataclass(frozen=True)
@@ -78,6 +91,12 @@ class LaunchFile:
 
 def _err(src: str, where: str, text: str) -> LaunchError:
     return LaunchError(f"{src}: {where}: {text}")
+
+
+def _names(source: str, where: str, value: object) -> tuple[str, ...]:
+    if not isinstance(value, list) or not all(isinstance(v, str) and v for v in value):
+        raise _err(source, where, f"must be a list of non-empty strings, got {value!r}")
+    return tuple(value)
 
 
 def parse_launch(data: dict[str, Any], source: str = "<memory>") -> LaunchFile:
@@ -134,8 +153,17 @@ def parse_launch(data: dict[str, Any], source: str = "<memory>") -> LaunchFile:
         grace = item.get("grace_s", 5.0)
         if not isinstance(grace, int | float) or grace < 0:
             raise _err(source, f"{where}.grace_s", f"must be a number >= 0, got {grace!r}")
+        routes = _names(source, f"{where}.routes", item.get("routes", []))
+        from ..bus.keys import QUERIES
+
+        for r in routes:
+            if r not in QUERIES:
+                raise _err(source, f"{where}.routes", f"{r!r} is not a registered rpc endpoint; known: "
+                                                        f"{', '.join(QUERIES)}")
+        impls = _names(source, f"{where}.impls", item.get("impls", []))
         services.append(ServiceSpec(name, command, restart, float(timeout), {k: str(v) for k, v in env.items()},
-                                    str(item.get("impl", "")), role, float(grace), bool(item.get("wait_ready", True))))
+                                    str(item.get("impl", "")), role, float(grace), bool(item.get("wait_ready", True)),
+                                    routes, impls))
     return LaunchFile(str(run.get("name", Path(source).stem)), tuple(services), source)
 
 

@@ -21,6 +21,7 @@ class ProcessState:
     state: str = "pending"  # pending | starting | ready | exited | backoff | stopped | failed
     pid: int | None = None
     restarts: int = 0
+    swaps: int = 0
     started_at: float | None = None
     ready_at: float | None = None
     exit_code: int | None = None

@@ -78,7 +78,30 @@ def test_request_reply_error_and_timeout(bus_pair) -> None:
         with pytest.raises(RequestError, match="bad request: expected Path, got Odometry"):
             b.request("plan", m.Odometry(), m.Path)
         with pytest.raises(RequestError, match=r"no reply within 0\.3 s"):
+            b.request("arm_plan", m.Path(), m.Path, timeout_s=0.3)  # registered, but nobody serves it here
+        with pytest.raises(AttributeError, match="no query endpoint 'nobody_serves_this'; registered: plan"):
             b.request("nobody_serves_this", m.Path(), m.Path, timeout_s=0.3)
+
+
+def test_serve_with_worker_threads_answers_concurrent_requests(bus_pair) -> None:
+    a_cfg, b_cfg = bus_pair
+    with Node("server", a_cfg, handle_signals=False) as a, Node("client", b_cfg, handle_signals=False) as b:
+        started = threading.Barrier(2, timeout=5)
+
+        def slow(req: m.JsonText) -> m.JsonText:
+            started.wait()  # both requests are inside the handler at once: two workers really run
+            return m.JsonText(text=req.text)
+
+        a.serve("arm_plan", m.JsonText, slow, workers=2)
+        time.sleep(0.3)
+        out: list[str] = []
+        threads = [threading.Thread(target=lambda i=i: out.append(
+            b.request("arm_plan", m.JsonText(text=f'{{"i": {i}}}'), m.JsonText, timeout_s=5).text)) for i in range(2)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+        assert sorted(out) == ['{"i": 0}', '{"i": 1}']
 
 
 def test_liveliness_token_appears_and_vanishes(bus_pair) -> None:

@@ -203,3 +203,39 @@ def test_sigterm_to_sapling_up_stops_every_child(tmp_path: Path) -> None:
         assert not any(pid_alive(p) for p in pids)
     finally:
         proc.kill()
+
+
+def test_swap_routes_new_requests_and_drops_none(tmp_path: Path) -> None:
+    """Six swaps while a client keeps asking: every request is answered, by the implementation in use."""
+    out_file = tmp_path / "client.json"
+    planner = worker("planner", "--serve", "plan", "--impl", "{impl}", "--delay", "0.05", impl="fast",
+                     impls=["fast", "slow"], routes=["plan"])
+    client = worker("client", "--client", "plan", "--count", "400", "--out", str(out_file), role="scenario")
+    launch = write_launch(tmp_path, [planner, client])
+    endpoint = free_tcp_endpoint()
+    proc = start_up(launch, tmp_path / "run", endpoint)
+    try:
+        wait_status(endpoint, lambda st: by_name(st)["client"]["state"] == "ready")
+        for impl in ["slow", "fast"] * 3:
+            done = sapling("swap", "planner", impl, "--endpoint", endpoint, timeout=90)
+            assert done.returncode == 0, done.stderr
+            assert f"-> {impl}" in done.stdout
+        status = by_name(wait_status(endpoint, lambda st: True))
+        assert status["planner"]["impl"] == "fast" and status["planner"]["swaps"] == 6
+        same = sapling("swap", "planner", "fast", "--endpoint", endpoint)
+        assert same.returncode == 0 and "already runs fast" in same.stdout
+        bad = sapling("swap", "planner", "dijkstra", "--endpoint", endpoint)
+        assert bad.returncode == 2 and "planner has no implementation 'dijkstra'; choose one of: fast, slow" in bad.stderr
+        nobody = sapling("swap", "client", "fast", "--endpoint", endpoint)
+        assert nobody.returncode == 2 and "has no alternative implementations" in nobody.stderr
+        out, _ = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, out
+    result = json.loads(out_file.read_text())
+    assert result["failed"] == []
+    assert len(result["ok"]) == 400
+    assert "slow" in result["ok"] and "fast" in result["ok"]
+    metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    assert metrics["router"]["failed"] == {} and metrics["router"]["forwarded"]["plan"] >= 400

@@ -1,15 +1,23 @@
 """A minimal real service process for supervisor tests (a Node that behaves as told by its arguments).
 
     python worker_script.py NAME [--exit-after S] [--code N] [--crash-at-start] [--drop-token-after S]
+                                 [--serve RPC --impl IMPL --delay S] [--client RPC --count N --out FILE]
+
+``--serve`` answers ``rpc/RPC`` with ``{"impl": IMPL, "n": ...}`` after ``--delay`` seconds of "work";
+``--client`` sends ``--count`` requests back to back, writes ``{"ok": [...impls], "failed": [...reasons]}``
+to ``--out`` and exits 0 (a scenario).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
+from pathlib import Path
 
-from services.bus import BusConfig, Node
+from services.bus import BusConfig, Node, RequestError
+from services.bus import messages as m
 
 
 def main() -> int:
@@ -19,12 +27,36 @@ def main() -> int:
     p.add_argument("--code", type=int, default=0)
     p.add_argument("--crash-at-start", action="store_true")
     p.add_argument("--drop-token-after", type=float, default=None)
+    p.add_argument("--serve", default=None)
+    p.add_argument("--impl", default="test-worker")
+    p.add_argument("--delay", type=float, default=0.0)
+    p.add_argument("--client", default=None)
+    p.add_argument("--count", type=int, default=10)
+    p.add_argument("--out", type=Path, default=None)
     args = p.parse_args()
     if args.crash_at_start:
         print("crashing on purpose", file=sys.stderr)
         return 3
-    with Node(args.name, BusConfig.from_env(), impl="test-worker") as node:
+    with Node(args.name, BusConfig.from_env(), impl=args.impl) as node:
+        if args.serve:
+            answered = [0]
+
+            def answer(_req: m.JsonText) -> m.JsonText:
+                time.sleep(args.delay)
+                answered[0] += 1
+                return m.JsonText(text=json.dumps({"impl": args.impl, "n": answered[0]}))
+
+            node.serve(args.serve, m.JsonText, answer, workers=1)
         node.ready()
+        if args.client:
+            ok, failed = [], []
+            for _ in range(args.count):
+                try:
+                    ok.append(node.request(args.client, m.JsonText(text="{}"), m.JsonText, timeout_s=30).data()["impl"])
+                except RequestError as exc:
+                    failed.append(str(exc))
+            args.out.write_text(json.dumps({"ok": ok, "failed": failed}))
+            return 0
         t0 = time.monotonic()
         while not node.stopping.is_set():
             if args.exit_after is not None and time.monotonic() - t0 > args.exit_after:
