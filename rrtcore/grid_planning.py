@@ -4,6 +4,12 @@ Checks the request first and refuses it with a reason a person can read (start o
 in an occupied or inflated cell, in unknown space), then plans with an rrtcore planner on an
 :class:`~rrtcore.grid.OccupancyGridChecker` (exact traversal of every crossed cell), and smooths the
 path (never longer, never colliding).
+
+Before sampling it runs one Dijkstra wavefront from the goal over the inflated grid
+(:func:`rrtcore.assigner.travel_cost`): a goal the start cannot reach is refused at once with that reason,
+and the wavefront's descent from the start becomes the planner's sampling guide
+(:class:`~rrtcore.sampling.GuidedSampler`), so doors and corridors only a few cells wider than the robot
+are found within the budget instead of by luck.
 """
 
 from __future__ import annotations
@@ -13,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .assigner import travel_cost
 from .errors import OptionsError
 from .grid import OccupancyGridChecker
 from .planners import get_planner
@@ -21,7 +28,7 @@ from .problem import Problem
 from .result import PlanResult, path_length
 from .smoothing import smooth_path
 
-__all__ = ["GRID_PLANNERS", "GridPlan", "GridPlanRequest", "plan_on_grid"]
+__all__ = ["GRID_PLANNERS", "GridPlan", "GridPlanRequest", "plan_on_grid", "wavefront_guide"]
 
 #: Planners the global planner offers, with the options it uses for each.
 GRID_PLANNERS: dict[str, dict[str, object]] = {
@@ -44,6 +51,7 @@ class GridPlanRequest:
     step: float | None = 1.0
     goal_tolerance: float = 0.1
     unknown_is_free: bool = False
+    guided: bool = True  # sample around the grid wavefront's path (False: uniform sampling only)
 
     def __post_init__(self) -> None:
         if self.planner not in GRID_PLANNERS:
@@ -114,7 +122,15 @@ def plan_on_grid(grid: ArrayLike, resolution: float, origin: ArrayLike, request:
     if why:
         return _refuse(why)
     plan_start = start if lead_in is None else lead_in
-    problem = Problem(checker, checker.bounds, plan_start, goal, request.goal_tolerance, name="grid")
+    guide = None
+    if request.guided:
+        guide = wavefront_guide(grid, resolution, origin, plan_start, goal, request.inflation)
+        if guide is None:
+            return _refuse(f"goal ({goal[0]:.2f}, {goal[1]:.2f}) cannot be reached from the start "
+                           f"({start[0]:.2f}, {start[1]:.2f}) on the inflated map: no known-free corridor at "
+                           f"least {2 * request.inflation:g} m wide connects them")
+    problem = Problem(checker, checker.bounds, plan_start, goal, request.goal_tolerance, name="grid",
+                      sampling_guide=guide)
     spec = get_planner(request.planner)
     options = {**GRID_PLANNERS[request.planner], "time_limit": request.time_limit}
     if request.step is not None:
@@ -130,6 +146,36 @@ def plan_on_grid(grid: ArrayLike, resolution: float, origin: ArrayLike, request:
     if lead_in is not None:
         smooth, raw = np.vstack([start, smooth]), np.vstack([start, raw])
     return GridPlan(True, "", smooth, raw, path_length(smooth), path_length(raw), result.elapsed_s, result)
+
+
+_NEIGHBOURS = np.array([(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)], dtype=np.intp)
+
+
+def wavefront_guide(grid: ArrayLike, resolution: float, origin: ArrayLike, start: ArrayLike, goal: ArrayLike,
+                    inflation: float, every: int = 4) -> NDArray[np.float64] | None:
+    """(k, 2) a coarse start -> goal path [m]: steepest descent of the Dijkstra distance to ``goal`` over
+    the inflated grid, every ``every``-th cell centre; None when ``start`` cannot reach ``goal`` there."""
+    if inflation < 0:
+        raise OptionsError(f"inflation must be >= 0 [m], got {inflation!r}")
+    cost = travel_cost(grid, resolution, origin, goal, inflation)  # (rows, cols) [m] to the goal
+    rows, cols = cost.shape
+    org = np.asarray(origin, dtype=float).reshape(2)
+    c, r = (int(v) for v in np.floor((np.asarray(start, dtype=float) - org) / resolution))
+    if not (0 <= r < rows and 0 <= c < cols) or not np.isfinite(cost[r, c]):
+        return None
+    cells = [(r, c)]
+    for _ in range(rows * cols):
+        nb = _NEIGHBOURS + np.array([r, c])
+        ok = (nb[:, 0] >= 0) & (nb[:, 0] < rows) & (nb[:, 1] >= 0) & (nb[:, 1] < cols)
+        nb = nb[ok]
+        k = int(np.argmin(cost[nb[:, 0], nb[:, 1]]))
+        if not cost[nb[k, 0], nb[k, 1]] < cost[r, c]:
+            break  # the goal's cell (or the cells the goal entered the graph at)
+        r, c = int(nb[k, 0]), int(nb[k, 1])
+        cells.append((r, c))
+    idx = np.asarray([*cells[::every], cells[-1]], dtype=float)
+    centres = org + (idx[:, ::-1] + 0.5) * resolution
+    return np.vstack([np.asarray(start, dtype=float), centres, np.asarray(goal, dtype=float)])
 
 
 def _nearest_unblocked(checker: OccupancyGridChecker, start: NDArray[np.float64], grid: ArrayLike,

@@ -20,7 +20,8 @@ class Problem:
 
     ``changed_checker``/``added_checker`` describe an optional change of the world after the first
     solution (the world with the added obstacles, and the added obstacles alone), for ``dynamic_rrt``.
-    ``free_volume`` is the measure of the free space (None: estimated by sampling when a planner needs it).
+    ``sampling_guide`` (k, d): an optional coarse path (e.g. a grid wavefront's) that the planners sample
+    around half of the time (:class:`~rrtcore.sampling.GuidedSampler`); None samples uniformly.
     """
 
     checker: CollisionChecker
@@ -31,6 +32,7 @@ class Problem:
     changed_checker: CollisionChecker | None = None
     added_checker: CollisionChecker | None = None
     name: str = "problem"
+    sampling_guide: NDArray[np.float64] | None = None
 
     @property
     def dim(self) -> int:

@@ -7,7 +7,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["InformedSampler", "UniformSampler", "unit_ball_volume"]
+__all__ = ["GuidedSampler", "InformedSampler", "UniformSampler", "make_sampler", "unit_ball_volume"]
 
 
 def unit_ball_volume(d: int) -> float:
@@ -32,6 +32,67 @@ class UniformSampler:
             self._i = 0
         self._i += 1
         return self._buf[self._i - 1]
+
+
+class GuidedSampler:
+    """Uniform points in ``bounds`` mixed with points near a guide polyline (a coarse path, e.g. a grid
+    wavefront's), which finds narrow passages (doors) that uniform sampling rarely hits.
+
+    With probability ``fraction`` a sample is a uniform point along the guide (by arc length) plus Gaussian
+    noise of standard deviation ``spread`` [m] per axis, clipped to the bounds; otherwise it is uniform in
+    the box. The uniform share keeps the planners probabilistically complete (and RRT* asymptotically
+    optimal): the guide only speeds them up where it is right.
+    """
+
+    def __init__(self, bounds: NDArray[np.float64], guide: NDArray[np.float64], rng: np.random.Generator, *,
+                 fraction: float = 0.5, spread: float = 0.1, block: int = 256) -> None:
+        guide = np.asarray(guide, dtype=float)
+        if guide.ndim != 2 or guide.shape[1] != bounds.shape[0] or guide.shape[0] < 1:
+            raise ValueError(f"guide must be (k, {bounds.shape[0]}) with k >= 1, got shape {guide.shape}")
+        if not 0.0 <= fraction <= 1.0:
+            raise ValueError(f"fraction must be in [0, 1], got {fraction}")
+        self._lo, self._hi = bounds[:, 0], bounds[:, 1]
+        self._guide = guide
+        seg = np.linalg.norm(np.diff(guide, axis=0), axis=1)
+        self._cum = np.concatenate([[0.0], np.cumsum(seg)])
+        self._fraction = fraction
+        self._spread = spread
+        self._rng = rng
+        self._block = block
+        self._buf = np.empty((0, bounds.shape[0]))
+        self._i = 0
+
+    def _refill(self) -> None:
+        n, d = self._block, self._lo.shape[0]
+        rng = self._rng
+        pts = self._lo + (self._hi - self._lo) * rng.random((n, d))
+        near = rng.random(n) < self._fraction
+        k = int(near.sum())
+        if k:
+            if self._guide.shape[0] == 1 or self._cum[-1] <= 0:
+                base = np.repeat(self._guide[:1], k, axis=0)
+            else:
+                s = rng.random(k) * self._cum[-1]
+                i = np.clip(np.searchsorted(self._cum, s, side="right") - 1, 0, self._guide.shape[0] - 2)
+                seg = self._cum[i + 1] - self._cum[i]
+                u = np.where(seg > 0, (s - self._cum[i]) / np.where(seg > 0, seg, 1.0), 0.0)
+                base = self._guide[i] + u[:, None] * (self._guide[i + 1] - self._guide[i])
+            pts[near] = np.clip(base + rng.normal(0.0, self._spread, (k, d)), self._lo, self._hi)
+        self._buf, self._i = pts, 0
+
+    def __call__(self) -> NDArray[np.float64]:
+        if self._i == self._buf.shape[0]:
+            self._refill()
+        self._i += 1
+        return self._buf[self._i - 1]
+
+
+def make_sampler(bounds: NDArray[np.float64], rng: np.random.Generator,
+                 guide: NDArray[np.float64] | None = None) -> UniformSampler | GuidedSampler:
+    """The planners' free-space sampler: uniform in ``bounds``, or guided by ``guide`` (k, d) when given."""
+    if guide is None:
+        return UniformSampler(bounds, rng)
+    return GuidedSampler(bounds, guide, rng)
 
 
 class InformedSampler:

@@ -38,6 +38,10 @@ __all__ = ["CoverageMeter", "main"]
 
 CYCLE_NS = 1_000_000_000
 ROBOT_RADIUS = 0.3
+GOAL_BUDGET_MIN_S = 20.0
+"""[s] the least sim time a goal gets before it is given up (plus ``GOAL_BUDGET_PER_M`` per metre of path)."""
+GOAL_BUDGET_PER_M = 6.0
+"""[s/m] goal time budget per metre of planned path (the cruise speed is 0.45 m/s: about 2.7x slack)."""
 
 
 class CoverageMeter:
@@ -84,6 +88,8 @@ class Explorer:
         self.pose: tuple[float, float, float] | None = None
         self.nav: dict = {"state": "idle"}
         self.goal: tuple[float, float] | None = None
+        self.goal_deadline_s = math.inf  # sim time when the current goal is given up
+        self.path_seq = 0  # seq of the path we sent last: only the controller's status for it counts
         self.replanned = False
         self.stats = {"goals_assigned": 0, "goals_reached": 0, "goals_failed": 0, "plan_requests": 0,
                       "plan_failures": 0}
@@ -102,7 +108,12 @@ class Explorer:
     def on_nav(self, msg: m.JsonText) -> None:
         self.nav = msg.data()
 
-    def _plan_to(self, goal: tuple[float, float]) -> bool:
+    def _nav_state(self) -> str:
+        """The controller's state for the path we sent last ("following" until it says otherwise)."""
+        nav = self.nav
+        return nav.get("state", "idle") if nav.get("path_seq") == self.path_seq else "following"
+
+    def _plan_to(self, goal: tuple[float, float], now_s: float) -> bool:
         x, y, _ = self.pose  # type: ignore[misc]
         self.stats["plan_requests"] += 1
         try:
@@ -112,7 +123,10 @@ class Explorer:
             self.stats["plan_failures"] += 1
             self.node.warn(f"no plan to ({goal[0]:.2f}, {goal[1]:.2f}): {exc}")
             return False
-        self.node.publish("path", m.Path(kind="plan", points=reply.path))
+        path = m.Path(kind="plan", points=reply.path)
+        self.node.publish("path", path)
+        self.path_seq = path.seq
+        self.goal_deadline_s = now_s + GOAL_BUDGET_MIN_S + GOAL_BUDGET_PER_M * reply.length
         self.node.publish("goal", m.Points(kind="goal", points=np.array([goal])))
         return True
 
@@ -127,7 +141,14 @@ class Explorer:
         if snap is None or self.pose is None:
             return None
         grid, res, origin = snap
-        state = self.nav.get("state")
+        state = self._nav_state()
+        if self.goal is not None and state == "following" and now_s > self.goal_deadline_s:
+            self.stats["goals_failed"] += 1
+            self.node.warn(f"goal ({self.goal[0]:.2f}, {self.goal[1]:.2f}) given up: its time budget ran out "
+                           f"at {now_s:.1f} s")
+            self.assigner.report_result(self.goal, False, now_s, why="time budget exceeded")
+            self.node.publish("path", m.Path(kind="plan", points=np.array([self.pose[:2]])))  # stop here
+            self.goal = None
         if self.goal is not None:
             if state == "reached":
                 self.stats["goals_reached"] += 1
@@ -137,10 +158,10 @@ class Explorer:
                 self.node.info(f"goal ({self.goal[0]:.2f}, {self.goal[1]:.2f}) reached; coverage {cov:.3f}")
                 self.goal = None
             elif state == "blocked":
-                if not self.replanned and self._plan_to(self.goal):
+                reason = self.nav.get("reason", "")
+                if not self.replanned and self._plan_to(self.goal, now_s):
                     self.replanned = True
-                    self.nav = {"state": "following"}
-                    self.node.info(f"replanned around a new obstacle: {self.nav.get('reason', '')}")
+                    self.node.info(f"replanned around a new obstacle: {reason}")
                     return None
                 self.stats["goals_failed"] += 1
                 self.assigner.report_result(self.goal, False, now_s, why="blocked")
@@ -152,12 +173,11 @@ class Explorer:
             return decision.done_reason or "exploration done"
         if decision.goal is None:
             return None
-        if not self._plan_to(decision.goal):
+        if not self._plan_to(decision.goal, now_s):
             self.stats["goals_failed"] += 1
             self.assigner.report_result(decision.goal, False, now_s, why="no plan")
             return None
         self.goal, self.replanned = decision.goal, False
-        self.nav = {"state": "following"}
         self.stats["goals_assigned"] += 1
         self.node.info(f"goal ({decision.goal[0]:.2f}, {decision.goal[1]:.2f}): {decision.reason}; "
                        f"{len(decision.candidates)} candidates, {len(decision.dropped)} dropped; coverage {cov:.3f}")

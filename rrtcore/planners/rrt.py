@@ -19,7 +19,7 @@ from ..collision import CollisionChecker
 from ..events import OnTreeEvent
 from ..problem import Problem
 from ..result import PlanResult
-from ..sampling import UniformSampler
+from ..sampling import make_sampler
 from ..tree import Tree
 from .base import Budget, as_rng, check_fraction, check_positive, goal_join, resolve_step, steer
 
@@ -64,7 +64,7 @@ def grow_rrt(tree: Tree, problem: Problem, options: RRTOptions, rng: np.random.G
     if finish is None:
         def finish(x: NDArray[np.float64]) -> float | None:
             return goal_join(x, problem, checker, step)
-    sample = UniformSampler(problem.bounds, rng)
+    sample = make_sampler(problem.bounds, rng, problem.sampling_guide)
     goal = problem.goal
     bias = options.goal_bias
     seg_free = checker.segment_free

@@ -20,7 +20,7 @@ from ..collision import CollisionChecker
 from ..events import OnTreeEvent
 from ..problem import Problem
 from ..result import PlanResult
-from ..sampling import UniformSampler
+from ..sampling import make_sampler
 from ..tree import Tree
 from .base import Budget, as_rng, check_fraction, check_positive, resolve_step, steer
 
@@ -80,7 +80,7 @@ def join_trees(start_tree: Tree, goal_tree: Tree, problem: Problem, step: float,
     None when the budget ran out, iterations)."""
     checker = checker or problem.checker
     trees = (start_tree, goal_tree)
-    sample = UniformSampler(problem.bounds, rng)
+    sample = make_sampler(problem.bounds, rng, problem.sampling_guide)
     seg_free = checker.segment_free
     it = 0
     active = 0

@@ -23,7 +23,7 @@ from ..errors import OptionsError
 from ..events import OnTreeEvent
 from ..problem import Problem
 from ..result import PlanResult
-from ..sampling import InformedSampler, UniformSampler, unit_ball_volume
+from ..sampling import InformedSampler, make_sampler, unit_ball_volume
 from ..tree import Tree
 from .base import Budget, as_rng, check_fraction, check_positive, resolve_step, steer
 
@@ -161,7 +161,7 @@ class RRTStarSearch:
         if opts.neighbours == "radius":
             mu = free_volume(problem, np.random.default_rng(0))
             r_rrt = opts.rewire_factor * (2 * (1 + 1 / d) * mu / unit_ball_volume(d)) ** (1 / d)
-        uniform = UniformSampler(problem.bounds, rng)
+        uniform = make_sampler(problem.bounds, rng, problem.sampling_guide)
         informed = InformedSampler(problem.start, problem.goal, problem.bounds, rng) if self.informed else None
         goal, tol = problem.goal, problem.goal_tolerance
         seg_free = self.checker.segment_free

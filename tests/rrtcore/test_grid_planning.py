@@ -5,9 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from rrtcore import Problem
 from rrtcore.errors import OptionsError
 from rrtcore.grid import OccupancyGridChecker
-from rrtcore.grid_planning import GridPlanRequest, plan_on_grid
+from rrtcore.grid_planning import GridPlanRequest, plan_on_grid, wavefront_guide
+from rrtcore.planners import get_planner
 
 RES = 0.1
 
@@ -49,12 +51,51 @@ def test_refusals_say_why(goal: tuple[float, float], message: str) -> None:
     assert pytest.importorskip("re").search(message, plan.error), plan.error
 
 
-def test_unreachable_goal_fails_with_the_budget_named() -> None:
+def test_unreachable_goal_is_refused_by_the_wavefront_or_fails_with_the_budget_named() -> None:
     g = room_with_wall()
     g[40:50, 50] = 100  # close the door
     plan = plan_on_grid(g, RES, (0.0, 0.0), GridPlanRequest(start=(1.0, 1.0), goal=(8.0, 1.0), planner="rrt_connect",
                                                             time_limit=0.2), rng=1)
+    assert not plan.success and plan.error == ("goal (8.00, 1.00) cannot be reached from the start (1.00, 1.00) on "
+                                               "the inflated map: no known-free corridor at least 0.7 m wide "
+                                               "connects them")
+    plan = plan_on_grid(g, RES, (0.0, 0.0), GridPlanRequest(start=(1.0, 1.0), goal=(8.0, 1.0), planner="rrt_connect",
+                                                            time_limit=0.2, guided=False), rng=1)
     assert not plan.success and "found no path within 0.2 s" in plan.error
+
+
+def test_wavefront_guide_runs_from_start_to_goal_through_free_cells() -> None:
+    g = room_with_wall()
+    guide = wavefront_guide(g, RES, (0.0, 0.0), (1.0, 1.0), (8.0, 1.0), 0.35)
+    assert guide is not None
+    np.testing.assert_allclose(guide[0], [1.0, 1.0])
+    np.testing.assert_allclose(guide[-1], [8.0, 1.0])
+    checker = OccupancyGridChecker(g, RES, (0.0, 0.0), inflation_radius=0.35)
+    assert all(checker.point_free(p) for p in guide)
+    # the guide passes the door in the wall (rows 40-50 at column 50 are the only gap)
+    crossing = guide[np.argmin(np.abs(guide[:, 0] - 5.0))]
+    assert 4.0 <= crossing[1] <= 5.0
+
+
+def test_guided_sampling_finds_narrow_doors_that_uniform_sampling_misses() -> None:
+    g = np.zeros((200, 400), dtype=np.int8)  # 20 x 10 m at 0.05 m, three walls
+    for col, row0 in ((100, 20), (200, 160), (300, 20)):
+        g[:, col] = 100
+        g[row0:row0 + 16, col] = 0  # a 0.8 m door: 0.1 m of free corridor once inflated by 0.35 m
+    checker = OccupancyGridChecker(g, 0.05, (0.0, 0.0), inflation_radius=0.35)
+    start, goal = np.array([1.0, 5.0]), np.array([19.0, 5.0])
+    guide = wavefront_guide(g, 0.05, (0.0, 0.0), start, goal, 0.35)
+    spec = get_planner("rrt_connect")
+    options = spec.make_options(max_iter=3000, step=1.0)  # an iteration budget: the same on any machine
+
+    def successes(sampling_guide) -> int:
+        problem = Problem(checker, checker.bounds, start, goal, 0.1, name="doors", sampling_guide=sampling_guide)
+        return sum(spec.plan(problem, options, np.random.default_rng(s)).success for s in range(10))
+
+    guided, uniform = successes(guide), successes(None)
+    assert guided >= 8
+    assert uniform <= guided - 3
+
 
 
 def test_request_validation() -> None:
