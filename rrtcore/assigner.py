@@ -118,6 +118,8 @@ class AssignerOptions:
         cluster_radius: [m], > 0: frontier points closer than this are one cluster (connected components).
         frontier_radius: [m], >= 0: a point with no unknown cell within this distance is explored.
         snap_radius: [m], > 0: how far a cluster centre may be moved to a cell where the robot fits.
+        snap_margin: [m], >= 0: a goal cell is at least ``robot_radius + snap_margin`` from every obstacle, so
+            the walls the next scans add near it do not put it inside the planner's inflation.
         blacklist_radius: [m], > 0: candidates within this distance of a failed goal are dropped.
         blacklist_window: [m], > 0: half-size of the square around a failed goal whose count of known cells
             is watched; the goal is released when the count changes by ``blacklist_min_change`` cells.
@@ -141,6 +143,7 @@ class AssignerOptions:
     cluster_radius: float = 0.5
     frontier_radius: float = 0.15
     snap_radius: float = 1.0
+    snap_margin: float = 0.1
     blacklist_radius: float = 0.5
     blacklist_window: float = 1.0
     blacklist_min_change: int = 10
@@ -159,7 +162,7 @@ class AssignerOptions:
                                f"{', '.join(GAIN_MODES)}")
         _number("gain_weight", self.gain_weight, strict=True, unit=" [m/m^2]")
         _number("hysteresis_gain", self.hysteresis_gain, low=1.0)
-        for name in ("hysteresis_radius", "robot_radius", "frontier_radius"):
+        for name in ("hysteresis_radius", "robot_radius", "frontier_radius", "snap_margin"):
             _number(name, getattr(self, name), unit=" [m]")
         for name in ("info_radius", "cluster_radius", "snap_radius", "blacklist_radius", "blacklist_window"):
             _number(name, getattr(self, name), strict=True, unit=" [m]")
@@ -704,7 +707,12 @@ class Assigner:
         sizes = np.bincount(_cluster_labels(pool, o.cluster_radius)[1]) if pool.shape[0] else np.zeros(0, int)
         # (sizes: frontier points per cluster, for the log)
         los = OccupancyGridChecker(g, res, org, unknown_is_free=True, occupied_threshold=o.occupied_threshold)
-        goals = _snap_many(free & reachable, los, res, org, centres, o.snap_radius)
+        roomy = (traversable_mask(g, res, o.robot_radius + o.snap_margin, o.occupied_threshold) if o.snap_margin
+                 else free)
+        goals = _snap_many(roomy & reachable, los, res, org, centres, o.snap_radius)
+        late = np.isnan(goals).any(axis=1)
+        if late.any() and o.snap_margin:  # no roomy cell near: a cell where the robot just fits will do
+            goals[late] = _snap_many(free & reachable, los, res, org, centres[late], o.snap_radius)
         failed = np.isnan(goals).any(axis=1)
         fits = np.zeros(centres.shape[0], dtype=bool)
         if failed.any():

@@ -52,6 +52,7 @@ class GridPlanRequest:
     goal_tolerance: float = 0.1
     unknown_is_free: bool = False
     guided: bool = True  # sample around the grid wavefront's path (False: uniform sampling only)
+    goal_snap: float = 0.0  # [m] a goal inside the inflation zone moves to a free cell this close (0: refuse)
 
     def __post_init__(self) -> None:
         if self.planner not in GRID_PLANNERS:
@@ -119,6 +120,12 @@ def plan_on_grid(grid: ArrayLike, resolution: float, origin: ArrayLike, request:
     if why:
         return _refuse(why)
     why = _where(checker, goal, "goal")
+    if why and "inflation radius" in why and request.goal_snap > 0:
+        # the map near the goal changed since it was chosen (a wall seen closer): the nearest cell outside the
+        # zone within goal_snap, reached by a straight free segment, is as good a goal
+        moved = _nearest_unblocked(checker, goal, grid, resolution, origin, reach=request.goal_snap)
+        if moved is not None:
+            goal, why = moved, None
     if why:
         return _refuse(why)
     plan_start = start if lead_in is None else lead_in
@@ -179,12 +186,12 @@ def wavefront_guide(grid: ArrayLike, resolution: float, origin: ArrayLike, start
 
 
 def _nearest_unblocked(checker: OccupancyGridChecker, start: NDArray[np.float64], grid: ArrayLike,
-                       resolution: float, origin: ArrayLike) -> NDArray[np.float64] | None:
+                       resolution: float, origin: ArrayLike, reach: float | None = None) -> NDArray[np.float64] | None:
     """Centre of the nearest cell outside the inflation zone that ``start`` reaches by a straight segment
-    touching no occupied cell, within the inflation radius plus two cells; None if there is none."""
+    touching no occupied cell, within ``reach`` (default: the inflation radius plus two cells); None if none."""
     bare = OccupancyGridChecker(grid, resolution, origin, inflation_radius=0.0,
                                 unknown_is_free=checker.unknown_is_free)
-    reach = checker.inflation_radius + 2 * resolution
+    reach = checker.inflation_radius + 2 * resolution if reach is None else reach
     r0, c0 = (int(v) for v in checker.cell_of(start[None])[0])
     n = int(np.ceil(reach / resolution)) + 1
     rows = np.arange(max(r0 - n, 0), min(r0 + n + 1, checker.rows))

@@ -1,6 +1,6 @@
 """The base controller process: follows the planned path, stops when the scan shows it blocked.
 
-    python -m services.controller [--speed 0.45] [--clearance 0.3] [--lookahead 2.0]
+    python -m services.controller [--speed 0.45] [--clearance 0.25] [--lookahead 2.0]
 
 It follows the latest ``nav/path`` of kind "plan" with :class:`sim.path_follower.PathFollower`, sends
 body-frame commands on ``cmd/base`` at 20 Hz of sim time (stamped with the odometry they answer), and
@@ -76,7 +76,9 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m services.controller", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--speed", type=float, default=0.45, help="cruise speed [m/s] (default 0.45)")
-    p.add_argument("--clearance", type=float, default=0.3, help="a scan point this close to the path blocks it [m]")
+    p.add_argument("--clearance", type=float, default=0.25,
+                   help="a scan point this close to the path ahead blocks it [m] (default 0.25: half the base's "
+                        "width plus 5 cm)")
     p.add_argument("--lookahead", type=float, default=2.0, help="watched part of the path ahead [m] (default 2)")
     add_bus_arguments(p)
     args = p.parse_args(argv)

@@ -27,6 +27,7 @@ import numpy as np
 from scipy import ndimage
 
 from rrtcore.assigner import Assigner, AssignerOptions
+from sim.world_constants import BASE_INFLATION
 from sim.worlds import resolve_world
 
 from .bus import BusConfig, Node, RequestError, add_bus_arguments
@@ -37,7 +38,6 @@ from .runinfo import write_service_metrics
 __all__ = ["CoverageMeter", "main"]
 
 CYCLE_NS = 1_000_000_000
-ROBOT_RADIUS = 0.3
 GOAL_BUDGET_MIN_S = 20.0
 """[s] the least sim time a goal gets before it is given up (plus ``GOAL_BUDGET_PER_M`` per metre of path)."""
 GOAL_BUDGET_PER_M = 6.0
@@ -47,17 +47,19 @@ GOAL_BUDGET_PER_M = 6.0
 class CoverageMeter:
     """Fraction of the reachable ground-truth free cells that a map marks free."""
 
-    def __init__(self, world, start_xy: tuple[float, float]) -> None:
+    def __init__(self, world, start_xy: tuple[float, float], robot_radius: float = BASE_INFLATION) -> None:
+        """``robot_radius`` [m]: cells the robot's centre can reach are farther than this from every wall (the
+        planners' inflation); what counts is every free cell within this radius of them (what it can see)."""
         occ = np.asarray(world.occupied, dtype=bool)
         res = world.resolution
         free = ~occ & ~np.asarray(world.unknown, dtype=bool) if world.unknown.size else ~occ
-        fits = ndimage.distance_transform_edt(~occ) * res > ROBOT_RADIUS
+        fits = ndimage.distance_transform_edt(~occ) * res > robot_radius
         labels, _ = ndimage.label(fits)
         c = int((start_xy[0] - world.origin[0]) / res)
         r = int((start_xy[1] - world.origin[1]) / res)
         reach = labels == labels[r, c] if labels[r, c] else np.zeros_like(fits)
         # every free cell within the robot radius of the reachable region can be seen and counts
-        reach = ndimage.binary_dilation(reach, iterations=max(1, round(ROBOT_RADIUS / res) + 2)) & free
+        reach = ndimage.binary_dilation(reach, iterations=max(1, round(robot_radius / res) + 2)) & free
         rows, cols = np.nonzero(reach)
         self.points = np.column_stack([world.origin[0] + (cols + 0.5) * res, world.origin[1] + (rows + 0.5) * res])
         self.total = self.points.shape[0]
@@ -196,17 +198,23 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--planner", default="rrt_star", help="global planner to ask for (rrt_star, rrt_connect, ...)")
     p.add_argument("--until-coverage", type=float, default=1.0, help="end when coverage reaches this fraction")
     p.add_argument("--max-sim-time", type=float, default=900.0, help="end after this much sim time [s]")
-    p.add_argument("--inflation", type=float, default=0.35,
-                   help="robot radius + margin [m]; must match the global planner's (default 0.35)")
+    p.add_argument("--inflation", type=float, default=BASE_INFLATION,
+                   help=f"robot radius + margin [m]; must match the global planner's (default {BASE_INFLATION:g})")
+    p.add_argument("--gain-mode", default="visible", choices=["visible", "area"],
+                   help="information gain: unknown area visible from the point by ray casting (default), or all "
+                        "unknown area within the radius (Umari's)")
+    p.add_argument("--min-gain", type=float, default=0.5,
+                   help="a frontier with less gain [m^2] is not worth a trip; none left for 5 cycles ends the run")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--run-dir", type=Path, default=None, help="write metrics/explore.json here")
     add_bus_arguments(p)
     args = p.parse_args(argv)
     world = resolve_world(args.world)
-    meter = CoverageMeter(world, world.start[:2])
+    meter = CoverageMeter(world, world.start[:2], args.inflation)
     t_wall = time.monotonic()
     with Node("explorer", BusConfig.from_args(args), impl=args.assigner) as node:
-        options = AssignerOptions(strategy=args.assigner, robot_radius=args.inflation)
+        options = AssignerOptions(strategy=args.assigner, robot_radius=args.inflation, gain_mode=args.gain_mode,
+                                  min_gain=args.min_gain)
         ex = Explorer(node, Assigner(options), args.planner, meter)
         ex.map.attach(node)
         node.subscribe(node.keys.of("frontiers", "**"), m.Points, ex.on_points)

@@ -1,6 +1,6 @@
 """The global planner process: answers ``rpc/plan`` requests with a smoothed base path on the current map.
 
-    python -m services.global_planner [--planner rrt_star|rrt_connect|informed_rrt_star] [--inflation 0.35]
+    python -m services.global_planner [--planner rrt_star|rrt_connect|informed_rrt_star] [--inflation 0.45]
 
 It mirrors the mapper's grid (full grids and region updates) and plans with
 :func:`rrtcore.grid_planning.plan_on_grid`; every reply is a :class:`PlanReply` or an :class:`ErrorReply`
@@ -15,6 +15,7 @@ import argparse
 import numpy as np
 
 from rrtcore.grid_planning import GRID_PLANNERS, GridPlanRequest, plan_on_grid
+from sim.world_constants import BASE_INFLATION
 
 from .bus import BusConfig, Node, add_bus_arguments
 from .bus import messages as m
@@ -30,8 +31,9 @@ class GlobalPlanner:
     """Wires :func:`plan_on_grid` to the bus: a grid mirror in, plan replies out."""
 
     def __init__(self, node: Node, planner: str, inflation: float, time_limit: float, step: float,
-                 seed: int = 0) -> None:
+                 seed: int = 0, goal_snap: float = 0.0) -> None:
         self.node = node
+        self.goal_snap = goal_snap
         self.planner = planner
         self.inflation = inflation
         self.time_limit = time_limit
@@ -54,7 +56,7 @@ class GlobalPlanner:
             return m.ErrorReply(reason=f"unknown planner {planner!r}; choose one of: {', '.join(GRID_PLANNERS)}")
         request = GridPlanRequest(start=(req.start_x, req.start_y), goal=(req.goal_x, req.goal_y), planner=planner,
                                   inflation=self.inflation, time_limit=req.time_limit or self.time_limit,
-                                  step=self.step)
+                                  step=self.step, goal_snap=self.goal_snap)
         plan = plan_on_grid(grid, res, origin, request, self.rng)
         if not plan.success:
             self.failures += 1
@@ -73,14 +75,19 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m services.global_planner", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--planner", default="rrt_star", choices=list(GRID_PLANNERS), help="default planner")
-    p.add_argument("--inflation", type=float, default=0.35, help="robot radius + margin [m] (default 0.35)")
+    p.add_argument("--inflation", type=float, default=BASE_INFLATION,
+                   help=f"robot radius + margin [m] (default {BASE_INFLATION:g}, sim.world_constants.BASE_INFLATION)")
     p.add_argument("--time-limit", type=float, default=0.5, help="planning budget per request [s] (default 0.5)")
     p.add_argument("--step", type=float, default=1.0, help="maximum edge length [m] (default 1.0)")
+    p.add_argument("--goal-snap", type=float, default=0.2,
+                   help="a goal inside the inflation zone moves to a free cell within this distance [m] (default 0.2; "
+                        "0 refuses it)")
     p.add_argument("--seed", type=int, default=0, help="seed of the planner's random stream")
     add_bus_arguments(p)
     args = p.parse_args(argv)
     with Node("global_planner", BusConfig.from_args(args), impl=args.planner) as node:
-        service = GlobalPlanner(node, args.planner, args.inflation, args.time_limit, args.step, args.seed)
+        service = GlobalPlanner(node, args.planner, args.inflation, args.time_limit, args.step, args.seed,
+                                args.goal_snap)
         service.map.attach(node)
         node.serve("plan", m.PlanRequest, service.on_plan, workers=1)
         node.ready()

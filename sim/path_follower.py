@@ -1,9 +1,11 @@
 """Follow a planned base path and notice when something new blocks it: the base controller's core.
 
 Holonomic pure pursuit on the polyline (speed limited, slowing into the goal), plus a blockage test:
-scan returns (world points) closer than ``clearance`` to the part of the path still ahead, within
-``lookahead``, mean the path is blocked: the controller stops and the caller asks for a new plan
-(the report's dynamic replanning).
+scan returns (world points) closer than ``clearance`` to the part of the path still ahead (from
+``ignore_near`` to ``lookahead`` beyond the robot's progress) mean the path is blocked: the controller stops
+and the caller asks for a new plan (the report's dynamic replanning). The first ``ignore_near`` metres are
+not watched: a wall the robot already stands next to (a start inside the inflation zone) is not news, and
+stopping there would block every new path from that spot.
 """
 
 from __future__ import annotations
@@ -23,16 +25,20 @@ __all__ = ["FollowState", "PathFollower", "PathFollowerOptions", "points_near_pa
 class PathFollowerOptions:
     """speed [m/s]; goal_tolerance [m]; carrot: pursuit distance along the path [m]; clearance: a scan point
     closer than this to the path ahead blocks it [m]; lookahead: how much of the path ahead is watched [m];
-    k_yaw [1/s]: heading gain (the base turns to face where it drives)."""
+    k_yaw [1/s]: heading gain (the base turns to face where it drives); ignore_near: the first metres of the
+    path ahead, where scan points do not block [m]."""
 
     speed: float = 0.45
     goal_tolerance: float = 0.2
-    carrot: float = 0.6
-    clearance: float = 0.3
+    carrot: float = 0.4
+    clearance: float = 0.25
     lookahead: float = 2.0
     k_yaw: float = 2.0
+    ignore_near: float = 0.3
 
     def __post_init__(self) -> None:
+        if not self.ignore_near >= 0:
+            raise ValueError(f"PathFollowerOptions.ignore_near must be >= 0, got {self.ignore_near!r}")
         for name in ("speed", "goal_tolerance", "carrot", "clearance", "lookahead", "k_yaw"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"PathFollowerOptions.{name} must be > 0, got {getattr(self, name)!r}")
@@ -101,9 +107,10 @@ class PathFollower:
         dist = np.where(s + 1e-9 >= self.progress - self.options.carrot, dist, np.inf)
         return float(s[int(np.argmin(dist))])
 
-    def ahead(self) -> NDArray[np.float64]:
-        """The part of the path from the current progress to ``lookahead`` further on, (m, 2)."""
-        s0, s1 = self.progress, min(self.progress + self.options.lookahead, self.length)
+    def ahead(self, skip: float = 0.0) -> NDArray[np.float64]:
+        """The part of the path from ``skip`` [m] past the current progress to ``lookahead`` past it, (m, 2)."""
+        s1 = min(self.progress + self.options.lookahead, self.length)
+        s0 = min(self.progress + skip, s1)
         inner = self.path[(self._cum > s0) & (self._cum < s1)]
         return np.vstack([self._point_at(s0), inner, self._point_at(s1)])
 
@@ -116,7 +123,7 @@ class PathFollower:
         if np.linalg.norm(goal - p) <= o.goal_tolerance:
             return FollowState("reached", reason=f"within {o.goal_tolerance:g} m of the goal")
         if scan_points is not None and scan_points.shape[0]:
-            near = points_near_path(scan_points, self.ahead(), o.clearance)
+            near = points_near_path(scan_points, self.ahead(o.ignore_near), o.clearance)
             if near.any():
                 q = scan_points[int(np.argmax(near))]
                 return FollowState("blocked", reason=f"an obstacle at ({q[0]:.2f}, {q[1]:.2f}) is on the path ahead")

@@ -6,6 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 __all__ = [
+    "BASE_INFLATION",
     "BUILDING_KINDS",
     "DEFAULT_RESOLUTION",
     "DEFAULT_WALL_HEIGHT",
@@ -27,6 +28,10 @@ START_CLEARANCE = 0.45
 0.32 m) fits at any yaw with 0.13 m to spare."""
 ROBOT_RADIUS = 0.35
 """[m] inflation radius of the connectivity check (the base's half diagonal, 0.32 m, plus a margin)."""
+BASE_INFLATION = 0.45
+"""[m] inflation of the base planners, assigner and coverage meter: the half diagonal (0.32 m) plus 0.13 m for
+cell discretisation (a wall surface lies up to half a cell inside an occupied cell's centre), tracking error and
+the box's corners sweeping as it turns. At 0.35 m a shortcut path grazing the inflation touched walls."""
 BUILDING_KINDS = ("house", "office")
 """The kinds :func:`sim.building.generate_building` makes."""
 DEFAULT_WORLD_YAML = Path(__file__).with_name("worlds") / "default.yaml"

@@ -111,20 +111,48 @@ class Node:
         self._timings: dict[str, list[float]] = {}
         self._stats_thread: threading.Thread | None = None
         self.in_flight = 0  # requests being answered right now
+        self._signal_fds: tuple[int, int] | None = None
 
     # -- lifecycle ------------------------------------------------------------------------------
     def __enter__(self) -> Node:
         self._session = open_session(self.bus)
         if self._handle_signals and threading.current_thread() is threading.main_thread():
-            for sig in (signal.SIGTERM, signal.SIGINT):
-                signal.signal(sig, lambda *_: self.stopping.set())
+            self._install_signal_handlers()
         self.subscribe("clock", m.Clock, self._on_clock, count=False)
         self._stats_thread = threading.Thread(target=self._stats_loop, name="stats", daemon=True)
         self._stats_thread.start()
         return self
 
+    def _install_signal_handlers(self) -> None:
+        """SIGTERM/SIGINT set :attr:`stopping` through a pipe (the self-pipe trick).
+
+        A handler must not set the Event itself: it runs in the main thread between two bytecodes, maybe
+        while that thread holds the Event's lock inside ``stopping.wait()``, and a second signal then
+        deadlocks the process (seen: a supervisor that ignored every SIGTERM). ``os.write`` takes no lock;
+        a watcher thread reads the pipe and sets the Event."""
+        read_fd, write_fd = os.pipe()
+        self._signal_fds = (read_fd, write_fd)
+
+        def watch() -> None:
+            with contextlib.suppress(OSError):
+                os.read(read_fd, 1)
+            self.stopping.set()
+
+        threading.Thread(target=watch, name="signals", daemon=True).start()
+
+        def handler(*_: object) -> None:
+            with contextlib.suppress(OSError):
+                os.write(write_fd, b"s")
+
+        for sig in (signal.SIGTERM, signal.SIGINT):
+            signal.signal(sig, handler)
+
     def __exit__(self, *exc: object) -> None:
         self.stopping.set()
+        if self._signal_fds is not None:
+            with contextlib.suppress(OSError):
+                os.write(self._signal_fds[1], b"x")  # let the watcher end
+            self._signal_fds = None
         if self._token is not None:
             self._token.undeclare()
             self._token = None

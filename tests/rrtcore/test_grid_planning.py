@@ -51,6 +51,17 @@ def test_refusals_say_why(goal: tuple[float, float], message: str) -> None:
     assert pytest.importorskip("re").search(message, plan.error), plan.error
 
 
+def test_a_goal_just_inside_the_inflation_moves_out_when_allowed() -> None:
+    # the wall's cells start at x = 5.0; at 0.3 m inflation the free side ends just left of 4.7 (cell centres)
+    req = GridPlanRequest(start=(1.0, 1.0), goal=(4.75, 1.0), inflation=0.3, goal_snap=0.2)
+    plan = plan_on_grid(room_with_wall(), RES, (0.0, 0.0), req, rng=0)
+    assert plan.success, plan.error
+    end = plan.path[-1]
+    assert 0.0 < np.linalg.norm(end - [4.75, 1.0]) <= 0.2 + 1e-9 and end[0] < 4.75
+    far = GridPlanRequest(start=(1.0, 1.0), goal=(5.2, 1.0), inflation=0.3, goal_snap=0.1)  # 0.1 m is not enough
+    assert "within the inflation radius" in plan_on_grid(room_with_wall(), RES, (0.0, 0.0), far).error
+
+
 def test_unreachable_goal_is_refused_by_the_wavefront_or_fails_with_the_budget_named() -> None:
     g = room_with_wall()
     g[40:50, 50] = 100  # close the door

@@ -164,3 +164,26 @@ def test_decode_rejects_tampered_payloads(mutate: str) -> None:
         match = "bad metadata"
     with pytest.raises(m.DecodeError, match=match):
         m.decode(bytes(good))
+
+
+def test_a_burst_of_sigterms_stops_a_node(tmp_path) -> None:
+    """Signals arrive while the main thread waits on ``stopping``: the node stops (the handler only writes to a
+    pipe; the deadlock it avoids, a second signal inside Event.set, is too timing-dependent to force here)."""
+    import subprocess
+    import sys
+
+    script = tmp_path / "node_under_signals.py"
+    script.write_text(
+        "import os, signal, threading, time\n"
+        "from services.bus import BusConfig, Node, free_tcp_endpoint\n"
+        "with Node('t', BusConfig(robot='sig', listen=(free_tcp_endpoint(),), connect=())) as node:\n"
+        "    def burst():\n"
+        "        for _ in range(300):\n"
+        "            os.kill(os.getpid(), signal.SIGTERM)\n"
+        "            time.sleep(0.0005)\n"
+        "    threading.Thread(target=burst, daemon=True).start()\n"
+        "    while not node.stopping.is_set():\n"
+        "        node.stopping.wait(0.0001)\n"
+        "print('stopped')\n")
+    out = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=30, check=False)
+    assert out.returncode == 0 and "stopped" in out.stdout, out.stderr

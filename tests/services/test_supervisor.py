@@ -225,7 +225,8 @@ def test_swap_routes_new_requests_and_drops_none(tmp_path: Path) -> None:
         same = sapling("swap", "planner", "fast", "--endpoint", endpoint)
         assert same.returncode == 0 and "already runs fast" in same.stdout
         bad = sapling("swap", "planner", "dijkstra", "--endpoint", endpoint)
-        assert bad.returncode == 2 and "planner has no implementation 'dijkstra'; choose one of: fast, slow" in bad.stderr
+        assert bad.returncode == 2
+        assert "planner has no implementation 'dijkstra'; choose one of: fast, slow" in bad.stderr
         nobody = sapling("swap", "client", "fast", "--endpoint", endpoint)
         assert nobody.returncode == 2 and "has no alternative implementations" in nobody.stderr
         out, _ = proc.communicate(timeout=120)

@@ -51,6 +51,14 @@ def test_blocked_when_a_scan_point_lies_on_the_path_ahead() -> None:
     assert f.step(4.9, 0.0, 0.0).state == "reached"
 
 
+def test_a_wall_beside_the_robot_does_not_block_a_path_leaving_it() -> None:
+    f = PathFollower([[0.0, 0.0], [0.0, 3.0]], PathFollowerOptions(clearance=0.25, ignore_near=0.3))
+    wall = np.column_stack([np.full(5, 0.2), np.linspace(-0.3, 0.0, 5)])  # 0.2 m to the side, where it stands
+    assert f.step(0.0, 0.0, 0.0, wall).state == "following"
+    ahead = np.array([[0.1, 1.0]])  # but a point further on still blocks
+    assert f.step(0.0, 0.0, 0.0, np.vstack([wall, ahead])).state == "blocked"
+
+
 def test_bad_options() -> None:
     with pytest.raises(ValueError, match=r"PathFollowerOptions.clearance must be > 0, got 0"):
         PathFollowerOptions(clearance=0)
