@@ -30,6 +30,7 @@ from rrtcore.assigner import Assigner, AssignerOptions
 from sim.world_constants import BASE_INFLATION
 from sim.worlds import resolve_world
 
+from .arm_task import ArmTaskPhase
 from .bus import BusConfig, Node, RequestError, add_bus_arguments
 from .bus import messages as m
 from .grid_mirror import LiveMap
@@ -38,6 +39,8 @@ from .runinfo import write_service_metrics
 __all__ = ["CoverageMeter", "main"]
 
 CYCLE_NS = 1_000_000_000
+ARM_TASK_EXTRA_S = 300.0
+"""[s] of sim time the arm task may take beyond ``--max-sim-time``."""
 GOAL_BUDGET_MIN_S = 20.0
 """[s] the least sim time a goal gets before it is given up (plus ``GOAL_BUDGET_PER_M`` per metre of path)."""
 GOAL_BUDGET_PER_M = 6.0
@@ -200,11 +203,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--max-sim-time", type=float, default=900.0, help="end after this much sim time [s]")
     p.add_argument("--inflation", type=float, default=BASE_INFLATION,
                    help=f"robot radius + margin [m]; must match the global planner's (default {BASE_INFLATION:g})")
-    p.add_argument("--gain-mode", default="visible", choices=["visible", "area"],
-                   help="information gain: unknown area visible from the point by ray casting (default), or all "
-                        "unknown area within the radius (Umari's)")
+    p.add_argument("--gain-mode", default=None, choices=["visible", "area"],
+                   help="information gain: unknown area visible from the point by ray casting, or all unknown area "
+                        "within the radius (default: area for umari, as the original; visible otherwise)")
     p.add_argument("--min-gain", type=float, default=0.5,
                    help="a frontier with less gain [m^2] is not worth a trip; none left for 5 cycles ends the run")
+    p.add_argument("--arm-task", default="none", metavar="SCENE|none",
+                   help="after exploring, drive back to the start (the workstation) and run this arm scene there")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--run-dir", type=Path, default=None, help="write metrics/explore.json here")
     add_bus_arguments(p)
@@ -213,7 +218,8 @@ def main(argv: list[str] | None = None) -> int:
     meter = CoverageMeter(world, world.start[:2], args.inflation)
     t_wall = time.monotonic()
     with Node("explorer", BusConfig.from_args(args), impl=args.assigner) as node:
-        options = AssignerOptions(strategy=args.assigner, robot_radius=args.inflation, gain_mode=args.gain_mode,
+        gain_mode = args.gain_mode or ("area" if args.assigner == "umari" else "visible")
+        options = AssignerOptions(strategy=args.assigner, robot_radius=args.inflation, gain_mode=gain_mode,
                                   min_gain=args.min_gain)
         ex = Explorer(node, Assigner(options), args.planner, meter)
         ex.map.attach(node)
@@ -222,31 +228,45 @@ def main(argv: list[str] | None = None) -> int:
         node.subscribe("nav_status", m.JsonText, ex.on_nav)
         node.ready()
         reason = None
+        arm = None if args.arm_task == "none" else ArmTaskPhase(node, ex, world.start[:2], args.arm_task, args.seed)
+        arm_outcome = None
+        explore_end_ns = 0
         next_cycle = 0
-        while not node.stopping.is_set() and reason is None:
+        while not node.stopping.is_set() and (reason is None or (arm is not None and arm_outcome is None)):
             now = node.now_ns()
-            if now / 1e9 >= args.max_sim_time:
-                reason = f"max sim time {args.max_sim_time:g} s reached"
-            elif now >= next_cycle and now > 0:
+            if now >= next_cycle and now > 0:
                 next_cycle = now + CYCLE_NS
-                reason = ex.cycle(now / 1e9)
-                cov = ex.curve[-1][1] if ex.curve else 0.0
-                if reason is None and cov >= args.until_coverage:
-                    reason = f"coverage {cov:.3f} reached the target {args.until_coverage:g}"
+                if reason is None:
+                    if now / 1e9 >= args.max_sim_time:
+                        reason = f"max sim time {args.max_sim_time:g} s reached"
+                    else:
+                        reason = ex.cycle(now / 1e9)
+                        cov = ex.curve[-1][1] if ex.curve else 0.0
+                        if reason is None and cov >= args.until_coverage:
+                            reason = f"coverage {cov:.3f} reached the target {args.until_coverage:g}"
+                    if reason is not None:
+                        explore_end_ns = now
+                        node.info(f"exploration ended: {reason}")
+                elif now / 1e9 >= args.max_sim_time + ARM_TASK_EXTRA_S:
+                    arm_outcome = "failed: out of sim time"
+                else:
+                    arm_outcome = arm.step(now / 1e9)
                 # the sim may run at most 2 cycles ahead of this decision
                 node.publish(node.keys.of("pace", "explorer"), m.Clock(stamp_ns=now, speed=2.0))
             node.stopping.wait(0.01)
         if reason is None:
             return 0
         node.publish("cmd_base", m.BaseCommand())
-        node.info(f"exploration ended: {reason}")
+        if arm is not None:
+            node.info(f"arm task: {arm_outcome}")
         curve = ex.curve
         write_service_metrics(args.run_dir, "explore", {
             "world": world.name, "assigner": args.assigner, "planner": args.planner, "seed": args.seed,
             "done_reason": reason, "final_coverage": curve[-1][1] if curve else 0.0,
             "t90_s": first_time_at(curve, 0.90), "t95_s": first_time_at(curve, 0.95),
-            "sim_time_s": node.now_ns() / 1e9, "wall_time_s": time.monotonic() - t_wall,
-            "distance_m": ex.distance, **ex.stats, "coverage_curve": curve})
+            "sim_time_s": (explore_end_ns or node.now_ns()) / 1e9, "wall_time_s": time.monotonic() - t_wall,
+            "distance_m": ex.distance, **ex.stats, "coverage_curve": curve,
+            **({"arm_task": arm.report} if arm is not None else {})})
         node.info(json.dumps({k: v for k, v in ex.stats.items()}))
     return 0
 

@@ -10,6 +10,7 @@ clock, ``--speed 4`` runs four times faster, ``--speed max`` as fast as the mach
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import queue
 import threading
@@ -65,6 +66,8 @@ class SimService:
         self.collisions = 0  # contact events (a new touch), not steps in contact
         self._touching: set[tuple[str, str]] = set()
         self.scan_ms: list[float] = []
+        self.arm_runs: list[dict] = []  # per executed arm trajectory: duration and tracking error
+        self._arm: dict | None = None  # the running trajectory's tracking record
 
     # -- inputs -----------------------------------------------------------------------------------
     def on_command(self, msg: m.Message) -> None:
@@ -89,6 +92,26 @@ class SimService:
                     self.node.warn(f"rejected an arm trajectory: {exc}")
                     continue
                 self.node.info(f"executing an arm trajectory of {msg.t.shape[0]} samples, {float(msg.t[-1]):.2f} s")
+                self._arm = {"seq": msg.seq, "duration_s": float(msg.t[-1]), "errors": []}
+                self.node.publish("arm_status", m.JsonText(text=json.dumps({"state": "executing", "seq": msg.seq})))
+
+    def track_arm(self) -> None:
+        """Record the tracking error of the running arm trajectory; report when it (and the settle) ends."""
+        if self._arm is None:
+            return
+        err = self.sim.arm_tracking_error()
+        if err is not None:
+            self._arm["errors"].append(err)
+        if not self.sim.arm_busy() and len(self._arm["errors"]) > 0:
+            errs = np.asarray(self._arm.pop("errors"))
+            run = {**self._arm, "tracking_error_max_rad": float(errs.max()),
+                   "tracking_error_rms_rad": float(np.sqrt(np.mean(errs**2))),
+                   "final_error_rad": float(errs[-1])}
+            self.arm_runs.append(run)
+            self._arm = None
+            self.node.info(f"arm trajectory done: tracking error max {run['tracking_error_max_rad'] * 1e3:.2f} mrad, "
+                           f"rms {run['tracking_error_rms_rad'] * 1e3:.2f} mrad")
+            self.node.publish("arm_status", m.JsonText(text=json.dumps({"state": "done", **run})))
 
     # -- outputs ----------------------------------------------------------------------------------
     def _due(self, name: str, now: int) -> bool:
@@ -187,6 +210,7 @@ class SimService:
                 continue
             self.sim.step(self.steps_per_chunk)
             self.check_contacts()
+            self.track_arm()
             self.publish_due()
             self.stepping_wall = (t_wall0, time.monotonic())
             if speed is not None:
@@ -252,7 +276,7 @@ def main(argv: list[str] | None = None) -> int:
             "world": world.name, "sim_time_s": sim.time, "wall_time_s": wall, "stepping_wall_time_s": stepping,
             "real_time_factor": sim.time / stepping if stepping > 0 else math.nan, "collisions": service.collisions,
             "scan_ms_median": float(np.median(service.scan_ms)) if service.scan_ms else None,
-            "waits_for_controller": service.lag_waits})
+            "waits_for_controller": service.lag_waits, "arm_trajectories": service.arm_runs})
     return 0
 
 

@@ -143,6 +143,19 @@ class Simulation:
         """True while an arm trajectory is still running."""
         return self._traj is not None and self.time - self._traj[0] <= self._traj[1][-1]
 
+    def arm_reference(self) -> NDArray[np.float64] | None:
+        """(6,) [rad] where the running arm trajectory wants the joints now (None without a trajectory)."""
+        if self._traj is None:
+            return None
+        t0, t, q = self._traj
+        s = self.time - t0
+        return np.array([np.interp(s, t, q[:, j]) for j in range(6)])
+
+    def arm_tracking_error(self) -> float | None:
+        """[rad] the largest joint deviation from the trajectory's reference now (None without one)."""
+        ref = self.arm_reference()
+        return None if ref is None else float(np.max(np.abs(self.joint_state()[0] - ref)))
+
     # -- stepping ---------------------------------------------------------------------------------
     def step(self, n: int = 1) -> None:
         """Advance ``n`` physics steps, applying the commands."""
@@ -157,9 +170,7 @@ class Simulation:
         yaw = float(self.data.qpos[self.idx.base_qpos[2]])
         self.data.ctrl[self.idx.base_ctrl] = base_twist_to_ctrl(self._applied, yaw)
         if self._traj is not None:
-            t0, t, q = self._traj
-            s = self.time - t0
-            self.data.ctrl[self.idx.arm_ctrl] = [np.interp(s, t, q[:, j]) for j in range(6)]
+            self.data.ctrl[self.idx.arm_ctrl] = self.arm_reference()
 
     def scan(self) -> NDArray[np.float32]:
         """A lidar scan at the current state (needs a lidar)."""

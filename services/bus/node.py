@@ -112,6 +112,7 @@ class Node:
         self._stats_thread: threading.Thread | None = None
         self.in_flight = 0  # requests being answered right now
         self._signal_fds: tuple[int, int] | None = None
+        self.workers: list[threading.Thread] = []  # threads blocked on this node's queryables (joined at exit)
 
     # -- lifecycle ------------------------------------------------------------------------------
     def __enter__(self) -> Node:
@@ -163,6 +164,9 @@ class Node:
         if self._session is not None:
             self._session.close()
             self._session = None
+        for thread in self.workers:  # a closed session ends their recv(); never leave a thread inside Zenoh
+            thread.join(timeout=2.0)
+        self.workers.clear()
 
     @property
     def session(self) -> zenoh.Session:
@@ -299,7 +303,9 @@ class Node:
                     query.drop()
 
         for i in range(workers):
-            threading.Thread(target=work, name=f"serve-{name}-{i}", daemon=True).start()
+            thread = threading.Thread(target=work, name=f"serve-{name}-{i}", daemon=True)
+            thread.start()
+            self.workers.append(thread)
 
     def _handle(self, key: str, query: zenoh.Query, request_type: type[M],
                 handler: Callable[[M], m.Message]) -> m.Message:

@@ -9,7 +9,7 @@ Entity tree (``<src>`` is the message's key relative to ``sapling/<robot>/``, e.
     map/world/trail, map/world/scan, map/world/walls, map/world/ground_truth, map/world/collisions
     map/world/<src>           paths (LineStrips2D), points (Points2D), tree edges (LineStrips2D)
     world/                    3D view, z up: walls (Boxes3D), robot (Transform3D) with base box and arm strip
-    rates/<service>/<in|out>/<key>, timings/..., health/..., metrics/..., commands/base, arm/q   time series
+    rates/<service>/<in|out>/<key>, timings/..., health/..., metrics/..., commands/base, arm/q|qd|qdd  time series
     log/<service>             TextLog
 
 Timelines: ``sim_time`` (duration, from each message's ``stamp_ns``) and ``wall_time`` (timestamp, when the
@@ -174,7 +174,9 @@ def make_blueprint() -> rrb.Blueprint:
         rrb.TimeSeriesView(origin="metrics", name="coverage"),
         rrb.TimeSeriesView(origin="health", name="health"),
         rrb.TimeSeriesView(origin="commands", name="base command"),
-        rrb.TimeSeriesView(origin="arm", name="arm joints [rad]"),
+        rrb.TimeSeriesView(origin="arm/q", name="arm q [rad]"),
+        rrb.TimeSeriesView(origin="arm/qd", name="arm q-dot [rad/s]"),
+        rrb.TimeSeriesView(origin="arm/qdd", name="arm q-ddot [rad/s^2]"),
     )
     logs = rrb.TextLogView(origin="log", name="log")
     return rrb.Blueprint(
@@ -228,6 +230,8 @@ class RerunWriter:
         self._static_setup()
 
     # -- plumbing ---------------------------------------------------------------------------------
+    _last_joint_velocity: tuple[int, NDArray[np.float64]] | None = None
+
     def _static_setup(self) -> None:
         log = self._rec.log
         log(MAP_FRAME, rr.Transform3D(scale=[1.0, -1.0, 1.0]), static=True)
@@ -390,6 +394,18 @@ class RerunWriter:
             self._series.add("arm/q")
             self._rec.log("arm/q", rr.SeriesLines(names=[f"q{i + 1}" for i in range(len(q))]), static=True)
         self._rec.log("arm/q", rr.Scalars(q))
+        qd = np.asarray(msg.velocity, np.float64)
+        if qd.shape == q.shape:  # q-dot, and q-ddot by finite differences (the report's Fig. 4.13)
+            for name in ("arm/qd", "arm/qdd"):
+                if name not in self._series:
+                    self._series.add(name)
+                    sym = "qd" if name == "arm/qd" else "qdd"
+                    self._rec.log(name, rr.SeriesLines(names=[f"{sym}{i + 1}" for i in range(len(q))]), static=True)
+            self._rec.log("arm/qd", rr.Scalars(qd))
+            prev = self._last_joint_velocity
+            if prev is not None and msg.stamp_ns > prev[0]:
+                self._rec.log("arm/qdd", rr.Scalars((qd - prev[1]) / ((msg.stamp_ns - prev[0]) * 1e-9)))
+            self._last_joint_velocity = (msg.stamp_ns, qd)
         pts = self.robot.arm_points(q)
         if pts is not None:
             self._rec.log(f"{WORLD}/robot/arm", rr.LineStrips3D([pts]), rr.Points3D(pts))

@@ -49,8 +49,10 @@ class RpcRouter:
         queryable = self.node.session.declare_queryable(key)
         self.node._keep.append(queryable)
         for i in range(self.workers):
-            threading.Thread(target=self._work, args=(rpc, key, queryable), name=f"route-{rpc}-{i}",
-                             daemon=True).start()
+            thread = threading.Thread(target=self._work, args=(rpc, key, queryable), name=f"route-{rpc}-{i}",
+                                      daemon=True)
+            thread.start()
+            self.node.workers.append(thread)
 
     # -- routes -----------------------------------------------------------------------------------
     def set_current(self, service: str, instance: str) -> str | None:

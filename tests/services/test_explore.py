@@ -6,6 +6,7 @@ import itertools
 import json
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 from services.bus import free_tcp_endpoint
@@ -15,19 +16,51 @@ FIELDS = {"world", "assigner", "planner", "seed", "done_reason", "final_coverage
           "plan_failures", "collisions", "coverage_curve"}
 
 
-def test_explore_a_small_house(tmp_path: Path) -> None:
+def _sapling(*args: str, timeout: float = 60) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "services.cli", *args], capture_output=True, text=True,
+                          timeout=timeout, check=False)
+
+
+def test_explore_the_default_world_swapping_the_planner_six_times(tmp_path: Path) -> None:
+    """The whole exploration stack; meanwhile the global planner is swapped back and forth six times and not
+    one plan request may fail."""
     out = tmp_path / "explore.json"
-    proc = subprocess.run([sys.executable, "-m", "services.cli", "explore", "--world", "house_small",
-                           "--max-sim-time", "400", "--record", str(tmp_path / "run"), "--json", str(out),
-                           "--endpoint", free_tcp_endpoint(), "--max-wall-time", "400"],
-                          capture_output=True, text=True, timeout=500, check=False)
-    assert proc.returncode == 0, proc.stdout[-3000:]
+    endpoint = free_tcp_endpoint()
+    # the default world at 3x real time: about a minute of exploring, time for six swaps of about 4 s each
+    proc = subprocess.Popen([sys.executable, "-m", "services.cli", "explore", "--world", "default",
+                             "--speed", "3", "--max-sim-time", "400", "--record", str(tmp_path / "run"),
+                             "--json", str(out),
+                             "--endpoint", endpoint, "--max-wall-time", "400"],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        swaps: list[str] = []
+        end = time.monotonic() + 120
+        while time.monotonic() < end and len(swaps) < 6 and proc.poll() is None:
+            st = _sapling("status", "--json", "--endpoint", endpoint, timeout=20)
+            if st.returncode != 0 or json.loads(st.stdout)["services"][-1]["state"] != "ready":
+                time.sleep(0.5)
+                continue
+            impl = ("rrt_connect", "rrt_star")[len(swaps) % 2]
+            done = _sapling("swap", "global_planner", impl, "--endpoint", endpoint, timeout=120)
+            assert done.returncode == 0, done.stderr
+            swaps.append(done.stdout.strip())
+        stdout, _ = proc.communicate(timeout=500)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert len(swaps) == 6, (swaps, stdout[-2000:])
+    assert "FATAL" not in stdout
+    assert proc.returncode == 0, stdout[-3000:]
+    metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    assert metrics["services"]["global_planner"]["swaps"] == 6
+    assert metrics["router"]["failed"] == {}
     doc = json.loads(out.read_text())
+    assert doc["plan_requests"] >= 3 and doc["plan_failures"] == 0, doc["done_reason"]
     assert set(doc) >= FIELDS
-    assert doc["world"] == "house_small" and doc["assigner"] == "revenue"
+    assert doc["world"] == "default" and doc["assigner"] == "revenue"
     # a smoke test of the whole loop; coverage targets are benchmarks (README), not assertions here
     assert doc["final_coverage"] >= 0.6, doc["done_reason"]
     assert doc["goals_reached"] >= 3
     curve = doc["coverage_curve"]
     assert all(b[0] >= a[0] for a, b in itertools.pairwise(curve))
-    assert "[explore" in proc.stdout  # progress lines while it runs
+    assert "[explore" in stdout  # progress lines while it runs

@@ -1,0 +1,105 @@
+"""The main job's last act: drive back to the workstation (the start pose) and run an arm task there.
+
+Used by the explorer after exploration ends (``--arm-task SCENE``). It is a small state machine stepped once
+per decision cycle, so the explorer keeps pacing the sim meanwhile: ``driving`` (a plan to the workstation,
+followed by the base controller), ``planning`` (an ``rpc/arm_plan`` request with ``execute``), ``moving``
+(until the sim reports the trajectory done on ``sim/arm_status``), then ``done`` or ``failed`` with a reason.
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+
+import numpy as np
+
+from .bus import Node, RequestError
+from .bus import messages as m
+
+__all__ = ["ArmTaskPhase"]
+
+DRIVE_BUDGET_S = 240.0
+"""[s] of sim time to reach the workstation."""
+MOVE_MARGIN_S = 20.0
+"""[s] of sim time beyond the trajectory's duration to wait for the sim's "done"."""
+
+
+class ArmTaskPhase:
+    """Drive to ``workstation`` (x, y), then plan and execute the arm ``scene`` there."""
+
+    def __init__(self, node: Node, explorer, workstation: tuple[float, float], scene: str, seed: int = 0) -> None:
+        self.node = node
+        self.explorer = explorer
+        self.workstation = workstation
+        self.scene = scene
+        self.seed = seed
+        self.state = "start"
+        self.deadline = 0.0
+        self.status: dict = {}
+        self.report: dict = {"scene": scene, "workstation": list(workstation)}
+        self._lock = threading.Lock()
+        node.subscribe("arm_status", m.JsonText, self._on_status)
+
+    def _on_status(self, msg: m.JsonText) -> None:
+        with self._lock:
+            self.status = msg.data()
+
+    def _fail(self, why: str) -> str:
+        self.state = "failed"
+        self.report["result"] = f"failed: {why}"
+        self.node.warn(f"arm task: {why}")
+        return self.report["result"]
+
+    def step(self, now_s: float) -> str | None:
+        """Advance; returns the outcome text once the task is over (None while it runs)."""
+        ex = self.explorer
+        if self.state == "start":
+            ex.goal = None
+            here = ex.pose
+            if here is not None and np.hypot(here[0] - self.workstation[0], here[1] - self.workstation[1]) < 0.3:
+                self.state = "planning"
+                return None
+            if not ex._plan_to(self.workstation, now_s):
+                return self._fail(f"no path back to the workstation at ({self.workstation[0]:.2f}, "
+                                  f"{self.workstation[1]:.2f})")
+            self.node.info(f"arm task: driving to the workstation at ({self.workstation[0]:.2f}, "
+                           f"{self.workstation[1]:.2f})")
+            self.state, self.deadline = "driving", now_s + DRIVE_BUDGET_S
+            return None
+        if self.state == "driving":
+            nav = ex._nav_state()
+            if nav == "reached":
+                self.state = "planning"
+            elif nav == "blocked" or now_s > self.deadline:
+                return self._fail(f"the base did not reach the workstation ({nav})")
+            return None
+        if self.state == "planning":
+            request = {"scene": self.scene, "seed": self.seed, "execute": True}
+            try:
+                reply = self.node.request("arm_plan", m.JsonText(text=json.dumps(request)), m.JsonText,
+                                          timeout_s=60.0)
+            except RequestError as exc:
+                return self._fail(f"no arm plan: {exc}")
+            doc = reply.data()
+            self.report.update({k: doc.get(k) for k in ("planner", "retime", "plan_time_s", "duration_s",
+                                                        "min_clearance_m")})
+            self.report["task_waypoints"] = len(doc.get("task_waypoints", []))
+            self.seq = doc.get("executing_seq")
+            self.node.info(f"arm task: executing a {doc['duration_s']:.2f} s trajectory planned by {doc['planner']} "
+                           f"in {doc['plan_time_s'] * 1e3:.0f} ms")
+            self.state, self.deadline = "moving", now_s + doc["duration_s"] + MOVE_MARGIN_S
+            return None
+        if self.state == "moving":
+            with self._lock:
+                status = dict(self.status)
+            if status.get("state") == "done" and status.get("seq") == self.seq:
+                self.report.update({k: status.get(k) for k in ("tracking_error_max_rad", "tracking_error_rms_rad",
+                                                               "final_error_rad")})
+                self.state = "done"
+                self.report["result"] = "done"
+                err = status.get("tracking_error_max_rad") or 0.0
+                return f"done (tracking error max {err * 1e3:.1f} mrad)"
+            if now_s > self.deadline:
+                return self._fail("the sim never reported the trajectory done")
+            return None
+        return self.report.get("result")

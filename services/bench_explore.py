@@ -1,0 +1,161 @@
+"""Exploration side by side: every assigner on the same worlds and seeds, one table and one plot.
+
+    python -m services.bench_explore [--worlds default,office] [--seeds 5] [--assigners revenue,umari,nearest]
+        [--out recordings/bench-explore] [--speed max]
+
+Each run is a real ``sapling explore`` (the whole stack through the supervisor, on its own free port).
+It prints one line per run and then, per world and assigner, medians over the seeds of: final coverage,
+t90 and t95 (sim time), sim and wall time, distance, goals, failed plans and collisions, and how much
+sooner ``revenue`` reaches 95% than each baseline (the issue's goal: >= 15%). It writes ``summary.json``
+(every run's figures) and ``coverage.png`` (coverage against sim time, every run) under ``--out``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+from statistics import median
+
+from .bus import free_tcp_endpoint
+
+__all__ = ["main", "run_one", "summarise"]
+
+FIELDS = ("final_coverage", "t90_s", "t95_s", "sim_time_s", "wall_time_s", "distance_m", "goals_reached",
+          "plan_failures", "collisions")
+
+
+def run_one(world: str, assigner: str, seed: int, out: Path, speed: str, max_sim_time: float) -> dict:
+    """One ``sapling explore`` run; its JSON figures (with ``"error"`` set when it did not produce them)."""
+    run_dir = out / f"{world}-{assigner}-{seed}"
+    json_path = run_dir / "explore.json"
+    cmd = [sys.executable, "-m", "services.cli", "explore", "--world", world, "--assigner", assigner, "--seed",
+           str(seed), "--speed", speed, "--max-sim-time", f"{max_sim_time:g}", "--record", str(run_dir), "--json",
+           str(json_path), "--endpoint", free_tcp_endpoint()]
+    t0 = time.monotonic()
+    proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    if not json_path.exists():
+        tail = "\n".join((proc.stdout + proc.stderr).splitlines()[-5:])
+        return {"world": world, "assigner": assigner, "seed": seed, "error": f"exit {proc.returncode}: {tail}",
+                "wall_time_s": time.monotonic() - t0}
+    return json.loads(json_path.read_text())
+
+
+def _med(values: list) -> float | None:
+    v = [x for x in values if x is not None]
+    return median(v) if len(v) == len(values) and v else None
+
+
+def summarise(runs: list[dict]) -> list[dict]:
+    """Medians per (world, assigner); a t95 median is None when any run never reached 95%."""
+    rows = []
+    for world in dict.fromkeys(r["world"] for r in runs):
+        for assigner in dict.fromkeys(r["assigner"] for r in runs):
+            mine = [r for r in runs if r["world"] == world and r["assigner"] == assigner and "error" not in r]
+            if not mine:
+                continue
+            row = {"world": world, "assigner": assigner, "runs": len(mine)}
+            for f in FIELDS:
+                row[f] = _med([r.get(f) for r in mine])
+            row["reached_95"] = sum(r.get("t95_s") is not None for r in mine)
+            rows.append(row)
+    return rows
+
+
+def _fmt(v: object, nd: int = 1) -> str:
+    return "-" if v is None else (f"{v:.{nd}f}" if isinstance(v, float) else str(v))
+
+
+def _print_table(rows: list[dict]) -> None:
+    print(f"\n{'world':<12}{'assigner':<10}{'runs':>5}{'cov':>7}{'t90 s':>8}{'t95 s':>8}{'95% in':>7}{'sim s':>8}"
+          f"{'wall s':>8}{'dist m':>8}{'goals':>6}{'plan fail':>10}{'coll':>6}")
+    for r in rows:
+        print(f"{r['world']:<12}{r['assigner']:<10}{r['runs']:>5}{_fmt(r['final_coverage'], 3):>7}"
+              f"{_fmt(r['t90_s']):>8}{_fmt(r['t95_s']):>8}{r['reached_95']:>7}{_fmt(r['sim_time_s']):>8}"
+              f"{_fmt(r['wall_time_s']):>8}{_fmt(r['distance_m']):>8}{_fmt(r['goals_reached'], 0):>6}"
+              f"{_fmt(r['plan_failures'], 0):>10}{_fmt(r['collisions'], 0):>6}")
+    for world in dict.fromkeys(r["world"] for r in rows):
+        by = {r["assigner"]: r for r in rows if r["world"] == world}
+        ours = by.get("revenue", {}).get("t95_s")
+        for base in ("umari", "nearest"):
+            theirs = by.get(base, {}).get("t95_s")
+            if ours is not None and theirs:
+                print(f"{world}: revenue reaches 95% in {100 * (1 - ours / theirs):.0f}% less sim time than {base} "
+                      f"(median {ours:.0f} s vs {theirs:.0f} s; goal >= 15%)")
+            elif base in by:
+                print(f"{world}: revenue vs {base}: no comparison (a median t95 is missing: some run never reached "
+                      f"95%)")
+
+
+def _plot(runs: list[dict], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    worlds = list(dict.fromkeys(r["world"] for r in runs))
+    fig, axes = plt.subplots(1, len(worlds), figsize=(6 * len(worlds), 4.2), squeeze=False)
+    colours = {"revenue": "tab:green", "umari": "tab:blue", "nearest": "tab:orange"}
+    for ax, world in zip(axes[0], worlds, strict=True):
+        seen = set()
+        for r in runs:
+            if r["world"] != world or "coverage_curve" not in r:
+                continue
+            t, c = zip(*r["coverage_curve"], strict=True) if r["coverage_curve"] else ((), ())
+            label = r["assigner"] if r["assigner"] not in seen else None
+            seen.add(r["assigner"])
+            ax.plot(t, c, color=colours.get(r["assigner"], "grey"), alpha=0.7, lw=1.2, label=label)
+        ax.axhline(0.95, color="k", lw=0.6, ls="--")
+        ax.set_title(f"{world}: coverage against sim time")
+        ax.set_xlabel("sim time [s]")
+        ax.set_ylabel("coverage")
+        ax.set_ylim(0, 1.02)
+        ax.legend(loc="lower right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m services.bench_explore", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--worlds", default="default,office", help="comma-separated worlds (default default,office)")
+    p.add_argument("--assigners", default="revenue,umari,nearest", help="comma-separated assigners")
+    p.add_argument("--seeds", type=int, default=5, help="seeds 0..N-1 per world and assigner (default 5)")
+    p.add_argument("--speed", default="max", help="sim speed (default max)")
+    p.add_argument("--max-sim-time", type=float, default=900.0, help="sim-time cap per run [s] (default 900)")
+    p.add_argument("--out", type=Path, default=Path("recordings") / "bench-explore", help="where runs are written")
+    args = p.parse_args(argv)
+    worlds = [w for w in args.worlds.split(",") if w]
+    assigners = [a for a in args.assigners.split(",") if a]
+    bad = [a for a in assigners if a not in ("revenue", "umari", "nearest")]
+    if bad:
+        p.error(f"unknown assigner {bad[0]!r}; choose from revenue, umari, nearest")
+    args.out.mkdir(parents=True, exist_ok=True)
+    runs = []
+    total = len(worlds) * len(assigners) * args.seeds
+    for world in worlds:
+        for seed in range(args.seeds):
+            for assigner in assigners:
+                r = run_one(world, assigner, seed, args.out, args.speed, args.max_sim_time)
+                runs.append(r)
+                if "error" in r:
+                    print(f"[{len(runs)}/{total}] {world} {assigner} seed {seed}: FAILED {r['error']}", flush=True)
+                else:
+                    print(f"[{len(runs)}/{total}] {world} {assigner} seed {seed}: coverage {r['final_coverage']:.3f}, "
+                          f"t95 {_fmt(r['t95_s'])} s, {r['sim_time_s']:.0f} s sim / {r['wall_time_s']:.0f} s wall, "
+                          f"plan failures {r['plan_failures']}, collisions {r['collisions']}; {r['done_reason']}",
+                          flush=True)
+                (args.out / "summary.json").write_text(json.dumps({"runs": runs, "rows": summarise(runs)}, indent=1))
+    rows = summarise(runs)
+    _print_table(rows)
+    _plot(runs, args.out / "coverage.png")
+    print(f"\nwrote {args.out / 'summary.json'} and {args.out / 'coverage.png'}")
+    return 0 if all("error" not in r for r in runs) else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
