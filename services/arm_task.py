@@ -38,7 +38,13 @@ class ArmTaskPhase:
         self.status: dict = {}
         self.report: dict = {"scene": scene, "workstation": list(workstation)}
         self._lock = threading.Lock()
+        self.joints: np.ndarray | None = None
         node.subscribe("arm_status", m.JsonText, self._on_status)
+        node.subscribe("joint_states", m.JointState, self._on_joints)
+
+    def _on_joints(self, msg: m.JointState) -> None:
+        with self._lock:
+            self.joints = np.asarray(msg.position, dtype=float).copy()
 
     def _on_status(self, msg: m.JsonText) -> None:
         with self._lock:
@@ -75,6 +81,9 @@ class ArmTaskPhase:
             return None
         if self.state == "planning":
             request = {"scene": self.scene, "seed": self.seed, "execute": True}
+            with self._lock:
+                if self.joints is not None:
+                    request["from_q"] = self.joints.tolist()
             try:
                 reply = self.node.request("arm_plan", m.JsonText(text=json.dumps(request)), m.JsonText,
                                           timeout_s=60.0)
@@ -87,7 +96,9 @@ class ArmTaskPhase:
             self.seq = doc.get("executing_seq")
             self.node.info(f"arm task: executing a {doc['duration_s']:.2f} s trajectory planned by {doc['planner']} "
                            f"in {doc['plan_time_s'] * 1e3:.0f} ms")
-            self.state, self.deadline = "moving", now_s + doc["duration_s"] + MOVE_MARGIN_S
+            total = doc["duration_s"] + (doc.get("approach") or {}).get("duration_s", 0.0)
+            self.report["approach"] = doc.get("approach")
+            self.state, self.deadline = "moving", now_s + total + MOVE_MARGIN_S
             return None
         if self.state == "moving":
             with self._lock:

@@ -87,7 +87,7 @@ class SimService:
                 self.last_cmd_wall = time.monotonic()
             elif isinstance(msg, m.ArmTrajectory):
                 try:
-                    self.sim.command_arm(msg.t, msg.q)
+                    self.sim.command_arm(msg.t, msg.q, msg.qd if msg.qd.shape == msg.q.shape else None)
                 except ValueError as exc:
                     self.node.warn(f"rejected an arm trajectory: {exc}")
                     continue

@@ -16,6 +16,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .robot_constants import (
+    ARM_KP,
+    ARM_KV,
     ARM_LOWER_LIMITS,
     ARM_STOW,
     ARM_UPPER_LIMITS,
@@ -73,6 +75,7 @@ class Simulation:
         self._cmd_time = -math.inf
         self._applied = np.zeros(3)  # body-frame twist being applied (acceleration limited)
         self._traj: tuple[float, NDArray[np.float64], NDArray[np.float64]] | None = None
+        self._traj_qd: NDArray[np.float64] | None = None  # (n, 6) [rad/s] for the velocity feedforward
         self.reset(start)
 
     # -- state ------------------------------------------------------------------------------------
@@ -126,9 +129,13 @@ class Simulation:
         self._cmd[:] = np.clip([vx, vy, wz], -BASE_VELOCITY_LIMITS, BASE_VELOCITY_LIMITS)
         self._cmd_time = self.time
 
-    def command_arm(self, t: NDArray[np.float64], q: NDArray[np.float64]) -> None:
+    def command_arm(self, t: NDArray[np.float64], q: NDArray[np.float64], qd: NDArray[np.float64] | None = None
+                    ) -> None:
         """Follow a timed joint trajectory ``q`` (n, 6) at times ``t`` (n,) [s from now] (linear between
-        samples, held at the end). Raises ValueError for a malformed or out-of-limits trajectory."""
+        samples, held at the end). With the velocities ``qd`` (n, 6) [rad/s] the servo gets a velocity
+        feedforward: a position servo with damping ``ARM_KV`` lags ``ARM_KV / ARM_KP * qd`` behind a moving
+        reference (25 ms x 2 rad/s = 50 mrad), so the command leads by that much. Raises ValueError for a
+        malformed or out-of-limits trajectory."""
         t = np.asarray(t, dtype=float)
         q = np.asarray(q, dtype=float)
         if t.ndim != 1 or q.shape != (t.shape[0], 6) or t.shape[0] == 0:
@@ -137,7 +144,11 @@ class Simulation:
             raise ValueError("arm trajectory times must be finite and non-decreasing, positions finite")
         if np.any(q < ARM_LOWER_LIMITS - 1e-9) or np.any(q > ARM_UPPER_LIMITS + 1e-9):
             raise ValueError("arm trajectory leaves the joint limits")
+        qd_arr = None if qd is None else np.asarray(qd, dtype=float)
+        if qd_arr is not None and (qd_arr.shape != q.shape or not np.all(np.isfinite(qd_arr))):
+            raise ValueError(f"arm trajectory velocities need shape {q.shape} and finite values, got {qd_arr.shape}")
         self._traj = (self.time, t, q)
+        self._traj_qd = qd_arr
 
     def arm_busy(self) -> bool:
         """True while an arm trajectory is still running."""
@@ -170,7 +181,13 @@ class Simulation:
         yaw = float(self.data.qpos[self.idx.base_qpos[2]])
         self.data.ctrl[self.idx.base_ctrl] = base_twist_to_ctrl(self._applied, yaw)
         if self._traj is not None:
-            self.data.ctrl[self.idx.arm_ctrl] = self.arm_reference()
+            ref = self.arm_reference()
+            if self._traj_qd is not None:
+                t0, t, _ = self._traj
+                s = self.time - t0
+                qd_ref = np.array([np.interp(s, t, self._traj_qd[:, j]) for j in range(6)])
+                ref = ref + (ARM_KV / ARM_KP) * qd_ref
+            self.data.ctrl[self.idx.arm_ctrl] = ref
 
     def scan(self) -> NDArray[np.float32]:
         """A lidar scan at the current state (needs a lidar)."""

@@ -31,11 +31,20 @@ def _endpoint_args(p: argparse.ArgumentParser) -> None:
 
 def add_up_arguments(p: argparse.ArgumentParser) -> None:
     """The `sapling up` options (a contract)."""
-    p.add_argument("--launch", default="tour", metavar="FILE|NAME",
-                   help="launch file (TOML) or a shipped one's name (default tour)")
+    p.add_argument("--launch", default=None, metavar="FILE|NAME",
+                   help="launch file (TOML) or a shipped one's name (default: main for --scenario explore, tour for "
+                        "--scenario tour)")
     p.add_argument("--world", default="default", help="world name or map_server YAML path (default: default)")
     p.add_argument("--start", default=None, metavar="X,Y,YAW", help="start pose (default: the world's)")
-    p.add_argument("--scenario", default="tour", choices=["tour"], help="what the robot does (default tour)")
+    p.add_argument("--scenario", default="explore", choices=["explore", "tour"],
+                   help="what the robot does: explore the world and then run the arm task at the workstation "
+                        "(default), or drive the world's fixed tour")
+    p.add_argument("--arm-task", default="report_task", metavar="SCENE|none",
+                   help="the arm scene run at the end of an exploration (default report_task; none skips it)")
+    p.add_argument("--assigner", default="revenue", choices=["revenue", "umari", "nearest"],
+                   help="exploration goal choice (default revenue)")
+    p.add_argument("--planner", default="rrt_star", choices=["rrt_star", "rrt_connect", "informed_rrt_star"],
+                   help="the global planner's algorithm (default rrt_star)")
     p.add_argument("--speed", default="1", metavar="F|max", help="sim speed: real-time factor or 'max' (default 1)")
     p.add_argument("--max-sim-time", type=float, default=600.0, metavar="S", help="end after S s of sim time")
     p.add_argument("--record", type=Path, default=None, metavar="DIR",
@@ -134,7 +143,10 @@ def _print_outputs(run_dir: Path) -> None:
 
 def run_up(args: argparse.Namespace) -> int:
     """Start the run of a launch file and watch it to the end."""
-    sup, run_dir, _ = _start_run(args, args.launch, {"scenario": args.scenario}, args.scenario)
+    launch = args.launch or ("main" if args.scenario == "explore" else "tour")
+    extra = {"scenario": args.scenario, "arm_task": args.arm_task, "assigner": args.assigner, "planner": args.planner,
+             "until_coverage": "1"}
+    sup, run_dir, _ = _start_run(args, launch, extra, args.scenario)
     code = sup.run(max_wall_s=args.max_wall_time)
     _print_outputs(run_dir)
     return code

@@ -59,3 +59,21 @@ def test_driving_into_a_wall_is_reported_as_a_contact(world_xml: str) -> None:
     assert contacts, f"no contact after driving toward a wall {ahead:.2f} m ahead"
     assert all(c.world_geom != "floor" for c in contacts)
     assert contacts[0].robot_geom  # a named robot geom
+
+
+def test_velocity_feedforward_removes_the_servo_lag(world_xml: str) -> None:
+    from sim.arm.retime import toppra_retime
+
+    goal = np.array([0.8, 0.4, 1.0, 0.6, 0.8, 1.0])
+    traj = toppra_retime(np.vstack([ARM_STOW, goal]))  # at the velocity and acceleration limits
+    worst = {}
+    for name, qd in (("without", None), ("with", traj.qd)):
+        sim = Simulation(world_xml, resolve_world("default").start)
+        sim.command_arm(traj.t, traj.q, qd)
+        errors = []
+        while sim.arm_busy():
+            sim.step(5)
+            errors.append(sim.arm_tracking_error())
+        worst[name] = max(errors)
+    assert worst["with"] < 0.5 * worst["without"], worst
+    assert worst["with"] < 0.02, worst  # [rad]

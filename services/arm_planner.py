@@ -1,0 +1,163 @@
+"""The arm planner process: answers ``rpc/arm_plan`` with a timed joint trajectory, and can execute it.
+
+    python -m services.arm_planner [--planner p_rrt_star|p_rrt|rrt_connect_joint] [--retime toppra|lspb]
+
+A request is JSON (:class:`~services.bus.messages.JsonText`)::
+
+    {"scene": "report_task" | {...scene JSON, see sapling arm-plan...}, "planner": optional, "retime": optional,
+     "seed": 0, "execute": false, "from_q": [6] optional}
+
+``from_q`` is where the arm is now (the sim's joint state): when the scene starts from a pose, the planner
+first plans a joint-space approach (``rrt_connect_joint``) from ``from_q`` to that pose, then the task from the
+approach's last configuration, and executes both as one trajectory (the reply's ``approach`` says how long).
+
+It plans with :func:`sim.arm.pipeline.plan_arm` (IK, task-space search with whole-arm FCL checks, shortcut,
+retiming, re-check of the timed trajectory) and replies with the plan's JSON (the ``sapling arm-plan`` output),
+or an :class:`ErrorReply` whose reason says what was wrong (a bad scene field, goal unreachable, goal or
+start in collision, budget exceeded). With ``execute`` it sends the trajectory to the sim (``cmd/arm``),
+which reports the tracking error on ``sim/arm_status`` when it is done. For the recording it publishes the
+task tree (``arm/tree``) and the end-effector path (``arm/path``) in the world frame.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from dataclasses import replace
+
+import numpy as np
+
+from sim.robot_constants import ARM_MOUNT_POS, ARM_MOUNT_YAW
+
+from .bus import BusConfig, Node, add_bus_arguments
+from .bus import messages as m
+
+__all__ = ["ArmPlannerService", "arm_to_world", "main"]
+
+PLANNERS = ("p_rrt_star", "p_rrt", "rrt_connect_joint")
+RETIMERS = ("toppra", "lspb")
+
+
+def arm_to_world(points: np.ndarray, base_pose: tuple[float, float, float]) -> np.ndarray:
+    """(..., 3) points in the arm's frame {0} -> the world frame, for a base at (x, y, yaw)."""
+    x, y, yaw = base_pose
+    a = yaw + ARM_MOUNT_YAW
+    c, s = math.cos(yaw), math.sin(yaw)
+    mount = np.array([x + c * ARM_MOUNT_POS[0] - s * ARM_MOUNT_POS[1], y + s * ARM_MOUNT_POS[0] + c * ARM_MOUNT_POS[1],
+                      ARM_MOUNT_POS[2]])
+    rot = np.array([[math.cos(a), -math.sin(a), 0.0], [math.sin(a), math.cos(a), 0.0], [0.0, 0.0, 1.0]])
+    return np.asarray(points, dtype=float) @ rot.T + mount
+
+
+class ArmPlannerService:
+    """Wires :func:`sim.arm.pipeline.plan_arm` to the bus."""
+
+    def __init__(self, node: Node, planner: str, retime: str) -> None:
+        self.node = node
+        self.planner = planner
+        self.retime = retime
+        self.base_pose = (0.0, 0.0, 0.0)
+        self.requests = 0
+        self.failures = 0
+
+    def on_odom(self, msg: m.Odometry) -> None:
+        self.base_pose = (msg.x, msg.y, msg.yaw)
+
+    def on_request(self, req: m.JsonText) -> m.Message:
+        from sim.arm.errors import ArmError
+        from sim.arm.pipeline import plan_arm
+        from sim.arm.scene import arm_scene_from_dict, resolve_arm_scene
+
+        self.requests += 1
+        try:
+            data = req.data()
+        except ValueError as exc:
+            self.failures += 1
+            return m.ErrorReply(reason=f"bad request: not JSON: {exc}")
+        unknown = sorted(set(data) - {"scene", "planner", "retime", "seed", "execute", "from_q"})
+        planner = data.get("planner") or self.planner
+        retime = data.get("retime") or self.retime
+        why = (f"unknown field(s) {', '.join(unknown)}; known: scene, planner, retime, seed, execute, from_q" if unknown
+               else f"unknown planner {planner!r}; choose one of: {', '.join(PLANNERS)}" if planner not in PLANNERS
+               else f"unknown retime {retime!r}; choose one of: {', '.join(RETIMERS)}" if retime not in RETIMERS
+               else None)
+        if why:
+            self.failures += 1
+            return m.ErrorReply(reason=why)
+        try:
+            scene_arg = data.get("scene", "report_task")
+            scene = (arm_scene_from_dict(scene_arg, source="request") if isinstance(scene_arg, dict)
+                     else resolve_arm_scene(str(scene_arg)))
+        except (ArmError, OSError) as exc:
+            self.failures += 1
+            return m.ErrorReply(reason=f"bad scene: {exc}")
+        seed = int(data.get("seed", 0))
+        approach = None
+        if data.get("from_q") is not None and scene.start_position is not None:
+            try:
+                from_q = tuple(float(v) for v in data["from_q"])
+                approach_scene = replace(scene, name=f"{scene.name} (approach)", start_q=from_q, start_position=None,
+                                         goal_position=scene.start_position, goal_rotation=scene.start_rotation)
+            except (ArmError, TypeError, ValueError) as exc:
+                self.failures += 1
+                return m.ErrorReply(reason=f"bad request: from_q: {exc}")
+            approach = plan_arm(approach_scene, planner="rrt_connect_joint", retime=retime, seed=seed)
+            if not approach.success:
+                self.failures += 1
+                return m.ErrorReply(reason=f"no approach from the current arm configuration: {approach.error}")
+            scene = replace(scene, start_q=tuple(approach.to_dict()["trajectory"]["q"][-1]), start_position=None)
+        result = plan_arm(scene, planner=planner, retime=retime, seed=seed)
+        doc = result.to_dict()
+        if not result.success:
+            self.failures += 1
+            self.node.warn(f"arm plan for {scene.name} with {planner}/{retime} failed: {result.error}")
+            return m.ErrorReply(reason=result.error)
+        self.node.timing("arm_plan", doc["plan_time_s"])
+        self.node.info(f"arm plan for {scene.name} with {planner}/{retime}: {len(doc['task_waypoints'])} task "
+                       f"waypoints ({len(doc['task_waypoints_raw'])} raw), {doc['duration_s']:.2f} s trajectory, "
+                       f"planned in {doc['plan_time_s'] * 1e3:.0f} ms, min clearance {doc['min_clearance_m']:.3f} m")
+        self._publish_for_recording(result)
+        t, q, qd = (np.asarray(doc["trajectory"][k], dtype=float) for k in ("t", "q", "qd"))
+        if approach is not None:
+            first = approach.to_dict()
+            a_t, a_q, a_qd = (np.asarray(first["trajectory"][k], dtype=float) for k in ("t", "q", "qd"))
+            t, q, qd = (np.concatenate([a_t, t[1:] + a_t[-1]]), np.vstack([a_q, q[1:]]), np.vstack([a_qd, qd[1:]]))
+            doc["approach"] = {"planner": "rrt_connect_joint", "plan_time_s": first["plan_time_s"],
+                               "duration_s": first["duration_s"]}
+        if data.get("execute"):
+            msg = m.ArmTrajectory(t=t, q=q, qd=qd)
+            self.node.publish("cmd_arm", msg)
+            doc["executing_seq"] = msg.seq
+        return m.JsonText(text=json.dumps(doc))
+
+    def _publish_for_recording(self, result) -> None:
+        tree = getattr(result, "tree_edges", None)
+        if tree is not None and len(tree):
+            self.node.publish("arm_tree", m.TreeEdges(kind="arm", segments=arm_to_world(np.asarray(tree),
+                                                                                        self.base_pose)))
+        path = getattr(result, "ee_path", None)
+        if path is None:
+            path = np.asarray(result.to_dict()["task_waypoints"], dtype=float)
+        if len(path):
+            self.node.publish("arm_path", m.Path(kind="arm_ee", points=arm_to_world(np.asarray(path), self.base_pose)))
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m services.arm_planner", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--planner", default="p_rrt_star", choices=PLANNERS, help="default planner (default p_rrt_star)")
+    p.add_argument("--retime", default="toppra", choices=RETIMERS, help="default time parametrisation")
+    add_bus_arguments(p)
+    args = p.parse_args(argv)
+    with Node("arm_planner", BusConfig.from_args(args), impl=args.planner) as node:
+        service = ArmPlannerService(node, args.planner, args.retime)
+        node.subscribe("odom", m.Odometry, service.on_odom)
+        node.serve("arm_plan", m.JsonText, service.on_request, workers=1)
+        node.ready()
+        node.spin()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
