@@ -174,6 +174,10 @@ class Explorer:
             else:
                 return None
         decision = self.assigner.decide(grid, res, origin, self.pose[:2], points, now_s)
+        if decision.candidates:  # the filtered cluster centres, coloured by their gain (for the recording)
+            self.node.publish("clusters", m.Points(
+                kind="clusters", points=np.array([c.centre for c in decision.candidates]),
+                values=np.array([c.gain for c in decision.candidates])))
         if decision.done:
             return decision.done_reason or "exploration done"
         if decision.goal is None:

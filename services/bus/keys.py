@@ -59,6 +59,8 @@ KEYS: dict[str, KeySpec] = {
                 description='{"state": "starting" | "running" | "stopping"}: the sim steps only while running'),
         KeySpec("frontiers", "explore/frontiers", m.Points, "frontier_detector", rate_hz=2,
                 description="frontier points, per detector: explore/frontiers/<global|local>"),
+        KeySpec("clusters", "explore/clusters", m.Points, "explorer",
+                description="the assigner's filtered cluster centres, values = information gain [m^2]"),
         KeySpec("trees", "explore/tree", m.TreeEdges, "frontier_detector", rate_hz=0.5,
                 description="a detector's tree, throttled: explore/tree/<global|local>"),
         KeySpec("nav_status", "nav/status", m.JsonText, "controller",

@@ -21,9 +21,10 @@ from sim.mapping import load_map_server
 
 
 def up(run_dir: Path, endpoint: str, *args: str, speed: str = "max") -> subprocess.Popen[str]:
-    return subprocess.Popen([sys.executable, "-m", "services.cli", "up", "--speed", speed, "--record", str(run_dir),
-                             "--endpoint", endpoint, *args], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                            text=True)
+    """``sapling up --scenario tour``: the runtime's own run (the main job's exploration is tested elsewhere)."""
+    return subprocess.Popen([sys.executable, "-m", "services.cli", "up", "--scenario", "tour", "--speed", speed,
+                             "--record", str(run_dir), "--endpoint", endpoint, *args],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
 
 def status(endpoint: str) -> dict | None:

@@ -1,0 +1,82 @@
+"""The arm planner process on a real bus: plans, errors that say why, and the main job's arm task."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from services.bus import BusConfig, Node, RequestError, free_tcp_endpoint
+from services.bus import messages as m
+
+CONTRACT = {"success", "error", "planner", "retime", "plan_time_s", "timings", "task_waypoints_raw", "task_waypoints",
+            "joint_waypoints", "trajectory", "duration_s", "min_clearance_m"}
+
+
+@pytest.fixture(scope="module")
+def arm_planner():
+    """An arm planner process and a client node on a fresh loopback bus."""
+    ep = free_tcp_endpoint()
+    robot = "arm" + ep.rsplit(":", 1)[1]
+    env_cfg = BusConfig(robot=robot, listen=("tcp/127.0.0.1:0",), connect=(ep,))
+    with Node("client", BusConfig(robot=robot, listen=(ep,), connect=()), handle_signals=False) as client:
+        import os
+
+        proc = subprocess.Popen([sys.executable, "-m", "services.arm_planner"], env={**os.environ, **env_cfg.env()},
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        try:
+            end = time.monotonic() + 60
+            while time.monotonic() < end:
+                try:
+                    client.request("arm_plan", m.JsonText(text='{"scene": "nope"}'), m.JsonText, timeout_s=2)
+                except RequestError as exc:
+                    if "bad scene" in str(exc):
+                        break
+                time.sleep(0.3)
+            yield client
+        finally:
+            proc.terminate()
+            proc.wait(10)
+
+
+def ask(client: Node, **request) -> dict:
+    return client.request("arm_plan", m.JsonText(text=json.dumps(request)), m.JsonText, timeout_s=60).data()
+
+
+def test_a_plan_comes_back_with_the_contract_fields(arm_planner) -> None:
+    doc = ask(arm_planner, scene="report_task", planner="p_rrt_star", seed=1)
+    assert set(doc) >= CONTRACT and doc["success"] and doc["planner"] == "p_rrt_star"
+    assert doc["duration_s"] > 0 and len(doc["trajectory"]["t"]) >= 2
+
+
+def test_errors_say_what_was_wrong(arm_planner) -> None:
+    with pytest.raises(RequestError, match="unknown planner 'rrt'; choose one of: p_rrt_star, p_rrt"):
+        ask(arm_planner, scene="report_task", planner="rrt")
+    with pytest.raises(RequestError, match=r"unknown field.*colour"):
+        ask(arm_planner, scene="report_task", colour="red")
+    bad = {"name": "bad", "start": {"position": [0.3, -0.2, 0.55]}, "goal": {"position": [0.3, 0.2]}}
+    with pytest.raises(RequestError, match=r"bad scene: .*goal\.position"):
+        ask(arm_planner, scene=bad)
+    far = {"name": "far", "start": {"position": [0.3, -0.2, 0.55]}, "goal": {"position": [1.5, 0.0, 0.5]}}
+    with pytest.raises(RequestError, match=r"(?i)reach"):
+        ask(arm_planner, scene=far)
+
+
+def test_the_main_job_explores_then_runs_the_arm_task(tmp_path: Path) -> None:
+    """`sapling up` (the README's first command, on a small world): exploration, then the arm task."""
+    run = tmp_path / "run"
+    out = subprocess.run([sys.executable, "-m", "services.cli", "up", "--world", "house_small", "--speed", "max",
+                          "--record", str(run), "--endpoint", free_tcp_endpoint(), "--max-wall-time", "400"],
+                         capture_output=True, text=True, timeout=500, check=False)
+    assert out.returncode == 0, out.stdout[-3000:]
+    metrics = json.loads((run / "metrics.json").read_text())
+    explore = json.loads((run / "metrics" / "explore.json").read_text())
+    assert explore["arm_task"]["result"] == "done", explore["arm_task"]
+    runs = json.loads((run / "metrics" / "sim.json").read_text())["arm_trajectories"]
+    assert len(runs) == 1 and runs[0]["tracking_error_max_rad"] < 0.05
+    assert metrics["services"]["arm_planner"]["state"] == "stopped"
+    assert (run / "run.rrd").stat().st_size > 0
