@@ -39,8 +39,6 @@ from .runinfo import write_service_metrics
 __all__ = ["CoverageMeter", "main"]
 
 CYCLE_NS = 1_000_000_000
-ARM_TASK_EXTRA_S = 300.0
-"""[s] of sim time the arm task may take beyond ``--max-sim-time``."""
 GOAL_BUDGET_MIN_S = 20.0
 """[s] the least sim time a goal gets before it is given up (plus ``GOAL_BUDGET_PER_M`` per metre of path)."""
 GOAL_BUDGET_PER_M = 6.0
@@ -238,21 +236,25 @@ def main(argv: list[str] | None = None) -> int:
         next_cycle = 0
         while not node.stopping.is_set() and (reason is None or (arm is not None and arm_outcome is None)):
             now = node.now_ns()
+            if now / 1e9 >= args.max_sim_time:  # the sim holds still there: no next cycle would come
+                if reason is None:
+                    reason = f"max sim time {args.max_sim_time:g} s reached"
+                    explore_end_ns = now
+                    node.info(f"exploration ended: {reason}")
+                if arm is not None and arm_outcome is None:
+                    arm_outcome = f"failed: the sim time ran out in state {arm.state}"
+                    arm.report["result"] = arm_outcome
+                continue
             if now >= next_cycle and now > 0:
                 next_cycle = now + CYCLE_NS
                 if reason is None:
-                    if now / 1e9 >= args.max_sim_time:
-                        reason = f"max sim time {args.max_sim_time:g} s reached"
-                    else:
-                        reason = ex.cycle(now / 1e9)
-                        cov = ex.curve[-1][1] if ex.curve else 0.0
-                        if reason is None and cov >= args.until_coverage:
-                            reason = f"coverage {cov:.3f} reached the target {args.until_coverage:g}"
+                    reason = ex.cycle(now / 1e9)
+                    cov = ex.curve[-1][1] if ex.curve else 0.0
+                    if reason is None and cov >= args.until_coverage:
+                        reason = f"coverage {cov:.3f} reached the target {args.until_coverage:g}"
                     if reason is not None:
                         explore_end_ns = now
                         node.info(f"exploration ended: {reason}")
-                elif now / 1e9 >= args.max_sim_time + ARM_TASK_EXTRA_S:
-                    arm_outcome = "failed: out of sim time"
                 else:
                     arm_outcome = arm.step(now / 1e9)
                 # the sim may run at most 2 cycles ahead of this decision
