@@ -6,11 +6,33 @@ import contextlib
 import os
 import signal
 import subprocess
+import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 __all__ = ["ChildProcess", "ProcessState"]
+
+_PR_SET_PDEATHSIG = 1
+
+
+def _pdeathsig_setter():
+    """A function for the child, before exec, that asks Linux (``prctl``) for SIGTERM when the supervisor dies,
+    even by SIGKILL, so a killed supervisor leaves no services behind; None where that is not available.
+    Resolved here, in the parent: between fork and exec the child may only call into C (no imports, no locks)."""
+    if not sys.platform.startswith("linux"):
+        return None
+    try:
+        import ctypes
+
+        prctl = ctypes.CDLL(None, use_errno=True).prctl
+    except (OSError, AttributeError):
+        return None
+    term = int(signal.SIGTERM)
+    return lambda: prctl(_PR_SET_PDEATHSIG, term, 0, 0, 0)
+
+
+_DIE_WITH_PARENT = _pdeathsig_setter()
 
 
 @dataclass
@@ -54,7 +76,8 @@ class ChildProcess:
             log.write(f"\n==== {time.strftime('%Y-%m-%d %H:%M:%S')} start: {' '.join(self.argv)}\n".encode())
             log.flush()
             self.proc = subprocess.Popen(self.argv, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
-                                         env={**os.environ, **self.env}, start_new_session=True)
+                                         env={**os.environ, **self.env}, start_new_session=True,
+                                         preexec_fn=_DIE_WITH_PARENT)  # noqa: PLW1509 (a C call only)
         return self.proc.pid
 
     @property

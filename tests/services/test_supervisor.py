@@ -240,3 +240,21 @@ def test_swap_routes_new_requests_and_drops_none(tmp_path: Path) -> None:
     assert "slow" in result["ok"] and "fast" in result["ok"]
     metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
     assert metrics["router"]["failed"] == {} and metrics["router"]["forwarded"]["plan"] >= 400
+
+
+def test_a_killed_supervisor_leaves_no_services_behind(tmp_path: Path) -> None:
+    launch = write_launch(tmp_path, [worker("helper"), worker("other")])
+    endpoint = free_tcp_endpoint()
+    proc = start_up(launch, tmp_path / "run", endpoint)
+    try:
+        status = wait_status(endpoint, lambda st: all(s["state"] == "ready" for s in st["services"]))
+        pids = [s["pid"] for s in status["services"]]
+        proc.send_signal(signal.SIGKILL)  # no chance to stop anything itself
+        proc.wait(10)
+        end = time.monotonic() + 15
+        while time.monotonic() < end and any(pid_alive(p) for p in pids):
+            time.sleep(0.1)
+        assert not any(pid_alive(p) for p in pids), "services outlived their supervisor"
+    finally:
+        if proc.poll() is None:
+            proc.kill()
