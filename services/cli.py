@@ -12,6 +12,7 @@ import sys
 
 from rrtcore.bench import cli as bench_cli
 from rrtcore.errors import RRTCoreError
+from sim.arm import cli as arm_cli
 
 from .recording import replay as replay_cli
 from .supervisor import commands
@@ -61,6 +62,12 @@ def build_parser() -> argparse.ArgumentParser:
                                       "it. Example: sapling swap global_planner rrt_connect")
     commands.add_swap_arguments(swap)
     swap.set_defaults(handler=commands.handle(commands.run_swap))
+    arm_plan = sub.add_parser("arm-plan", help="plan a timed arm trajectory on an arm scene (p-RRT, p-RRT*, ...)",
+                              description="Plan the arm from start to goal around the scene's obstacles (IK, search, "
+                                          "shortcut, retiming, sample-by-sample check); print a summary; optionally "
+                                          "write JSON and a plot of q, q-dot, q-ddot.")
+    arm_cli.add_arguments(arm_plan)
+    arm_plan.set_defaults(handler=arm_cli.run)
     stop = sub.add_parser("stop", help="stop the running run")
     commands.add_stop_arguments(stop)
     stop.set_defaults(handler=commands.handle(commands.run_stop))
