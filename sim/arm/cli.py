@@ -52,16 +52,18 @@ def summary_lines(scene: ArmScene, result: Any, seed: int) -> list[str]:
     t = result.timings
     head = f"arm-plan {scene.name}: {result.planner} + {result.retime}, seed {seed}: "
     lines = [head + ("planned" if result.success else f"FAILED: {result.error}")]
+    setup = f"; plus {_ms(result.setup_s)} ms one-time setup of the process" if result.setup_s > 0.001 else ""
     lines.append(f"  plan time {_ms(result.plan_time_s)} ms (ik {_ms(t.ik_s)}, search {_ms(t.search_s)}, smooth "
-                 f"{_ms(t.smooth_s)}, retime + checks {_ms(t.retime_s)} ms)")
+                 f"{_ms(t.smooth_s)}, retime + checks {_ms(t.retime_s)} ms){setup}")
     if len(result.task_waypoints_raw):
         lines.append(f"  task waypoints {len(result.task_waypoints_raw)} raw -> {len(result.task_waypoints)} "
                      f"after shortcutting; {len(result.joint_waypoints)} joint waypoints")
     if result.success:
         traj = result.trajectory
         held = ("orientation held" if result.holds_orientation else "orientation NOT held between waypoints")
-        lines.append(f"  trajectory {result.duration_s:.3f} s, {len(traj)} samples every <= {traj.max_dt * 1e3:.0f} "
-                     f"ms{' (stops at every via: ' + result.repair_reason + ')' if result.repaired else ''}")
+        repair = f"; repaired, the first retiming failed: {result.repair_reason}" if result.repaired else ""
+        lines.append(f"  trajectory {result.duration_s:.3f} s ({result.retime}, {result.retime_setting}), {len(traj)} "
+                     f"samples every <= {traj.max_dt * 1e3:.0f} ms{repair}")
         goal_mm = result.goal_position_error_m * 1e3
         lines.append(f"  min clearance {result.min_clearance_m:.4f} m; goal error {goal_mm:.3f} mm / "
                      f"{result.goal_orientation_error_rad:.2e} rad; max orientation error "

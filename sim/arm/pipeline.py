@@ -17,11 +17,20 @@ Stages (each timed, :class:`ArmPlanTimings`):
    within ``position_tolerance`` (2 mm) of the task segment and ``orientation_tolerance`` (0.01 rad) of the held
    orientation, and is collision-free.
 4. **Retiming** (``retime_s``): :func:`sim.arm.retime.retime` (TOPPRA or LSPB) with the scene's velocity and
-   acceleration limits and ``max_deviation`` (blends leave the joint polyline by <= 0.01 rad), sampled every
+   acceleration limits and ``max_deviation`` (blends leave the joint polyline by <= 0.005 rad), sampled every
    ``dt`` <= 10 ms; then every sample is re-checked: position limits, velocity/acceleration within 1 %, the
    tool orientation within ``check_orientation_tolerance`` (0.02 rad, task-space planners only) and collision
-   (``edge_free`` sampling between consecutive samples). A failing trajectory is retimed once more stopping at
-   every via (it then traces the checked polyline exactly); failing again, the plan is refused.
+   (``edge_free`` sampling between consecutive samples). A failing trajectory is retimed with a tenth of
+   ``max_deviation``, then stopping at every via (tracing the checked polyline); failing that too, the plan is
+   refused. So that the blends rarely need this, the search and smoothing keep ``blend_margin`` (default
+   ``max_deviation`` x |sweep radii| = 4.6 mm, a bound on how far the blends move any point of the arm) more
+   clearance than the scene asks for, and the re-check uses the scene's.
+
+Note on the report's orientation R (tool z up): on this arm every IK solution with the tool at R has q4 = 0,
+q1 + q6 = -pi/2 and q2 + q3 + q5 = pi/2 (mod 2 pi), a linear set, so a joint-space line between two of them (no
+2 pi wrap between) keeps the tool exactly at R: the orientation error along the trajectories is rounding (~1e-15
+rad; 3000 random pairs checked), and the dense waypoints are set by the position tolerance alone. Other
+orientations get the same checks without this luck.
 
 User-caused problems never raise out of :func:`plan_arm`: the result has ``success=False`` and ``error`` says
 what went wrong. Invalid arguments (an unknown planner or retiming name, bad options) raise
@@ -134,10 +143,12 @@ class ArmPlanResult:
     (nominal sizes). Also, not in :meth:`to_dict`: tree_edges (E, 2, 3) [m] and ee_path (s, 3) [m] the tool
     positions at the trajectory samples (for the recording); holds_orientation (False for the joint planner:
     the tool turns between waypoints); max_orientation_error_rad over the samples (against the goal's
-    orientation); goal_position_error_m / goal_orientation_error_rad at the last sample; repaired (the first
-    retiming failed its checks, ``repair_reason`` says why, and the trajectory stops at every via); search (the
-    planner's result); blend_margin_m [m] the extra clearance the search kept (0 when the start or goal lies
-    within it); edge_stats: every segment/line check of the search and smoothing (counts, IK and collision time).
+    orientation); goal_position_error_m / goal_orientation_error_rad at the last sample; retime_setting (the
+    retiming that passed: "max_deviation 0.005 rad", a tenth of it, or "stopping at every via"); repaired (the
+    first retiming failed its checks, ``repair_reason`` says why); search (the planner's result); blend_margin_m
+    [m] the extra clearance the search kept (0 when the start or goal lies within it); edge_stats: every
+    segment/line check of the search and smoothing (counts, IK and collision time); setup_s [s] the one-time
+    warm-up of the process's first plan (collision geometry, toppra import), not part of ``plan_time_s``.
     """
 
     success: bool
@@ -160,6 +171,8 @@ class ArmPlanResult:
     goal_orientation_error_rad: float | None = None
     repaired: bool = False
     repair_reason: str = ""
+    retime_setting: str = ""
+    setup_s: float = 0.0
     blend_margin_m: float = 0.0
     search: PathPlanResult | None = None
     edge_stats: EdgeStats | None = None
@@ -409,6 +422,19 @@ def trajectory_violation(traj: JointTrajectory, space: TaskSpace, *, rotation: N
     return ""
 
 
+def _retime_attempts(max_deviation: float) -> list[dict[str, Any]]:
+    """The retiming keywords tried in turn: the blends within ``max_deviation``, then within a tenth of it, then
+    stopping at every via (the checked polyline exactly)."""
+    out: list[dict[str, Any]] = [{"max_deviation": max_deviation}]
+    if max_deviation > 0:
+        out.append({"max_deviation": max_deviation / 10.0})
+    return [*out, {"stop_at_vias": True}]
+
+
+def _attempt_name(attempt: dict[str, Any]) -> str:
+    return "stopping at every via" if attempt.get("stop_at_vias") else f"max_deviation {attempt['max_deviation']:g} rad"
+
+
 def _min_clearance(model: ArmCollisionModel, qs: NDArray[np.float64], stride: int = 8) -> float:
     """[m] the smallest ``min_distance`` (environment only, nominal sizes) over the samples qs (k, 6): every
     ``stride``-th sample, then every sample within ``stride`` of the three smallest (consecutive samples move the
@@ -428,6 +454,23 @@ def _min_clearance(model: ArmCollisionModel, qs: NDArray[np.float64], stride: in
 
 
 # ------------------------------------------------------------------------------------------------ plan_arm
+_WARM: set[str] = set()
+
+
+def _warm_up(method: str) -> float:
+    """[s] the one-time cost of a process's first plan, spent here and not counted in ``plan_time_s``: the arm's
+    collision geometry (allowed pairs, lookups; cached per process) and, for TOPPRA, importing toppra."""
+    t0 = time.perf_counter()
+    if "geometry" not in _WARM:
+        ArmCollisionModel()
+        _WARM.add("geometry")
+    if method == "toppra" and "toppra" not in _WARM:
+        import toppra.algorithm  # noqa: F401  (seconds on a cold start)
+
+        _WARM.add("toppra")
+    return time.perf_counter() - t0
+
+
 def plan_arm(scene: ArmScene, planner: str = "p_rrt_star", retime: str = "toppra", seed: int = 0,
              options: ArmPlanOptions | None = None) -> ArmPlanResult:
     """Plan a collision-free, timed joint trajectory for ``scene`` (module docstring).
@@ -449,6 +492,7 @@ def plan_arm(scene: ArmScene, planner: str = "p_rrt_star", retime: str = "toppra
         raise ArmError(f"options must be an ArmPlanOptions or None; got {options!r}")
     search_opt = opt.search if opt.search is not None else TaskPlannerOptions()
     result = ArmPlanResult(False, "", planner, retime, holds_orientation=planner != "rrt_connect_joint")
+    result.setup_s = _warm_up(retime)
     t_start = time.perf_counter()
     try:
         _run(scene, planner, retime, int(seed), opt, search_opt, result)
@@ -520,24 +564,26 @@ def _run(scene: ArmScene, planner: str, method: str, seed: int, opt: ArmPlanOpti
     try:
         check_rot = None if joint else rotation
         lim = scene.limits
-        try:
-            traj = retime(waypoints, method, lim.velocity, lim.acceleration, dt=opt.dt,
-                          max_deviation=opt.max_deviation)
-            why = trajectory_violation(traj, space, rotation=check_rot,
-                                       orientation_tolerance=opt.check_orientation_tolerance,
-                                       limit_tolerance=opt.limit_tolerance)
-        except ArmPlanningError as exc:
-            why = f"retiming failed: {exc}"
-        if why:
-            traj = retime(waypoints, method, lim.velocity, lim.acceleration, dt=opt.dt, stop_at_vias=True)
-            why2 = trajectory_violation(traj, space, rotation=check_rot,
-                                        orientation_tolerance=opt.check_orientation_tolerance,
-                                        limit_tolerance=opt.limit_tolerance)
-            if why2:
-                raise _Failure(f"the retimed trajectory fails its checks ({why}); stopping at every via too "
-                               f"({why2}): refused")
+        reasons: list[str] = []
+        traj = None
+        for attempt in _retime_attempts(opt.max_deviation):
+            try:
+                candidate = retime(waypoints, method, lim.velocity, lim.acceleration, dt=opt.dt, **attempt)
+                why = trajectory_violation(candidate, space, rotation=check_rot,
+                                           orientation_tolerance=opt.check_orientation_tolerance,
+                                           limit_tolerance=opt.limit_tolerance)
+            except ArmPlanningError as exc:
+                why = f"retiming failed: {exc}"
+            if not why:
+                traj = candidate
+                break
+            reasons.append(f"{_attempt_name(attempt)}: {why}")
+        if traj is None:
+            raise _Failure("the retimed trajectory fails its checks, refused: " + "; ".join(reasons))
+        result.retime_setting = _attempt_name(attempt)
+        if reasons:
             result.repaired = True
-            result.repair_reason = why
+            result.repair_reason = reasons[0]
         result.trajectory = traj
         result.duration_s = traj.duration
         poses = tool_poses(traj.q)

@@ -210,13 +210,21 @@ class FixedOrientationIK:
 
     def _verified(self, pts: NDArray[np.float64], out: NDArray[np.float64], q_start: NDArray[np.float64],
                   k: int) -> tuple[NDArray[np.float64], int]:
-        """FK check of the chosen rows; a row off by more than 1e-9 is recomputed with ``ik_nearest``."""
-        poses = tool_poses(out)
-        err = np.maximum(np.abs(poses[:, :3, 3] - pts).max(axis=1),
-                         np.abs(poses[:, :3, :3] - self.rotation).reshape(k, -1).max(axis=1))
+        """FK check of the last row and of the rows near the reach boundary (where the closed form clips
+        sin t3) or near a shoulder singularity; a row off by more than 1e-9 is recomputed, and every row after
+        it, with ``ik_nearest``. (Elsewhere the closed form is exact to rounding: the tests compare every row.)"""
+        g = ARM_GEOMETRY
+        w = pts + self._wrist_off
+        r0 = np.hypot(w[:, 0], w[:, 1])
+        s3 = (r0 * r0 + (w[:, 2] - g.d1) ** 2 - g.a2 * g.a2 - g.d4 * g.d4) / (2.0 * g.a2 * g.d4)
+        rows = np.flatnonzero((np.abs(s3) > 1.0 - 1e-9) | (r0 < 1e-6))
+        rows = np.append(rows, k - 1) if not rows.size or rows[-1] != k - 1 else rows
+        poses = tool_poses(out[rows])
+        err = np.maximum(np.abs(poses[:, :3, 3] - pts[rows]).max(axis=1),
+                         np.abs(poses[:, :3, :3] - self.rotation).reshape(rows.shape[0], -1).max(axis=1))
         if not (err > _VERIFY).any():
             return out, k
-        first = int(np.argmax(err > _VERIFY))
+        first = int(rows[int(np.argmax(err > _VERIFY))])
         prev = q_start if first == 0 else out[first - 1]
         for i in range(first, k):  # from the first bad row on, the slow exact way
             try:

@@ -14,10 +14,11 @@ from sim.arm.errors import ArmError
 from sim.arm.kinematics import ArmKinematics, pose_error
 from sim.arm.obstacles import BoxObstacle, SphereObstacle
 from sim.arm.pieper import ik_all
-from sim.arm.pipeline import ArmPlanOptions, ArmPlanResult, dense_joint_waypoints, plan_arm
+from sim.arm.pipeline import ArmPlanOptions, ArmPlanResult, dense_joint_waypoints, plan_arm, trajectory_violation
 from sim.arm.scene import ArmScene, resolve_arm_scene
 from sim.arm.task_planner import TaskPlannerOptions
-from sim.arm.task_space import TaskSpace, tool_poses
+from sim.arm.task_space import FixedOrientationIK, TaskSpace, tool_poses
+from sim.arm.trajectory import JointTrajectory
 
 CONTRACT = {"success", "error", "planner", "retime", "plan_time_s", "timings", "task_waypoints_raw",
             "task_waypoints", "joint_waypoints", "trajectory", "duration_s", "min_clearance_m"}
@@ -173,3 +174,37 @@ def test_same_seed_same_plan(scene: ArmScene, planned: ArmPlanResult) -> None:
 def test_cluttered_scene(kin: ArmKinematics) -> None:
     scene = resolve_arm_scene("cluttered")
     _verify(scene, plan_arm(scene, planner="p_rrt_star", seed=0), kin, orientation=True)
+
+
+def test_a_start_configuration_on_a_branch_the_goal_lacks(scene: ArmScene) -> None:
+    ik = FixedOrientationIK(np.array(scene.goal_rotation))
+    model = ArmCollisionModel(scene.obstacles, clearance=scene.clearance)
+
+    def free(p: np.ndarray) -> dict[int, np.ndarray]:
+        q, ok, _ = ik.branches(p[None])
+        return {b: q[0, b] for b in range(8) if ok[0, b] and not model.in_collision(q[0, b])}
+
+    starts = free(np.array(scene.start_position))
+    grid = [np.array([x, y, z]) for x in (0.1, 0.2, 0.3, 0.4) for y in (-0.3, 0.0, 0.3) for z in (0.45, 0.6, 0.7)]
+    goal, branch = next((p, b) for p in grid for b in starts if free(p) and b not in free(p))
+    moved = dataclasses.replace(scene, start_q=tuple(starts[branch]), start_position=None,
+                                goal_position=tuple(goal.tolist()))
+    result = plan_arm(moved, planner="p_rrt")
+    assert not result.success and f"closed-form branch {branch}" in result.error and "rrt_connect_joint" in result.error
+    assert result.timings.search_s == 0.0  # refused before searching
+
+
+def test_trajectory_violation_names_what_is_wrong(scene: ArmScene, planned: ArmPlanResult) -> None:
+    model = ArmCollisionModel(scene.obstacles, clearance=scene.clearance)
+    space = TaskSpace(model, scene.limits, np.array(scene.goal_rotation))
+    rot = np.array(scene.goal_rotation)
+    traj = planned.trajectory
+    assert traj is not None and trajectory_violation(traj, space, rotation=rot) == ""
+    fast = JointTrajectory(traj.t * 0.5, traj.q, traj.qd * 2.0, traj.qdd * 4.0)
+    assert "x its velocity limit" in trajectory_violation(fast, space, rotation=rot)
+    turned = JointTrajectory(traj.t, traj.q + np.array([0, 0, 0, 0.05, 0, 0]), traj.qd, traj.qdd)
+    assert "tool orientation is off by 0.05" in trajectory_violation(turned, space, rotation=rot)
+    through = ArmCollisionModel((*scene.obstacles, SphereObstacle(tuple(planned.ee_path[len(traj) // 2]), 0.03)),
+                                clearance=scene.clearance)
+    blocked = TaskSpace(through, scene.limits, rot)
+    assert "the trajectory collides between t = " in trajectory_violation(traj, blocked, rotation=rot)
