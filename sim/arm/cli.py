@@ -30,7 +30,7 @@ __all__ = ["add_arguments", "run", "summary_lines", "write_plot"]
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The options of ``sapling arm-plan``."""
-    parser.add_argument("--scene", default=DEFAULT_ARM_SCENE,
+    parser.add_argument("--scene", default=DEFAULT_ARM_SCENE, metavar="PATH",
                         help=f"arm scene JSON file, or a shipped scene ({', '.join(shipped_arm_scenes())}); "
                              f"default {DEFAULT_ARM_SCENE}")
     parser.add_argument("--planner", default="p_rrt_star", choices=PLANNERS,

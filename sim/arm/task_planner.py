@@ -8,7 +8,8 @@ the IK follows it continuously on one branch, within the limits and collision-fr
 
 * :func:`p_rrt`: sample the goal with probability ``goal_bias``, else uniformly in the sampling box; steer from
   the nearest node by at most ``step_size`` [m]; add the node if the segment is valid; the goal is reached
-  exactly (a final edge to the goal point), so the tool ends on the goal pose (IK exact to 1e-9).
+  exactly (a final edge to the goal point), so the tool ends on the goal pose (IK exact to 1e-9). A node whose
+  step towards the goal was invalid is not stepped towards the goal again (the check would fail the same way).
 * :func:`p_rrt_star`: the same, plus ChooseParent (among the nodes within ``rewire_radius``, the cheapest valid
   one by cost-to-come + distance, the cost being the tool path length [m]) and Rewire (a neighbour is re-parented
   through the new node when cheaper *and* the IK along the new edge ends on the neighbour's stored configuration
@@ -262,6 +263,7 @@ def _task_rrt(name: str, space: TaskSpace, start: ArrayLike, q_start: ArrayLike,
     refine = 0
     it = 0
     step = opt.step_size
+    blocked_to_goal: set[int] = set()  # nodes whose steer towards the goal was invalid
     while it < opt.max_iterations:
         if time.perf_counter() - t0 > opt.max_time_s:
             break
@@ -273,6 +275,8 @@ def _task_rrt(name: str, space: TaskSpace, start: ArrayLike, q_start: ArrayLike,
         to_goal = goal_node < 0 and rng.random() < opt.goal_bias
         x_rand = pg if to_goal else rng.uniform(lo, hi)
         near = tree.nearest(x_rand)
+        if to_goal and near in blocked_to_goal:
+            continue  # this node's step towards the goal failed before: the same check would fail again
         x_new = _steer(tree.p[near], x_rand, step)
         if float(np.linalg.norm(x_new - tree.p[near])) < 1e-9:
             continue
@@ -283,6 +287,8 @@ def _task_rrt(name: str, space: TaskSpace, start: ArrayLike, q_start: ArrayLike,
             new = -1 if not res.ok else tree.add(x_new, res.q_end, near,
                                                  tree.cost[near] + float(np.linalg.norm(x_new - tree.p[near])))
         if new < 0:
+            if to_goal:
+                blocked_to_goal.add(near)
             continue
         if star:
             _rewire(tree, space, new, opt.rewire_radius)
