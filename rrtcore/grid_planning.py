@@ -53,6 +53,7 @@ class GridPlanRequest:
     unknown_is_free: bool = False
     guided: bool = True  # sample around the grid wavefront's path (False: uniform sampling only)
     goal_snap: float = 0.0  # [m] a goal inside the inflation zone moves to a free cell this close (0: refuse)
+    fallback: bool = False  # when the planner's budget runs out, try rrt_connect for another budget
 
     def __post_init__(self) -> None:
         if self.planner not in GRID_PLANNERS:
@@ -76,6 +77,7 @@ class GridPlan:
     raw_length: float
     plan_time_s: float
     result: PlanResult | None = None
+    planner: str = ""  # the planner that produced the path ("rrt_connect" after a fallback)
 
 
 def _refuse(text: str) -> GridPlan:
@@ -143,7 +145,16 @@ def plan_on_grid(grid: ArrayLike, resolution: float, origin: ArrayLike, request:
     if request.step is not None:
         options["step"] = request.step
     rng = as_rng(rng)
+    used = request.planner
     result = spec.plan(problem, spec.make_options(**options), rng)
+    if not result.success and request.fallback and request.planner != "rrt_connect":
+        # the budget ran out (a long way through many doors): RRT-Connect finds a first path far sooner;
+        # the reply still says which planner produced the path
+        fallback = get_planner("rrt_connect")
+        second = fallback.plan(problem, fallback.make_options(time_limit=request.time_limit,
+                                                              **({"step": request.step} if request.step else {})), rng)
+        if second.success:
+            result, used = second, "rrt_connect"
     if not result.success:
         return GridPlan(False, f"{request.planner} found no path within {request.time_limit:g} s "
                         f"({result.message}; {result.nodes} nodes)", np.empty((0, 2)), np.empty((0, 2)),
@@ -152,7 +163,7 @@ def plan_on_grid(grid: ArrayLike, resolution: float, origin: ArrayLike, request:
     raw = result.path
     if lead_in is not None:
         smooth, raw = np.vstack([start, smooth]), np.vstack([start, raw])
-    return GridPlan(True, "", smooth, raw, path_length(smooth), path_length(raw), result.elapsed_s, result)
+    return GridPlan(True, "", smooth, raw, path_length(smooth), path_length(raw), result.elapsed_s, result, used)
 
 
 _NEIGHBOURS = np.array([(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)], dtype=np.intp)

@@ -56,7 +56,7 @@ class GlobalPlanner:
             return m.ErrorReply(reason=f"unknown planner {planner!r}; choose one of: {', '.join(GRID_PLANNERS)}")
         request = GridPlanRequest(start=(req.start_x, req.start_y), goal=(req.goal_x, req.goal_y), planner=planner,
                                   inflation=self.inflation, time_limit=req.time_limit or self.time_limit,
-                                  step=self.step, goal_snap=self.goal_snap)
+                                  step=self.step, goal_snap=self.goal_snap, fallback=True)
         plan = plan_on_grid(grid, res, origin, request, self.rng)
         if not plan.success:
             self.failures += 1
@@ -64,10 +64,11 @@ class GlobalPlanner:
                            f"refused: {plan.error}")
             return m.ErrorReply(reason=plan.error)
         self.node.info(f"planned ({req.start_x:.2f}, {req.start_y:.2f}) -> ({req.goal_x:.2f}, {req.goal_y:.2f}) "
-                       f"with {planner}: {plan.length:.2f} m (raw {plan.raw_length:.2f} m) in {plan.plan_time_s:.3f} s")
+                       f"with {plan.planner or planner}: {plan.length:.2f} m (raw {plan.raw_length:.2f} m) "
+                       f"in {plan.plan_time_s:.3f} s")
         self.node.timing("plan", plan.plan_time_s)
         self.node.publish("path", m.Path(kind="planned", points=plan.path))  # shown; the explorer decides
-        return m.PlanReply(planner=planner, length=plan.length, raw_length=plan.raw_length,
+        return m.PlanReply(planner=plan.planner or planner, length=plan.length, raw_length=plan.raw_length,
                            plan_time_s=plan.plan_time_s, path=plan.path)
 
 
@@ -79,8 +80,8 @@ def main(argv: list[str] | None = None) -> int:
                    help=f"robot radius + margin [m] (default {BASE_INFLATION:g}, sim.world_constants.BASE_INFLATION)")
     p.add_argument("--time-limit", type=float, default=0.5, help="planning budget per request [s] (default 0.5)")
     p.add_argument("--step", type=float, default=1.0, help="maximum edge length [m] (default 1.0)")
-    p.add_argument("--goal-snap", type=float, default=0.2,
-                   help="a goal inside the inflation zone moves to a free cell within this distance [m] (default 0.2; "
+    p.add_argument("--goal-snap", type=float, default=0.5,
+                   help="a goal inside the inflation zone moves to a free cell within this distance [m] (default 0.5; "
                         "0 refuses it)")
     p.add_argument("--seed", type=int, default=0, help="seed of the planner's random stream")
     add_bus_arguments(p)

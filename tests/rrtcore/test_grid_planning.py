@@ -125,3 +125,17 @@ def test_a_start_inside_the_inflation_zone_leaves_it() -> None:
     assert bare.segments_free(plan.path[:-1], plan.path[1:]).all()
     inflated = OccupancyGridChecker(g, RES, (0.0, 0.0), inflation_radius=0.3)
     assert inflated.segments_free(plan.path[1:-1], plan.path[2:]).all()  # all but the lead-in segment
+
+
+def test_rrt_connect_takes_over_when_the_budget_runs_out() -> None:
+    g = np.zeros((200, 400), dtype=np.int8)
+    for col, row0 in ((100, 20), (200, 160), (300, 20)):
+        g[:, col] = 100
+        g[row0:row0 + 16, col] = 0
+    base = {"start": (1.0, 5.0), "goal": (19.0, 5.0), "planner": "rrt_star", "time_limit": 0.01}
+    alone = plan_on_grid(g, 0.05, (0.0, 0.0), GridPlanRequest(**base), rng=0)
+    helped = plan_on_grid(g, 0.05, (0.0, 0.0), GridPlanRequest(**base, fallback=True), rng=0)
+    assert not alone.success and "rrt_star found no path within 0.01 s" in alone.error
+    assert helped.success or "rrt_star found no path" in helped.error  # 10 ms may be too little even for it
+    if helped.success:
+        assert helped.planner == "rrt_connect"

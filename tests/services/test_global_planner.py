@@ -68,6 +68,6 @@ def test_plans_and_refuses_with_reasons(planner: Node) -> None:
     closed[40:50, 50] = 100
     planner.publish("map_update", m.GridUpdate(resolution=0.1, width=100, height=60, row0=0, col0=0, data=closed))
     time.sleep(0.5)
-    with pytest.raises(RequestError, match="found no path within"):
+    with pytest.raises(RequestError, match=r"goal \(8.00, 1.00\) cannot be reached from the start \(1.00, 1.00\)"):
         planner.request("plan", m.PlanRequest(start_x=1.0, start_y=1.0, goal_x=8.0, goal_y=1.0, time_limit=0.3),
                         m.PlanReply, timeout_s=10)
