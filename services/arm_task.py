@@ -2,7 +2,8 @@
 
 Used by the explorer after exploration ends (``--arm-task SCENE``). It is a small state machine stepped once
 per decision cycle, so the explorer keeps pacing the sim meanwhile: ``driving`` (a plan to the workstation,
-followed by the base controller), ``planning`` (an ``rpc/arm_plan`` request with ``execute``), ``moving``
+followed by the base controller), ``planning``/``waiting`` (an ``rpc/arm_plan`` request with ``execute``,
+asked from a thread), ``moving``
 (until the sim reports the trajectory done on ``sim/arm_status``), then ``done`` or ``failed`` with a reason.
 """
 
@@ -50,6 +51,13 @@ class ArmTaskPhase:
         with self._lock:
             self.status = msg.data()
 
+    def _ask(self, request: dict) -> None:
+        try:
+            reply = self.node.request("arm_plan", m.JsonText(text=json.dumps(request)), m.JsonText, timeout_s=120.0)
+            self._reply.append(reply.data())
+        except RequestError as exc:
+            self._reply.append(str(exc))
+
     def _fail(self, why: str) -> str:
         self.state = "failed"
         self.report["result"] = f"failed: {why}"
@@ -84,12 +92,18 @@ class ArmTaskPhase:
             with self._lock:
                 if self.joints is not None:
                     request["from_q"] = self.joints.tolist()
-            try:
-                reply = self.node.request("arm_plan", m.JsonText(text=json.dumps(request)), m.JsonText,
-                                          timeout_s=60.0)
-            except RequestError as exc:
-                return self._fail(f"no arm plan: {exc}")
-            doc = reply.data()
+            # asked from a thread: the explorer's loop keeps pacing the sim while the planner works (a blocked
+            # loop goes silent, and the sim then runs on without it)
+            self._reply: list = []
+            threading.Thread(target=self._ask, args=(request,), name="arm-plan", daemon=True).start()
+            self.state = "waiting"
+            return None
+        if self.state == "waiting":
+            if not self._reply:
+                return None
+            doc = self._reply[0]
+            if isinstance(doc, str):
+                return self._fail(f"no arm plan: {doc}")
             self.report.update({k: doc.get(k) for k in ("planner", "retime", "plan_time_s", "duration_s",
                                                         "min_clearance_m")})
             self.report["task_waypoints"] = len(doc.get("task_waypoints", []))

@@ -145,6 +145,9 @@ class Supervisor:
     def _start(self, spec: ServiceSpec) -> None:
         child = self._spawn(spec)
         pid = child.pid
+        # a token lost by the previous process must not count against this one (it was killed 3 s into a
+        # slow start when the old token's loss had been noted before its exit was)
+        self._lost_since.pop(spec.name, None)
         with self._lock:
             self.children[spec.name] = child
             st = self.states[spec.name]

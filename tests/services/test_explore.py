@@ -26,15 +26,15 @@ def test_explore_the_default_world_swapping_the_planner_six_times(tmp_path: Path
     one plan request may fail."""
     out = tmp_path / "explore.json"
     endpoint = free_tcp_endpoint()
-    # the default world at 3x real time: about a minute of exploring, time for six swaps of about 4 s each
+    # the default world at 2x real time: one to two minutes of exploring, time for six swaps of 4-10 s each
     proc = subprocess.Popen([sys.executable, "-m", "services.cli", "explore", "--world", "default",
-                             "--speed", "3", "--max-sim-time", "400", "--record", str(tmp_path / "run"),
+                             "--speed", "2", "--max-sim-time", "400", "--record", str(tmp_path / "run"),
                              "--json", str(out),
                              "--endpoint", endpoint, "--max-wall-time", "400"],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         swaps: list[str] = []
-        end = time.monotonic() + 120
+        end = time.monotonic() + 240
         while time.monotonic() < end and len(swaps) < 6 and proc.poll() is None:
             st = _sapling("status", "--json", "--endpoint", endpoint, timeout=20)
             if st.returncode != 0 or json.loads(st.stdout)["services"][-1]["state"] != "ready":

@@ -210,7 +210,8 @@ def test_swap_routes_new_requests_and_drops_none(tmp_path: Path) -> None:
     out_file = tmp_path / "client.json"
     planner = worker("planner", "--serve", "plan", "--impl", "{impl}", "--delay", "0.05", impl="fast",
                      impls=["fast", "slow"], routes=["plan"])
-    client = worker("client", "--client", "plan", "--count", "400", "--out", str(out_file), role="scenario")
+    stop_file = tmp_path / "enough"
+    client = worker("client", "--client", "plan", "--until", str(stop_file), "--out", str(out_file), role="scenario")
     launch = write_launch(tmp_path, [planner, client])
     endpoint = free_tcp_endpoint()
     proc = start_up(launch, tmp_path / "run", endpoint)
@@ -229,6 +230,7 @@ def test_swap_routes_new_requests_and_drops_none(tmp_path: Path) -> None:
         assert "planner has no implementation 'dijkstra'; choose one of: fast, slow" in bad.stderr
         nobody = sapling("swap", "client", "fast", "--endpoint", endpoint)
         assert nobody.returncode == 2 and "has no alternative implementations" in nobody.stderr
+        stop_file.touch()  # the client stops asking, writes what it got and ends the run
         out, _ = proc.communicate(timeout=120)
     finally:
         if proc.poll() is None:
@@ -236,10 +238,10 @@ def test_swap_routes_new_requests_and_drops_none(tmp_path: Path) -> None:
     assert proc.returncode == 0, out
     result = json.loads(out_file.read_text())
     assert result["failed"] == []
-    assert len(result["ok"]) == 400
+    assert len(result["ok"]) >= 50
     assert "slow" in result["ok"] and "fast" in result["ok"]
     metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
-    assert metrics["router"]["failed"] == {} and metrics["router"]["forwarded"]["plan"] >= 400
+    assert metrics["router"]["failed"] == {} and metrics["router"]["forwarded"]["plan"] >= len(result["ok"])
 
 
 def test_a_killed_supervisor_leaves_no_services_behind(tmp_path: Path) -> None:

@@ -4,8 +4,8 @@
                                  [--serve RPC --impl IMPL --delay S] [--client RPC --count N --out FILE]
 
 ``--serve`` answers ``rpc/RPC`` with ``{"impl": IMPL, "n": ...}`` after ``--delay`` seconds of "work";
-``--client`` sends ``--count`` requests back to back, writes ``{"ok": [...impls], "failed": [...reasons]}``
-to ``--out`` and exits 0 (a scenario).
+``--client`` sends ``--count`` requests back to back (or until the ``--until`` file exists), writes
+``{"ok": [...impls], "failed": [...reasons]}`` to ``--out`` and exits 0 (a scenario).
 """
 
 from __future__ import annotations
@@ -33,6 +33,7 @@ def main() -> int:
     p.add_argument("--client", default=None)
     p.add_argument("--count", type=int, default=10)
     p.add_argument("--out", type=Path, default=None)
+    p.add_argument("--until", type=Path, default=None, help="with --client: keep asking until this file exists")
     args = p.parse_args()
     if args.crash_at_start:
         print("crashing on purpose", file=sys.stderr)
@@ -50,7 +51,9 @@ def main() -> int:
         node.ready()
         if args.client:
             ok, failed = [], []
-            for _ in range(args.count):
+            n = 0
+            while (n < args.count) if args.until is None else not args.until.exists():
+                n += 1
                 try:
                     ok.append(node.request(args.client, m.JsonText(text="{}"), m.JsonText, timeout_s=30).data()["impl"])
                 except RequestError as exc:
