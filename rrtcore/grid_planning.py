@@ -115,8 +115,15 @@ def plan_on_grid(grid: ArrayLike, resolution: float, origin: ArrayLike, request:
     why = _where(checker, start, "start")
     if why and "inflation radius" in why:
         # a robot that ended up inside the inflation zone (it is free, just close to a wall) leaves it along
-        # the shortest free straight segment to the nearest cell outside the zone, as costmaps allow
-        lead_in = _nearest_unblocked(checker, start, grid, resolution, origin)
+        # the shortest free straight segment to the nearest cell outside the zone, as costmaps allow; with
+        # the guide, the nearest such cell from which the goal can be reached (the nearest one may be a
+        # pocket between furniture, which left the explorer with no reachable goal at all)
+        reach_goal = None
+        if request.guided and _where(checker, goal, "goal") is None:
+            reach_goal = np.isfinite(travel_cost(grid, resolution, origin, goal, request.inflation))
+        lead_in = _nearest_unblocked(checker, start, grid, resolution, origin, accept=reach_goal)
+        if lead_in is None and reach_goal is not None:
+            lead_in = _nearest_unblocked(checker, start, grid, resolution, origin)
         if lead_in is not None:
             why = None
     if why:
@@ -197,9 +204,11 @@ def wavefront_guide(grid: ArrayLike, resolution: float, origin: ArrayLike, start
 
 
 def _nearest_unblocked(checker: OccupancyGridChecker, start: NDArray[np.float64], grid: ArrayLike,
-                       resolution: float, origin: ArrayLike, reach: float | None = None) -> NDArray[np.float64] | None:
+                       resolution: float, origin: ArrayLike, reach: float | None = None,
+                       accept: NDArray[np.bool_] | None = None) -> NDArray[np.float64] | None:
     """Centre of the nearest cell outside the inflation zone that ``start`` reaches by a straight segment
-    touching no occupied cell, within ``reach`` (default: the inflation radius plus two cells); None if none."""
+    touching no occupied cell, within ``reach`` (default: the inflation radius plus two cells), and where
+    ``accept`` (rows, cols) is True when given; None if none."""
     bare = OccupancyGridChecker(grid, resolution, origin, inflation_radius=0.0,
                                 unknown_is_free=checker.unknown_is_free)
     reach = checker.inflation_radius + 2 * resolution if reach is None else reach
@@ -209,6 +218,8 @@ def _nearest_unblocked(checker: OccupancyGridChecker, start: NDArray[np.float64]
     cols = np.arange(max(c0 - n, 0), min(c0 + n + 1, checker.cols))
     rr, cc = np.meshgrid(rows, cols, indexing="ij")
     ok = ~checker.blocked[rr, cc]
+    if accept is not None:
+        ok &= accept[rr, cc]
     centres = np.column_stack([checker.origin[0] + (cc[ok] + 0.5) * resolution,
                                checker.origin[1] + (rr[ok] + 0.5) * resolution])
     if centres.shape[0] == 0:

@@ -139,3 +139,15 @@ def test_rrt_connect_takes_over_when_the_budget_runs_out() -> None:
     assert helped.success or "rrt_star found no path" in helped.error  # 10 ms may be too little even for it
     if helped.success:
         assert helped.planner == "rrt_connect"
+
+
+def test_a_start_inside_the_inflation_leaves_towards_the_goal_not_into_a_pocket() -> None:
+    g = np.zeros((60, 100), dtype=np.int8)  # 10 x 6 m at 0.1 m
+    g[:, 50] = 100  # a wall at x = 5.0 ...
+    g[28:33, 50] = 0  # ... with a gap only the start can use (0.5 m: too narrow once inflated by 0.3 m)
+    g[:, 40] = 100  # the left side is a closed pocket 0.9 m wide: x 4.1 .. 4.9
+    start, goal = (5.05, 3.05), (8.0, 3.0)  # in the gap, nearer the pocket's cells than the right side's?
+    req = GridPlanRequest(start=start, goal=goal, inflation=0.3, planner="rrt_connect", time_limit=1.0)
+    plan = plan_on_grid(g, RES, (0.0, 0.0), req, rng=0)
+    assert plan.success, plan.error
+    assert plan.path[1][0] > 5.0  # the lead-in went right, towards the goal
