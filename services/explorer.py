@@ -210,6 +210,8 @@ def main(argv: list[str] | None = None) -> int:
                         "within the radius (default: area for umari, as the original; visible otherwise)")
     p.add_argument("--min-gain", type=float, default=0.5,
                    help="a frontier with less gain [m^2] is not worth a trip; none left for 5 cycles ends the run")
+    p.add_argument("--gain-weight", type=float, default=None,
+                   help="lambda of revenue = lambda * h * gain - cost [m/m^2] (default: the assigner's, 3 as Umari's)")
     p.add_argument("--done-cycles", type=int, default=15,
                    help="decision cycles (1 s of sim time each) without any useful reachable frontier before "
                         "exploration is done (default 15: the detectors' trees need a few seconds to find "
@@ -226,7 +228,8 @@ def main(argv: list[str] | None = None) -> int:
     with Node("explorer", BusConfig.from_args(args), impl=args.assigner) as node:
         gain_mode = args.gain_mode or ("area" if args.assigner == "umari" else "visible")
         options = AssignerOptions(strategy=args.assigner, robot_radius=args.inflation, gain_mode=gain_mode,
-                                  min_gain=args.min_gain, done_cycles=args.done_cycles)
+                                  min_gain=args.min_gain, done_cycles=args.done_cycles,
+                                  **({"gain_weight": args.gain_weight} if args.gain_weight is not None else {}))
         ex = Explorer(node, Assigner(options), args.planner, meter)
         ex.map.attach(node)
         node.subscribe(node.keys.of("frontiers", "**"), m.Points, ex.on_points)
