@@ -24,6 +24,8 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import threading
+import time
 from dataclasses import replace
 
 import numpy as np
@@ -60,11 +62,31 @@ class ArmPlannerService:
         self.base_pose = (0.0, 0.0, 0.0)
         self.requests = 0
         self.failures = 0
+        self.lock = threading.Lock()  # one plan at a time (the warm-up and the requests share caches)
+
+    def warm_up(self) -> None:
+        """Plan the default scene once in the background: the first plan of a process imports toppra and
+        builds the collision lookups (1-9 s here), which the main job's arm task should not wait for."""
+        from sim.arm.pipeline import plan_arm
+        from sim.arm.scene import resolve_arm_scene
+
+        with self.lock:
+            t0 = time.perf_counter()
+            try:
+                plan_arm(resolve_arm_scene("report_task"), planner=self.planner, retime=self.retime, seed=0)
+            except Exception as exc:  # a failed warm-up only means the first request pays the setup
+                self.node.warn(f"warm-up failed: {exc!r}")
+                return
+            self.node.info(f"warmed up in {time.perf_counter() - t0:.1f} s")
 
     def on_odom(self, msg: m.Odometry) -> None:
         self.base_pose = (msg.x, msg.y, msg.yaw)
 
     def on_request(self, req: m.JsonText) -> m.Message:
+        with self.lock:
+            return self._answer(req)
+
+    def _answer(self, req: m.JsonText) -> m.Message:
         from sim.arm.errors import ArmError
         from sim.arm.pipeline import plan_arm
         from sim.arm.scene import arm_scene_from_dict, resolve_arm_scene
@@ -155,6 +177,7 @@ def main(argv: list[str] | None = None) -> int:
         node.subscribe("odom", m.Odometry, service.on_odom)
         node.serve("arm_plan", m.JsonText, service.on_request, workers=1)
         node.ready()
+        threading.Thread(target=service.warm_up, name="warm-up", daemon=True).start()
         node.spin()
     return 0
 
