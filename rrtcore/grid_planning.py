@@ -112,6 +112,7 @@ def plan_on_grid(grid: ArrayLike, resolution: float, origin: ArrayLike, request:
     start = np.asarray(request.start, dtype=float)
     goal = np.asarray(request.goal, dtype=float)
     lead_in = None
+    goal_cost = None  # (rows, cols) Dijkstra distance to the goal [m], computed once when needed
     why = _where(checker, start, "start")
     if why and "inflation radius" in why:
         # a robot that ended up inside the inflation zone (it is free, just close to a wall) leaves it along
@@ -120,7 +121,8 @@ def plan_on_grid(grid: ArrayLike, resolution: float, origin: ArrayLike, request:
         # pocket between furniture, which left the explorer with no reachable goal at all)
         reach_goal = None
         if request.guided and _where(checker, goal, "goal") is None:
-            reach_goal = np.isfinite(travel_cost(grid, resolution, origin, goal, request.inflation))
+            goal_cost = travel_cost(grid, resolution, origin, goal, request.inflation)
+            reach_goal = np.isfinite(goal_cost)
         lead_in = _nearest_unblocked(checker, start, grid, resolution, origin, accept=reach_goal)
         if lead_in is None and reach_goal is not None:
             lead_in = _nearest_unblocked(checker, start, grid, resolution, origin)
@@ -140,7 +142,7 @@ def plan_on_grid(grid: ArrayLike, resolution: float, origin: ArrayLike, request:
     plan_start = start if lead_in is None else lead_in
     guide = None
     if request.guided:
-        guide = wavefront_guide(grid, resolution, origin, plan_start, goal, request.inflation)
+        guide = wavefront_guide(grid, resolution, origin, plan_start, goal, request.inflation, cost=goal_cost)
         if guide is None:
             return _refuse(f"goal ({goal[0]:.2f}, {goal[1]:.2f}) cannot be reached from the start "
                            f"({start[0]:.2f}, {start[1]:.2f}) on the inflated map: no known-free corridor at "
@@ -177,12 +179,15 @@ _NEIGHBOURS = np.array([(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1
 
 
 def wavefront_guide(grid: ArrayLike, resolution: float, origin: ArrayLike, start: ArrayLike, goal: ArrayLike,
-                    inflation: float, every: int = 4) -> NDArray[np.float64] | None:
+                    inflation: float, every: int = 4, cost: NDArray[np.float64] | None = None
+                    ) -> NDArray[np.float64] | None:
     """(k, 2) a coarse start -> goal path [m]: steepest descent of the Dijkstra distance to ``goal`` over
-    the inflated grid, every ``every``-th cell centre; None when ``start`` cannot reach ``goal`` there."""
+    the inflated grid, every ``every``-th cell centre; None when ``start`` cannot reach ``goal`` there.
+    ``cost``: that distance field when the caller already has it (:func:`rrtcore.assigner.travel_cost`)."""
     if inflation < 0:
         raise OptionsError(f"inflation must be >= 0 [m], got {inflation!r}")
-    cost = travel_cost(grid, resolution, origin, goal, inflation)  # (rows, cols) [m] to the goal
+    if cost is None:  # (rows, cols) [m] to the goal; callers that already ran the Dijkstra pass it in
+        cost = travel_cost(grid, resolution, origin, goal, inflation)
     rows, cols = cost.shape
     org = np.asarray(origin, dtype=float).reshape(2)
     c, r = (int(v) for v in np.floor((np.asarray(start, dtype=float) - org) / resolution))

@@ -128,7 +128,7 @@ class ArmPlannerService:
             if not approach.success:
                 self.failures += 1
                 return m.ErrorReply(reason=f"no approach from the current arm configuration: {approach.error}")
-            scene = replace(scene, start_q=tuple(approach.to_dict()["trajectory"]["q"][-1]), start_position=None)
+            scene = replace(scene, start_q=tuple(float(v) for v in approach.trajectory.q[-1]), start_position=None)
         result = plan_arm(scene, planner=planner, retime=retime, seed=seed)
         doc = result.to_dict()
         if not result.success:
@@ -140,13 +140,13 @@ class ArmPlannerService:
                        f"waypoints ({len(doc['task_waypoints_raw'])} raw), {doc['duration_s']:.2f} s trajectory, "
                        f"planned in {doc['plan_time_s'] * 1e3:.0f} ms, min clearance {doc['min_clearance_m']:.3f} m")
         self._publish_for_recording(result)
-        t, q, qd = (np.asarray(doc["trajectory"][k], dtype=float) for k in ("t", "q", "qd"))
+        traj = result.trajectory
+        t, q, qd = traj.t, traj.q, traj.qd
         if approach is not None:
-            first = approach.to_dict()
-            a_t, a_q, a_qd = (np.asarray(first["trajectory"][k], dtype=float) for k in ("t", "q", "qd"))
-            t, q, qd = (np.concatenate([a_t, t[1:] + a_t[-1]]), np.vstack([a_q, q[1:]]), np.vstack([a_qd, qd[1:]]))
-            doc["approach"] = {"planner": "rrt_connect_joint", "plan_time_s": first["plan_time_s"],
-                               "duration_s": first["duration_s"]}
+            a = approach.trajectory
+            t, q, qd = (np.concatenate([a.t, t[1:] + a.t[-1]]), np.vstack([a.q, q[1:]]), np.vstack([a.qd, qd[1:]]))
+            doc["approach"] = {"planner": "rrt_connect_joint", "plan_time_s": approach.plan_time_s,
+                               "duration_s": approach.duration_s}
         if data.get("execute"):
             msg = m.ArmTrajectory(t=t, q=q, qd=qd)
             self.node.publish("cmd_arm", msg)
@@ -154,15 +154,12 @@ class ArmPlannerService:
         return m.JsonText(text=json.dumps(doc))
 
     def _publish_for_recording(self, result) -> None:
-        tree = getattr(result, "tree_edges", None)
-        if tree is not None and len(tree):
-            self.node.publish("arm_tree", m.TreeEdges(kind="arm", segments=arm_to_world(np.asarray(tree),
+        """The task tree and the tool path of an :class:`~sim.arm.pipeline.ArmPlanResult`, in the world frame."""
+        if len(result.tree_edges):
+            self.node.publish("arm_tree", m.TreeEdges(kind="arm", segments=arm_to_world(result.tree_edges,
                                                                                         self.base_pose)))
-        path = getattr(result, "ee_path", None)
-        if path is None:
-            path = np.asarray(result.to_dict()["task_waypoints"], dtype=float)
-        if len(path):
-            self.node.publish("arm_path", m.Path(kind="arm_ee", points=arm_to_world(np.asarray(path), self.base_pose)))
+        if len(result.ee_path):
+            self.node.publish("arm_path", m.Path(kind="arm_ee", points=arm_to_world(result.ee_path, self.base_pose)))
 
 
 def main(argv: list[str] | None = None) -> int:
