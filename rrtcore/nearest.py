@@ -4,6 +4,10 @@ Points are appended one at a time. Queries look in the scipy ``cKDTree`` built o
 and scan (vectorised) only the points added since the last rebuild; the buffer is rebuilt into the
 tree once it holds more than ``max(min_buffer, 8 * sqrt(n))`` points, so a query never scans the whole
 set (O(log n + sqrt n)) and rebuilding costs O(sqrt(n) log n) amortised per insertion.
+
+Points can be removed (:meth:`NearestIndex.remove`): the next query rebuilds the k-d tree over the
+points that are left, so a tree that lost most of its nodes (Dynamic RRT's invalidation, informed
+RRT*'s pruning) is searched at the cost of its living nodes, and no query returns a removed point.
 """
 
 from __future__ import annotations
@@ -29,6 +33,9 @@ class NearestIndex:
         self.n = 0
         self._built = 0  # points [0, _built) are in the k-d tree
         self._kd: cKDTree | None = None
+        self._kd_ids: NDArray[np.intp] | None = None  # k-d tree row -> point index (None: identity)
+        self._gone = np.zeros(self._pts.shape[0], dtype=bool)
+        self._dirty = False  # points were removed since the last rebuild
         self._min_buffer = min_buffer
         self._limit = min_buffer
 
@@ -43,16 +50,30 @@ class NearestIndex:
             grown = np.empty((2 * self.n, self.dim))
             grown[: self.n] = self._pts[: self.n]
             self._pts = grown
+            self._gone = np.concatenate([self._gone, np.zeros(self.n, dtype=bool)])
         self._pts[self.n] = p
         self.n += 1
         if self.n - self._built > self._limit:
             self._rebuild()
         return self.n - 1
 
+    def remove(self, ids: list[int] | NDArray[np.intp]) -> None:
+        """Remove points by index (the indices of the others do not change); the next query rebuilds."""
+        self._gone[np.asarray(ids, dtype=np.intp)] = True
+        self._dirty = True
+
     def _rebuild(self) -> None:
-        self._kd = cKDTree(self._pts[: self.n].copy(), balanced_tree=False, compact_nodes=False)
-        self._built = self.n
-        self._limit = max(self._min_buffer, int(8 * math.sqrt(self.n)))
+        n = self.n
+        self._built = n
+        self._dirty = False
+        self._limit = max(self._min_buffer, int(8 * math.sqrt(n)))
+        if not self._gone[:n].any():
+            self._kd_ids = None
+            self._kd = cKDTree(self._pts[:n].copy(), balanced_tree=False, compact_nodes=False)
+            return
+        keep = np.flatnonzero(~self._gone[:n])
+        self._kd_ids = keep
+        self._kd = cKDTree(self._pts[keep], balanced_tree=False, compact_nodes=False) if keep.size else None
 
     def nearest(self, q: NDArray[np.float64]) -> tuple[int, float]:
         """Index of the stored point nearest q, and its distance. The index must not be empty.
@@ -61,6 +82,8 @@ class NearestIndex:
         within that ball (scipy's ball query costs a third of its 1-nearest query per call); the
         buffer is a random-like subset, so that ball holds about n / buffer points.
         """
+        if self._dirty:
+            self._rebuild()
         best_i, best_d = -1, math.inf
         if self._built < self.n:
             diff = self._pts[self._built : self.n] - q
@@ -70,12 +93,15 @@ class NearestIndex:
         kd = self._kd
         if kd is None:
             return best_i, best_d
+        ids = self._kd_ids
         if best_i < 0:
             dist, i = kd.query(q)
-            return int(i), float(dist)
+            return (int(i) if ids is None else int(ids[i])), float(dist)
         inside = kd.query_ball_point(q, best_d)
         if inside:
             idx = np.asarray(inside, dtype=np.intp)
+            if ids is not None:
+                idx = ids[idx]
             diff = self._pts[idx] - q
             d2 = np.einsum("ij,ij->i", diff, diff)
             j = int(d2.argmin())
@@ -85,9 +111,12 @@ class NearestIndex:
 
     def within(self, q: NDArray[np.float64], r: float) -> NDArray[np.intp]:
         """Indices of the stored points within distance r of q (closed ball), unordered."""
+        if self._dirty:
+            self._rebuild()
         parts = []
         if self._kd is not None:
-            parts.append(np.asarray(self._kd.query_ball_point(q, r), dtype=np.intp))
+            idx = np.asarray(self._kd.query_ball_point(q, r), dtype=np.intp)
+            parts.append(idx if self._kd_ids is None else self._kd_ids[idx])
         if self._built < self.n:
             diff = self._pts[self._built : self.n] - q
             d2 = np.einsum("ij,ij->i", diff, diff)
@@ -101,18 +130,25 @@ class NearestIndex:
 
     def k_nearest_unsorted(self, q: NDArray[np.float64], k: int) -> tuple[NDArray[np.intp], NDArray[np.float64]]:
         """The (up to) k stored points nearest q, in no particular order: (indices, distances)."""
-        k = min(k, self.n)
+        if self._dirty:
+            self._rebuild()
+        if k <= 0:
+            return np.empty(0, np.intp), np.empty(0)
         cand_i: list[NDArray[np.intp]] = []
         cand_d: list[NDArray[np.float64]] = []
         if self._kd is not None:
-            kk = min(k, self._built)
+            ids = self._kd_ids
+            kk = min(k, self._built if ids is None else ids.size)
             dist, idx = self._kd.query(q, k=kk)
-            cand_i.append(np.atleast_1d(np.asarray(idx, dtype=np.intp)))
+            idx = np.atleast_1d(np.asarray(idx, dtype=np.intp))
+            cand_i.append(idx if ids is None else ids[idx])
             cand_d.append(np.atleast_1d(dist))
         if self._built < self.n:
             diff = self._pts[self._built : self.n] - q
             cand_d.append(np.sqrt(np.einsum("ij,ij->i", diff, diff)))
             cand_i.append(np.arange(self._built, self.n, dtype=np.intp))
+        if not cand_i:
+            return np.empty(0, np.intp), np.empty(0)
         idx = np.concatenate(cand_i)
         dist = np.concatenate(cand_d)
         if idx.size > k:

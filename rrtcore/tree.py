@@ -16,7 +16,7 @@ class Tree:
 
     ``cost[i]`` is the length of the tree path root -> i, kept exact on rewiring by propagating the
     change to all descendants. ``alive[i]`` is False for nodes removed by pruning or invalidation
-    (they stay in the arrays and the index, and queries filter them).
+    (they keep their ids and array rows; the nearest-neighbour index drops them).
     """
 
     def __init__(self, root: NDArray[np.float64], *, tree_id: int = 0, capacity: int = 1024,
@@ -100,6 +100,7 @@ class Tree:
         p = int(self.parent[i])
         if p >= 0:
             self.children[p].remove(i)
+        self.index.remove(gone)
         for j in gone:
             self.alive[j] = False
             self.children[j] = []
@@ -118,17 +119,8 @@ class Tree:
         return self.points[chain[::-1]].copy()
 
     def nearest_alive(self, q: NDArray[np.float64]) -> tuple[int, float]:
-        """Nearest living node to q (falls back to a k-nearest search when the nearest is dead)."""
+        """Nearest living node to q, and its distance (the index holds living nodes only)."""
         i, dist = self.index.nearest(q)
-        if self.alive[i]:
-            return i, dist
-        k = 16
-        while True:
-            idx = self.index.k_nearest(q, k)
-            live = idx[self.alive[idx]]
-            if live.size:
-                j = int(live[0])
-                return j, float(np.linalg.norm(self.points[j] - q))
-            if k >= self.n:
-                raise ValueError("the tree has no living node")
-            k *= 4
+        if i < 0:
+            raise ValueError("the tree has no living node")
+        return i, dist

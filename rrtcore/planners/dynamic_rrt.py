@@ -28,6 +28,8 @@ from .rrt_connect import join_trees
 
 __all__ = ["DynamicRRTOptions", "plan_dynamic_rrt"]
 
+REPAIR_PARTIAL = 0.0
+
 
 @dataclass(frozen=True)
 class DynamicRRTOptions:
@@ -159,8 +161,9 @@ def plan_dynamic_rrt(problem: Problem, options: DynamicRRTOptions | None = None,
         changed_problem = Problem(changed, problem.bounds, problem.start, problem.goal, problem.goal_tolerance,
                                   name=problem.name)
         step = resolve_step(options.step, problem)
+        # classic EXTEND here: nodes placed short of the contact crowd the cut and slow the regrowth
         final, it2 = join_trees(tree, goal_tree, changed_problem, step, options.greedy, rng, repair_budget,
-                                max_iter=options.max_iter)
+                                max_iter=options.max_iter, partial=REPAIR_PARTIAL)
         if final is None:
             elapsed = budget.elapsed()
             return PlanResult("dynamic_rrt", False, f"repair failed: {repair_budget.reason(it2)}", first_path,

@@ -6,6 +6,12 @@ it reaches the node (solved) or is blocked. The greedy connect is computed in on
 first obstacle contact along the segment tells how many whole steps are free, and those nodes are
 added at once. ``greedy`` is the report's greedy parameter: the probability that the active tree's
 sample is the other tree's root instead of a uniform point.
+
+A blocked extension is not wasted: like the connect step, it knows where the first contact is, and it
+adds a node ``partial`` of the way to it when that stretch is at least ``partial_min`` steps long
+(``partial = 0`` is the classic EXTEND, which adds nothing). With OMPL's long default range most
+extensions in clutter are blocked, so this cuts the iterations of cluttered_2d by about 6x and of
+the maze and the 3D boxes by about 2x (``python -m rrtcore.bench.suite``).
 """
 
 from __future__ import annotations
@@ -17,6 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..collision import CollisionChecker
+from ..errors import OptionsError
 from ..events import OnTreeEvent
 from ..problem import Problem
 from ..result import PlanResult
@@ -24,7 +31,11 @@ from ..sampling import make_sampler
 from ..tree import Tree
 from .base import Budget, as_rng, check_fraction, check_positive, resolve_step, steer
 
-__all__ = ["RRTConnectOptions", "plan_rrt_connect"]
+__all__ = ["PARTIAL", "PARTIAL_MIN", "RRTConnectOptions", "join_trees", "plan_rrt_connect"]
+
+#: Defaults of the blocked-extension rule (tuned on held-out seeds of the four benchmark scenes).
+PARTIAL = 0.7
+PARTIAL_MIN = 0.12
 
 
 @dataclass(frozen=True)
@@ -35,16 +46,24 @@ class RRTConnectOptions:
     greedy: probability in [0, 1] that the active tree samples the other tree's root (report: 0.2).
     max_iter: iteration budget (one iteration = one extend + one connect).
     time_limit: wall-time budget [s]; None = no limit.
+    partial: a blocked extension adds a node this fraction of the way to the first contact, in [0, 1);
+        0 = the classic EXTEND (a blocked extension adds nothing).
+    partial_min: ... but only when that node is at least this many steps from its parent, in [0, 1].
     """
 
     step: float | None = None
     greedy: float = 0.2
     max_iter: int = 200_000
     time_limit: float | None = None
+    partial: float = PARTIAL
+    partial_min: float = PARTIAL_MIN
 
     def __post_init__(self) -> None:
         check_positive("step", self.step)
         check_fraction("greedy", self.greedy)
+        check_fraction("partial_min", self.partial_min)
+        if not 0.0 <= self.partial < 1.0:
+            raise OptionsError(f"partial must be in [0, 1), got {self.partial!r}")
         check_positive("max_iter", self.max_iter, allow_none=False)
         check_positive("time_limit", self.time_limit)
 
@@ -75,13 +94,15 @@ def _connect(tree: Tree, target: np.ndarray, step: float, checker) -> tuple[int,
 
 def join_trees(start_tree: Tree, goal_tree: Tree, problem: Problem, step: float, greedy: float,
                rng: np.random.Generator, budget: Budget, checker: CollisionChecker | None = None,
-               max_iter: int = 200_000) -> tuple[NDArray[np.float64] | None, int]:
+               max_iter: int = 200_000, partial: float = PARTIAL,
+               partial_min: float = PARTIAL_MIN) -> tuple[NDArray[np.float64] | None, int]:
     """Alternate extend/connect between two trees until they meet; returns (path start -> goal root, or
-    None when the budget ran out, iterations)."""
+    None when the budget ran out, iterations). ``partial``, ``partial_min``: see :class:`RRTConnectOptions`."""
     checker = checker or problem.checker
     trees = (start_tree, goal_tree)
     sample = make_sampler(problem.bounds, rng, problem.sampling_guide)
-    seg_free = checker.segment_free
+    first_hit = checker.segment_first_hit
+    min_len = partial_min * step
     it = 0
     active = 0
     while it < max_iter:
@@ -92,7 +113,16 @@ def join_trees(start_tree: Tree, goal_tree: Tree, problem: Problem, step: float,
         i_near, _ = ta.nearest_alive(target)
         x_near = ta.points[i_near]
         x_new, dist = steer(x_near, target, step)
-        if dist > 0.0 and seg_free(x_near, x_new):
+        if dist > 0.0:
+            t_hit = first_hit(x_near, x_new)
+            if t_hit <= 1.0:  # blocked: keep part of the free stretch, or nothing
+                keep = partial * t_hit * dist
+                if partial > 0.0 and keep >= min_len:
+                    x_new = x_near + (x_new - x_near) * (keep / dist)
+                    dist = keep
+                else:
+                    dist = 0.0
+        if dist > 0.0:
             i_new = ta.add(x_new, i_near, dist)
             j, reached = _connect(tb, x_new, step, checker)
             if reached:
@@ -116,7 +146,8 @@ def plan_rrt_connect(problem: Problem, options: RRTConnectOptions | None = None,
     step = resolve_step(options.step, problem)
     ts = Tree(problem.start.astype(float), tree_id=0, on_event=on_event)
     tg = Tree(problem.goal.astype(float), tree_id=1, on_event=on_event)
-    path, it = join_trees(ts, tg, problem, step, options.greedy, rng, budget, max_iter=options.max_iter)
+    path, it = join_trees(ts, tg, problem, step, options.greedy, rng, budget, max_iter=options.max_iter,
+                          partial=options.partial, partial_min=options.partial_min)
     elapsed = budget.elapsed()
     if path is None:
         return PlanResult("rrt_connect", False, f"no solution: {budget.reason(it)}", np.empty((0, problem.dim)),

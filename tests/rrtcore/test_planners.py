@@ -178,3 +178,27 @@ def test_budget_exhaustion_is_a_clean_failure() -> None:
 
 def test_registry_lists_all_five() -> None:
     assert list(PLANNERS) == ["rrt", "rrt_connect", "rrt_star", "informed_rrt_star", "dynamic_rrt"]
+
+
+def test_rrt_connect_partial_extension_keeps_blocked_progress() -> None:
+    """A blocked extension that adds a node short of the contact needs far fewer iterations in clutter
+    than the classic EXTEND, and its paths are as valid (iteration counts are machine independent)."""
+    scene = resolve_scene("cluttered_2d")
+    problem = Problem.from_scene(scene)
+    partial, classic = [], []
+    for seed in range(9):
+        a = plan(problem, "rrt_connect", rng=seed)
+        b = plan(problem, "rrt_connect", rng=seed, partial=0.0)
+        assert a.success and b.success
+        assert_valid_path(scene, a.path)
+        assert_valid_path(scene, b.path)
+        partial.append(a.iterations)
+        classic.append(b.iterations)
+    assert np.median(partial) * 2 < np.median(classic)
+
+
+def test_rrt_connect_partial_option_errors(seed_problem: Problem) -> None:
+    with pytest.raises(OptionsError, match=r"partial must be in \[0, 1\), got 1.0"):
+        plan(seed_problem, "rrt_connect", rng=1, partial=1.0)
+    with pytest.raises(OptionsError, match=r"partial_min must be in \[0, 1\], got -0.1"):
+        plan(seed_problem, "rrt_connect", rng=1, partial_min=-0.1)
