@@ -52,7 +52,9 @@ class GridPlanRequest:
     goal_tolerance: float = 0.1
     unknown_is_free: bool = False
     guided: bool = True  # sample around the grid wavefront's path (False: uniform sampling only)
-    goal_snap: float = 0.0  # [m] a goal inside the inflation zone moves to a free cell this close (0: refuse)
+    # [m] a goal inside the inflation zone, or (guided) one the start cannot reach, moves to the nearest cell
+    # this close that it sees and (guided) the start reaches; 0: refuse such goals
+    goal_snap: float = 0.0
     fallback: bool = False  # when the planner's budget runs out, try rrt_connect for another budget
 
     def __post_init__(self) -> None:
@@ -130,23 +132,30 @@ def plan_on_grid(grid: ArrayLike, resolution: float, origin: ArrayLike, request:
             why = None
     if why:
         return _refuse(why)
-    why = _where(checker, goal, "goal")
-    if why and "inflation radius" in why and request.goal_snap > 0:
-        # the map near the goal changed since it was chosen (a wall seen closer): the nearest cell outside the
-        # zone within goal_snap, reached by a straight free segment, is as good a goal
-        moved = _nearest_unblocked(checker, goal, grid, resolution, origin, reach=request.goal_snap)
-        if moved is not None:
-            goal, why = moved, None
-    if why:
-        return _refuse(why)
     plan_start = start if lead_in is None else lead_in
+    why = _where(checker, goal, "goal")
+    snappable = request.goal_snap > 0 and (why is None or "inflation radius" in why or "unknown space" in why)
     guide = None
-    if request.guided:
+    if request.guided and why is None:
         guide = wavefront_guide(grid, resolution, origin, plan_start, goal, request.inflation, cost=goal_cost)
         if guide is None:
-            return _refuse(f"goal ({goal[0]:.2f}, {goal[1]:.2f}) cannot be reached from the start "
-                           f"({start[0]:.2f}, {start[1]:.2f}) on the inflated map: no known-free corridor at "
-                           f"least {2 * request.inflation:g} m wide connects them")
+            why = (f"goal ({goal[0]:.2f}, {goal[1]:.2f}) cannot be reached from the start "
+                   f"({start[0]:.2f}, {start[1]:.2f}) on the inflated map: no known-free corridor at "
+                   f"least {2 * request.inflation:g} m wide connects them")
+    if why and snappable:
+        # the map near the goal changed since it was chosen (a wall seen closer, a gap seen to be narrower
+        # than the robot): the nearest cell within goal_snap that the goal sees by a straight free segment,
+        # and, with the guide, that the start can reach, is as good a goal
+        accept = None
+        if request.guided:
+            accept = np.isfinite(travel_cost(grid, resolution, origin, plan_start, request.inflation))
+        moved = _nearest_unblocked(checker, goal, grid, resolution, origin, reach=request.goal_snap, accept=accept)
+        if moved is not None:
+            goal, why = moved, None
+            if request.guided:
+                guide = wavefront_guide(grid, resolution, origin, plan_start, goal, request.inflation)
+    if why or (request.guided and guide is None):
+        return _refuse(why or f"goal ({goal[0]:.2f}, {goal[1]:.2f}) cannot be reached from the start")
     problem = Problem(checker, checker.bounds, plan_start, goal, request.goal_tolerance, name="grid",
                       sampling_guide=guide)
     spec = get_planner(request.planner)

@@ -62,6 +62,24 @@ def test_a_goal_just_inside_the_inflation_moves_out_when_allowed() -> None:
     assert "within the inflation radius" in plan_on_grid(room_with_wall(), RES, (0.0, 0.0), far).error
 
 
+def test_a_walled_off_goal_moves_to_a_reachable_cell_it_sees_when_allowed() -> None:
+    g = room_with_wall()
+    g[40:50, 50] = 100  # close the door
+    g[10:14, 50] = 0  # a 0.4 m gap: seen through, too narrow for the robot (0.6 m with 0.3 m inflation)
+    goal = (5.6, 1.2)  # just beyond the wall, in front of the gap
+    refused = plan_on_grid(g, RES, (0.0, 0.0), GridPlanRequest(start=(1.0, 1.0), goal=goal, inflation=0.3))
+    assert "cannot be reached from the start" in refused.error
+    req = GridPlanRequest(start=(1.0, 1.0), goal=goal, inflation=0.3, goal_snap=1.0)
+    plan = plan_on_grid(g, RES, (0.0, 0.0), req, rng=0)
+    assert plan.success, plan.error
+    end = plan.path[-1]
+    assert end[0] < 5.0 and np.linalg.norm(end - goal) <= 1.0 + 1e-9  # on the start's side, within the snap
+    bare = OccupancyGridChecker(g, RES, (0.0, 0.0), inflation_radius=0.0)
+    assert bare.segment_free(np.array(goal), end)  # it sees the requested goal through the gap
+    too_far = GridPlanRequest(start=(1.0, 1.0), goal=(7.0, 1.2), inflation=0.3, goal_snap=1.0)
+    assert "cannot be reached from the start" in plan_on_grid(g, RES, (0.0, 0.0), too_far).error
+
+
 def test_unreachable_goal_is_refused_by_the_wavefront_or_fails_with_the_budget_named() -> None:
     g = room_with_wall()
     g[40:50, 50] = 100  # close the door
