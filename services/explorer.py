@@ -176,9 +176,13 @@ class Explorer:
             self.node.publish("clusters", m.Points(
                 kind="clusters", points=np.array([c.centre for c in decision.candidates]),
                 values=np.array([c.gain for c in decision.candidates])))
+        for note in decision.notes:
+            self.node.info(note)
         if decision.done:
+            self.node.info(f"last decision: {decision.reason}")
             return decision.done_reason or "exploration done"
         if decision.goal is None:
+            self.node.info(f"no goal: {decision.reason}")
             return None
         if not self._plan_to(decision.goal, now_s):
             self.stats["goals_failed"] += 1
@@ -265,7 +269,7 @@ def main(argv: list[str] | None = None) -> int:
                 else:
                     arm_outcome = arm.step(now / 1e9)
                 # the sim may run at most 2 cycles ahead of this decision
-                node.publish(node.keys.of("pace", "explorer"), m.Clock(stamp_ns=now, speed=2.0))
+                node.hold_sim(now, 2.0)
             node.stopping.wait(0.01)
         if reason is None:
             return 0

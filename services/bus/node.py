@@ -39,6 +39,8 @@ from .session import BusConfig, open_session
 __all__ = ["ROUTED_RPC_ENV", "Node", "RequestError", "routed_rpc_names", "setup_logging"]
 
 ROUTED_RPC_ENV = "SAPLING_ROUTED_RPC"
+#: How often [s of wall time] :meth:`Node.hold_sim` repeats the latest hold (the sim lets go after 3 s).
+PACE_HEARTBEAT_S = 0.25
 """Comma-separated rpc names the supervisor routes to this process (it answers them on its instance key)."""
 
 
@@ -113,6 +115,8 @@ class Node:
         self.in_flight = 0  # requests being answered right now
         self._signal_fds: tuple[int, int] | None = None
         self.workers: list[threading.Thread] = []  # threads blocked on this node's queryables (joined at exit)
+        self._hold: tuple[int, float] | None = None  # the latest pace hold (stamp ns, lead s), kept up by a thread
+        self._hold_thread: threading.Thread | None = None
 
     # -- lifecycle ------------------------------------------------------------------------------
     def __enter__(self) -> Node:
@@ -193,6 +197,31 @@ class Node:
     def now_ns(self) -> int:
         """Latest sim time heard on the clock [ns] (0 before the sim speaks)."""
         return self.sim_time_ns
+
+    def hold_sim(self, stamp_ns: int, lead_s: float) -> None:
+        """Pace the sim: it may run at most ``lead_s`` of sim time past ``stamp_ns`` (run/pace/<service>).
+
+        A thread repeats the latest hold every :data:`PACE_HEARTBEAT_S` of wall time until the node
+        closes, so the hold stands while this process is busy (a long decision, a blocking request);
+        the sim lets go of a hold it has not heard for a few seconds (a decider that died)."""
+        with self._lock:
+            self._hold = (int(stamp_ns), float(lead_s))
+            thread = None
+            if self._hold_thread is None:
+                thread = self._hold_thread = threading.Thread(target=self._hold_loop, name="pace", daemon=True)
+        self._publish_hold(self._hold)
+        if thread is not None:
+            thread.start()
+
+    def _publish_hold(self, hold: tuple[int, float]) -> None:
+        self.publish(self.keys.of("pace", self.service), m.Clock(stamp_ns=hold[0], speed=hold[1]))
+
+    def _hold_loop(self) -> None:
+        while not self.stopping.wait(PACE_HEARTBEAT_S):
+            hold = self._hold
+            if hold is not None:
+                with contextlib.suppress(Exception):  # the session may close under us at exit
+                    self._publish_hold(hold)
 
     # -- pub/sub ----------------------------------------------------------------------------------
     def publish(self, key: str, msg: m.Message) -> None:

@@ -104,6 +104,25 @@ def test_serve_with_worker_threads_answers_concurrent_requests(bus_pair) -> None
         assert sorted(out) == ['{"i": 0}', '{"i": 1}']
 
 
+def test_a_pace_hold_is_repeated_until_the_node_closes(bus_pair) -> None:
+    """The hold must stand while its process is busy (the sim drops holds it has not heard for 3 s)."""
+    a_cfg, b_cfg = bus_pair
+    got: list[m.Clock] = []
+    with Node("sim", a_cfg, handle_signals=False) as a:
+        a.subscribe(a.keys.of("pace", "**"), m.Clock, got.append)
+        with Node("decider", b_cfg, handle_signals=False) as b:
+            time.sleep(0.3)
+            b.hold_sim(5_000_000_000, 2.0)
+            time.sleep(1.2)  # the caller is "busy": it sends nothing more itself
+            assert len(got) >= 4
+            assert {(c.stamp_ns, c.speed) for c in got} == {(5_000_000_000, 2.0)}
+            b.hold_sim(6_000_000_000, 2.0)
+            assert wait_for(lambda: got[-1].stamp_ns == 6_000_000_000)
+        n = len(got)
+        time.sleep(0.8)
+        assert len(got) <= n + 1  # closed: no more heartbeats
+
+
 def test_liveliness_token_appears_and_vanishes(bus_pair) -> None:
     a_cfg, b_cfg = bus_pair
     with Node("watcher", a_cfg, handle_signals=False) as watcher:
