@@ -110,12 +110,14 @@ def main(argv: list[str] | None = None) -> int:
     row("  smoothed", _num(a["smoothed_length_median"]), "-", "", None, {})
     optimum = visibility_optimum(resolve_scene("seed_2d"))
     row("seed_2d exact optimum (visibility graph)", f"{optimum:.3f}", "-", "reference", None, {"optimum": optimum})
-    for scene, step in (("seed_2d_dynamic", None), ("seed_2d_dynamic", 2.0), ("seed_2d_detour", None),
-                        ("seed_2d_detour", 2.0)):
-        opts = {} if step is None else {"step": step}
+    # the default step (OMPL's range, 11.7 m here), finer steps, and the report's own Dynamic RRT settings
+    # (zhm-real/PathPlanning's dynamic_rrt.py, which the report's experiments ran: step 0.5 m, goal bias 0.1)
+    settings: tuple[tuple[str, dict[str, float]], ...] = (
+        ("default step", {}), ("step 2", {"step": 2.0}), ("step 1", {"step": 1.0}),
+        ("report: step 0.5, P 0.1", {"step": 0.5, "goal_bias": 0.1}))
+    for scene, (label, opts) in ((sc, st) for sc in ("seed_2d_dynamic", "seed_2d_detour") for st in settings):
         a = _ours(scene, "dynamic_rrt", n_fast, **opts)
         ratio = a.get("replan_to_scratch_ratio")
-        label = "default step" if step is None else f"step {step:g}"
         row(f"dynamic_rrt {scene} ({label}): repair/fresh", _num(ratio),
             "-", "<= 0.30", None if ratio is None else ratio <= 0.30,
             {"ours": a, "repair_median_s": a.get("replan_time_median_s"),
