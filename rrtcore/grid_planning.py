@@ -80,6 +80,7 @@ class GridPlan:
     plan_time_s: float
     result: PlanResult | None = None
     planner: str = ""  # the planner that produced the path ("rrt_connect" after a fallback)
+    note: str = ""  # how the request was adapted (the goal moved by goal_snap, and why), empty if not
 
 
 def _refuse(text: str) -> GridPlan:
@@ -134,7 +135,9 @@ def plan_on_grid(grid: ArrayLike, resolution: float, origin: ArrayLike, request:
         return _refuse(why)
     plan_start = start if lead_in is None else lead_in
     why = _where(checker, goal, "goal")
+    # a goal off the map or inside an obstacle is a mistake to report, not a place to move from
     snappable = request.goal_snap > 0 and (why is None or "inflation radius" in why or "unknown space" in why)
+    asked = goal
     guide = None
     if request.guided and why is None:
         guide = wavefront_guide(grid, resolution, origin, plan_start, goal, request.inflation, cost=goal_cost)
@@ -142,15 +145,21 @@ def plan_on_grid(grid: ArrayLike, resolution: float, origin: ArrayLike, request:
             why = (f"goal ({goal[0]:.2f}, {goal[1]:.2f}) cannot be reached from the start "
                    f"({start[0]:.2f}, {start[1]:.2f}) on the inflated map: no known-free corridor at "
                    f"least {2 * request.inflation:g} m wide connects them")
+    moved_why = ""
     if why and snappable:
         # the map near the goal changed since it was chosen (a wall seen closer, a gap seen to be narrower
-        # than the robot): the nearest cell within goal_snap that the goal sees by a straight free segment,
-        # and, with the guide, that the start can reach, is as good a goal
+        # than the robot): the nearest cell within goal_snap that the goal sees by a
+        # straight free segment, and, with the guide, that the start can reach, is as good a goal; failing
+        # that, the nearest such cell the start reaches (the goal's frontier is then seen from closer by)
         accept = None
         if request.guided:
             accept = np.isfinite(travel_cost(grid, resolution, origin, plan_start, request.inflation))
         moved = _nearest_unblocked(checker, goal, grid, resolution, origin, reach=request.goal_snap, accept=accept)
+        if moved is None and accept is not None:
+            moved = _nearest_unblocked(checker, goal, grid, resolution, origin, reach=request.goal_snap,
+                                       accept=accept, see=False)
         if moved is not None:
+            moved_why = why
             goal, why = moved, None
             if request.guided:
                 guide = wavefront_guide(grid, resolution, origin, plan_start, goal, request.inflation)
@@ -181,7 +190,12 @@ def plan_on_grid(grid: ArrayLike, resolution: float, origin: ArrayLike, request:
     raw = result.path
     if lead_in is not None:
         smooth, raw = np.vstack([start, smooth]), np.vstack([start, raw])
-    return GridPlan(True, "", smooth, raw, path_length(smooth), path_length(raw), result.elapsed_s, result, used)
+    note = ""
+    if moved_why:
+        note = (f"goal moved {float(np.linalg.norm(goal - asked)):.2f} m from ({asked[0]:.2f}, {asked[1]:.2f}) to "
+                f"({goal[0]:.2f}, {goal[1]:.2f}): {moved_why}")
+    return GridPlan(True, "", smooth, raw, path_length(smooth), path_length(raw), result.elapsed_s, result, used,
+                    note)
 
 
 _NEIGHBOURS = np.array([(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)], dtype=np.intp)
@@ -219,10 +233,10 @@ def wavefront_guide(grid: ArrayLike, resolution: float, origin: ArrayLike, start
 
 def _nearest_unblocked(checker: OccupancyGridChecker, start: NDArray[np.float64], grid: ArrayLike,
                        resolution: float, origin: ArrayLike, reach: float | None = None,
-                       accept: NDArray[np.bool_] | None = None) -> NDArray[np.float64] | None:
+                       accept: NDArray[np.bool_] | None = None, see: bool = True) -> NDArray[np.float64] | None:
     """Centre of the nearest cell outside the inflation zone that ``start`` reaches by a straight segment
-    touching no occupied cell, within ``reach`` (default: the inflation radius plus two cells), and where
-    ``accept`` (rows, cols) is True when given; None if none."""
+    touching no occupied cell (``see=False``: any), within ``reach`` (default: the inflation radius plus two
+    cells), and where ``accept`` (rows, cols) is True when given; None if none."""
     bare = OccupancyGridChecker(grid, resolution, origin, inflation_radius=0.0,
                                 unknown_is_free=checker.unknown_is_free)
     reach = checker.inflation_radius + 2 * resolution if reach is None else reach
@@ -239,6 +253,9 @@ def _nearest_unblocked(checker: OccupancyGridChecker, start: NDArray[np.float64]
     if centres.shape[0] == 0:
         return None
     dist = np.linalg.norm(centres - start, axis=1)
+    if not see:
+        i = int(dist.argmin())
+        return centres[i] if dist[i] <= reach else None
     for i in np.argsort(dist)[:64].tolist():
         if dist[i] <= reach and bare.segment_free(start, centres[i]):
             return centres[i]

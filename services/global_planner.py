@@ -65,7 +65,7 @@ class GlobalPlanner:
             return m.ErrorReply(reason=plan.error)
         self.node.info(f"planned ({req.start_x:.2f}, {req.start_y:.2f}) -> ({req.goal_x:.2f}, {req.goal_y:.2f}) "
                        f"with {plan.planner or planner}: {plan.length:.2f} m (raw {plan.raw_length:.2f} m) "
-                       f"in {plan.plan_time_s:.3f} s")
+                       f"in {plan.plan_time_s:.3f} s" + (f"; {plan.note}" if plan.note else ""))
         self.node.timing("plan", plan.plan_time_s)
         self.node.publish("path", m.Path(kind="planned", points=plan.path))  # shown; the explorer decides
         return m.PlanReply(planner=plan.planner or planner, length=plan.length, raw_length=plan.raw_length,

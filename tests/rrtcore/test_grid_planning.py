@@ -76,8 +76,15 @@ def test_a_walled_off_goal_moves_to_a_reachable_cell_it_sees_when_allowed() -> N
     assert end[0] < 5.0 and np.linalg.norm(end - goal) <= 1.0 + 1e-9  # on the start's side, within the snap
     bare = OccupancyGridChecker(g, RES, (0.0, 0.0), inflation_radius=0.0)
     assert bare.segment_free(np.array(goal), end)  # it sees the requested goal through the gap
+    assert plan.note.startswith("goal moved") and "cannot be reached from the start" in plan.note
     too_far = GridPlanRequest(start=(1.0, 1.0), goal=(7.0, 1.2), inflation=0.3, goal_snap=1.0)
     assert "cannot be reached from the start" in plan_on_grid(g, RES, (0.0, 0.0), too_far).error
+    g[10:14, 50] = 100  # no gap: the goal is seen from nowhere on the start's side, the nearest reachable cell will do
+    blind = plan_on_grid(g, RES, (0.0, 0.0), req, rng=0)
+    assert blind.success, blind.error
+    assert blind.path[-1][0] < 5.0 and np.linalg.norm(blind.path[-1] - goal) <= 1.0 + 1e-9
+    g[11:13, 55:57] = 100  # an obstacle on the goal itself: a mistake to report, not a goal to move
+    assert "inside an obstacle" in plan_on_grid(g, RES, (0.0, 0.0), req, rng=0).error
 
 
 def test_unreachable_goal_is_refused_by_the_wavefront_or_fails_with_the_budget_named() -> None:
