@@ -235,7 +235,14 @@ class Node:
             self._sent[full] += 1
         if msg.stamp_ns == 0:
             msg.stamp_ns = self.sim_time_ns
-        self.session.put(full, m.encode(msg))
+        session = self._session
+        if session is None and self.stopping.is_set():
+            return  # closing: a callback still running may publish once more; nobody would hear it
+        try:
+            self.session.put(full, m.encode(msg))
+        except zenoh.ZError:
+            if not self.stopping.is_set():
+                raise
 
     def subscribe(self, key: str, msg_type: type[M] | None, callback: Callable[[M], None], *,
                   count: bool = True) -> None:
