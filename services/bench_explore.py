@@ -37,11 +37,13 @@ def run_one(world: str, assigner: str, seed: int, out: Path, speed: str, max_sim
            str(json_path), "--endpoint", free_tcp_endpoint()]
     t0 = time.monotonic()
     proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    (run_dir / "explore.out").write_text(proc.stdout + proc.stderr)  # the run's console, kept for tracing
     if not json_path.exists():
         tail = "\n".join((proc.stdout + proc.stderr).splitlines()[-5:])
         return {"world": world, "assigner": assigner, "seed": seed, "error": f"exit {proc.returncode}: {tail}",
                 "wall_time_s": time.monotonic() - t0}
-    return json.loads(json_path.read_text())
+    return json.loads(json_path.read_text()) | {"exit_code": proc.returncode}
 
 
 def _med(values: list) -> float | None:
@@ -147,7 +149,8 @@ def main(argv: list[str] | None = None) -> int:
                 else:
                     print(f"[{len(runs)}/{total}] {world} {assigner} seed {seed}: coverage {r['final_coverage']:.3f}, "
                           f"t95 {_fmt(r['t95_s'])} s, {r['sim_time_s']:.0f} s sim / {r['wall_time_s']:.0f} s wall, "
-                          f"plan failures {r['plan_failures']}, collisions {r['collisions']}; {r['done_reason']}",
+                          f"plan failures {r['plan_failures']}, collisions {r['collisions']}; {r['done_reason']}"
+                          + (f" (exit code {r['exit_code']}: see explore.out)" if r.get("exit_code") else ""),
                           flush=True)
                 (args.out / "summary.json").write_text(json.dumps({"runs": runs, "rows": summarise(runs)}, indent=1))
     rows = summarise(runs)

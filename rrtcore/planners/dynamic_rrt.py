@@ -3,9 +3,11 @@
 1. Plan with goal-biased RRT in the initial world.
 2. Obstacles appear (``Problem.added_checker``: the new obstacles alone). Every tree edge is checked
    against them in one batch; each invalid edge cuts off its subtree, and the rest of the tree stays.
-3. If the first path survived, it is kept. Otherwise the remaining tree regrows in the changed world
-   (``Problem.changed_checker``), with samples biased toward the goal and toward the surviving
-   waypoints of the old path (the waypoint cache of ERRT/DRRT), until it reaches the goal again.
+3. If the first path survived, it is kept. Otherwise the part of the old tree cut off beyond the last
+   blocked edge of the path, which still reaches the goal along the old path, is re-rooted at the goal
+   (Ferguson's goal-rooted tree), and the two trees regrow RRT-Connect style in the changed world
+   (``Problem.changed_checker``) until they meet; the greedy parameter pulls each toward the other's
+   root. Removed nodes leave the nearest-neighbour index, so queries cost what the living tree costs.
 The result reports the repair time and, for comparison, the time of a fresh plan from scratch with
 the same RRT options on the changed world.
 """
