@@ -63,6 +63,7 @@ __all__ = [
     "Dropped",
     "cluster_points",
     "information_gain",
+    "reachable_within",
     "snap_to_free",
     "travel_cost",
     "traversable_mask",
@@ -429,6 +430,26 @@ def travel_cost(grid: ArrayLike, resolution: float, origin: ArrayLike, robot_xy:
     """
     free = traversable_mask(grid, resolution, inflation, occupied_threshold)
     return _travel_from_mask(free, resolution, origin, robot_xy, inflation + 2.0 * resolution)
+
+
+def reachable_within(grid: ArrayLike, resolution: float, origin: ArrayLike, robot_xy: ArrayLike,
+                     goal_xy: ArrayLike, inflation: float, radius: float, occupied_threshold: int = 50) -> bool:
+    """True when some cell whose centre is within ``radius`` [m] of ``goal_xy`` is reachable from the robot
+    on the inflated grid (:func:`travel_cost`): the global planner can then reach the goal or move it there
+    (its goal snap). One Dijkstra pass."""
+    cost = travel_cost(grid, resolution, origin, robot_xy, inflation, occupied_threshold)
+    rows, cols = cost.shape
+    org = np.asarray(origin, dtype=float).reshape(2)
+    goal = np.asarray(goal_xy, dtype=float).reshape(2)
+    c0, r0 = (int(v) for v in np.floor((goal - org) / resolution))
+    n = math.ceil(radius / resolution) + 1
+    r_lo, r_hi, c_lo, c_hi = max(0, r0 - n), min(rows, r0 + n + 1), max(0, c0 - n), min(cols, c0 + n + 1)
+    if r_lo >= r_hi or c_lo >= c_hi:
+        return False
+    rr, cc = np.mgrid[r_lo:r_hi, c_lo:c_hi]
+    centres = org + (np.stack([cc, rr], axis=-1) + 0.5) * resolution
+    near = np.linalg.norm(centres - goal, axis=-1) <= radius
+    return bool(np.isfinite(cost[r_lo:r_hi, c_lo:c_hi][near]).any())
 
 
 def _snap_many(good: NDArray[np.bool_], los: OccupancyGridChecker | None, resolution: float, origin: ArrayLike,

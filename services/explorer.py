@@ -26,8 +26,8 @@ from pathlib import Path
 import numpy as np
 from scipy import ndimage
 
-from rrtcore.assigner import Assigner, AssignerOptions
-from sim.world_constants import BASE_INFLATION
+from rrtcore.assigner import Assigner, AssignerOptions, reachable_within
+from sim.world_constants import BASE_INFLATION, GOAL_SNAP
 from sim.worlds import resolve_world
 
 from .arm_task import ArmTaskPhase
@@ -80,9 +80,11 @@ class CoverageMeter:
 class Explorer:
     """The exploration loop's state; callbacks only store, :meth:`cycle` decides (main thread)."""
 
-    def __init__(self, node: Node, assigner: Assigner, planner: str, meter: CoverageMeter) -> None:
+    def __init__(self, node: Node, assigner: Assigner, planner: str, meter: CoverageMeter,
+                 inflation: float = BASE_INFLATION) -> None:
         self.node = node
         self.assigner = assigner
+        self.inflation = inflation
         self.planner = planner
         self.meter = meter
         self.map = LiveMap()
@@ -115,6 +117,14 @@ class Explorer:
         """The controller's state for the path we sent last ("following" until it says otherwise)."""
         nav = self.nav
         return nav.get("state", "idle") if nav.get("path_seq") == self.path_seq else "following"
+
+    def _still_reachable(self, goal: tuple[float, float]) -> bool:
+        """Whether the latest map still lets the planner reach ``goal`` or a cell within its goal snap: the
+        map may have changed since the decision (a new obstacle between the robot and the goal)."""
+        snap = self.map.snapshot()
+        if snap is None or self.pose is None:
+            return True
+        return reachable_within(*snap, self.pose[:2], goal, self.inflation, GOAL_SNAP)
 
     def _plan_to(self, goal: tuple[float, float], now_s: float) -> bool:
         x, y, _ = self.pose  # type: ignore[misc]
@@ -162,12 +172,15 @@ class Explorer:
                 self.goal = None
             elif state == "blocked":
                 reason = self.nav.get("reason", "")
-                if not self.replanned and self._plan_to(self.goal, now_s):
+                reachable = self._still_reachable(self.goal)
+                if not self.replanned and reachable and self._plan_to(self.goal, now_s):
                     self.replanned = True
                     self.node.info(f"replanned around a new obstacle: {reason}")
                     return None
+                why = "blocked" if reachable else "blocked, and no longer reachable on the map"
+                self.node.info(f"goal ({self.goal[0]:.2f}, {self.goal[1]:.2f}) given up: {why} ({reason})")
                 self.stats["goals_failed"] += 1
-                self.assigner.report_result(self.goal, False, now_s, why="blocked")
+                self.assigner.report_result(self.goal, False, now_s, why=why)
                 self.goal = None
             else:
                 return None
@@ -183,6 +196,11 @@ class Explorer:
             return decision.done_reason or "exploration done"
         if decision.goal is None:
             self.node.info(f"no goal: {decision.reason}")
+            return None
+        if not self._still_reachable(decision.goal):  # the scans since the decision's snapshot cut it off
+            self.node.info(f"goal ({decision.goal[0]:.2f}, {decision.goal[1]:.2f}) dropped before planning: the "
+                           f"latest map shows no cell within {GOAL_SNAP:g} m of it that the robot can reach")
+            self.assigner.report_result(decision.goal, False, now_s, why="cut off by the latest map")
             return None
         if not self._plan_to(decision.goal, now_s):
             self.stats["goals_failed"] += 1
@@ -234,7 +252,7 @@ def main(argv: list[str] | None = None) -> int:
         options = AssignerOptions(strategy=args.assigner, robot_radius=args.inflation, gain_mode=gain_mode,
                                   min_gain=args.min_gain, done_cycles=args.done_cycles,
                                   **({"gain_weight": args.gain_weight} if args.gain_weight is not None else {}))
-        ex = Explorer(node, Assigner(options), args.planner, meter)
+        ex = Explorer(node, Assigner(options), args.planner, meter, args.inflation)
         ex.map.attach(node)
         node.subscribe(node.keys.of("frontiers", "**"), m.Points, ex.on_points)
         node.subscribe("odom", m.Odometry, ex.on_odom)

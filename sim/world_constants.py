@@ -11,6 +11,7 @@ __all__ = [
     "DEFAULT_RESOLUTION",
     "DEFAULT_WALL_HEIGHT",
     "DEFAULT_WORLD_YAML",
+    "GOAL_SNAP",
     "ROBOT_RADIUS",
     "START_CLEARANCE",
     "TOUR_CLEARANCE",
@@ -32,6 +33,9 @@ BASE_INFLATION = 0.45
 """[m] inflation of the base planners, assigner and coverage meter: the half diagonal (0.32 m) plus 0.13 m for
 cell discretisation (a wall surface lies up to half a cell inside an occupied cell's centre), tracking error and
 the box's corners sweeping as it turns. At 0.35 m a shortcut path grazing the inflation touched walls."""
+GOAL_SNAP = 1.0
+"""[m] how far the global planner may move a goal that the latest map puts inside the inflation or walls off
+(to the nearest cell the robot can reach); the explorer asks for no plan it sees no such cell for."""
 BUILDING_KINDS = ("house", "office")
 """The kinds :func:`sim.building.generate_building` makes."""
 DEFAULT_WORLD_YAML = Path(__file__).with_name("worlds") / "default.yaml"

@@ -27,6 +27,7 @@ from rrtcore.assigner import (
     AssignerOptions,
     cluster_points,
     information_gain,
+    reachable_within,
     snap_to_free,
     travel_cost,
     traversable_mask,
@@ -461,3 +462,16 @@ def test_options_are_frozen_and_all_is_complete() -> None:
     assert Assigner().options == o
     for name in assigner_module.__all__:
         assert hasattr(assigner_module, name), name
+
+
+def test_reachable_within_the_goal_snap() -> None:
+    g = np.zeros((40, 80), dtype=np.int8)  # 8 x 4 m at 0.1 m, walls around, a full wall at x = 4 m
+    g[0, :] = g[-1, :] = 100
+    g[:, 0] = g[:, -1] = 100
+    g[:, 40] = 100
+    robot = (1.0, 2.0)
+    assert reachable_within(g, 0.1, (0.0, 0.0), robot, (3.0, 2.0), 0.3, 0.5)  # in the robot's room
+    assert reachable_within(g, 0.1, (0.0, 0.0), robot, (4.5, 2.0), 0.3, 1.0)  # 0.8 m past the last reachable cell
+    assert not reachable_within(g, 0.1, (0.0, 0.0), robot, (4.5, 2.0), 0.3, 0.5)
+    assert not reachable_within(g, 0.1, (0.0, 0.0), robot, (7.0, 2.0), 0.3, 1.0)  # the other room
+    assert not reachable_within(g, 0.1, (0.0, 0.0), robot, (50.0, 2.0), 0.3, 1.0)  # off the map
