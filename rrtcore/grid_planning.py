@@ -151,9 +151,11 @@ def plan_on_grid(grid: ArrayLike, resolution: float, origin: ArrayLike, request:
         # than the robot): the nearest cell within goal_snap that the goal sees by a
         # straight free segment, and, with the guide, that the start can reach, is as good a goal; failing
         # that, the nearest such cell the start reaches (the goal's frontier is then seen from closer by)
+        from_start = None  # (rows, cols) Dijkstra distance from the start [m]
         accept = None
         if request.guided:
-            accept = np.isfinite(travel_cost(grid, resolution, origin, plan_start, request.inflation))
+            from_start = travel_cost(grid, resolution, origin, plan_start, request.inflation)
+            accept = np.isfinite(from_start)
         moved = _nearest_unblocked(checker, goal, grid, resolution, origin, reach=request.goal_snap, accept=accept)
         if moved is None and accept is not None:
             moved = _nearest_unblocked(checker, goal, grid, resolution, origin, reach=request.goal_snap,
@@ -161,8 +163,9 @@ def plan_on_grid(grid: ArrayLike, resolution: float, origin: ArrayLike, request:
         if moved is not None:
             moved_why = why
             goal, why = moved, None
-            if request.guided:
-                guide = wavefront_guide(grid, resolution, origin, plan_start, goal, request.inflation)
+            if from_start is not None:  # the same grid graph both ways: descend from the goal, then reverse
+                back = wavefront_guide(grid, resolution, origin, goal, plan_start, request.inflation, cost=from_start)
+                guide = None if back is None else back[::-1].copy()
     if why or (request.guided and guide is None):
         return _refuse(why or f"goal ({goal[0]:.2f}, {goal[1]:.2f}) cannot be reached from the start")
     problem = Problem(checker, checker.bounds, plan_start, goal, request.goal_tolerance, name="grid",

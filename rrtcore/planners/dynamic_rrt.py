@@ -30,6 +30,8 @@ from .rrt_connect import join_trees
 
 __all__ = ["DynamicRRTOptions", "plan_dynamic_rrt"]
 
+#: The repair regrows with the classic EXTEND (RRT-Connect's ``partial = 0``): nodes placed short of a
+#: contact crowd the cut and slowed the regrowth (repair/fresh 0.31 vs 0.23 on seed_2d_dynamic at 1 m).
 REPAIR_PARTIAL = 0.0
 
 
@@ -163,7 +165,6 @@ def plan_dynamic_rrt(problem: Problem, options: DynamicRRTOptions | None = None,
         changed_problem = Problem(changed, problem.bounds, problem.start, problem.goal, problem.goal_tolerance,
                                   name=problem.name)
         step = resolve_step(options.step, problem)
-        # classic EXTEND here: nodes placed short of the contact crowd the cut and slow the regrowth
         final, it2 = join_trees(tree, goal_tree, changed_problem, step, options.greedy, rng, repair_budget,
                                 max_iter=options.max_iter, partial=REPAIR_PARTIAL)
         if final is None:

@@ -39,9 +39,9 @@ from .session import BusConfig, open_session
 __all__ = ["ROUTED_RPC_ENV", "Node", "RequestError", "routed_rpc_names", "setup_logging"]
 
 ROUTED_RPC_ENV = "SAPLING_ROUTED_RPC"
-#: How often [s of wall time] :meth:`Node.hold_sim` repeats the latest hold (the sim lets go after 3 s).
-PACE_HEARTBEAT_S = 0.25
 """Comma-separated rpc names the supervisor routes to this process (it answers them on its instance key)."""
+PACE_HEARTBEAT_S = 0.25
+"""How often [s of wall time] :meth:`Node.hold_sim` repeats the latest hold (the sim lets go after 3 s)."""
 
 
 def routed_rpc_names() -> set[str]:
@@ -204,12 +204,13 @@ class Node:
         A thread repeats the latest hold every :data:`PACE_HEARTBEAT_S` of wall time until the node
         closes, so the hold stands while this process is busy (a long decision, a blocking request);
         the sim lets go of a hold it has not heard for a few seconds (a decider that died)."""
+        hold = (int(stamp_ns), float(lead_s))
         with self._lock:
-            self._hold = (int(stamp_ns), float(lead_s))
+            self._hold = hold
             thread = None
             if self._hold_thread is None:
                 thread = self._hold_thread = threading.Thread(target=self._hold_loop, name="pace", daemon=True)
-        self._publish_hold(self._hold)
+        self._publish_hold(hold)
         if thread is not None:
             thread.start()
 
@@ -220,8 +221,7 @@ class Node:
         while not self.stopping.wait(PACE_HEARTBEAT_S):
             hold = self._hold
             if hold is not None:
-                with contextlib.suppress(Exception):  # the session may close under us at exit
-                    self._publish_hold(hold)
+                self._publish_hold(hold)  # publish() drops it quietly once the node is closing
 
     # -- pub/sub ----------------------------------------------------------------------------------
     def publish(self, key: str, msg: m.Message) -> None:
@@ -235,8 +235,7 @@ class Node:
             self._sent[full] += 1
         if msg.stamp_ns == 0:
             msg.stamp_ns = self.sim_time_ns
-        session = self._session
-        if session is None and self.stopping.is_set():
+        if self._session is None and self.stopping.is_set():
             return  # closing: a callback still running may publish once more; nobody would hear it
         try:
             self.session.put(full, m.encode(msg))
