@@ -9,6 +9,12 @@ gamma = f (2 (1 + 1/d) mu(X_free) / zeta_d)^(1/d), f = ``rewire_factor`` (OMPL's
 Edge checks are lazy (candidate parents in cost order, stopping at the first free one; rewiring only
 where it pays) and skip the exact test when an edge is shorter than a node's clearance (exact
 distance to the nearest obstacle), which proves it free.
+
+The goal is the region within ``goal_tolerance`` of the goal point (as in OMPL's goal states with a
+threshold): a solution's cost is its length to the nearest point of that ball. Every node within
+``goal_tolerance + step`` of the goal whose straight leg into the ball is free is a candidate end, its
+leg max(0, |x - goal| - tol); the returned path ends on the ball's boundary (or at the node when it
+is inside already).
 """
 
 from __future__ import annotations
@@ -97,8 +103,9 @@ class RRTStarSearch:
         self.clear = np.zeros(1024)
         if clearance is not None:
             self.clear[0] = clearance(problem.start)
-        self.goal_nodes: list[int] = []
-        self.goal_legs: list[float] = []
+        self.goal_nodes = np.empty(0, dtype=np.intp)
+        self.goal_legs = np.empty(0)
+        self._n_goal = 0
         self.best_cost = math.inf
         self.best_node = -1
         self.cost_curve: list[tuple[float, float]] = []
@@ -121,9 +128,39 @@ class RRTStarSearch:
             return nb[keep], dists[keep]
         return nb, dists
 
+    def _goal_leg(self, i: int, reach: float) -> float | None:
+        """Length of node i's straight leg into the goal ball; None when it has none (too far, blocked)."""
+        problem = self.problem
+        x = self.tree.points[i]
+        gap = float(np.linalg.norm(x - problem.goal))
+        tol = problem.goal_tolerance
+        if gap <= tol:
+            return 0.0
+        leg = gap - tol
+        if leg > reach:
+            return None
+        if leg <= self.clear[i] or self.checker.segment_free(x, self._goal_entry(x, gap)):
+            return leg
+        return None
+
+    def _goal_entry(self, x: NDArray[np.float64], gap: float) -> NDArray[np.float64]:
+        """The point where the straight line from x to the goal enters the goal ball."""
+        goal = self.problem.goal
+        return goal + (x - goal) * (self.problem.goal_tolerance / gap)
+
+    def _add_goal_node(self, i: int, leg: float) -> None:
+        k = self._n_goal
+        if k == self.goal_nodes.shape[0]:
+            self.goal_nodes = np.resize(self.goal_nodes, max(64, 2 * k))
+            self.goal_legs = np.resize(self.goal_legs, max(64, 2 * k))
+        self.goal_nodes[k] = i
+        self.goal_legs[k] = leg
+        self._n_goal = k + 1
+
     def _update_best(self, now: float) -> None:
-        nodes = np.asarray(self.goal_nodes)
-        totals = self.tree.cost[nodes] + np.asarray(self.goal_legs)
+        k = self._n_goal
+        nodes = self.goal_nodes[:k]
+        totals = self.tree.cost[nodes] + self.goal_legs[:k]
         j = int(totals.argmin())
         if totals[j] < self.best_cost - 1e-12:
             if self.time_to_first is None:
@@ -133,12 +170,13 @@ class RRTStarSearch:
             self.cost_curve.append((now, self.best_cost))
 
     def _prune(self) -> None:
-        """Drop every subtree whose root cannot lead to a better solution: cost + |x - goal| > c_best
-        (descendants then cannot either, by the triangle inequality)."""
+        """Drop every subtree whose root cannot lead to a better solution: cost + h(x) > c_best with
+        h = max(0, |x - goal| - tol), the distance to the goal ball (descendants then cannot either,
+        by the triangle inequality)."""
         tree, goal = self.tree, self.problem.goal
         n = tree.n
         alive = np.flatnonzero(tree.alive[:n])
-        h = np.linalg.norm(tree.points[alive] - goal, axis=1)
+        h = np.maximum(np.linalg.norm(tree.points[alive] - goal, axis=1) - self.problem.goal_tolerance, 0.0)
         doomed = alive[tree.cost[alive] + h > self.best_cost * (1 + 1e-9)]
         if doomed.size == 0:
             return
@@ -147,9 +185,12 @@ class RRTStarSearch:
         for i in doomed.tolist():
             if tree.alive[i] and int(tree.parent[i]) not in doomed_set:
                 self.pruned += len(tree.remove_subtree(i))
-        keep = [(g, leg) for g, leg in zip(self.goal_nodes, self.goal_legs, strict=True) if tree.alive[g]]
-        self.goal_nodes = [g for g, _ in keep]
-        self.goal_legs = [leg for _, leg in keep]
+        k = self._n_goal
+        keep = tree.alive[self.goal_nodes[:k]]
+        m = int(keep.sum())
+        self.goal_nodes[:m] = self.goal_nodes[:k][keep]
+        self.goal_legs[:m] = self.goal_legs[:k][keep]
+        self._n_goal = m
 
     def run(self) -> PlanResult:
         opts, problem, tree, rng = self.options, self.problem, self.tree, self.rng
@@ -167,7 +208,8 @@ class RRTStarSearch:
         seg_free = self.checker.segment_free
         clear_fn = self._clear_fn
         max_nodes = opts.max_nodes if opts.max_nodes is not None else math.inf
-        c_min = float(np.linalg.norm(goal - problem.start))
+        # the shortest conceivable solution: straight to the goal ball
+        c_min = max(float(np.linalg.norm(goal - problem.start)) - tol, 0.0)
         last_prune_cost = math.inf
         it = 0
         stop = ""
@@ -230,17 +272,17 @@ class RRTStarSearch:
                         continue
                     if dj <= max(c_new, clear[p]) or seg_free(x_new, pts[p]):
                         tree.rewire(p, i_new, dj)
-            gap = float(np.linalg.norm(x_new - goal))
-            if gap <= tol:
-                self.goal_nodes.append(i_new)
-                self.goal_legs.append(gap)
-            if self.goal_nodes:
+            leg = self._goal_leg(i_new, step)
+            if leg is not None:
+                self._add_goal_node(i_new, leg)
+            if self._n_goal:
                 self._update_best(budget.elapsed())
                 if opts.stop_at_first:
                     stop = "first solution found"
                     break
                 if informed is not None:
-                    informed.set_cost(self.best_cost)
+                    # a path of cost c into the ball extends to the goal point within c + tol
+                    informed.set_cost(self.best_cost + tol)
                     if self.best_cost <= c_min * (1 + 1e-9):
                         stop = "the straight line to the goal is free: optimal"
                         break
@@ -256,8 +298,9 @@ class RRTStarSearch:
             return PlanResult(self.name, False, f"no solution: {stop}", np.empty((0, problem.dim)), None,
                               elapsed, it, int(tree.alive[: tree.n].sum()), extra=extra)
         path = tree.path_to(self.best_node)
-        if np.linalg.norm(path[-1] - problem.goal) > 0 and self.checker.segment_free(path[-1], problem.goal):
-            path = np.vstack([path, problem.goal])
+        gap = float(np.linalg.norm(path[-1] - problem.goal))
+        if gap > problem.goal_tolerance:
+            path = np.vstack([path, self._goal_entry(path[-1], gap)])
         return PlanResult(self.name, True, f"solved; {stop}", path, self.time_to_first, elapsed, it,
                           int(tree.alive[: tree.n].sum()), tuple(self.cost_curve), extra=extra)
 

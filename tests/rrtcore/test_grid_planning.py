@@ -57,7 +57,7 @@ def test_a_goal_just_inside_the_inflation_moves_out_when_allowed() -> None:
     plan = plan_on_grid(room_with_wall(), RES, (0.0, 0.0), req, rng=0)
     assert plan.success, plan.error
     end = plan.path[-1]
-    assert 0.0 < np.linalg.norm(end - [4.75, 1.0]) <= 0.2 + 1e-9 and end[0] < 4.75
+    assert 0.0 < np.linalg.norm(end - [4.75, 1.0]) <= 0.2 + req.goal_tolerance + 1e-9 and end[0] < 4.75
     far = GridPlanRequest(start=(1.0, 1.0), goal=(5.2, 1.0), inflation=0.3, goal_snap=0.1)  # 0.1 m is not enough
     assert "within the inflation radius" in plan_on_grid(room_with_wall(), RES, (0.0, 0.0), far).error
 
@@ -73,7 +73,7 @@ def test_a_walled_off_goal_moves_to_a_reachable_cell_it_sees_when_allowed() -> N
     plan = plan_on_grid(g, RES, (0.0, 0.0), req, rng=0)
     assert plan.success, plan.error
     end = plan.path[-1]
-    assert end[0] < 5.0 and np.linalg.norm(end - goal) <= 1.0 + 1e-9  # on the start's side, within the snap
+    assert end[0] < 5.0 and np.linalg.norm(end - goal) <= 1.0 + req.goal_tolerance + 1e-9  # start's side, within the snap
     bare = OccupancyGridChecker(g, RES, (0.0, 0.0), inflation_radius=0.0)
     assert bare.segment_free(np.array(goal), end)  # it sees the requested goal through the gap
     assert plan.note.startswith("goal moved") and "cannot be reached from the start" in plan.note
@@ -82,7 +82,7 @@ def test_a_walled_off_goal_moves_to_a_reachable_cell_it_sees_when_allowed() -> N
     g[10:14, 50] = 100  # no gap: the goal is seen from nowhere on the start's side, the nearest reachable cell will do
     blind = plan_on_grid(g, RES, (0.0, 0.0), req, rng=0)
     assert blind.success, blind.error
-    assert blind.path[-1][0] < 5.0 and np.linalg.norm(blind.path[-1] - goal) <= 1.0 + 1e-9
+    assert blind.path[-1][0] < 5.0 and np.linalg.norm(blind.path[-1] - goal) <= 1.0 + req.goal_tolerance + 1e-9
     g[11:13, 55:57] = 100  # an obstacle on the goal itself: a mistake to report, not a goal to move
     assert "inside an obstacle" in plan_on_grid(g, RES, (0.0, 0.0), req, rng=0).error
 
