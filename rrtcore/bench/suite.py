@@ -109,7 +109,8 @@ def main(argv: list[str] | None = None) -> int:
         {"ours": a, "ompl": b})
     row("  smoothed", _num(a["smoothed_length_median"]), "-", "", None, {})
     optimum = visibility_optimum(resolve_scene("seed_2d"))
-    row("seed_2d optimum into the goal ball (visibility graph)", f"{optimum:.3f}", "-", "reference", None, {"optimum": optimum})
+    row("seed_2d optimum into the goal ball (visibility graph)", f"{optimum:.3f}", "-", "reference", None,
+        {"optimum": optimum})
     # the default step (OMPL's range, 11.7 m here), finer steps, and the report's own Dynamic RRT settings
     # (zhm-real/PathPlanning's dynamic_rrt.py, which the report's experiments ran: step 0.5 m, goal bias 0.1)
     settings: tuple[tuple[str, dict[str, float]], ...] = (

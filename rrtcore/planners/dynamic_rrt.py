@@ -5,7 +5,9 @@
    against them in one batch; each invalid edge cuts off its subtree, and the rest of the tree stays.
 3. If the first path survived, it is kept. Otherwise the part of the old tree cut off beyond the last
    blocked edge of the path, which still reaches the goal along the old path, is re-rooted at the goal
-   (Ferguson's goal-rooted tree), and the two trees regrow RRT-Connect style in the changed world
+   (Ferguson's goal-rooted tree). When the trees are coarse (few nodes), one batched check over all
+   node pairs first looks for a single free edge that rejoins them; otherwise, or when there is none,
+   the two trees regrow RRT-Connect style in the changed world
    (``Problem.changed_checker``) until they meet; the greedy parameter pulls each toward the other's
    root. Removed nodes leave the nearest-neighbour index, so queries cost what the living tree costs.
 The result reports the repair time and, for comparison, the time of a fresh plan from scratch with
@@ -18,6 +20,7 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
 from ..errors import PlannerError
 from ..events import OnTreeEvent
@@ -114,6 +117,32 @@ def _goal_tree(tree: Tree, chain: list[int], blocked: set[int], goal: np.ndarray
     return goal_tree
 
 
+#: The bridge tries every pair of living start-tree and goal-tree nodes when there are at most this many
+#: pairs (coarse trees, where one batch is cheaper than a regrowth iteration); larger trees regrow at once.
+BRIDGE_PAIRS = 256
+
+
+def _bridge(start_tree: Tree, goal_tree: Tree, checker) -> NDArray[np.float64] | None:
+    """The shortest path through one free straight segment between the two trees, or None.
+
+    After a cut both trees usually still cover most of the space; before any regrowth, one batched
+    exact check over the node pairs finds whether a single edge rejoins them.
+    """
+    a = np.flatnonzero(start_tree.alive[: start_tree.n])
+    b = np.arange(goal_tree.n)
+    if a.size * b.size > BRIDGE_PAIRS:
+        return None
+    ia, ib = np.repeat(a, b.size), np.tile(b, a.size)
+    pa, pb = start_tree.points[ia], goal_tree.points[ib]
+    total = start_tree.cost[ia] + np.linalg.norm(pb - pa, axis=1) + goal_tree.cost[ib]
+    order = np.argsort(total)
+    free = checker.segments_free(pa[order], pb[order])
+    if not free.any():
+        return None
+    k = order[int(np.argmax(free))]
+    return np.vstack([start_tree.path_to(int(ia[k])), goal_tree.path_to(int(ib[k]))[::-1]])
+
+
 def plan_dynamic_rrt(problem: Problem, options: DynamicRRTOptions | None = None,
                      rng: np.random.Generator | int | None = None,
                      on_event: OnTreeEvent | None = None) -> PlanResult:
@@ -165,8 +194,10 @@ def plan_dynamic_rrt(problem: Problem, options: DynamicRRTOptions | None = None,
         changed_problem = Problem(changed, problem.bounds, problem.start, problem.goal, problem.goal_tolerance,
                                   name=problem.name)
         step = resolve_step(options.step, problem)
-        final, it2 = join_trees(tree, goal_tree, changed_problem, step, options.greedy, rng, repair_budget,
-                                max_iter=options.max_iter, partial=REPAIR_PARTIAL)
+        final = _bridge(tree, goal_tree, changed)
+        if final is None:
+            final, it2 = join_trees(tree, goal_tree, changed_problem, step, options.greedy, rng, repair_budget,
+                                    max_iter=options.max_iter, partial=REPAIR_PARTIAL)
         if final is None:
             elapsed = budget.elapsed()
             return PlanResult("dynamic_rrt", False, f"repair failed: {repair_budget.reason(it2)}", first_path,

@@ -73,7 +73,7 @@ def test_a_walled_off_goal_moves_to_a_reachable_cell_it_sees_when_allowed() -> N
     plan = plan_on_grid(g, RES, (0.0, 0.0), req, rng=0)
     assert plan.success, plan.error
     end = plan.path[-1]
-    assert end[0] < 5.0 and np.linalg.norm(end - goal) <= 1.0 + req.goal_tolerance + 1e-9  # start's side, within the snap
+    assert end[0] < 5.0 and np.linalg.norm(end - goal) <= 1.0 + req.goal_tolerance + 1e-9  # within the snap
     bare = OccupancyGridChecker(g, RES, (0.0, 0.0), inflation_radius=0.0)
     assert bare.segment_free(np.array(goal), end)  # it sees the requested goal through the gap
     assert plan.note.startswith("goal moved") and "cannot be reached from the start" in plan.note
