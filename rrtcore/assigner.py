@@ -406,7 +406,7 @@ def _travel_from_mask(free: NDArray[np.bool_], resolution: float, origin: ArrayL
 
 
 def travel_cost(grid: ArrayLike, resolution: float, origin: ArrayLike, robot_xy: ArrayLike, inflation: float,
-                occupied_threshold: int = 50) -> NDArray[np.float64]:
+                occupied_threshold: int = 50, escape_radius: float | None = None) -> NDArray[np.float64]:
     """Path cost [m] from the robot to every cell: one Dijkstra pass over the inflated grid.
 
     The graph's nodes are the traversable cells (:func:`traversable_mask`: known free, farther than
@@ -424,12 +424,16 @@ def travel_cost(grid: ArrayLike, resolution: float, origin: ArrayLike, robot_xy:
         robot_xy: (2,) the robot's position [m].
         inflation: [m], >= 0 (the robot's radius).
         occupied_threshold: values >= this are occupied.
+        escape_radius: [m] how far from ``robot_xy`` the entry cells may be when its own cell is not
+            traversable (default ``inflation + 2 * resolution``; a goal snap radius gives the cost from
+            every cell a snapped goal could move to).
 
     Returns:
         (rows, cols) path cost [m]; ``inf`` where not traversable or not reachable.
     """
     free = traversable_mask(grid, resolution, inflation, occupied_threshold)
-    return _travel_from_mask(free, resolution, origin, robot_xy, inflation + 2.0 * resolution)
+    radius = inflation + 2.0 * resolution if escape_radius is None else max(escape_radius, inflation + 2.0 * resolution)
+    return _travel_from_mask(free, resolution, origin, robot_xy, radius)
 
 
 def reachable_within(grid: ArrayLike, resolution: float, origin: ArrayLike, robot_xy: ArrayLike,

@@ -107,6 +107,11 @@ def _where(checker: OccupancyGridChecker, p: NDArray[np.float64], what: str) -> 
     return None
 
 
+def _snappable(why: str) -> bool:
+    """Whether a goal refused for ``why`` may be moved by the goal snap (not off the map, not in an obstacle)."""
+    return "inflation radius" in why or "unknown space" in why
+
+
 def plan_on_grid(grid: ArrayLike, resolution: float, origin: ArrayLike, request: GridPlanRequest,
                  rng: np.random.Generator | int | None = None) -> GridPlan:
     """Plan ``request`` on the grid; a refused or failed request comes back with ``error`` set."""
@@ -123,9 +128,15 @@ def plan_on_grid(grid: ArrayLike, resolution: float, origin: ArrayLike, request:
         # the guide, the nearest such cell from which the goal can be reached (the nearest one may be a
         # pocket between furniture, which left the explorer with no reachable goal at all)
         reach_goal = None
-        if request.guided and _where(checker, goal, "goal") is None:
+        goal_why = _where(checker, goal, "goal")
+        if request.guided and goal_why is None:
             goal_cost = travel_cost(grid, resolution, origin, goal, request.inflation)
             reach_goal = np.isfinite(goal_cost)
+        elif request.guided and request.goal_snap > 0 and _snappable(goal_why):
+            # the goal will move up to goal_snap: lead in toward a cell from which one of its places is
+            # reached (the nearest free cell may be on the far side of a wall from all of them)
+            reach_goal = np.isfinite(travel_cost(grid, resolution, origin, goal, request.inflation,
+                                                 escape_radius=request.goal_snap))
         lead_in = _nearest_unblocked(checker, start, grid, resolution, origin, accept=reach_goal)
         if lead_in is None and reach_goal is not None:
             lead_in = _nearest_unblocked(checker, start, grid, resolution, origin)
@@ -136,7 +147,7 @@ def plan_on_grid(grid: ArrayLike, resolution: float, origin: ArrayLike, request:
     plan_start = start if lead_in is None else lead_in
     why = _where(checker, goal, "goal")
     # a goal off the map or inside an obstacle is a mistake to report, not a place to move from
-    snappable = request.goal_snap > 0 and (why is None or "inflation radius" in why or "unknown space" in why)
+    snappable = request.goal_snap > 0 and (why is None or _snappable(why))
     asked = goal
     guide = None
     if request.guided and why is None:

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from rrtcore import Problem
+from rrtcore.assigner import reachable_within
 from rrtcore.errors import OptionsError
 from rrtcore.grid import OccupancyGridChecker
 from rrtcore.grid_planning import GridPlanRequest, plan_on_grid, wavefront_guide
@@ -176,3 +177,23 @@ def test_a_start_inside_the_inflation_leaves_towards_the_goal_not_into_a_pocket(
     plan = plan_on_grid(g, RES, (0.0, 0.0), req, rng=0)
     assert plan.success, plan.error
     assert plan.path[1][0] > 5.0  # the lead-in went right, towards the goal
+
+
+def test_a_start_in_the_inflation_leads_in_toward_where_the_snapped_goal_can_be() -> None:
+    """A 4 m crop of a real office map (bench run office-revenue-0): the robot stopped inside the inflation
+    under a doorway wall, the goal below the wall is inside it too. The nearest free cell to the start is a
+    small island that reaches none of the goal's snap places; the planner used to lead in there and refuse
+    the goal, while the explorer's reachability check (from the robot's position) accepted it."""
+    from pathlib import Path
+
+    z = np.load(Path(__file__).parent / "data" / "office_door_lead_in.npz")
+    grid, res, origin = z["data"], float(z["res"]), z["origin"]
+    start, goal = (10.24, 2.63), (10.48, 1.43)
+    assert reachable_within(grid, res, origin, start, goal, 0.45, 1.0)
+    req = GridPlanRequest(start=start, goal=goal, inflation=0.45, goal_snap=1.0)
+    plan = plan_on_grid(grid, res, origin, req, rng=0)
+    assert plan.success, plan.error
+    assert np.linalg.norm(plan.path[-1] - goal) <= 1.0 + req.goal_tolerance + 1e-9
+    assert plan.note.startswith("goal moved")
+    checker = OccupancyGridChecker(grid, res, origin, inflation_radius=0.45)
+    assert all(checker.segment_free(a, b) for a, b in zip(plan.path[1:-1], plan.path[2:], strict=False))
