@@ -131,7 +131,8 @@ class Explorer:
         self.stats["plan_requests"] += 1
         try:
             reply = self.node.request("plan", m.PlanRequest(start_x=x, start_y=y, goal_x=goal[0], goal_y=goal[1],
-                                                            planner=self.planner), m.PlanReply, timeout_s=10.0)
+                                                            planner=self.planner, map_stamp_ns=self.map.stamp_ns),
+                                     m.PlanReply, timeout_s=10.0)
         except RequestError as exc:
             self.stats["plan_failures"] += 1
             self.node.warn(f"no plan to ({goal[0]:.2f}, {goal[1]:.2f}): {exc}")

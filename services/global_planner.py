@@ -24,6 +24,8 @@ from .grid_mirror import LiveMap
 __all__ = ["GlobalPlanner", "main"]
 
 MAP_WAIT_S = 3.0
+#: How long a request waits for the map to catch up with the requester's (``PlanRequest.map_stamp_ns``).
+MAP_CATCHUP_S = 1.0
 """[s] how long a request waits for the first grid of a planner that has just started (a restart or a swap)."""
 
 
@@ -45,6 +47,10 @@ class GlobalPlanner:
 
     def on_plan(self, req: m.PlanRequest) -> m.Message:
         self.requests += 1
+        late = ""
+        if req.map_stamp_ns and not self.map.wait_until(req.map_stamp_ns, MAP_CATCHUP_S):
+            late = (f" (on a map {(req.map_stamp_ns - self.map.stamp_ns) / 1e9:.2f} s older than the requester's: "
+                    f"its newer scans had not arrived within {MAP_CATCHUP_S:g} s)")
         snap = self.map.snapshot() if self.map.wait(MAP_WAIT_S) else None
         if snap is None:
             self.failures += 1
@@ -61,8 +67,8 @@ class GlobalPlanner:
         if not plan.success:
             self.failures += 1
             self.node.warn(f"plan ({req.start_x:.2f}, {req.start_y:.2f}) -> ({req.goal_x:.2f}, {req.goal_y:.2f}) "
-                           f"refused: {plan.error}")
-            return m.ErrorReply(reason=plan.error)
+                           f"refused: {plan.error}{late}")
+            return m.ErrorReply(reason=plan.error + late)
         self.node.info(f"planned ({req.start_x:.2f}, {req.start_y:.2f}) -> ({req.goal_x:.2f}, {req.goal_y:.2f}) "
                        f"with {plan.planner or planner}: {plan.length:.2f} m (raw {plan.raw_length:.2f} m) "
                        f"in {plan.plan_time_s:.3f} s" + (f"; {plan.note}" if plan.note else ""))

@@ -163,6 +163,21 @@ class LiveMap:
         with self.lock:
             return not self.mirror.empty
 
+    @property
+    def stamp_ns(self) -> int:
+        """The stamp of the newest map message applied (0 before the first)."""
+        with self.lock:
+            return 0 if self.mirror.empty else int(self.mirror.stamp_ns)
+
+    def wait_until(self, stamp_ns: int, timeout_s: float) -> bool:
+        """Wait up to ``timeout_s`` until a map message stamped ``stamp_ns`` or later has been applied."""
+        end = time.monotonic() + timeout_s
+        while self.stamp_ns < stamp_ns:
+            if time.monotonic() >= end:
+                return False
+            time.sleep(0.01)
+        return True
+
     def on_full(self, msg: m.OccupancyGrid) -> None:
         with self.lock:
             self.mirror.apply_full(msg)

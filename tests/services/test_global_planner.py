@@ -71,3 +71,32 @@ def test_plans_and_refuses_with_reasons(planner: Node) -> None:
     with pytest.raises(RequestError, match=r"goal \(8.00, 1.00\) cannot be reached from the start \(1.00, 1.00\)"):
         planner.request("plan", m.PlanRequest(start_x=1.0, start_y=1.0, goal_x=8.0, goal_y=1.0, time_limit=0.3),
                         m.PlanReply, timeout_s=10)
+
+
+def test_a_request_waits_for_the_requesters_map(planner: Node) -> None:
+    """PlanRequest.map_stamp_ns: the planner judges the request on a map at least as new as the explorer's."""
+    grid = room()
+    closed = grid.copy()
+    closed[40:50, 50] = 100
+    planner.publish("map", m.OccupancyGrid(stamp_ns=1_000_000_000, resolution=0.1, data=closed))
+    time.sleep(0.5)
+    req = m.PlanRequest(start_x=1.0, start_y=1.0, goal_x=8.0, goal_y=1.0, time_limit=0.3)
+    with pytest.raises(RequestError, match="cannot be reached"):
+        planner.request("plan", req, m.PlanReply, timeout_s=10)
+
+    def reopen() -> None:  # the update that opens the door arrives after the request
+        time.sleep(0.4)
+        planner.publish("map_update", m.GridUpdate(stamp_ns=2_000_000_000, resolution=0.1, width=100, height=60,
+                                                   data=grid))
+
+    threading.Thread(target=reopen, daemon=True).start()
+    req.map_stamp_ns = 2_000_000_000
+    reply = planner.request("plan", req, m.PlanReply, timeout_s=10)
+    assert reply.path.shape[0] >= 2
+    # a map that never catches up: judged on what the planner has, and the refusal says so
+    planner.publish("map_update", m.GridUpdate(stamp_ns=3_000_000_000, resolution=0.1, width=100, height=60,
+                                               data=closed))
+    time.sleep(0.5)
+    req.map_stamp_ns = 9_000_000_000
+    with pytest.raises(RequestError, match=r"cannot be reached.*older than the requester's"):
+        planner.request("plan", req, m.PlanReply, timeout_s=10)
