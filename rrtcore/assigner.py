@@ -62,6 +62,7 @@ __all__ = [
     "Decision",
     "Dropped",
     "cluster_points",
+    "escape_target",
     "information_gain",
     "reachable_within",
     "snap_to_free",
@@ -360,12 +361,14 @@ def visible_gain(grid: ArrayLike, resolution: float, origin: ArrayLike, points: 
     return out * resolution ** 2
 
 
-def _travel_from_mask(free: NDArray[np.bool_], resolution: float, origin: ArrayLike, robot_xy: ArrayLike,
-                      escape_radius: float) -> NDArray[np.float64]:
+def _grid_graph(free: NDArray[np.bool_], resolution: float) -> tuple[NDArray[np.intp], list[NDArray[np.intp]],
+                                                                     list[NDArray[np.intp]], list[NDArray[np.float64]]]:
+    """The traversable cells as an undirected graph: (node id per cell, -1 off the graph; edge sources,
+    destinations and lengths [m] as lists of arrays). 8-connected; a diagonal step needs both cells beside
+    it traversable (no corner cutting)."""
     rows, cols = free.shape
     ids = np.full(free.shape, -1, dtype=np.intp)
-    n = int(free.sum())
-    ids[free] = np.arange(n)
+    ids[free] = np.arange(int(free.sum()))
     src, dst, w = [], [], []
     # (drow, dcol, length): right, up, and the two upward diagonals; undirected, so these cover all 8
     for dr, dc, length in ((0, 1, 1.0), (1, 0, 1.0), (1, 1, _SQRT2), (1, -1, _SQRT2)):
@@ -378,6 +381,14 @@ def _travel_from_mask(free: NDArray[np.bool_], resolution: float, origin: ArrayL
         src.append(ids[a_sl][ok])
         dst.append(ids[b_sl][ok])
         w.append(np.full(int(ok.sum()), length * resolution))
+    return ids, src, dst, w
+
+
+def _travel_from_mask(free: NDArray[np.bool_], resolution: float, origin: ArrayLike, robot_xy: ArrayLike,
+                      escape_radius: float) -> NDArray[np.float64]:
+    rows, cols = free.shape
+    n = int(free.sum())
+    ids, src, dst, w = _grid_graph(free, resolution)
     # a virtual source (node n) linked to the robot's cell, or to the free cells near it when that is blocked
     robot = np.asarray(robot_xy, dtype=float).reshape(1, 2)
     cell = _cells(robot, resolution, origin)[0]
@@ -454,6 +465,59 @@ def reachable_within(grid: ArrayLike, resolution: float, origin: ArrayLike, robo
     centres = org + (np.stack([cc, rr], axis=-1) + 0.5) * resolution
     near = np.linalg.norm(centres - goal, axis=-1) <= radius
     return bool(np.isfinite(cost[r_lo:r_hi, c_lo:c_hi][near]).any())
+
+
+def escape_target(grid: ArrayLike, resolution: float, origin: ArrayLike, robot_xy: ArrayLike, inflation: float,
+                  escape_inflation: float, max_share: float = 0.2, depth: float = 0.6,
+                  occupied_threshold: int = 50) -> tuple[tuple[float, float], float] | None:
+    """Where a robot trapped in a pocket of the inflated map should go, at a smaller inflation, to rejoin
+    the rest of it; None when it is not trapped or cannot get out.
+
+    The robot is trapped when the cells it reaches at ``inflation`` (:func:`travel_cost`) are at most
+    ``max_share`` of all traversable cells: it drove in through a gap the map, seen more completely since,
+    now shows narrower than twice the inflation (a diagonal gap as narrow as one cell is cut by the grid
+    graph's no-corner-cutting rule, though the robot fits). The target is a traversable cell of the
+    largest other region, ``depth`` [m] farther by path at ``escape_inflation`` than that region's nearest
+    cell (so a follower's goal tolerance does not count the robot arrived while it is still in the gap).
+
+    Returns:
+        ((x, y) [m] the target cell's centre, its path cost [m] at ``escape_inflation``), or None.
+    """
+    g = _as_grid(grid)
+    res = float(resolution)
+    org = np.asarray(origin, dtype=float).reshape(2)
+    free = traversable_mask(g, res, inflation, occupied_threshold)
+    total = int(free.sum())
+    if total == 0:
+        return None
+    here = np.isfinite(_travel_from_mask(free, res, org, robot_xy, inflation + 2.0 * res))
+    if here.sum() > max_share * total:
+        return None
+    # the other regions of the traversable grid: the components of travel_cost's graph
+    _, src, dst, _ = _grid_graph(free, res)
+    e_src, e_dst = np.concatenate(src), np.concatenate(dst)
+    graph = coo_matrix((np.ones(e_src.size), (e_src, e_dst)), shape=(total, total))
+    _, label = connected_components(graph, directed=False)
+    cols = free.shape[1]
+    label_grid = np.full(free.shape, -1, dtype=np.intp)
+    label_grid[free] = label
+    mine = np.unique(label_grid[here & free])
+    sizes = np.bincount(label, minlength=int(label.max()) + 1)
+    sizes[mine] = 0
+    if sizes.max(initial=0) == 0:
+        return None
+    target_region = label_grid == int(sizes.argmax())
+    cost = travel_cost(g, res, org, robot_xy, escape_inflation, occupied_threshold)
+    cost = np.where(target_region, cost, np.inf)
+    entry = float(cost.min())
+    if not np.isfinite(entry):
+        return None
+    k = int(np.argmin(np.where(cost >= entry + depth, cost, np.inf)))
+    if not np.isfinite(cost.flat[k]):  # the region is smaller than the depth: its farthest cell
+        k = int(np.argmax(np.where(np.isfinite(cost), cost, -1.0)))
+    r, c = divmod(k, cols)
+    x, y = org + (np.array([c, r]) + 0.5) * res
+    return (float(x), float(y)), float(cost.flat[k])
 
 
 def _snap_many(good: NDArray[np.bool_], los: OccupancyGridChecker | None, resolution: float, origin: ArrayLike,

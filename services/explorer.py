@@ -7,7 +7,10 @@ Every cycle (1 s of sim time) it takes the frontier points both detectors found,
 :class:`rrtcore.assigner.Assigner` choose a goal (and logs why), asks the global planner for a path
 (``rpc/plan``), hands the path to the base controller (``nav/path``, kind "plan") and watches the
 controller's ``nav/status``: a reached goal frees it for the next decision, a blocked one is re-planned
-once and then blacklisted. It ends the run (exit 0) when the assigner says exploration is done, the
+once and then blacklisted. A robot left with no candidate because it is trapped in a pocket of the
+inflated map (it drove in through a gap the map now shows too narrow) plans its way out at the smaller
+``ESCAPE_INFLATION`` (:func:`rrtcore.assigner.escape_target`) and explores on from there.
+It ends the run (exit 0) when the assigner says exploration is done, the
 coverage target is reached, or the sim time is up, and writes ``metrics/explore.json``.
 
 Coverage is the fraction of the ground truth's free cells reachable from the start that the map marks
@@ -26,8 +29,8 @@ from pathlib import Path
 import numpy as np
 from scipy import ndimage
 
-from rrtcore.assigner import Assigner, AssignerOptions, reachable_within
-from sim.world_constants import BASE_INFLATION, GOAL_SNAP
+from rrtcore.assigner import DROP_UNREACHABLE, Assigner, AssignerOptions, Decision, escape_target, reachable_within
+from sim.world_constants import BASE_INFLATION, ESCAPE_INFLATION, GOAL_SNAP
 from sim.worlds import resolve_world
 
 from .arm_task import ArmTaskPhase
@@ -43,6 +46,8 @@ GOAL_BUDGET_MIN_S = 20.0
 """[s] the least sim time a goal gets before it is given up (plus ``GOAL_BUDGET_PER_M`` per metre of path)."""
 GOAL_BUDGET_PER_M = 6.0
 """[s/m] goal time budget per metre of planned path (the cruise speed is 0.45 m/s: about 2.7x slack)."""
+ESCAPE_ATTEMPTS = 3
+"""Escapes from a pocket the explorer tries between two of the assigner's goals (then the run may end)."""
 
 
 class CoverageMeter:
@@ -96,8 +101,10 @@ class Explorer:
         self.goal_deadline_s = math.inf  # sim time when the current goal is given up
         self.path_seq = 0  # seq of the path we sent last: only the controller's status for it counts
         self.replanned = False
+        self.escaping = False  # the current goal is an escape from a pocket, not the assigner's
+        self.escapes_in_row = 0  # escapes since the assigner's last goal
         self.stats = {"goals_assigned": 0, "goals_reached": 0, "goals_failed": 0, "plan_requests": 0,
-                      "plan_failures": 0}
+                      "plan_failures": 0, "escapes": 0}
         self.distance = 0.0
         self.curve: list[list[float]] = []
 
@@ -126,12 +133,13 @@ class Explorer:
             return True
         return reachable_within(*snap, self.pose[:2], goal, self.inflation, GOAL_SNAP)
 
-    def _plan_to(self, goal: tuple[float, float], now_s: float) -> bool:
+    def _plan_to(self, goal: tuple[float, float], now_s: float, inflation: float = 0.0) -> bool:
         x, y, _ = self.pose  # type: ignore[misc]
         self.stats["plan_requests"] += 1
         try:
             reply = self.node.request("plan", m.PlanRequest(start_x=x, start_y=y, goal_x=goal[0], goal_y=goal[1],
-                                                            planner=self.planner, map_stamp_ns=self.map.stamp_ns),
+                                                            planner=self.planner, map_stamp_ns=self.map.stamp_ns,
+                                                            inflation=inflation),
                                      m.PlanReply, timeout_s=10.0)
         except RequestError as exc:
             self.stats["plan_failures"] += 1
@@ -143,6 +151,36 @@ class Explorer:
         self.goal_deadline_s = now_s + GOAL_BUDGET_MIN_S + GOAL_BUDGET_PER_M * reply.length
         self.node.publish("goal", m.Points(kind="goal", points=np.array([goal])))
         return True
+
+    def _escape(self, decision: Decision, grid: np.ndarray, res: float, origin: tuple[float, float],
+                now_s: float) -> bool:
+        """If no candidate is left because the robot is trapped in a pocket of the inflated map, plan its way
+        out at ESCAPE_INFLATION to the nearest cell of the rest of the map; True when it is on its way."""
+        if self.escapes_in_row >= ESCAPE_ATTEMPTS or not any(d.reason == DROP_UNREACHABLE for d in decision.dropped):
+            return False
+        found = escape_target(grid, res, origin, self.pose[:2], self.inflation, ESCAPE_INFLATION)  # type: ignore[index]
+        if found is None:
+            return False
+        target, cost = found
+        self.node.warn(f"trapped: the robot at ({self.pose[0]:.2f}, {self.pose[1]:.2f}) reaches only a small "  # type: ignore[index]
+                       f"pocket of the map at inflation {self.inflation:g} m; escaping to ({target[0]:.2f}, "
+                       f"{target[1]:.2f}) ({cost:.2f} m at inflation {ESCAPE_INFLATION:g} m)")
+        self.escapes_in_row += 1
+        if not self._plan_to(target, now_s, inflation=ESCAPE_INFLATION):
+            return False
+        self.goal, self.replanned, self.escaping = target, True, True  # no replan at the smaller inflation
+        self.stats["escapes"] += 1
+        return True
+
+    def _end_goal(self, reached: bool, now_s: float, why: str) -> None:
+        """The current goal is over: the assigner hears about its own goals, an escape only counts."""
+        if self.escaping:
+            self.node.info(f"escape to ({self.goal[0]:.2f}, {self.goal[1]:.2f}) "  # type: ignore[index]
+                           + ("done" if reached else f"failed: {why}"))
+        else:
+            self.stats["goals_reached" if reached else "goals_failed"] += 1
+            self.assigner.report_result(self.goal, False, now_s, why=why)
+        self.goal, self.escaping = None, False
 
     def cycle(self, now_s: float) -> str | None:
         """One decision cycle; returns why exploration is over, or None."""
@@ -157,32 +195,26 @@ class Explorer:
         grid, res, origin = snap
         state = self._nav_state()
         if self.goal is not None and state == "following" and now_s > self.goal_deadline_s:
-            self.stats["goals_failed"] += 1
             self.node.warn(f"goal ({self.goal[0]:.2f}, {self.goal[1]:.2f}) given up: its time budget ran out "
                            f"at {now_s:.1f} s")
-            self.assigner.report_result(self.goal, False, now_s, why="time budget exceeded")
             self.node.publish("path", m.Path(kind="plan", points=np.array([self.pose[:2]])))  # stop here
-            self.goal = None
+            self._end_goal(False, now_s, "time budget exceeded")
         if self.goal is not None:
             if state == "reached":
-                self.stats["goals_reached"] += 1
+                self.node.info(f"goal ({self.goal[0]:.2f}, {self.goal[1]:.2f}) reached; coverage {cov:.3f}")
                 # reached: if its frontier is still there, it cannot be seen from here; keep it out until the
                 # map near it changes (the blacklist's rule), instead of driving there again
-                self.assigner.report_result(self.goal, False, now_s, why="reached, frontier still unknown")
-                self.node.info(f"goal ({self.goal[0]:.2f}, {self.goal[1]:.2f}) reached; coverage {cov:.3f}")
-                self.goal = None
+                self._end_goal(True, now_s, "reached, frontier still unknown")
             elif state == "blocked":
                 reason = self.nav.get("reason", "")
-                reachable = self._still_reachable(self.goal)
+                reachable = self.escaping or self._still_reachable(self.goal)
                 if not self.replanned and reachable and self._plan_to(self.goal, now_s):
                     self.replanned = True
                     self.node.info(f"replanned around a new obstacle: {reason}")
                     return None
                 why = "blocked" if reachable else "blocked, and no longer reachable on the map"
                 self.node.info(f"goal ({self.goal[0]:.2f}, {self.goal[1]:.2f}) given up: {why} ({reason})")
-                self.stats["goals_failed"] += 1
-                self.assigner.report_result(self.goal, False, now_s, why=why)
-                self.goal = None
+                self._end_goal(False, now_s, why)
             else:
                 return None
         decision = self.assigner.decide(grid, res, origin, self.pose[:2], points, now_s)
@@ -192,6 +224,8 @@ class Explorer:
                 values=np.array([c.gain for c in decision.candidates])))
         for note in decision.notes:
             self.node.info(note)
+        if decision.goal is None and self._escape(decision, grid, res, origin, now_s):
+            return None
         if decision.done:
             self.node.info(f"last decision: {decision.reason}")
             return decision.done_reason or "exploration done"
@@ -207,7 +241,7 @@ class Explorer:
             self.stats["goals_failed"] += 1
             self.assigner.report_result(decision.goal, False, now_s, why="no plan")
             return None
-        self.goal, self.replanned = decision.goal, False
+        self.goal, self.replanned, self.escapes_in_row = decision.goal, False, 0
         self.stats["goals_assigned"] += 1
         self.node.info(f"goal ({decision.goal[0]:.2f}, {decision.goal[1]:.2f}): {decision.reason}; "
                        f"{len(decision.candidates)} candidates, {len(decision.dropped)} dropped; coverage {cov:.3f}")

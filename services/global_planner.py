@@ -61,7 +61,8 @@ class GlobalPlanner:
             self.failures += 1
             return m.ErrorReply(reason=f"unknown planner {planner!r}; choose one of: {', '.join(GRID_PLANNERS)}")
         request = GridPlanRequest(start=(req.start_x, req.start_y), goal=(req.goal_x, req.goal_y), planner=planner,
-                                  inflation=self.inflation, time_limit=req.time_limit or self.time_limit,
+                                  inflation=req.inflation or self.inflation,
+                                  time_limit=req.time_limit or self.time_limit,
                                   step=self.step, goal_snap=self.goal_snap, fallback=True)
         plan = plan_on_grid(grid, res, origin, request, self.rng)
         if not plan.success:

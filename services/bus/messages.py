@@ -261,7 +261,9 @@ class PlanRequest(Message):
     """Ask the global planner for a base path from (start_x, start_y) to (goal_x, goal_y) [m] on the current
     map; ``planner`` "" = the service's default; ``time_limit`` [s] (0 = the service's default);
     ``map_stamp_ns``: the stamp of the newest map message the requester had applied (0 = any map): the planner
-    first waits, briefly, until its own copy of the map is at least that recent, so both judge the same map."""
+    first waits, briefly, until its own copy of the map is at least that recent, so both judge the same map;
+    ``inflation`` [m]: the robot's inflation for this request (0 = the service's; an explorer's escape from a
+    pocket uses a smaller one)."""
 
     TYPE_ID: ClassVar[int] = 18
     start_x: float = 0.0
@@ -271,6 +273,7 @@ class PlanRequest(Message):
     planner: str = ""
     time_limit: float = 0.0
     map_stamp_ns: int = 0
+    inflation: float = 0.0
 
 
 @dataclass

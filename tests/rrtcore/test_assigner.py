@@ -475,3 +475,33 @@ def test_reachable_within_the_goal_snap() -> None:
     assert not reachable_within(g, 0.1, (0.0, 0.0), robot, (4.5, 2.0), 0.3, 0.5)
     assert not reachable_within(g, 0.1, (0.0, 0.0), robot, (7.0, 2.0), 0.3, 1.0)  # the other room
     assert not reachable_within(g, 0.1, (0.0, 0.0), robot, (50.0, 2.0), 0.3, 1.0)  # off the map
+
+
+def _pocket_world(gap_cells: int) -> np.ndarray:
+    """10 x 10 m at 5 cm: a 2.5 x 2.5 m pocket in the lower-left corner, its wall's door ``gap_cells`` wide."""
+    g = np.zeros((200, 200), dtype=np.int8)
+    g[0, :] = g[-1, :] = g[:, 0] = g[:, -1] = 100
+    g[50, :51] = 100  # the pocket's top wall (y = 2.5 m)
+    g[:51, 50] = 100  # its right wall (x = 2.5 m)
+    g[20:20 + gap_cells, 50] = 0  # the door in the right wall, from y = 1.0 m
+    return g
+
+
+def test_escape_target_leads_a_trapped_robot_out_through_a_door_too_narrow_for_the_inflation() -> None:
+    from rrtcore.assigner import escape_target
+
+    res = 0.05
+    g = _pocket_world(gap_cells=17)  # 0.9 m between the jambs' cell centres: shut at 0.45, open at 0.40
+    assert not reachable_within(g, res, (0, 0), (1.2, 1.4), (6.0, 6.0), 0.45, 0.5)
+    found = escape_target(g, res, (0, 0), (1.2, 1.4), 0.45, 0.40)
+    assert found is not None
+    (x, y), cost = found
+    assert x > 2.5 and 0.8 < y < 2.5  # outside the door, in the big room
+    assert np.hypot(x - 2.5, y - 1.425) > 0.45 + 0.2  # clear of the jambs' inflation by more than a goal tolerance
+    assert np.isfinite(travel_cost(g, res, (0, 0), (x, y), 0.45)[150, 150])  # from there the room is reachable
+    assert 1.3 < cost < 2.5  # the way out through the door at 0.40
+    assert escape_target(g, res, (0, 0), (6.0, 6.0), 0.45, 0.40) is None  # in the big room: not trapped
+    sealed = _pocket_world(gap_cells=0)
+    assert escape_target(sealed, res, (0, 0), (1.2, 1.4), 0.45, 0.40) is None  # no way out at any inflation
+    narrow = _pocket_world(gap_cells=14)  # 0.75 m: too narrow at 0.40 as well
+    assert escape_target(narrow, res, (0, 0), (1.2, 1.4), 0.45, 0.40) is None

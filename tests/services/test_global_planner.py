@@ -100,3 +100,19 @@ def test_a_request_waits_for_the_requesters_map(planner: Node) -> None:
     req.map_stamp_ns = 9_000_000_000
     with pytest.raises(RequestError, match=r"cannot be reached.*older than the requester's"):
         planner.request("plan", req, m.PlanReply, timeout_s=10)
+
+
+def test_a_request_may_plan_at_a_smaller_inflation(planner: Node) -> None:
+    """PlanRequest.inflation: an explorer's escape from a pocket plans through a gap too narrow for the default."""
+    grid = room()
+    grid[40:50, 50] = 100
+    grid[41:49, 50] = 0  # an 0.8 m door: 0.9 m between the jambs' cell centres, shut at 0.45 m, open at 0.30 m
+    planner.publish("map", m.OccupancyGrid(stamp_ns=1_000_000_000, resolution=0.1, data=grid))
+    time.sleep(0.5)
+    req = m.PlanRequest(start_x=1.0, start_y=4.5, goal_x=8.0, goal_y=4.5, time_limit=0.5)
+    with pytest.raises(RequestError, match="cannot be reached"):
+        planner.request("plan", req, m.PlanReply, timeout_s=10)
+    req.inflation = 0.30
+    reply = planner.request("plan", req, m.PlanReply, timeout_s=10)
+    checker = OccupancyGridChecker(grid, 0.1, (0.0, 0.0), inflation_radius=0.30)
+    assert checker.segments_free(reply.path[:-1], reply.path[1:]).all()
