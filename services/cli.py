@@ -8,6 +8,7 @@ supervisor), ``explore`` (autonomous exploration), ``swap`` (a service's impleme
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from rrtcore.bench import cli as bench_cli
@@ -17,7 +18,7 @@ from sim.arm import cli as arm_cli
 from .recording import replay as replay_cli
 from .supervisor import commands
 
-__all__ = ["build_parser", "main"]
+__all__ = ["build_parser", "entry", "main"]
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -74,22 +75,44 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: Commands that run the bus stack in this process: after them the interpreter's teardown can abort while
+#: the bus library's threads are still winding down ("FATAL: exception not rethrown", exit -6, seen after
+#: every result was written), so the console script exits at once when they are done.
+_HARD_EXIT_COMMANDS = frozenset({"up", "explore"})
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the `sapling` console script."""
+    """Run one `sapling` command; returns its exit code."""
+    return _run(argv)[0]
+
+
+def _run(argv: list[str] | None) -> tuple[int, str | None]:
+    """(exit code, the command run)."""
     parser = build_parser()
     args = parser.parse_args(argv)
     if getattr(args, "handler", None) is None:
         parser.print_help()
-        return 2
+        return 2, None
     try:
-        return int(args.handler(args))
+        return int(args.handler(args)), args.command
     except RRTCoreError as exc:
         print(f"sapling {args.command}: error: {exc}", file=sys.stderr)
-        return 2
+        return 2, args.command
     except KeyboardInterrupt:
         print(f"sapling {args.command}: interrupted", file=sys.stderr)
-        return 130
+        return 130, args.command
+
+
+def entry() -> None:
+    """The `sapling` console script: :func:`main`, then for the bus-stack commands an immediate exit with
+    its code once stdout and stderr are flushed (every file the command writes is closed by then)."""
+    code, command = _run(None)
+    if command in _HARD_EXIT_COMMANDS:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    raise SystemExit(code)
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    entry()
