@@ -189,6 +189,7 @@ class RecordingSink:
             return
         self._closed = True
         if self._thread.is_alive():
+            self._report("info", f"closing: {self._queue.qsize()} queued messages still to write")
             self._queue.put(_STOP, timeout=timeout_s)
             self._thread.join(timeout_s)
             if self._thread.is_alive():

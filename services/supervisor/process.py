@@ -69,6 +69,7 @@ class ChildProcess:
         self.log_path = log_path
         self.grace_s = grace_s
         self.proc: subprocess.Popen[bytes] | None = None
+        self.killed = False  # the last stop had to SIGKILL it after grace_s
 
     def start(self) -> int:
         self.log_path.parent.mkdir(parents=True, exist_ok=True)
@@ -109,6 +110,7 @@ class ChildProcess:
             try:
                 self.proc.wait(self.grace_s)
             except subprocess.TimeoutExpired:
+                self.killed = True
                 self._signal_group(signal.SIGKILL)
                 self.proc.wait()
         # the group may still hold grandchildren

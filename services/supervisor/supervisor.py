@@ -370,6 +370,9 @@ class Supervisor:
         for name in reversed(list(self.children)):
             child = self.children[name]
             code = child.stop()
+            if child.killed:
+                self.say(f"{name} did not stop within {child.grace_s:g} s of SIGTERM and was killed; whatever it "
+                         f"had not written is lost (see {child.log_path})")
             st = self.states[name]
             if st.state not in ("failed", "exited"):
                 st.state = "stopped"

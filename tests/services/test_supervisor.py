@@ -85,6 +85,16 @@ def test_scenario_end_stops_everything_and_exits_zero(tmp_path: Path) -> None:
     assert not pid_alive(states["helper"]["pid"])
 
 
+def test_a_service_that_ignores_sigterm_is_killed_and_the_run_says_so(tmp_path: Path) -> None:
+    launch = write_launch(tmp_path, [worker("stubborn", "--ignore-sigterm", grace_s=1),
+                                     worker("scenario", "--exit-after", "2", role="scenario")])
+    proc = start_up(launch, tmp_path / "run", free_tcp_endpoint())
+    out, _ = proc.communicate(timeout=90)
+    assert proc.returncode == 0, out
+    assert "stubborn did not stop within 1 s of SIGTERM and was killed" in out
+    assert "scenario did not stop" not in out
+
+
 def test_killed_service_is_restarted_and_run_completes(tmp_path: Path) -> None:
     endpoint = free_tcp_endpoint()
     launch = write_launch(tmp_path, [worker("victim"), worker("scenario", "--exit-after", "8", role="scenario")])

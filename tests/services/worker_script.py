@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
 import time
 from pathlib import Path
@@ -34,6 +35,7 @@ def main() -> int:
     p.add_argument("--count", type=int, default=10)
     p.add_argument("--out", type=Path, default=None)
     p.add_argument("--until", type=Path, default=None, help="with --client: keep asking until this file exists")
+    p.add_argument("--ignore-sigterm", action="store_true", help="a service that will not stop: needs SIGKILL")
     args = p.parse_args()
     if args.crash_at_start:
         print("crashing on purpose", file=sys.stderr)
@@ -49,6 +51,10 @@ def main() -> int:
 
             node.serve(args.serve, m.JsonText, answer, workers=1)
         node.ready()
+        if args.ignore_sigterm:
+            signal.signal(signal.SIGTERM, signal.SIG_IGN)
+            while True:
+                time.sleep(0.05)
         if args.client:
             ok, failed = [], []
             n = 0
