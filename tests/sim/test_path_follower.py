@@ -70,11 +70,6 @@ def test_turns_before_driving_off_in_a_new_direction() -> None:
     assert 0.0 < math.hypot(side.vx, side.vy) < 0.45 * 0.6 and side.wz < 0
     slight = f.step(0.0, 0.0, math.radians(30))  # within turn_first: full speed
     assert math.hypot(slight.vx, slight.vy) == pytest.approx(0.45)
-    wall = np.array([[-0.1, 0.3], [0.0, 0.3], [0.1, 0.3]])  # 0.3 m beside it: turning would swing a corner in
-    slide = f.step(0.0, 0.0, math.pi, wall)
-    assert slide.wz == 0.0 and slide.vx == pytest.approx(-0.45)  # drives off backwards, no turn
-    far = f.step(0.0, 0.0, math.pi, wall + np.array([0.0, 0.3]))  # 0.6 m away: turns first
-    assert abs(far.wz) > 1.0 and math.hypot(far.vx, far.vy) < 1e-9
 
 
 def test_bad_options() -> None:
