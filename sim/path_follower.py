@@ -26,9 +26,7 @@ class PathFollowerOptions:
     """speed [m/s]; goal_tolerance [m]; carrot: pursuit distance along the path [m]; clearance: a scan point
     closer than this to the path ahead blocks it [m]; lookahead: how much of the path ahead is watched [m];
     k_yaw [1/s]: heading gain (the base turns to face where it drives); ignore_near: the first metres of the
-    path ahead, where scan points do not block [m]; turn_first [rad]: heading error up to which the base
-    drives at full speed; beyond it the speed falls with the error's cosine, to a turn on the spot at 90 deg
-    (a base swinging its corners round while it drives off a new path cut into a door jamb)."""
+    path ahead, where scan points do not block [m]."""
 
     speed: float = 0.45
     goal_tolerance: float = 0.2
@@ -37,13 +35,10 @@ class PathFollowerOptions:
     lookahead: float = 2.0
     k_yaw: float = 2.0
     ignore_near: float = 0.3
-    turn_first: float = math.pi / 4
 
     def __post_init__(self) -> None:
         if not self.ignore_near >= 0:
             raise ValueError(f"PathFollowerOptions.ignore_near must be >= 0, got {self.ignore_near!r}")
-        if not 0 < self.turn_first < math.pi / 2:
-            raise ValueError(f"PathFollowerOptions.turn_first must be in (0, pi/2) [rad], got {self.turn_first!r}")
         for name in ("speed", "goal_tolerance", "carrot", "clearance", "lookahead", "k_yaw"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"PathFollowerOptions.{name} must be > 0, got {getattr(self, name)!r}")
@@ -137,11 +132,9 @@ class PathFollower:
         dist = float(np.linalg.norm(delta))
         remaining = float(np.linalg.norm(goal - p))
         speed = min(o.speed, BASE_VELOCITY_LIMITS[0], 0.5 * remaining + 0.05)
+        vx_w, vy_w = (speed * delta / dist) if dist > 1e-9 else (0.0, 0.0)
         heading = math.atan2(delta[1], delta[0]) if dist > 1e-9 else yaw
         err = math.atan2(math.sin(heading - yaw), math.cos(heading - yaw))
-        if abs(err) > o.turn_first:  # turn before driving off in a new direction
-            speed *= max(math.cos(err), 0.0) / math.cos(o.turn_first)
-        vx_w, vy_w = (speed * delta / dist) if dist > 1e-9 else (0.0, 0.0)
         wz = float(np.clip(o.k_yaw * err, -BASE_VELOCITY_LIMITS[2], BASE_VELOCITY_LIMITS[2]))
         c, s = math.cos(yaw), math.sin(yaw)
         return FollowState("following", float(c * vx_w + s * vy_w), float(-s * vx_w + c * vy_w), wz)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import itertools
-import math
 
 import numpy as np
 import pytest
@@ -60,20 +59,6 @@ def test_a_wall_beside_the_robot_does_not_block_a_path_leaving_it() -> None:
     assert f.step(0.0, 0.0, 0.0, np.vstack([wall, ahead])).state == "blocked"
 
 
-def test_turns_before_driving_off_in_a_new_direction() -> None:
-    f = PathFollower([[0.0, 0.0], [5.0, 0.0]])
-    along = f.step(0.0, 0.0, 0.0)
-    assert along.vx == pytest.approx(0.45) and abs(along.vy) < 1e-9
-    back = f.step(0.0, 0.0, math.pi)  # facing away from the path: turn on the spot
-    assert math.hypot(back.vx, back.vy) < 1e-9 and abs(back.wz) > 1.0
-    side = f.step(0.0, 0.0, math.radians(70))  # beyond turn_first: slower while it turns
-    assert 0.0 < math.hypot(side.vx, side.vy) < 0.45 * 0.6 and side.wz < 0
-    slight = f.step(0.0, 0.0, math.radians(30))  # within turn_first: full speed
-    assert math.hypot(slight.vx, slight.vy) == pytest.approx(0.45)
-
-
 def test_bad_options() -> None:
     with pytest.raises(ValueError, match=r"PathFollowerOptions.clearance must be > 0, got 0"):
         PathFollowerOptions(clearance=0)
-    with pytest.raises(ValueError, match=r"turn_first must be in \(0, pi/2\)"):
-        PathFollowerOptions(turn_first=2.0)
