@@ -20,13 +20,17 @@ from .robot_constants import BASE_VELOCITY_LIMITS
 
 __all__ = ["FollowState", "PathFollower", "PathFollowerOptions", "points_near_path"]
 
+_COS_60 = 0.5
+
 
 @dataclass(frozen=True)
 class PathFollowerOptions:
     """speed [m/s]; goal_tolerance [m]; carrot: pursuit distance along the path [m]; clearance: a scan point
     closer than this to the path ahead blocks it [m]; lookahead: how much of the path ahead is watched [m];
     k_yaw [1/s]: heading gain (the base turns to face where it drives); ignore_near: the first metres of the
-    path ahead, where scan points do not block [m]."""
+    path ahead, where scan points do not block [m]; stop_distance [m]: a scan point this close to the centre,
+    within 60 deg of the way it is driving, stops it (the base's front is 0.25 m from its centre): "reached"
+    within ``near_goal`` [m] of the goal (a wall seen late next to it), "blocked" farther out."""
 
     speed: float = 0.45
     goal_tolerance: float = 0.2
@@ -35,11 +39,14 @@ class PathFollowerOptions:
     lookahead: float = 2.0
     k_yaw: float = 2.0
     ignore_near: float = 0.3
+    stop_distance: float = 0.30
+    near_goal: float = 0.6
 
     def __post_init__(self) -> None:
         if not self.ignore_near >= 0:
             raise ValueError(f"PathFollowerOptions.ignore_near must be >= 0, got {self.ignore_near!r}")
-        for name in ("speed", "goal_tolerance", "carrot", "clearance", "lookahead", "k_yaw"):
+        for name in ("speed", "goal_tolerance", "carrot", "clearance", "lookahead", "k_yaw", "stop_distance",
+                     "near_goal"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"PathFollowerOptions.{name} must be > 0, got {getattr(self, name)!r}")
 
@@ -131,6 +138,17 @@ class PathFollower:
         delta = carrot - p
         dist = float(np.linalg.norm(delta))
         remaining = float(np.linalg.norm(goal - p))
+        if scan_points is not None and scan_points.shape[0] and dist > 1e-9:
+            rel = scan_points - p
+            r = np.sqrt(np.einsum("ij,ij->i", rel, rel))
+            front = (r < o.stop_distance) & (rel @ (delta / dist) > _COS_60 * r)
+            if front.any():  # the path has led it next to something it did not know of when planned
+                q = scan_points[int(np.argmax(front))]
+                where = f"({q[0]:.2f}, {q[1]:.2f})"
+                if remaining <= o.near_goal:
+                    return FollowState("reached", reason=f"stopped {remaining:.2f} m short of the goal: an obstacle "
+                                                         f"at {where} is within {o.stop_distance:g} m ahead")
+                return FollowState("blocked", reason=f"an obstacle at {where} is within {o.stop_distance:g} m ahead")
         speed = min(o.speed, BASE_VELOCITY_LIMITS[0], 0.5 * remaining + 0.05)
         vx_w, vy_w = (speed * delta / dist) if dist > 1e-9 else (0.0, 0.0)
         heading = math.atan2(delta[1], delta[0]) if dist > 1e-9 else yaw

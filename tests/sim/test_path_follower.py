@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import math
 
 import numpy as np
 import pytest
@@ -57,6 +58,22 @@ def test_a_wall_beside_the_robot_does_not_block_a_path_leaving_it() -> None:
     assert f.step(0.0, 0.0, 0.0, wall).state == "following"
     ahead = np.array([[0.1, 1.0]])  # but a point further on still blocks
     assert f.step(0.0, 0.0, 0.0, np.vstack([wall, ahead])).state == "blocked"
+
+
+def test_stops_before_an_obstacle_right_in_front() -> None:
+    # the path-ahead check skips the first ignore_near metres (a wall the robot stands beside is not news);
+    # this guard is what stops it there
+    f = PathFollower([[0.0, 0.0], [3.0, 0.0]], PathFollowerOptions(ignore_near=0.6))
+    wall = np.array([[0.28, -0.1], [0.28, 0.0], [0.28, 0.1]])  # 0.28 m ahead: the front is 0.25 m out
+    blocked = f.step(0.0, 0.0, 0.0, wall)
+    assert blocked.state == "blocked" and "within 0.3 m ahead" in blocked.reason
+    assert f.step(0.0, 0.0, math.pi, wall).state == "blocked"  # facing away, driving toward it: still stops
+    assert f.step(0.0, 0.0, 0.0, wall - [0.56, 0.0]).state == "following"  # behind it, driving away
+    beside = np.column_stack([np.linspace(-0.5, 0.5, 21), np.full(21, 0.27)])  # a wall along the way, 0.27 m off
+    assert f.step(0.0, 0.0, 0.0, beside).state == "following"
+    near_end = PathFollower([[0.0, 0.0], [0.55, 0.0]], PathFollowerOptions(ignore_near=0.6))
+    late = near_end.step(0.0, 0.0, 0.0, wall)  # a wall seen late next to the goal: close enough
+    assert late.state == "reached" and "short of the goal" in late.reason
 
 
 def test_bad_options() -> None:
