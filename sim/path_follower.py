@@ -28,7 +28,11 @@ class PathFollowerOptions:
     """speed [m/s]; goal_tolerance [m]; carrot: pursuit distance along the path [m]; clearance: a scan point
     closer than this to the path ahead blocks it [m]; lookahead: how much of the path ahead is watched [m];
     k_yaw [1/s]: heading gain (the base turns to face where it drives); ignore_near: the first metres of the
-    path ahead, where scan points do not block [m]; stop_distance [m]: a scan point this close to the centre,
+    path ahead, where scan points do not block [m]; turn_first [rad], turn_room [m]: with no scan point
+    within ``turn_room`` of the centre (its corners sweep 0.32 m), a heading error beyond ``turn_first``
+    slows it with the error's cosine, to a turn on the spot at 90 deg (driving off while turning swung a
+    corner into a door jamb); with less room it turns while it drives, as the path leads it away;
+    stop_distance [m]: a scan point this close to the centre,
     within 60 deg of the way it is driving, stops it (the base's front is 0.25 m from its centre): "reached"
     within ``near_goal`` [m] of the goal (a wall seen late next to it), "blocked" farther out."""
 
@@ -40,13 +44,17 @@ class PathFollowerOptions:
     k_yaw: float = 2.0
     ignore_near: float = 0.3
     stop_distance: float = 0.30
+    turn_first: float = math.pi / 4
+    turn_room: float = 0.42
     near_goal: float = 0.6
 
     def __post_init__(self) -> None:
         if not self.ignore_near >= 0:
             raise ValueError(f"PathFollowerOptions.ignore_near must be >= 0, got {self.ignore_near!r}")
+        if not 0 < self.turn_first < math.pi / 2:
+            raise ValueError(f"PathFollowerOptions.turn_first must be in (0, pi/2) [rad], got {self.turn_first!r}")
         for name in ("speed", "goal_tolerance", "carrot", "clearance", "lookahead", "k_yaw", "stop_distance",
-                     "near_goal"):
+                     "near_goal", "turn_room"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"PathFollowerOptions.{name} must be > 0, got {getattr(self, name)!r}")
 
@@ -150,9 +158,14 @@ class PathFollower:
                                                          f"at {where} is within {o.stop_distance:g} m ahead")
                 return FollowState("blocked", reason=f"an obstacle at {where} is within {o.stop_distance:g} m ahead")
         speed = min(o.speed, BASE_VELOCITY_LIMITS[0], 0.5 * remaining + 0.05)
-        vx_w, vy_w = (speed * delta / dist) if dist > 1e-9 else (0.0, 0.0)
         heading = math.atan2(delta[1], delta[0]) if dist > 1e-9 else yaw
         err = math.atan2(math.sin(heading - yaw), math.cos(heading - yaw))
+        if abs(err) > o.turn_first:
+            room = scan_points is None or scan_points.shape[0] == 0 or bool(
+                np.min(np.einsum("ij,ij->i", scan_points - p, scan_points - p)) >= o.turn_room**2)
+            if room:  # turn before driving off in a new direction
+                speed *= max(math.cos(err), 0.0) / math.cos(o.turn_first)
+        vx_w, vy_w = (speed * delta / dist) if dist > 1e-9 else (0.0, 0.0)
         wz = float(np.clip(o.k_yaw * err, -BASE_VELOCITY_LIMITS[2], BASE_VELOCITY_LIMITS[2]))
         c, s = math.cos(yaw), math.sin(yaw)
         return FollowState("following", float(c * vx_w + s * vy_w), float(-s * vx_w + c * vy_w), wz)

@@ -34,10 +34,11 @@ BASE_INFLATION = 0.45
 """[m] inflation of the base planners, assigner and coverage meter: the half diagonal (0.32 m) plus 0.13 m for
 cell discretisation (a wall surface lies up to half a cell inside an occupied cell's centre), tracking error and
 the box's corners sweeping as it turns. At 0.35 m a shortcut path grazing the inflation touched walls."""
-ESCAPE_INFLATION = 0.40
+ESCAPE_INFLATION = 0.44
 """[m] the inflation of an escape: a robot trapped in a pocket of the map inflated by BASE_INFLATION (it drove
-in through a gap the map now shows narrower than twice that) plans its way out at this inflation, to the
-nearest cell of the rest of the map, and explores normally from there (0.08 m over the half diagonal)."""
+in through a gap the map now shows a centimetre or two narrower than twice that; on the grid such a gap can
+be a one-cell diagonal the grid graph cannot pass) plans its way out at this inflation, to the rest of the
+map, and explores on from there. At 0.40 an escape path grazed a table whose top the lidar does not see."""
 GOAL_SNAP = 1.0
 """[m] how far the global planner may move a goal that the latest map puts inside the inflation or walls off
 (to the nearest cell the robot can reach); the explorer asks for no plan it sees no such cell for."""

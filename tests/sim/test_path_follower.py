@@ -76,6 +76,21 @@ def test_stops_before_an_obstacle_right_in_front() -> None:
     assert late.state == "reached" and "short of the goal" in late.reason
 
 
+def test_turns_first_where_there_is_room_and_while_driving_where_there_is_not() -> None:
+    f = PathFollower([[0.0, 0.0], [5.0, 0.0]])
+    along = f.step(0.0, 0.0, 0.0)
+    assert along.vx == pytest.approx(0.45) and abs(along.vy) < 1e-9
+    back = f.step(0.0, 0.0, math.pi)  # facing away from the path, open space: turn on the spot
+    assert math.hypot(back.vx, back.vy) < 1e-9 and abs(back.wz) > 1.0
+    side = f.step(0.0, 0.0, math.radians(70))  # beyond turn_first: slower while it turns
+    assert 0.0 < math.hypot(side.vx, side.vy) < 0.45 * 0.6 and side.wz < 0
+    slight = f.step(0.0, 0.0, math.radians(30))  # within turn_first: full speed
+    assert math.hypot(slight.vx, slight.vy) == pytest.approx(0.45)
+    wall = np.column_stack([np.linspace(-0.3, 0.3, 13), np.full(13, 0.3)])  # 0.3 m beside: no room to turn
+    tight = f.step(0.0, 0.0, math.pi, wall)
+    assert tight.vx == pytest.approx(-0.45) and abs(tight.wz) > 1.0  # drives off as it turns
+
+
 def test_bad_options() -> None:
     with pytest.raises(ValueError, match=r"PathFollowerOptions.clearance must be > 0, got 0"):
         PathFollowerOptions(clearance=0)
