@@ -443,7 +443,7 @@ def travel_cost(grid: ArrayLike, resolution: float, origin: ArrayLike, robot_xy:
         (rows, cols) path cost [m]; ``inf`` where not traversable or not reachable.
     """
     free = traversable_mask(grid, resolution, inflation, occupied_threshold)
-    radius = inflation + 2.0 * resolution if escape_radius is None else max(escape_radius, inflation + 2.0 * resolution)
+    radius = max(escape_radius or 0.0, inflation + 2.0 * resolution)
     return _travel_from_mask(free, resolution, origin, robot_xy, radius)
 
 
@@ -501,7 +501,7 @@ def escape_target(grid: ArrayLike, resolution: float, origin: ArrayLike, robot_x
     cols = free.shape[1]
     label_grid = np.full(free.shape, -1, dtype=np.intp)
     label_grid[free] = label
-    mine = np.unique(label_grid[here & free])
+    mine = np.unique(label_grid[here])  # reached cells are traversable ones
     sizes = np.bincount(label, minlength=int(label.max()) + 1)
     sizes[mine] = 0
     if sizes.max(initial=0) == 0:

@@ -146,9 +146,11 @@ class PathFollower:
         delta = carrot - p
         dist = float(np.linalg.norm(delta))
         remaining = float(np.linalg.norm(goal - p))
-        if scan_points is not None and scan_points.shape[0] and dist > 1e-9:
+        seen = scan_points is not None and scan_points.shape[0] > 0
+        if seen:  # distances to every scan point, once: the stop guard and the turning rule both use them
             rel = scan_points - p
             r = np.sqrt(np.einsum("ij,ij->i", rel, rel))
+        if seen and dist > 1e-9:
             front = (r < o.stop_distance) & (rel @ (delta / dist) > _COS_60 * r)
             if front.any():  # the path has led it next to something it did not know of when planned
                 q = scan_points[int(np.argmax(front))]
@@ -160,11 +162,8 @@ class PathFollower:
         speed = min(o.speed, BASE_VELOCITY_LIMITS[0], 0.5 * remaining + 0.05)
         heading = math.atan2(delta[1], delta[0]) if dist > 1e-9 else yaw
         err = math.atan2(math.sin(heading - yaw), math.cos(heading - yaw))
-        if abs(err) > o.turn_first:
-            room = scan_points is None or scan_points.shape[0] == 0 or bool(
-                np.min(np.einsum("ij,ij->i", scan_points - p, scan_points - p)) >= o.turn_room**2)
-            if room:  # turn before driving off in a new direction
-                speed *= max(math.cos(err), 0.0) / math.cos(o.turn_first)
+        if abs(err) > o.turn_first and (not seen or float(r.min()) >= o.turn_room):
+            speed *= max(math.cos(err), 0.0) / math.cos(o.turn_first)  # room to turn before driving off
         vx_w, vy_w = (speed * delta / dist) if dist > 1e-9 else (0.0, 0.0)
         wz = float(np.clip(o.k_yaw * err, -BASE_VELOCITY_LIMITS[2], BASE_VELOCITY_LIMITS[2]))
         c, s = math.cos(yaw), math.sin(yaw)
