@@ -73,7 +73,7 @@ class ArmTaskPhase:
             if here is not None and np.hypot(here[0] - self.workstation[0], here[1] - self.workstation[1]) < 0.3:
                 self.state = "planning"
                 return None
-            if not ex._plan_to(self.workstation, now_s):
+            if not ex._plan_to(self.workstation, now_s, ex.map.stamp_ns):
                 return self._fail(f"no path back to the workstation at ({self.workstation[0]:.2f}, "
                                   f"{self.workstation[1]:.2f})")
             self.node.info(f"arm task: driving to the workstation at ({self.workstation[0]:.2f}, "

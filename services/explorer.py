@@ -125,20 +125,24 @@ class Explorer:
         nav = self.nav
         return nav.get("state", "idle") if nav.get("path_seq") == self.path_seq else "following"
 
-    def _still_reachable(self, goal: tuple[float, float]) -> bool:
-        """Whether the latest map still lets the planner reach ``goal`` or a cell within its goal snap: the
-        map may have changed since the decision (a new obstacle between the robot and the goal)."""
-        snap = self.map.snapshot()
-        if snap is None or self.pose is None:
-            return True
-        return reachable_within(*snap, self.pose[:2], goal, self.inflation, GOAL_SNAP)
+    def _still_reachable(self, goal: tuple[float, float]) -> tuple[bool, int]:
+        """Whether the latest map still lets the planner reach ``goal`` or a cell within its goal snap (the
+        map may have changed since the decision: a new obstacle between the robot and the goal), and the stamp
+        of that map, for the plan request: the planner then judges the same map."""
+        got = self.map.stamped_snapshot()
+        if got is None or self.pose is None:
+            return True, 0
+        snap, stamp_ns = got
+        return reachable_within(*snap, self.pose[:2], goal, self.inflation, GOAL_SNAP), stamp_ns
 
-    def _plan_to(self, goal: tuple[float, float], now_s: float, inflation: float = 0.0) -> bool:
+    def _plan_to(self, goal: tuple[float, float], now_s: float, map_stamp_ns: int, inflation: float = 0.0) -> bool:
+        """Ask the global planner for a path to ``goal`` on the map stamped ``map_stamp_ns`` (the one this
+        explorer judged the goal on) and send it to the controller; False when the planner refused."""
         x, y, _ = self.pose  # type: ignore[misc]
         self.stats["plan_requests"] += 1
         try:
             reply = self.node.request("plan", m.PlanRequest(start_x=x, start_y=y, goal_x=goal[0], goal_y=goal[1],
-                                                            planner=self.planner, map_stamp_ns=self.map.stamp_ns,
+                                                            planner=self.planner, map_stamp_ns=map_stamp_ns,
                                                             inflation=inflation),
                                      m.PlanReply, timeout_s=10.0)
         except RequestError as exc:
@@ -153,7 +157,7 @@ class Explorer:
         return True
 
     def _escape(self, decision: Decision, grid: np.ndarray, res: float, origin: tuple[float, float],
-                now_s: float) -> bool:
+                map_stamp_ns: int, now_s: float) -> bool:
         """If no candidate is left because the robot is trapped in a pocket of the inflated map, plan its way
         out at ESCAPE_INFLATION to the nearest cell of the rest of the map; True when it is on its way."""
         if self.escapes_in_row >= ESCAPE_ATTEMPTS or not any(d.reason == DROP_UNREACHABLE for d in decision.dropped):
@@ -166,7 +170,7 @@ class Explorer:
                        f"pocket of the map at inflation {self.inflation:g} m; escaping to ({target[0]:.2f}, "
                        f"{target[1]:.2f}) ({cost:.2f} m at inflation {ESCAPE_INFLATION:g} m)")
         self.escapes_in_row += 1
-        if not self._plan_to(target, now_s, inflation=ESCAPE_INFLATION):
+        if not self._plan_to(target, now_s, map_stamp_ns, inflation=ESCAPE_INFLATION):
             return False
         self.goal, self.replanned, self.escaping = target, True, True  # no replan at the smaller inflation
         self.stats["escapes"] += 1
@@ -187,12 +191,12 @@ class Explorer:
         with self.lock:
             points = np.vstack(self.new_points) if self.new_points else np.zeros((0, 2))
             self.new_points = []
-        snap = self.map.snapshot()
-        cov = 0.0 if snap is None else self.meter.coverage(*snap)
+        got = self.map.stamped_snapshot()
+        cov = 0.0 if got is None else self.meter.coverage(*got[0])
         self.curve.append([round(now_s, 3), round(cov, 5)])
-        if snap is None or self.pose is None:
+        if got is None or self.pose is None:
             return None
-        grid, res, origin = snap
+        (grid, res, origin), stamp_ns = got
         state = self._nav_state()
         if self.goal is not None and state == "following" and now_s > self.goal_deadline_s:
             self.node.warn(f"goal ({self.goal[0]:.2f}, {self.goal[1]:.2f}) given up: its time budget ran out "
@@ -207,8 +211,9 @@ class Explorer:
                 self._end_goal(True, now_s, "reached, frontier still unknown")
             elif state == "blocked":
                 reason = self.nav.get("reason", "")
-                reachable = self.escaping or self._still_reachable(self.goal)
-                if not self.replanned and reachable and self._plan_to(self.goal, now_s):
+                reachable, checked_ns = self._still_reachable(self.goal)
+                reachable = reachable or self.escaping
+                if not self.replanned and reachable and self._plan_to(self.goal, now_s, checked_ns):
                     self.replanned = True
                     self.node.info(f"replanned around a new obstacle: {reason}")
                     return None
@@ -224,7 +229,7 @@ class Explorer:
                 values=np.array([c.gain for c in decision.candidates])))
         for note in decision.notes:
             self.node.info(note)
-        if decision.goal is None and self._escape(decision, grid, res, origin, now_s):
+        if decision.goal is None and self._escape(decision, grid, res, origin, stamp_ns, now_s):
             return None
         if decision.done:
             self.node.info(f"last decision: {decision.reason}")
@@ -232,12 +237,13 @@ class Explorer:
         if decision.goal is None:
             self.node.info(f"no goal: {decision.reason}")
             return None
-        if not self._still_reachable(decision.goal):  # the scans since the decision's snapshot cut it off
+        reachable, checked_ns = self._still_reachable(decision.goal)
+        if not reachable:  # the scans since the decision's snapshot cut it off
             self.node.info(f"goal ({decision.goal[0]:.2f}, {decision.goal[1]:.2f}) dropped before planning: the "
                            f"latest map shows no cell within {GOAL_SNAP:g} m of it that the robot can reach")
             self.assigner.report_result(decision.goal, False, now_s, why="cut off by the latest map")
             return None
-        if not self._plan_to(decision.goal, now_s):
+        if not self._plan_to(decision.goal, now_s, checked_ns):
             self.stats["goals_failed"] += 1
             self.assigner.report_result(decision.goal, False, now_s, why="no plan")
             return None

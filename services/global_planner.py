@@ -24,9 +24,14 @@ from .grid_mirror import LiveMap
 __all__ = ["GlobalPlanner", "main"]
 
 MAP_WAIT_S = 3.0
-#: How long a request waits for the map to catch up with the requester's (``PlanRequest.map_stamp_ns``).
-MAP_CATCHUP_S = 1.0
 """[s] how long a request waits for the first grid of a planner that has just started (a restart or a swap)."""
+MAP_CATCHUP_S = 1.0
+"""[s] how long a request waits for the map to catch up with the requester's (``PlanRequest.map_stamp_ns``)."""
+MAP_HISTORY = 64
+"""Map versions the planner keeps, to plan on exactly the one the requester judged (``PlanRequest.map_stamp_ns``):
+the requester checks reachability on its copy a few scans before the request arrives, and a scan in between
+that narrows a door would otherwise make the planner refuse what the requester just found reachable. A newly
+seen obstacle on the path is the controller's to find (it stops, and the requester replans)."""
 
 
 class GlobalPlanner:
@@ -40,7 +45,7 @@ class GlobalPlanner:
         self.inflation = inflation
         self.time_limit = time_limit
         self.step = step
-        self.map = LiveMap()
+        self.map = LiveMap(history=MAP_HISTORY)
         self.rng = np.random.default_rng(seed)
         self.requests = 0
         self.failures = 0
@@ -51,7 +56,7 @@ class GlobalPlanner:
         if req.map_stamp_ns and not self.map.wait_until(req.map_stamp_ns, MAP_CATCHUP_S):
             late = (f" (on a map {(req.map_stamp_ns - self.map.stamp_ns) / 1e9:.2f} s older than the requester's: "
                     f"its newer scans had not arrived within {MAP_CATCHUP_S:g} s)")
-        snap = self.map.snapshot() if self.map.wait(MAP_WAIT_S) else None
+        snap = self.map.snapshot(req.map_stamp_ns) if self.map.wait(MAP_WAIT_S) else None
         if snap is None:
             self.failures += 1
             return m.ErrorReply(reason="no map yet: the mapper has not published a grid")

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import threading
 import time
+from collections import deque
 
 import numpy as np
 from numpy.typing import NDArray
@@ -17,7 +18,7 @@ from numpy.typing import NDArray
 from services.bus import Node, RequestError
 from services.bus import messages as m
 
-__all__ = ["UNKNOWN_GREY", "GridMirror", "LiveMap", "occupancy_to_grey"]
+__all__ = ["UNKNOWN_GREY", "GridMirror", "LiveMap", "Snapshot", "occupancy_to_grey"]
 
 UNKNOWN_GREY = 128
 """Grey level (0-255) of an unknown cell."""
@@ -116,16 +117,26 @@ class GridMirror:
         return float(np.count_nonzero(self.data != -1)) * self.resolution**2
 
 
+Snapshot = tuple[NDArray[np.int8], float, tuple[float, float]]
+"""``(data, resolution, (origin_x, origin_y))``: a copy of the grid."""
+
+
 class LiveMap:
     """A :class:`GridMirror` kept current from the bus, safe to read from another thread.
 
     ``attach(node)`` subscribes to the mapper's full grids and region updates; :meth:`snapshot` gives a
     consistent copy ``(data, resolution, (origin_x, origin_y))``, or None before the first grid.
+    ``history``: also keep copies of the last this many versions, so :meth:`snapshot` can return the map as
+    it was at an earlier stamp (the global planner plans on exactly the map its requester judged).
     """
 
-    def __init__(self) -> None:
+    def __init__(self, history: int = 0) -> None:
+        if history < 0:
+            raise ValueError(f"history must be >= 0 versions; got {history}")
         self.mirror = GridMirror()
         self.lock = threading.Lock()
+        self._history: deque[tuple[int, Snapshot]] = deque(maxlen=history or None)
+        self._keep = history > 0
 
     def attach(self, node: Node, *, fetch: bool = True, fetch_timeout_s: float = 10.0) -> LiveMap:
         """Follow the mapper's grids; with ``fetch``, also ask the mapper (``rpc/map``) for the current grid
@@ -181,14 +192,37 @@ class LiveMap:
     def on_full(self, msg: m.OccupancyGrid) -> None:
         with self.lock:
             self.mirror.apply_full(msg)
+            self._remember()
 
     def on_update(self, msg: m.GridUpdate) -> None:
         with self.lock:
             self.mirror.apply_update(msg)
+            self._remember()
 
-    def snapshot(self) -> tuple[NDArray[np.int8], float, tuple[float, float]] | None:
+    def _remember(self) -> None:
+        if self._keep:
+            g = self.mirror
+            self._history.append((int(g.stamp_ns), (g.data.copy(), g.resolution, (g.origin_x, g.origin_y))))
+
+    def snapshot(self, at_stamp_ns: int = 0) -> Snapshot | None:
+        """A copy of the newest grid, or None before the first one. ``at_stamp_ns`` > 0 (with ``history``):
+        the newest kept version stamped at or before it, i.e. the map as a requester that had applied the
+        message stamped ``at_stamp_ns`` saw it; the newest grid when no kept version is that old."""
         with self.lock:
             g = self.mirror
             if g.empty:
                 return None
+            if at_stamp_ns > 0 and self._history and self._history[-1][0] > at_stamp_ns:
+                older = [snap for stamp, snap in self._history if stamp <= at_stamp_ns]
+                if older:
+                    data, res, origin = older[-1]
+                    return data.copy(), res, origin
             return g.data.copy(), g.resolution, (g.origin_x, g.origin_y)
+
+    def stamped_snapshot(self) -> tuple[Snapshot, int] | None:
+        """The newest grid's copy and the stamp of the message that made it (None before the first grid)."""
+        with self.lock:
+            g = self.mirror
+            if g.empty:
+                return None
+            return (g.data.copy(), g.resolution, (g.origin_x, g.origin_y)), int(g.stamp_ns)

@@ -260,8 +260,9 @@ class JsonText(Message):
 class PlanRequest(Message):
     """Ask the global planner for a base path from (start_x, start_y) to (goal_x, goal_y) [m] on the current
     map; ``planner`` "" = the service's default; ``time_limit`` [s] (0 = the service's default);
-    ``map_stamp_ns``: the stamp of the newest map message the requester had applied (0 = any map): the planner
-    first waits, briefly, until its own copy of the map is at least that recent, so both judge the same map;
+    ``map_stamp_ns``: the stamp of the newest map message the requester had applied when it judged the goal
+    (0 = the planner's newest map): the planner waits, briefly, until its own copy is at least that recent, and
+    plans on the map as of that stamp, so both judge the same map;
     ``inflation`` [m]: the robot's inflation for this request (0 = the service's; an explorer's escape from a
     pocket uses a smaller one)."""
 

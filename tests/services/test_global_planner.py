@@ -102,6 +102,27 @@ def test_a_request_waits_for_the_requesters_map(planner: Node) -> None:
         planner.request("plan", req, m.PlanReply, timeout_s=10)
 
 
+def test_a_request_is_judged_on_the_requesters_map(planner: Node) -> None:
+    """The planner plans on the map as of the requester's stamp, not on a scan that arrived in between."""
+    grid = room()
+    closed = grid.copy()
+    closed[40:50, 50] = 100
+    planner.publish("map", m.OccupancyGrid(stamp_ns=1_000_000_000, resolution=0.1, data=grid))
+    planner.publish("map_update", m.GridUpdate(stamp_ns=2_000_000_000, resolution=0.1, width=100, height=60,
+                                               data=closed))
+    time.sleep(0.5)
+    req = m.PlanRequest(start_x=1.0, start_y=1.0, goal_x=8.0, goal_y=1.0, time_limit=0.3,
+                        map_stamp_ns=1_000_000_000)
+    reply = planner.request("plan", req, m.PlanReply, timeout_s=10)  # the requester saw the door open
+    assert reply.path.shape[0] >= 2
+    checker = OccupancyGridChecker(grid, 0.1, (0.0, 0.0), inflation_radius=0.35)
+    assert checker.segments_free(reply.path[:-1], reply.path[1:]).all()
+    for stamp in (2_000_000_000, 0):  # the requester saw it shut, or did not say: the newest map
+        req.map_stamp_ns = stamp
+        with pytest.raises(RequestError, match="cannot be reached"):
+            planner.request("plan", req, m.PlanReply, timeout_s=10)
+
+
 def test_a_request_may_plan_at_a_smaller_inflation(planner: Node) -> None:
     """PlanRequest.inflation: an explorer's escape from a pocket plans through a gap too narrow for the default."""
     grid = room()
