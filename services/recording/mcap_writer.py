@@ -18,7 +18,7 @@ Two kinds of channel:
   ``/<robot>/scan``              foxglove.LaserScan         LaserScan (frame ``world``, pose = sensor pose)
   ``/<robot>/scene/walls``       foxglove.SceneUpdate       WorldInfo boxes as cubes
   ``/<robot>/scene/robot``       foxglove.SceneUpdate       base box (frame ``base_link``, frame locked)
-  ``/<robot>/scene/arm``         foxglove.SceneUpdate       JointState -> arm line strip (``base_link``)
+  ``/<robot>/scene/arm``         foxglove.SceneUpdate       JointState -> arm line strip (``base_link``), when moved
   ``/<robot>/scene/<key>``       foxglove.SceneUpdate       Path (line strip), TreeEdges (line list)
   ``/<robot>/points/<key>``      foxglove.PointCloud        Points (x, y, z, value)
   ``/<robot>/log``               foxglove.Log               LogLine, Collision
@@ -69,7 +69,7 @@ from mcap_protobuf.schema import register_schema
 from services.bus import messages as m
 
 from ..grid_mirror import GridMirror
-from .rerun_writer import RobotModel, relative_key
+from .rerun_writer import ArmRedraw, RobotModel, relative_key
 
 __all__ = ["RAW_ENCODING", "WORLD_FRAME", "McapWriter", "raw_schema_name"]
 
@@ -151,6 +151,7 @@ class McapWriter:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.robot = robot or RobotModel()
+        self.arm_redraw = ArmRedraw()
         self.grid_period_ns = int(grid_period_s * 1e9)
         self.counts: dict[str, int] = {}
         self._file: IO[bytes] = open(self.path, "wb")  # noqa: SIM115 - closed in close()
@@ -238,7 +239,8 @@ class McapWriter:
         elif isinstance(msg, m.WorldInfo):
             self._world(base, msg, wall)
         elif isinstance(msg, m.JointState):
-            pts = self.robot.arm_points(np.asarray(msg.position, np.float64))
+            q = np.asarray(msg.position, np.float64)
+            pts = self.robot.arm_points(q) if self.arm_redraw.due(q) else None
             if pts is not None:
                 self._write_proto(f"{base}/scene/arm", SceneUpdate(entities=[SceneEntity(
                     timestamp=_stamp(t), frame_id=BASE_FRAME, id="arm", frame_locked=True,

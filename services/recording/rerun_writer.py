@@ -39,7 +39,8 @@ from services.bus.keys import KEYS, ROOT
 
 from ..grid_mirror import GridMirror
 
-__all__ = ["MAP", "MAP_FRAME", "WORLD", "RerunWriter", "RobotModel", "make_blueprint", "relative_key"]
+__all__ = ["ARM_REDRAW_RAD", "MAP", "MAP_FRAME", "WORLD", "ArmRedraw", "RerunWriter", "RobotModel", "make_blueprint",
+           "relative_key"]
 
 MAP = "map"
 """Origin of the 2D map view."""
@@ -97,6 +98,30 @@ def _value_colors(values: NDArray[np.float64]) -> NDArray[np.uint8]:
     i = np.clip(x.astype(int), 0, len(stops) - 2)
     f = (x - i)[:, None]
     return np.round(stops[i] * (1 - f) + stops[i + 1] * f).astype(np.uint8)
+
+
+ARM_REDRAW_RAD = 1e-3
+"""[rad] the arm's drawing is logged again once a joint has moved this far from where it was last drawn (about
+1 mm at the tool): the sim publishes joint states at the physics rate, and during exploration the held arm
+only trembles by a fraction of a milliradian, which made the arm's geometry a quarter of the recorder's work."""
+
+
+class ArmRedraw:
+    """Whether a joint state moved the arm enough to draw it again (the joint series are logged anyway)."""
+
+    def __init__(self, tolerance_rad: float = ARM_REDRAW_RAD) -> None:
+        self.tolerance_rad = tolerance_rad
+        self._drawn: NDArray[np.float64] | None = None
+
+    def due(self, q: NDArray[np.float64]) -> bool:
+        """True (and remembered as drawn) for the first state and for one that moved by the tolerance."""
+        q = np.asarray(q, np.float64)
+        drawn = self._drawn
+        if (drawn is not None and drawn.shape == q.shape
+                and float(np.max(np.abs(q - drawn), initial=0.0)) < self.tolerance_rad):
+            return False
+        self._drawn = q.copy()
+        return True
 
 
 class RobotModel:
@@ -208,6 +233,7 @@ class RerunWriter:
         self.grid_period_ns = int(grid_period_s * 1e9)
         self.trail_period_ns = int(trail_period_s * 1e9)
         self.robot = robot or RobotModel()
+        self.arm_redraw = ArmRedraw()
         self.grid = GridMirror()
         self.counts: dict[str, int] = {}
         self._rec = rr.RecordingStream(app_id, recording_id=self.run_name)
@@ -406,9 +432,10 @@ class RerunWriter:
             if prev is not None and msg.stamp_ns > prev[0]:
                 self._rec.log("arm/qdd", rr.Scalars((qd - prev[1]) / ((msg.stamp_ns - prev[0]) * 1e-9)))
             self._last_joint_velocity = (msg.stamp_ns, qd)
-        pts = self.robot.arm_points(q)
-        if pts is not None:
-            self._rec.log(f"{WORLD}/robot/arm", rr.LineStrips3D([pts]), rr.Points3D(pts))
+        if self.arm_redraw.due(q):
+            pts = self.robot.arm_points(q)
+            if pts is not None:
+                self._rec.log(f"{WORLD}/robot/arm", rr.LineStrips3D([pts]), rr.Points3D(pts))
         self._count("joint_state")
 
     def log_world(self, msg: m.WorldInfo, wall_ns: int | None = None) -> None:

@@ -385,3 +385,27 @@ def test_rerun_writer_without_forward_kinematics_still_records(tmp_path) -> None
     if RERUN is not None:
         printed = rerun_cli("rrd", "print", str(tmp_path / "a.rrd")).stdout
         assert " - /arm/q " in printed and " - /world/robot/arm " not in printed
+
+
+def test_a_held_arm_is_drawn_once_a_moving_one_every_time(tmp_path) -> None:
+    """The arm's geometry is logged again only when a joint moved ARM_REDRAW_RAD; its joint series always."""
+    if RobotModel().fk is None:
+        pytest.skip("no forward kinematics")
+    q0 = np.array([0.1, -0.4, 0.8, 0.0, 0.5, 0.0])
+    tremble = [q0 + 2e-4 * np.sin(k) for k in range(20)]  # a held arm under a moving base
+    moves = [q0 + 0.01 * (k + 1) for k in range(5)]
+    states = [m.JointState(stamp_ns=(k + 1) * 10**7, position=q, velocity=np.zeros(6))
+              for k, q in enumerate(tremble + moves)]
+    with McapWriter(tmp_path / "a.mcap") as mw:
+        for msg in states:
+            mw.record("sapling/r/sim/joint_states", msg)
+    arm = list(iter_messages(tmp_path / "a.mcap", topics=["/r/scene/arm"]))
+    raw = list(iter_messages(tmp_path / "a.mcap", topics=["sapling/r/sim/joint_states"]))
+    assert len(arm) == 1 + len(moves) and len(raw) == len(states)
+    with RerunWriter(tmp_path / "a.rrd", run_name="t") as rw:
+        for msg in states:
+            rw.log_joint_state(msg)
+    assert rw.counts == {"joint_state": len(states)}
+    if RERUN is not None:
+        printed = rerun_cli("rrd", "print", str(tmp_path / "a.rrd")).stdout
+        assert " - /world/robot/arm " in printed and " - /arm/q " in printed
