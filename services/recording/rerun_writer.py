@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from services.bus import messages as m
 from services.bus.keys import KEYS, ROOT
@@ -216,6 +216,43 @@ def make_blueprint() -> rrb.Blueprint:
     )
 
 
+class _Columns:
+    """Rows of one high-rate entity held for a single ``send_columns`` call at the next flush: one ``rr.log``
+    per odometry or joint state message cost about 100 us each, most of the recorder's time at --speed max."""
+
+    def __init__(self, make: Callable[[NDArray[np.float64]], Any]) -> None:
+        self.make = make  # (n, k) rows -> the columns of one archetype
+        self.sim_ns: list[int] = []
+        self.wall_ns: list[int] = []
+        self.rows: list[NDArray[np.float64]] = []
+
+    def add(self, row: ArrayLike, sim_ns: int, wall_ns: int) -> None:
+        self.rows.append(np.asarray(row, np.float64).ravel())
+        self.sim_ns.append(int(sim_ns))
+        self.wall_ns.append(int(wall_ns))
+
+    def send(self, rec: rr.RecordingStream, entity: str) -> None:
+        if not self.rows:
+            return
+        sim_ns, wall_ns, rows = self.sim_ns, self.wall_ns, self.rows
+        self.sim_ns, self.wall_ns, self.rows = [], [], []  # a failure below loses this batch only
+        indexes = [rr.TimeColumn("sim_time", duration=np.array(sim_ns, "timedelta64[ns]")),
+                   rr.TimeColumn("wall_time", timestamp=np.array(wall_ns, "datetime64[ns]"))]
+        rec.send_columns(entity, indexes=indexes, columns=self.make(np.vstack(rows)))
+
+
+def _scalar_columns(rows: NDArray[np.float64]) -> Any:
+    return rr.Scalars.columns(scalars=rows.ravel()).partition([rows.shape[1]] * rows.shape[0])
+
+
+def _pose_columns(rows: NDArray[np.float64]) -> Any:  # rows: x, y, z, qx, qy, qz, qw
+    return rr.Transform3D.columns(translation=rows[:, :3], quaternion=rows[:, 3:7])
+
+
+def _arrow_columns(rows: NDArray[np.float64]) -> Any:  # rows: origin x, y, vector x, y
+    return rr.Arrows2D.columns(origins=rows[:, :2], vectors=rows[:, 2:4])
+
+
 class RerunWriter:
     """Writes bus messages to a streamed ``.rrd`` file. One ``log_*`` method per message type, and
     :meth:`record` to dispatch by type and key.
@@ -253,6 +290,7 @@ class RerunWriter:
         self._cpu: dict[tuple[str, str], tuple[float, int]] = {}
         self._clock: tuple[int, int] | None = None
         self._series: set[str] = set()
+        self._columns: dict[str, _Columns] = {}
         self._static_setup()
 
     # -- plumbing ---------------------------------------------------------------------------------
@@ -272,14 +310,21 @@ class RerunWriter:
         # Styles of the high-rate entities are logged once (static); each message then logs geometry only.
         log(f"{MAP_FRAME}/scan", rr.Points2D.from_fields(radii=0.03, colors=[_SCAN], draw_order=30), static=True)
         log(f"{WORLD}/scan", rr.Points3D.from_fields(radii=0.02, colors=[_SCAN]), static=True)
+        log(f"{MAP_FRAME}/ground_truth", rr.Arrows2D.from_fields(colors=[(0, 170, 0)], radii=0.015, draw_order=40),
+            static=True)
         if self.robot.fk is not None:
             log(f"{WORLD}/robot/arm", rr.LineStrips3D.from_fields(colors=[(60, 60, 70)], radii=0.03),
                 rr.Points3D.from_fields(radii=0.04, colors=[(40, 40, 200)]), static=True)
         log(f"{WORLD}/robot/base", rr.Boxes3D(centers=[[0.0, 0.0, self.robot.base_clearance + size[2] / 2]],
                                               sizes=[size], colors=[_ROBOT], fill_mode="solid"), static=True)
 
+    @staticmethod
+    def _wall(wall_ns: int | None) -> int:
+        return time.time_ns() if wall_ns is None else int(wall_ns)
+
     def _at(self, stamp_ns: int, wall_ns: int | None) -> int:
-        wall = time.time_ns() if wall_ns is None else int(wall_ns)
+        """Set both timelines for the ``rr.log`` calls that follow; returns the wall time [ns]."""
+        wall = self._wall(wall_ns)
         self._rec.set_time("sim_time", duration=np.timedelta64(int(stamp_ns), "ns"))
         self._rec.set_time("wall_time", timestamp=np.datetime64(wall, "ns"))
         return wall
@@ -290,6 +335,21 @@ class RerunWriter:
             self._series.add(entity)
             self._rec.log(entity, rr.SeriesLines(names=label), static=True)
         self._rec.log(entity, rr.Scalars(value))
+
+    def _row(self, entity: str, make: Callable[[NDArray[np.float64]], Any], row: ArrayLike, sim_ns: int,
+             wall_ns: int) -> None:
+        """One row of a high-rate entity, sent with the others at the next flush (see :class:`_Columns`)."""
+        cols = self._columns.get(entity)
+        if cols is None:
+            cols = self._columns[entity] = _Columns(make)
+        cols.add(row, sim_ns, wall_ns)
+
+    def _series_row(self, entity: str, values: ArrayLike, names: list[str], sim_ns: int, wall_ns: int) -> None:
+        """One point of a multi-line time series (named the first time), sent at the next flush."""
+        if entity not in self._series:
+            self._series.add(entity)
+            self._rec.log(entity, rr.SeriesLines(names=names), static=True)
+        self._row(entity, _scalar_columns, values, sim_ns, wall_ns)
 
     def _count(self, kind: str) -> None:
         self.counts[kind] = self.counts.get(kind, 0) + 1
@@ -352,19 +412,17 @@ class RerunWriter:
     def log_odom(self, msg: m.Odometry, wall_ns: int | None = None, *, role: str = "odom") -> None:
         """The base pose: footprint, heading arrow and trail in the map; the robot transform in 3D.
         ``role="ground_truth"`` draws only a thin arrow at ``map/world/ground_truth``."""
-        wall = self._at(msg.stamp_ns, wall_ns)
+        wall = self._wall(wall_ns)  # rows carry their own times (the trail sets the timelines itself)
         c, s = math.cos(msg.yaw), math.sin(msg.yaw)
-        if role == "ground_truth":
-            self._rec.log(f"{MAP_FRAME}/ground_truth", rr.Arrows2D(
-                origins=[[msg.x, msg.y]], vectors=[[0.3 * c, 0.3 * s]], colors=[(0, 170, 0)], radii=0.015,
-                draw_order=40))
+        if role == "ground_truth":  # style: static, see _static_setup
+            self._row(f"{MAP_FRAME}/ground_truth", _arrow_columns, [msg.x, msg.y, 0.3 * c, 0.3 * s], msg.stamp_ns,
+                      wall)
             self._count("ground_truth")
             return
         # One transform per pose moves the footprint and arrow logged once (static) in the robot frame.
-        pose = rr.Transform3D(translation=[msg.x, msg.y, 0.0],
-                              quaternion=[0.0, 0.0, math.sin(msg.yaw / 2), math.cos(msg.yaw / 2)])  # xyzw
-        self._rec.log(f"{MAP_FRAME}/robot", pose)
-        self._rec.log(f"{WORLD}/robot", pose)
+        pose = [msg.x, msg.y, 0.0, 0.0, 0.0, math.sin(msg.yaw / 2), math.cos(msg.yaw / 2)]  # xyz, quaternion xyzw
+        self._row(f"{MAP_FRAME}/robot", _pose_columns, pose, msg.stamp_ns, wall)
+        self._row(f"{WORLD}/robot", _pose_columns, pose, msg.stamp_ns, wall)
         if not self._trail or math.hypot(msg.x - self._trail[-1][0], msg.y - self._trail[-1][1]) > 0.05:
             self._trail.append((msg.x, msg.y))
             if len(self._trail) > 4000:
@@ -414,27 +472,23 @@ class RerunWriter:
 
     def log_joint_state(self, msg: m.JointState, wall_ns: int | None = None) -> None:
         """Joint angles as time series; the arm as a line strip through its joint frames (needs sim.mdh)."""
-        self._at(msg.stamp_ns, wall_ns)
+        wall = self._wall(wall_ns)
+        t = msg.stamp_ns
         q = np.asarray(msg.position, np.float64)
-        if "arm/q" not in self._series:  # one entity, one series per joint
-            self._series.add("arm/q")
-            self._rec.log("arm/q", rr.SeriesLines(names=[f"q{i + 1}" for i in range(len(q))]), static=True)
-        self._rec.log("arm/q", rr.Scalars(q))
+        joints = range(1, len(q) + 1)
+        self._series_row("arm/q", q, [f"q{i}" for i in joints], t, wall)  # one entity, one series per joint
         qd = np.asarray(msg.velocity, np.float64)
         if qd.shape == q.shape:  # q-dot, and q-ddot by finite differences (the report's Fig. 4.13)
-            for name in ("arm/qd", "arm/qdd"):
-                if name not in self._series:
-                    self._series.add(name)
-                    sym = "qd" if name == "arm/qd" else "qdd"
-                    self._rec.log(name, rr.SeriesLines(names=[f"{sym}{i + 1}" for i in range(len(q))]), static=True)
-            self._rec.log("arm/qd", rr.Scalars(qd))
+            self._series_row("arm/qd", qd, [f"qd{i}" for i in joints], t, wall)
             prev = self._last_joint_velocity
-            if prev is not None and msg.stamp_ns > prev[0]:
-                self._rec.log("arm/qdd", rr.Scalars((qd - prev[1]) / ((msg.stamp_ns - prev[0]) * 1e-9)))
-            self._last_joint_velocity = (msg.stamp_ns, qd)
+            if prev is not None and t > prev[0] and prev[1].shape == qd.shape:
+                self._series_row("arm/qdd", (qd - prev[1]) / ((t - prev[0]) * 1e-9), [f"qdd{i}" for i in joints],
+                                 t, wall)
+            self._last_joint_velocity = (t, qd)
         if self.arm_redraw.due(q):
             pts = self.robot.arm_points(q)
             if pts is not None:
+                self._at(t, wall)
                 self._rec.log(f"{WORLD}/robot/arm", rr.LineStrips3D([pts]), rr.Points3D(pts))
         self._count("joint_state")
 
@@ -569,11 +623,9 @@ class RerunWriter:
 
     def log_base_command(self, msg: m.BaseCommand, wall_ns: int | None = None) -> None:
         """Base velocity command [m/s, m/s, rad/s] as time series."""
-        self._at(msg.stamp_ns, wall_ns)
-        if "commands/base" not in self._series:
-            self._series.add("commands/base")
-            self._rec.log("commands/base", rr.SeriesLines(names=["vx [m/s]", "vy [m/s]", "wz [rad/s]"]), static=True)
-        self._rec.log("commands/base", rr.Scalars([msg.vx, msg.vy, msg.wz]))
+        wall = self._wall(wall_ns)
+        self._series_row("commands/base", [msg.vx, msg.vy, msg.wz], ["vx [m/s]", "vy [m/s]", "wz [rad/s]"],
+                         msg.stamp_ns, wall)
         self._count("base_command")
 
     def log_arm_trajectory(self, msg: m.ArmTrajectory, wall_ns: int | None = None) -> None:
@@ -593,6 +645,8 @@ class RerunWriter:
         self._log_grid_image()
         if self._trail_dirty:
             self._log_trail()
+        for entity, cols in self._columns.items():
+            cols.send(self._rec, entity)
         self._rec.flush(timeout_sec=timeout_s)
 
     def close(self) -> None:
