@@ -735,6 +735,17 @@ class Assigner:
         self._s.blacklist = keep
         return notes
 
+    def gain_at(self, grid: ArrayLike, resolution: float, origin: ArrayLike, point: ArrayLike) -> float:
+        """The information gain [m^2] of one goal on this map, as :meth:`decide` scores its candidates (the
+        explorer asks it for the goal it is driving to: a frontier seen on the way leaves nothing to go for)."""
+        o = self.options
+        g, org = _as_grid(grid), np.asarray(origin, dtype=float).reshape(2)
+        pt = np.asarray(point, dtype=float).reshape(1, 2)
+        if o.gain_mode == "visible":
+            return float(visible_gain(g, float(resolution), org, pt, o.info_radius, o.visible_rays,
+                                      o.occupied_threshold)[0])
+        return float(information_gain(g, float(resolution), org, pt, o.info_radius)[0])
+
     def decide(self, grid: ArrayLike, resolution: float, origin: ArrayLike, robot_xy: ArrayLike,
                frontier_points: ArrayLike, now_s: float) -> Decision:
         """Add the new frontier points to the pool, re-filter the pool on this map, and choose a goal.

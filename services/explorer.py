@@ -104,7 +104,7 @@ class Explorer:
         self.escaping = False  # the current goal is an escape from a pocket, not the assigner's
         self.escapes_in_row = 0  # escapes since the assigner's last goal
         self.stats = {"goals_assigned": 0, "goals_reached": 0, "goals_failed": 0, "plan_requests": 0,
-                      "plan_failures": 0, "escapes": 0}
+                      "plan_failures": 0, "escapes": 0, "goals_seen_early": 0}
         self.distance = 0.0
         self.curve: list[list[float]] = []
 
@@ -197,6 +197,7 @@ class Explorer:
         if got is None or self.pose is None:
             return None
         (grid, res, origin), stamp_ns = got
+        min_gain = self.assigner.options.min_gain
         state = self._nav_state()
         if self.goal is not None and state == "following" and now_s > self.goal_deadline_s:
             self.node.warn(f"goal ({self.goal[0]:.2f}, {self.goal[1]:.2f}) given up: its time budget ran out "
@@ -220,6 +221,15 @@ class Explorer:
                 why = "blocked" if reachable else "blocked, and no longer reachable on the map"
                 self.node.info(f"goal ({self.goal[0]:.2f}, {self.goal[1]:.2f}) given up: {why} ({reason})")
                 self._end_goal(False, now_s, why)
+            elif not self.escaping and (left := self.assigner.gain_at(grid, res, origin, self.goal)) < min_gain:
+                # its frontier was seen on the way: nothing is left to drive there for; choose the next goal now
+                # (explore_lite drops a goal whose frontier vanished, Umari's assigner re-assigns every cycle)
+                self.node.info(f"goal ({self.goal[0]:.2f}, {self.goal[1]:.2f}) seen on the way: {left:.2f} m^2 of "
+                               f"gain left (below {min_gain:g}); coverage {cov:.3f}")
+                self.stats["goals_reached"] += 1
+                self.stats["goals_seen_early"] += 1
+                self.assigner.report_result(self.goal, True, now_s)
+                self.goal = None
             else:
                 return None
         decision = self.assigner.decide(grid, res, origin, self.pose[:2], points, now_s)

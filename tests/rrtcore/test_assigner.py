@@ -436,6 +436,20 @@ def test_visible_gain_mode_runs() -> None:
     assert d.goal is not None and d.goal[0] < 3.0
 
 
+@pytest.mark.parametrize("mode", ["area", "visible"])
+def test_gain_at_scores_the_goal_as_decide_did_and_falls_once_seen(mode: str) -> None:
+    """The explorer re-checks the goal it drives to with gain_at: the same figure the decision used, and below
+    min_gain once the frontier has been seen on the way."""
+    g = two_frontier_map((1, 59), (28, 34))
+    a = Assigner(AssignerOptions(gain_mode=mode, hysteresis_radius=0.0, min_gain=0.05))
+    d = a.decide(g, RES, ORIGIN, centre(30, 50), left_right_points(), 0.0)
+    assert d.goal is not None
+    assert a.gain_at(g, RES, ORIGIN, d.goal) == pytest.approx(d.gain)
+    seen = g.copy()
+    seen[1:59, 1:20] = 0  # the left pocket is now known free
+    assert a.gain_at(seen, RES, ORIGIN, d.goal) < a.options.min_gain
+
+
 # -- options, exports ---------------------------------------------------------------------------------------
 @pytest.mark.parametrize(("kwargs", "message"), [
     ({"strategy": "rrt"}, "unknown strategy 'rrt'; choose one of: revenue, umari, nearest"),
