@@ -5,7 +5,9 @@
 Every ``--period`` seconds of sim time it grows its RRT on the current map (mirrored from the mapper's
 full grids and region updates) from the robot's pose, and publishes the new frontier points on
 ``explore/frontiers/<mode>``; its tree goes out on ``explore/tree/<mode>`` at most every
-``--tree-period`` seconds, for the recording to animate.
+``--tree-period`` seconds, for the recording to animate, and less often as it grows beyond
+``--tree-edges`` edges (the global tree lives for the whole run: unthrottled, a 900 s run's trees made
+most of a 500 MB recording and the recorder fell behind).
 """
 
 from __future__ import annotations
@@ -20,19 +22,23 @@ from .bus import BusConfig, Node, add_bus_arguments
 from .bus import messages as m
 from .grid_mirror import LiveMap
 
-__all__ = ["FrontierService", "main"]
+__all__ = ["TREE_EDGES_PER_PERIOD", "FrontierService", "main"]
+
+TREE_EDGES_PER_PERIOD = 5000
+"""A tree of n edges goes out every max(1, n / this) tree periods: about 160 kB of edges per period at most."""
 
 
 class FrontierService:
     """Wires a :class:`FrontierDetector` to the bus; periods are in sim time."""
 
     def __init__(self, node: Node, detector: FrontierDetector, mode: str, period_s: float,
-                 tree_period_s: float) -> None:
+                 tree_period_s: float, tree_edges_per_period: int = TREE_EDGES_PER_PERIOD) -> None:
         self.node = node
         self.detector = detector
         self.mode = mode
         self.period_ns = int(period_s * 1e9)
         self.tree_period_ns = int(tree_period_s * 1e9)
+        self.tree_edges_per_period = tree_edges_per_period
         self.map = LiveMap()
         self.pose: tuple[float, float] | None = None
         self._next = 0
@@ -55,10 +61,11 @@ class FrontierService:
             self.node.publish(self.node.keys.of("frontiers", self.mode),
                               m.Points(stamp_ns=msg.stamp_ns, kind=f"frontiers_{self.mode}", points=result.points))
         if msg.stamp_ns >= self._next_tree:
-            self._next_tree = msg.stamp_ns + self.tree_period_ns
+            edges = self.detector.tree_edges()
+            periods = max(1.0, len(edges) / self.tree_edges_per_period)
+            self._next_tree = msg.stamp_ns + int(self.tree_period_ns * periods)
             self.node.publish(self.node.keys.of("trees", self.mode),
-                              m.TreeEdges(stamp_ns=msg.stamp_ns, kind=f"tree_{self.mode}",
-                                          segments=self.detector.tree_edges()))
+                              m.TreeEdges(stamp_ns=msg.stamp_ns, kind=f"tree_{self.mode}", segments=edges))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -68,15 +75,20 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--step", type=float, default=None, help="tree edge length [m] (default 3 global, 1 local)")
     p.add_argument("--iterations", type=int, default=200, help="RRT iterations per update (default 200)")
     p.add_argument("--period", type=float, default=0.5, help="sim seconds between updates (default 0.5)")
-    p.add_argument("--tree-period", type=float, default=2.0, help="sim seconds between tree messages (default 2)")
+    p.add_argument("--tree-period", type=float, default=2.0,
+                   help="sim seconds between tree messages (default 2), times n / N for a tree of n > N edges")
+    p.add_argument("--tree-edges", type=int, default=TREE_EDGES_PER_PERIOD, metavar="N",
+                   help=f"tree size [edges] beyond which tree messages thin out (default {TREE_EDGES_PER_PERIOD})")
     p.add_argument("--seed", type=int, default=0, help="seed of the detector's random stream")
     add_bus_arguments(p)
     args = p.parse_args(argv)
+    if args.tree_edges < 1:
+        p.error(f"--tree-edges must be >= 1, got {args.tree_edges}")
     step = args.step if args.step is not None else (3.0 if args.mode == "global" else 1.0)
     detector = FrontierDetector(FrontierDetectorOptions(mode=args.mode, step=step, iterations=args.iterations),
                                 np.random.default_rng(args.seed + (0 if args.mode == "global" else 1)))
     with Node(f"frontier_{args.mode}", BusConfig.from_args(args), impl=f"rrt-{args.mode}") as node:
-        service = FrontierService(node, detector, args.mode, args.period, args.tree_period)
+        service = FrontierService(node, detector, args.mode, args.period, args.tree_period, args.tree_edges)
         service.map.attach(node)
         node.subscribe("odom", m.Odometry, service.on_odom)
         node.ready()

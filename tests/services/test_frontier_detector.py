@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import subprocess
 import sys
 import threading
@@ -55,3 +56,42 @@ def test_detector_publishes_frontiers_on_the_known_unknown_border(bus_pair, mode
         finally:
             proc.terminate()
             proc.wait(10)
+
+
+def test_a_large_tree_goes_out_less_often(bus_pair) -> None:
+    """A tree of n edges is published every max(1, n / --tree-edges) tree periods (sim time)."""
+    server_cfg, client_cfg = bus_pair
+    trees: list[m.TreeEdges] = []
+    with Node("world", server_cfg, handle_signals=False) as node:
+        ready = threading.Event()
+        node._keep.append(node.session.liveliness().declare_subscriber(
+            node.keys.alive("frontier_global"), lambda s: ready.set(), history=True))
+        node.subscribe(node.keys.of("trees", "global"), m.TreeEdges, trees.append)
+        proc = subprocess.Popen([sys.executable, "-m", "services.frontier_detector", "--mode", "global", "--robot",
+                                 client_cfg.robot, "--connect", client_cfg.connect[0], "--listen", "tcp/127.0.0.1:0",
+                                 "--period", "0.1", "--tree-period", "0.1", "--tree-edges", "20", "--step", "0.5"])
+        try:
+            assert ready.wait(30)
+            node.publish("map", m.OccupancyGrid(resolution=0.1, data=half_known_room()))
+            time.sleep(0.3)
+            for k in range(1, 200):  # 100 ms of sim time per odometry message
+                node.publish("odom", m.Odometry(stamp_ns=k * 100_000_000, x=2.0, y=3.0))
+                time.sleep(0.02)
+            assert wait_until(lambda: len(trees) >= 3)
+        finally:
+            proc.terminate()
+            proc.wait(10)
+    sizes = [t.segments.shape[0] for t in trees]
+    assert sizes[-1] > 60, sizes  # the tree outgrew 20 edges several times over
+    for prev, nxt in itertools.pairwise(trees):
+        gap = nxt.stamp_ns - prev.stamp_ns
+        assert gap >= 100_000_000 * max(1.0, prev.segments.shape[0] / 20) - 1, (gap, prev.segments.shape[0])
+
+
+def wait_until(predicate, timeout: float = 10.0) -> bool:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if predicate():
+            return True
+        time.sleep(0.05)
+    return predicate()
