@@ -65,6 +65,7 @@ def test_explore_the_default_world_swapping_the_planner_six_times(tmp_path: Path
     # a smoke test of the whole loop; coverage targets are benchmarks (README), not assertions here
     assert doc["final_coverage"] >= 0.6, doc["done_reason"]
     assert doc["goals_reached"] >= 3
+    assert doc["goals_seen_early"] >= 1  # a goal whose frontier the lidar saw on the way ends there
     curve = doc["coverage_curve"]
     assert all(b[0] >= a[0] for a, b in itertools.pairwise(curve))
     assert "[explore" in stdout  # progress lines while it runs
