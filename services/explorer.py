@@ -212,8 +212,7 @@ class Explorer:
                 self._end_goal(True, now_s, "reached, frontier still unknown")
             elif state == "blocked":
                 reason = self.nav.get("reason", "")
-                reachable, checked_ns = self._still_reachable(self.goal)
-                reachable = reachable or self.escaping
+                reachable, checked_ns = (True, 0) if self.escaping else self._still_reachable(self.goal)
                 if not self.replanned and reachable and self._plan_to(self.goal, now_s, checked_ns):
                     self.replanned = True
                     self.node.info(f"replanned around a new obstacle: {reason}")

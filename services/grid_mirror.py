@@ -135,8 +135,7 @@ class LiveMap:
             raise ValueError(f"history must be >= 0 versions; got {history}")
         self.mirror = GridMirror()
         self.lock = threading.Lock()
-        self._history: deque[tuple[int, Snapshot]] = deque(maxlen=history or None)
-        self._keep = history > 0
+        self._history: deque[tuple[int, Snapshot]] = deque(maxlen=history)
 
     def attach(self, node: Node, *, fetch: bool = True, fetch_timeout_s: float = 10.0) -> LiveMap:
         """Follow the mapper's grids; with ``fetch``, also ask the mapper (``rpc/map``) for the current grid
@@ -199,30 +198,31 @@ class LiveMap:
             self.mirror.apply_update(msg)
             self._remember()
 
+    def _copy(self) -> Snapshot:
+        g = self.mirror  # callers hold the lock
+        return g.data.copy(), g.resolution, (g.origin_x, g.origin_y)
+
     def _remember(self) -> None:
-        if self._keep:
-            g = self.mirror
-            self._history.append((int(g.stamp_ns), (g.data.copy(), g.resolution, (g.origin_x, g.origin_y))))
+        if self._history.maxlen:
+            self._history.append((int(self.mirror.stamp_ns), self._copy()))
 
     def snapshot(self, at_stamp_ns: int = 0) -> Snapshot | None:
         """A copy of the newest grid, or None before the first one. ``at_stamp_ns`` > 0 (with ``history``):
         the newest kept version stamped at or before it, i.e. the map as a requester that had applied the
         message stamped ``at_stamp_ns`` saw it; the newest grid when no kept version is that old."""
         with self.lock:
-            g = self.mirror
-            if g.empty:
+            if self.mirror.empty:
                 return None
             if at_stamp_ns > 0 and self._history and self._history[-1][0] > at_stamp_ns:
                 older = [snap for stamp, snap in self._history if stamp <= at_stamp_ns]
                 if older:
                     data, res, origin = older[-1]
                     return data.copy(), res, origin
-            return g.data.copy(), g.resolution, (g.origin_x, g.origin_y)
+            return self._copy()
 
     def stamped_snapshot(self) -> tuple[Snapshot, int] | None:
         """The newest grid's copy and the stamp of the message that made it (None before the first grid)."""
         with self.lock:
-            g = self.mirror
-            if g.empty:
+            if self.mirror.empty:
                 return None
-            return (g.data.copy(), g.resolution, (g.origin_x, g.origin_y)), int(g.stamp_ns)
+            return self._copy(), int(self.mirror.stamp_ns)

@@ -329,11 +329,15 @@ class RerunWriter:
         self._rec.set_time("wall_time", timestamp=np.datetime64(wall, "ns"))
         return wall
 
-    def _scalar(self, entity: str, value: float, label: str) -> None:
-        """One time-series point; the series gets its readable name the first time it appears."""
+    def _name_series(self, entity: str, names: str | list[str]) -> None:
+        """Give a time series its readable line names (static), the first time it appears."""
         if entity not in self._series:
             self._series.add(entity)
-            self._rec.log(entity, rr.SeriesLines(names=label), static=True)
+            self._rec.log(entity, rr.SeriesLines(names=names), static=True)
+
+    def _scalar(self, entity: str, value: float, label: str) -> None:
+        """One time-series point."""
+        self._name_series(entity, label)
         self._rec.log(entity, rr.Scalars(value))
 
     def _row(self, entity: str, make: Callable[[NDArray[np.float64]], Any], row: ArrayLike, sim_ns: int,
@@ -345,10 +349,8 @@ class RerunWriter:
         cols.add(row, sim_ns, wall_ns)
 
     def _series_row(self, entity: str, values: ArrayLike, names: list[str], sim_ns: int, wall_ns: int) -> None:
-        """One point of a multi-line time series (named the first time), sent at the next flush."""
-        if entity not in self._series:
-            self._series.add(entity)
-            self._rec.log(entity, rr.SeriesLines(names=names), static=True)
+        """One point of a multi-line time series, sent at the next flush."""
+        self._name_series(entity, names)
         self._row(entity, _scalar_columns, values, sim_ns, wall_ns)
 
     def _count(self, kind: str) -> None:

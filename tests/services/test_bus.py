@@ -13,16 +13,7 @@ from services.bus import Node, RequestError
 from services.bus import messages as m
 
 
-def wait_for(predicate, timeout: float = 5.0) -> bool:
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if predicate():
-            return True
-        time.sleep(0.02)
-    return predicate()
-
-
-def test_typed_pubsub_and_garbage_is_counted(bus_pair) -> None:
+def test_typed_pubsub_and_garbage_is_counted(bus_pair, wait_for) -> None:
     a_cfg, b_cfg = bus_pair
     got: list[m.LaserScan] = []
     with Node("listener", a_cfg, handle_signals=False) as a, Node("talker", b_cfg, handle_signals=False) as b:
@@ -38,7 +29,7 @@ def test_typed_pubsub_and_garbage_is_counted(bus_pair) -> None:
         np.testing.assert_array_equal(got[0].ranges, ranges)
 
 
-def test_handler_exception_does_not_kill_the_subscriber(bus_pair) -> None:
+def test_handler_exception_does_not_kill_the_subscriber(bus_pair, wait_for) -> None:
     a_cfg, b_cfg = bus_pair
     seen: list[int] = []
 
@@ -104,7 +95,7 @@ def test_serve_with_worker_threads_answers_concurrent_requests(bus_pair) -> None
         assert sorted(out) == ['{"i": 0}', '{"i": 1}']
 
 
-def test_a_pace_hold_is_repeated_until_the_node_closes(bus_pair) -> None:
+def test_a_pace_hold_is_repeated_until_the_node_closes(bus_pair, wait_for) -> None:
     """The hold must stand while its process is busy (the sim drops holds it has not heard for 3 s)."""
     a_cfg, b_cfg = bus_pair
     got: list[m.Clock] = []
@@ -123,7 +114,7 @@ def test_a_pace_hold_is_repeated_until_the_node_closes(bus_pair) -> None:
         assert len(got) <= n + 1  # closed: no more heartbeats
 
 
-def test_liveliness_token_appears_and_vanishes(bus_pair) -> None:
+def test_liveliness_token_appears_and_vanishes(bus_pair, wait_for) -> None:
     a_cfg, b_cfg = bus_pair
     with Node("watcher", a_cfg, handle_signals=False) as watcher:
         events: list[tuple[str, str]] = []
@@ -141,7 +132,7 @@ def test_liveliness_token_appears_and_vanishes(bus_pair) -> None:
         assert wait_for(lambda: any("DELETE" in kind and key.endswith("alive/mapper/i1") for kind, key in events))
 
 
-def test_stats_are_published(bus_pair) -> None:
+def test_stats_are_published(bus_pair, wait_for) -> None:
     a_cfg, b_cfg = bus_pair
     stats: list[m.ServiceStats] = []
     with Node("observer", a_cfg, handle_signals=False) as a, \

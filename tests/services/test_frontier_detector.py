@@ -58,7 +58,7 @@ def test_detector_publishes_frontiers_on_the_known_unknown_border(bus_pair, mode
             proc.wait(10)
 
 
-def test_a_large_tree_goes_out_less_often(bus_pair) -> None:
+def test_a_large_tree_goes_out_less_often(bus_pair, wait_for) -> None:
     """A tree of n edges is published every max(1, n / --tree-edges) tree periods (sim time)."""
     server_cfg, client_cfg = bus_pair
     trees: list[m.TreeEdges] = []
@@ -77,7 +77,7 @@ def test_a_large_tree_goes_out_less_often(bus_pair) -> None:
             for k in range(1, 200):  # 100 ms of sim time per odometry message
                 node.publish("odom", m.Odometry(stamp_ns=k * 100_000_000, x=2.0, y=3.0))
                 time.sleep(0.02)
-            assert wait_until(lambda: len(trees) >= 3)
+            assert wait_for(lambda: len(trees) >= 3)
         finally:
             proc.terminate()
             proc.wait(10)
@@ -86,12 +86,3 @@ def test_a_large_tree_goes_out_less_often(bus_pair) -> None:
     for prev, nxt in itertools.pairwise(trees):
         gap = nxt.stamp_ns - prev.stamp_ns
         assert gap >= 100_000_000 * max(1.0, prev.segments.shape[0] / 20) - 1, (gap, prev.segments.shape[0])
-
-
-def wait_until(predicate, timeout: float = 10.0) -> bool:
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if predicate():
-            return True
-        time.sleep(0.05)
-    return predicate()

@@ -34,13 +34,6 @@ RERUN = shutil.which("rerun")
 needs_rerun_cli = pytest.mark.skipif(RERUN is None, reason="the rerun CLI (from rerun-sdk) is not on PATH")
 
 
-def wait_for(predicate, timeout: float = 10.0) -> bool:
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if predicate():
-            return True
-        time.sleep(0.05)
-    return predicate()
 
 
 def same(a: m.Message, b: m.Message) -> bool:
@@ -168,7 +161,7 @@ def recorder_bus(bus_pair, tmp_path):
                 rec.stop(signal.SIGKILL)
 
 
-def test_recorder_records_everything_and_counts_garbage(recorder_bus) -> None:
+def test_recorder_records_everything_and_counts_garbage(recorder_bus, wait_for) -> None:
     node, rec, out, (_, stats, logs) = recorder_bus
     sent = publish_all(node, scenario())
     for junk in (b"garbage", m.encode(m.Odometry())[:-3], b"SPL1" + b"\x00" * 30):
@@ -252,7 +245,7 @@ def test_recorder_records_everything_and_counts_garbage(recorder_bus) -> None:
 
 
 @needs_rerun_cli
-def test_sigkill_leaves_readable_files_up_to_the_last_flush(recorder_bus) -> None:
+def test_sigkill_leaves_readable_files_up_to_the_last_flush(recorder_bus, wait_for) -> None:
     node, rec, out, (_, stats, _) = recorder_bus
     sent = publish_all(node, scenario(n_odom=10))
     n0 = len(stats)
@@ -295,7 +288,7 @@ def write_mcap(path: Path, robot: str, n: int = 12, dt_ns: int = 50_000_000) -> 
     return sent
 
 
-def test_replay_delivers_in_order_with_timing_and_robot_prefix(bus_pair, tmp_path) -> None:
+def test_replay_delivers_in_order_with_timing_and_robot_prefix(bus_pair, tmp_path, wait_for) -> None:
     listen_cfg, connect_cfg = bus_pair
     path = tmp_path / "rec.mcap"
     sent = write_mcap(path, "orig")
