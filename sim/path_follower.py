@@ -28,10 +28,14 @@ class PathFollowerOptions:
     """speed [m/s]; goal_tolerance [m]; carrot: pursuit distance along the path [m]; clearance: a scan point
     closer than this to the path ahead blocks it [m]; lookahead: how much of the path ahead is watched [m];
     k_yaw [1/s]: heading gain (the base turns to face where it drives); ignore_near: the first metres of the
-    path ahead, where scan points do not block [m]; turn_first [rad], turn_room [m]: with no scan point
-    within ``turn_room`` of the centre (its corners sweep 0.32 m), a heading error beyond ``turn_first``
-    slows it with the error's cosine, to a turn on the spot at 90 deg (driving off while turning swung a
-    corner into a door jamb); with less room it turns while it drives, as the path leads it away;
+    path ahead, where scan points do not block [m]; turn_first [rad], turn_room [m], turn_ramp [m]: the
+    base is holonomic, so it need not face where it drives, and only turning sweeps its corners (0.32 m
+    from the centre) outside the path's inflated corridor. With no scan point within ``turn_room`` of the
+    centre, a heading error beyond ``turn_first`` slows it with the error's cosine, to a turn on the spot at
+    90 deg (driving off while turning swung a corner into a door jamb). Its turn rate is limited by the
+    room: none with a scan point within ``turn_room``, full with none within ``turn_room + turn_ramp``
+    (turning at full rate as it drove back out of a doorway it had overshot swung a corner into the jamb);
+    with no room it drives along the path facing as it is and turns once it has room;
     stop_distance [m]: a scan point this close to the centre,
     within 60 deg of the way it is driving, stops it (the base's front is 0.25 m from its centre): "reached"
     within ``near_goal`` [m] of the goal (a wall seen late next to it), "blocked" farther out."""
@@ -46,6 +50,7 @@ class PathFollowerOptions:
     stop_distance: float = 0.30
     turn_first: float = math.pi / 4
     turn_room: float = 0.42
+    turn_ramp: float = 0.1
     near_goal: float = 0.6
 
     def __post_init__(self) -> None:
@@ -54,7 +59,7 @@ class PathFollowerOptions:
         if not 0 < self.turn_first < math.pi / 2:
             raise ValueError(f"PathFollowerOptions.turn_first must be in (0, pi/2) [rad], got {self.turn_first!r}")
         for name in ("speed", "goal_tolerance", "carrot", "clearance", "lookahead", "k_yaw", "stop_distance",
-                     "near_goal", "turn_room"):
+                     "near_goal", "turn_room", "turn_ramp"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"PathFollowerOptions.{name} must be > 0, got {getattr(self, name)!r}")
 
@@ -162,9 +167,11 @@ class PathFollower:
         speed = min(o.speed, BASE_VELOCITY_LIMITS[0], 0.5 * remaining + 0.05)
         heading = math.atan2(delta[1], delta[0]) if dist > 1e-9 else yaw
         err = math.atan2(math.sin(heading - yaw), math.cos(heading - yaw))
-        if abs(err) > o.turn_first and (not seen or float(r.min()) >= o.turn_room):
+        room = float(r.min()) if seen else math.inf  # [m] from the centre to the nearest scan point
+        if abs(err) > o.turn_first and room >= o.turn_room:
             speed *= max(math.cos(err), 0.0) / math.cos(o.turn_first)  # room to turn before driving off
         vx_w, vy_w = (speed * delta / dist) if dist > 1e-9 else (0.0, 0.0)
-        wz = float(np.clip(o.k_yaw * err, -BASE_VELOCITY_LIMITS[2], BASE_VELOCITY_LIMITS[2]))
+        wz_max = BASE_VELOCITY_LIMITS[2] * min(max((room - o.turn_room) / o.turn_ramp, 0.0), 1.0)
+        wz = float(np.clip(o.k_yaw * err, -wz_max, wz_max))
         c, s = math.cos(yaw), math.sin(yaw)
         return FollowState("following", float(c * vx_w + s * vy_w), float(-s * vx_w + c * vy_w), wz)

@@ -76,7 +76,7 @@ def test_stops_before_an_obstacle_right_in_front() -> None:
     assert late.state == "reached" and "short of the goal" in late.reason
 
 
-def test_turns_first_where_there_is_room_and_while_driving_where_there_is_not() -> None:
+def test_turns_first_where_there_is_room_and_not_at_all_where_there_is_not() -> None:
     f = PathFollower([[0.0, 0.0], [5.0, 0.0]])
     along = f.step(0.0, 0.0, 0.0)
     assert along.vx == pytest.approx(0.45) and abs(along.vy) < 1e-9
@@ -88,9 +88,49 @@ def test_turns_first_where_there_is_room_and_while_driving_where_there_is_not() 
     assert math.hypot(slight.vx, slight.vy) == pytest.approx(0.45)
     wall = np.column_stack([np.linspace(-0.3, 0.3, 13), np.full(13, 0.3)])  # 0.3 m beside: no room to turn
     tight = f.step(0.0, 0.0, math.pi, wall)
-    assert tight.vx == pytest.approx(-0.45) and abs(tight.wz) > 1.0  # drives off as it turns
+    assert tight.vx == pytest.approx(-0.45) and tight.wz == 0.0  # drives off backwards, without turning
+    near = f.step(0.0, 0.0, math.pi, wall + np.array([0.0, 0.17]))  # 0.47 m off: half the room it needs, half the rate
+    assert near.vx == pytest.approx(0.0, abs=1e-9) and abs(near.wz) == pytest.approx(0.75, rel=0.02)
+    roomy = f.step(0.0, 0.0, math.pi, wall + np.array([0.0, 0.3]))  # 0.6 m off: turns on the spot at the full rate
+    assert math.hypot(roomy.vx, roomy.vy) < 1e-9 and abs(roomy.wz) == pytest.approx(1.5)
 
 
 def test_bad_options() -> None:
     with pytest.raises(ValueError, match=r"PathFollowerOptions.clearance must be > 0, got 0"):
         PathFollowerOptions(clearance=0)
+
+
+def _scan_points(sim: Simulation) -> np.ndarray:
+    r = sim.scan().astype(float)
+    ok = np.isfinite(r)
+    sx, sy, syaw = sim.lidar_pose()
+    a = sim.lidar.angles[ok] + syaw
+    return np.column_stack([sx + r[ok] * np.cos(a), sy + r[ok] * np.sin(a)])
+
+
+def test_a_path_that_turns_back_in_a_doorway_does_not_swing_a_corner_into_the_jamb() -> None:
+    """The office bench's one collision, replayed: the base drives south through a 1.19 m door 0.39 m from
+    its west jamb; at the door a new path sends it back north-west. Turning at the full rate while it drove
+    back out of the doorway swung a corner into the jamb (wall_13, whose end is at x = 21.655)."""
+    world = resolve_world("office")
+    sim = Simulation(world_mjcf(world, robot_body_xml(), robot_actuators_xml()), (22.02, 6.8, -1.26), Lidar)
+    follower = PathFollower([[22.02, 6.8], [22.05, 5.0], [22.1, 4.0]])
+    new_path = [[22.08, 6.23], [21.86, 6.46], [18.3, 7.59], [18.15, 7.73], [17.65, 8.39]]
+    switched = False
+    contacts = []
+    for _ in range(int(8.0 / 0.05)):  # 8 s at the controller's 20 Hz
+        x, y, yaw = sim.base_pose()
+        if not switched and y <= 6.16:  # in the doorway, at cruise speed
+            follower = PathFollower([[x, y], *new_path])
+            switched = True
+        out = follower.step(x, y, yaw, _scan_points(sim))
+        sim.command_base(out.vx, out.vy, out.wz)
+        for _ in range(round(0.05 / sim.dt)):
+            sim.step()
+            contacts += sim.contacts()
+        if out.state == "reached":
+            break
+    assert switched
+    assert not contacts, contacts[0]
+    assert out.state != "blocked", out.reason
+    assert math.dist(sim.base_pose()[:2], new_path[2]) < 3.0  # it went on along the new path
