@@ -29,7 +29,9 @@ from pathlib import Path
 import numpy as np
 from scipy import ndimage
 
+from rrtcore import OccupancyGridChecker
 from rrtcore.assigner import DROP_UNREACHABLE, Assigner, AssignerOptions, Decision, escape_target, reachable_within
+from rrtcore.rejoin import REJOIN_TOLERANCE, rejoin_path
 from sim.world_constants import BASE_INFLATION, ESCAPE_INFLATION, GOAL_SNAP
 from sim.worlds import resolve_world
 
@@ -100,11 +102,12 @@ class Explorer:
         self.goal: tuple[float, float] | None = None
         self.goal_deadline_s = math.inf  # sim time when the current goal is given up
         self.path_seq = 0  # seq of the path we sent last: only the controller's status for it counts
+        self.followed: np.ndarray | None = None  # the path we sent last (k, 2)
         self.replanned = False
         self.escaping = False  # the current goal is an escape from a pocket, not the assigner's
         self.escapes_in_row = 0  # escapes since the assigner's last goal
         self.stats = {"goals_assigned": 0, "goals_reached": 0, "goals_failed": 0, "plan_requests": 0,
-                      "plan_failures": 0, "escapes": 0, "goals_seen_early": 0}
+                      "plan_failures": 0, "escapes": 0, "goals_seen_early": 0, "rejoins": 0}
         self.distance = 0.0
         self.curve: list[list[float]] = []
 
@@ -149,12 +152,34 @@ class Explorer:
             self.stats["plan_failures"] += 1
             self.node.warn(f"no plan to ({goal[0]:.2f}, {goal[1]:.2f}): {exc}")
             return False
-        path = m.Path(kind="plan", points=reply.path)
-        self.node.publish("path", path)
-        self.path_seq = path.seq
+        path = m.Path(kind="plan", points=self._rejoined(reply.path, inflation or self.inflation))
+        self._send_path(path)
         self.goal_deadline_s = now_s + GOAL_BUDGET_MIN_S + GOAL_BUDGET_PER_M * reply.length
         self.node.publish("goal", m.Points(kind="goal", points=np.array([goal])))
         return True
+
+    def _send_path(self, path: m.Path) -> None:
+        self.node.publish("path", path)
+        self.path_seq = path.seq
+        self.followed = np.asarray(path.points, dtype=float)[:, :2]
+
+    def _rejoined(self, planned: np.ndarray, inflation: float) -> np.ndarray:
+        """``planned`` starts where the robot stood when it asked; a robot that kept following the previous
+        path meanwhile joins it along the way it came (:func:`rrtcore.rejoin.rejoin_path`), instead of the
+        controller cutting across from where it is now (which swung the base into a door jamb)."""
+        pose, old = self.pose, self.followed
+        if pose is None or old is None or planned.shape[0] == 0:
+            return planned
+        moved = math.dist(pose[:2], planned[0, :2])
+        if moved <= REJOIN_TOLERANCE or (got := self.map.snapshot()) is None:
+            return planned
+        grid, res, origin = got
+        checker = OccupancyGridChecker(grid, res, origin, inflation_radius=inflation)
+        joined = rejoin_path(pose[:2], old, planned[:, :2], checker)
+        self.stats["rejoins"] += 1
+        self.node.info(f"the robot moved {moved:.2f} m while the plan was made: joined the new path from "
+                       f"({pose[0]:.2f}, {pose[1]:.2f}) with {joined.shape[0]} points")
+        return joined
 
     def _escape(self, decision: Decision, grid: np.ndarray, res: float, origin: tuple[float, float],
                 map_stamp_ns: int, now_s: float) -> bool:
@@ -202,7 +227,7 @@ class Explorer:
         if self.goal is not None and state == "following" and now_s > self.goal_deadline_s:
             self.node.warn(f"goal ({self.goal[0]:.2f}, {self.goal[1]:.2f}) given up: its time budget ran out "
                            f"at {now_s:.1f} s")
-            self.node.publish("path", m.Path(kind="plan", points=np.array([self.pose[:2]])))  # stop here
+            self._send_path(m.Path(kind="plan", points=np.array([self.pose[:2]])))  # stop here
             self._end_goal(False, now_s, "time budget exceeded")
         if self.goal is not None:
             if state == "reached":

@@ -66,6 +66,8 @@ def test_explore_the_default_world_swapping_the_planner_six_times(tmp_path: Path
     assert doc["final_coverage"] >= 0.6, doc["done_reason"]
     assert doc["goals_reached"] >= 3
     assert doc["goals_seen_early"] >= 1  # a goal whose frontier the lidar saw on the way ends there
+    # at 1.5x real time the robot drives on while a plan is made: the new path is joined from where it is
+    assert doc["rejoins"] >= 1
     curve = doc["coverage_curve"]
     assert all(b[0] >= a[0] for a, b in itertools.pairwise(curve))
     assert "[explore" in stdout  # progress lines while it runs
