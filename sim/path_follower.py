@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .robot_constants import BASE_VELOCITY_LIMITS
+from .robot_constants import BASE, BASE_VELOCITY_LIMITS
 
 __all__ = ["FollowState", "PathFollower", "PathFollowerOptions", "points_near_path"]
 
@@ -36,9 +36,10 @@ class PathFollowerOptions:
     room: none with a scan point within ``turn_room``, full with none within ``turn_room + turn_ramp``
     (turning at full rate as it drove back out of a doorway it had overshot swung a corner into the jamb);
     with no room it drives along the path facing as it is and turns once it has room;
-    stop_distance [m]: a scan point this close to the centre,
-    within 60 deg of the way it is driving, stops it (the base's front is 0.25 m from its centre): "reached"
-    within ``near_goal`` [m] of the goal (a wall seen late next to it), "blocked" farther out."""
+    stop_margin [m]: a scan point this close to the base's box (``BASE``: 0.5 x 0.4 m, at the pose's yaw)
+    that the box is driving toward (within 60 deg of the way it moves) stops it: "reached" within
+    ``near_goal`` [m] of the goal (a wall seen late next to it), "blocked" farther out. The box, not a circle:
+    a base that is not facing the way it drives leads with a side or a corner (0.32 m from the centre)."""
 
     speed: float = 0.45
     goal_tolerance: float = 0.2
@@ -47,7 +48,7 @@ class PathFollowerOptions:
     lookahead: float = 2.0
     k_yaw: float = 2.0
     ignore_near: float = 0.3
-    stop_distance: float = 0.30
+    stop_margin: float = 0.05
     turn_first: float = math.pi / 4
     turn_room: float = 0.42
     turn_ramp: float = 0.1
@@ -58,7 +59,7 @@ class PathFollowerOptions:
             raise ValueError(f"PathFollowerOptions.ignore_near must be >= 0, got {self.ignore_near!r}")
         if not 0 < self.turn_first < math.pi / 2:
             raise ValueError(f"PathFollowerOptions.turn_first must be in (0, pi/2) [rad], got {self.turn_first!r}")
-        for name in ("speed", "goal_tolerance", "carrot", "clearance", "lookahead", "k_yaw", "stop_distance",
+        for name in ("speed", "goal_tolerance", "carrot", "clearance", "lookahead", "k_yaw", "stop_margin",
                      "near_goal", "turn_room", "turn_ramp"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"PathFollowerOptions.{name} must be > 0, got {getattr(self, name)!r}")
@@ -86,6 +87,21 @@ def points_near_path(points: NDArray[np.float64], path: NDArray[np.float64], rad
     closest = a + t[..., None] * d
     dist2 = ((points[:, None, :] - closest) ** 2).sum(axis=2)
     return (dist2 <= radius * radius).any(axis=1)
+
+
+def _ahead_of_box(rel: NDArray[np.float64], yaw: float, direction: NDArray[np.float64],
+                  margin: float) -> NDArray[np.bool_]:
+    """(n,) True where a point ``rel`` (n, 2) [m, world axes, from the base centre] is within ``margin`` of the
+    base's box at ``yaw`` and the box, moving along the unit vector ``direction``, drives toward it (within
+    60 deg)."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    bx = c * rel[:, 0] + s * rel[:, 1]
+    by = -s * rel[:, 0] + c * rel[:, 1]
+    gx = bx - np.clip(bx, -BASE.length / 2, BASE.length / 2)  # from the nearest point of the box
+    gy = by - np.clip(by, -BASE.width / 2, BASE.width / 2)
+    gap = np.hypot(gx, gy)
+    ux, uy = c * direction[0] + s * direction[1], -s * direction[0] + c * direction[1]
+    return (gap < margin) & (gx * ux + gy * uy > _COS_60 * gap)
 
 
 class PathFollower:
@@ -156,14 +172,15 @@ class PathFollower:
             rel = scan_points - p
             r = np.sqrt(np.einsum("ij,ij->i", rel, rel))
         if seen and dist > 1e-9:
-            front = (r < o.stop_distance) & (rel @ (delta / dist) > _COS_60 * r)
+            front = _ahead_of_box(rel, yaw, delta / dist, o.stop_margin)
             if front.any():  # the path has led it next to something it did not know of when planned
                 q = scan_points[int(np.argmax(front))]
                 where = f"({q[0]:.2f}, {q[1]:.2f})"
                 if remaining <= o.near_goal:
                     return FollowState("reached", reason=f"stopped {remaining:.2f} m short of the goal: an obstacle "
-                                                         f"at {where} is within {o.stop_distance:g} m ahead")
-                return FollowState("blocked", reason=f"an obstacle at {where} is within {o.stop_distance:g} m ahead")
+                                                         f"at {where} is within {o.stop_margin:g} m of the base ahead")
+                return FollowState("blocked",
+                                   reason=f"an obstacle at {where} is within {o.stop_margin:g} m of the base ahead")
         speed = min(o.speed, BASE_VELOCITY_LIMITS[0], 0.5 * remaining + 0.05)
         heading = math.atan2(delta[1], delta[0]) if dist > 1e-9 else yaw
         err = math.atan2(math.sin(heading - yaw), math.cos(heading - yaw))

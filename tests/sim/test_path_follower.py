@@ -66,8 +66,19 @@ def test_stops_before_an_obstacle_right_in_front() -> None:
     f = PathFollower([[0.0, 0.0], [3.0, 0.0]], PathFollowerOptions(ignore_near=0.6))
     wall = np.array([[0.28, -0.1], [0.28, 0.0], [0.28, 0.1]])  # 0.28 m ahead: the front is 0.25 m out
     blocked = f.step(0.0, 0.0, 0.0, wall)
-    assert blocked.state == "blocked" and "within 0.3 m ahead" in blocked.reason
+    assert blocked.state == "blocked" and "within 0.05 m of the base ahead" in blocked.reason
     assert f.step(0.0, 0.0, math.pi, wall).state == "blocked"  # facing away, driving toward it: still stops
+    # the box, not a circle: driving sideways, the side (0.2 m out) leads; 0.28 m off there is room left
+    assert f.step(0.0, 0.0, math.pi / 2, wall).state == "following"
+    assert f.step(0.0, 0.0, math.pi / 2, wall - [0.05, 0.0]).state == "blocked"  # 0.03 m from the side
+    # turned 33 deg, driving along a wall 0.315 m to its left: the rear corner is 0.01 m from it (the default
+    # world's bench collision); a circle of 0.30 m around the centre missed it
+    along = np.column_stack([np.linspace(-1.0, -0.05, 20), np.full(20, 0.315)])  # ends beside the centre
+    way = np.array([math.cos(0.59), math.sin(0.59)])  # 34 deg
+    g = PathFollower([[0.0, 0.0], 3.0 * way])
+    corner = g.step(0.0, 0.0, -0.57, along)
+    assert corner.state == "blocked" and "of the base ahead" in corner.reason
+    assert g.step(0.0, 0.0, 0.59, along).state == "following"  # facing the way it drives: the side is clear
     assert f.step(0.0, 0.0, 0.0, wall - [0.56, 0.0]).state == "following"  # behind it, driving away
     beside = np.column_stack([np.linspace(-0.5, 0.5, 21), np.full(21, 0.27)])  # a wall along the way, 0.27 m off
     assert f.step(0.0, 0.0, 0.0, beside).state == "following"
@@ -134,3 +145,27 @@ def test_a_path_that_turns_back_in_a_doorway_does_not_swing_a_corner_into_the_ja
     assert not contacts, contacts[0]
     assert out.state != "blocked", out.reason
     assert math.dist(sim.base_pose()[:2], new_path[2]) < 3.0  # it went on along the new path
+
+
+def test_a_base_driving_at_an_angle_stops_before_its_corner_touches_a_wall_seen_late() -> None:
+    """The default world's bench collision, replayed: a goal planned next to furniture the map did not know of
+    yet; the base, turned 0.1-0.2 rad from the way it drove, closed in on it sideways, and its rear corner
+    touched it (a 0.30 m circle around the centre did not see it coming; the box does)."""
+    world = resolve_world("default")
+    sim = Simulation(world_mjcf(world, robot_body_xml(), robot_actuators_xml()), (10.83, 7.96, -0.745), Lidar)
+    follower = PathFollower([[10.83, 7.96], [13.373, 5.622], [13.512, 5.594], [14.109, 5.59], [14.242, 5.621],
+                             [14.367, 5.653], [14.553, 5.847], [14.619, 5.942]])
+    contacts = []
+    out = None
+    for _ in range(int(15.0 / 0.05)):
+        x, y, yaw = sim.base_pose()
+        out = follower.step(x, y, yaw, _scan_points(sim))
+        sim.command_base(out.vx, out.vy, out.wz)
+        for _ in range(round(0.05 / sim.dt)):
+            sim.step()
+            contacts += sim.contacts()
+        if out.state != "following":
+            break
+    assert not contacts, contacts[0]
+    assert out is not None and out.state in ("reached", "blocked"), out
+    assert math.dist(sim.base_pose()[:2], (14.619, 5.942)) < 0.7  # it got close, as far as the furniture lets it
