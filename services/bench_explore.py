@@ -1,6 +1,7 @@
 """Exploration side by side: every assigner on the same worlds and seeds, one table and one plot.
 
-    python -m services.bench_explore [--worlds default,office] [--seeds 5] [--assigners revenue,umari,nearest]
+    python -m services.bench_explore [--worlds default,office] [--seeds 5] [--first-seed 0]
+        [--assigners revenue,umari,nearest]
         [--out recordings/bench-explore] [--speed max]
 
 Each run is a real ``sapling explore`` (the whole stack through the supervisor, on its own free port).
@@ -121,16 +122,47 @@ def _plot(runs: list[dict], path: Path) -> None:
     plt.close(fig)
 
 
+def _merge(paths: list[Path], out: Path) -> int:
+    runs = []
+    for path in paths:
+        try:
+            runs += json.loads(path.read_text())["runs"]
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            print(f"bench_explore: cannot read the runs of {path}: {exc}", file=sys.stderr)
+            return 2
+    keys = [(r.get("world"), r.get("assigner"), r.get("seed")) for r in runs]
+    dup = next((k for k in keys if keys.count(k) > 1), None)
+    if dup is not None:
+        print(f"bench_explore: world {dup[0]}, assigner {dup[1]}, seed {dup[2]} is in more than one summary",
+              file=sys.stderr)
+        return 2
+    out.mkdir(parents=True, exist_ok=True)
+    rows = summarise(runs)
+    (out / "summary.json").write_text(json.dumps({"runs": runs, "rows": rows}, indent=1))
+    _print_table(rows)
+    _plot(runs, out / "coverage.png")
+    print(f"\nmerged {len(runs)} runs from {len(paths)} summaries; wrote {out / 'summary.json'} and "
+          f"{out / 'coverage.png'}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m services.bench_explore", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--worlds", default="default,office", help="comma-separated worlds (default default,office)")
     p.add_argument("--assigners", default="revenue,umari,nearest", help="comma-separated assigners")
-    p.add_argument("--seeds", type=int, default=5, help="seeds 0..N-1 per world and assigner (default 5)")
+    p.add_argument("--seeds", type=int, default=5, help="seeds per world and assigner (default 5)")
+    p.add_argument("--first-seed", type=int, default=0,
+                   help="the first seed (default 0): --first-seed 10 --seeds 10 runs seeds 10..19, to extend a bench")
     p.add_argument("--speed", default="max", help="sim speed (default max)")
     p.add_argument("--max-sim-time", type=float, default=900.0, help="sim-time cap per run [s] (default 900)")
     p.add_argument("--out", type=Path, default=Path("recordings") / "bench-explore", help="where runs are written")
+    p.add_argument("--merge", type=Path, nargs="+", metavar="SUMMARY", default=None,
+                   help="run nothing: print the table of the runs in these summary.json files together (benches of "
+                        "other seeds) and write the merged summary.json and coverage.png under --out")
     args = p.parse_args(argv)
+    if args.merge:
+        return _merge(args.merge, args.out)
     worlds = [w for w in args.worlds.split(",") if w]
     assigners = [a for a in args.assigners.split(",") if a]
     bad = [a for a in assigners if a not in ("revenue", "umari", "nearest")]
@@ -140,7 +172,7 @@ def main(argv: list[str] | None = None) -> int:
     runs = []
     total = len(worlds) * len(assigners) * args.seeds
     for world in worlds:
-        for seed in range(args.seeds):
+        for seed in range(args.first_seed, args.first_seed + args.seeds):
             for assigner in assigners:
                 r = run_one(world, assigner, seed, args.out, args.speed, args.max_sim_time)
                 runs.append(r)

@@ -36,10 +36,13 @@ class PathFollowerOptions:
     room: none with a scan point within ``turn_room``, full with none within ``turn_room + turn_ramp``
     (turning at full rate as it drove back out of a doorway it had overshot swung a corner into the jamb);
     with no room it drives along the path facing as it is and turns once it has room;
-    stop_margin [m]: a scan point this close to the base's box (``BASE``: 0.5 x 0.4 m, at the pose's yaw)
-    that the box is driving toward (within 60 deg of the way it moves) stops it: "reached" within
-    ``near_goal`` [m] of the goal (a wall seen late next to it), "blocked" farther out. The box, not a circle:
-    a base that is not facing the way it drives leads with a side or a corner (0.32 m from the centre)."""
+    stop_margin [m], brake [m/s^2], react_s [s]: scan points the base's box (``BASE``: 0.5 x 0.4 m, at the
+    pose's yaw) is driving toward (within 60 deg of the way it moves) limit its speed to what stops it
+    ``stop_margin`` short of the nearest (braking at ``brake`` after ``react_s``), and one within
+    ``stop_margin`` stops it: "reached" within ``near_goal`` [m] of the goal (a wall seen late next to it),
+    "blocked" farther out. The box, not a circle: a base that is not facing the way it drives leads with a
+    side or a corner (0.32 m from the centre). The speed limit, because at cruise speed the base needs
+    0.15 m to stop: a guard that only stopped it 5 cm short hit a corner of furniture seen late."""
 
     speed: float = 0.45
     goal_tolerance: float = 0.2
@@ -48,7 +51,9 @@ class PathFollowerOptions:
     lookahead: float = 2.0
     k_yaw: float = 2.0
     ignore_near: float = 0.3
-    stop_margin: float = 0.05
+    stop_margin: float = 0.04
+    brake: float = 0.8
+    react_s: float = 0.1
     turn_first: float = math.pi / 4
     turn_room: float = 0.42
     turn_ramp: float = 0.1
@@ -59,8 +64,8 @@ class PathFollowerOptions:
             raise ValueError(f"PathFollowerOptions.ignore_near must be >= 0, got {self.ignore_near!r}")
         if not 0 < self.turn_first < math.pi / 2:
             raise ValueError(f"PathFollowerOptions.turn_first must be in (0, pi/2) [rad], got {self.turn_first!r}")
-        for name in ("speed", "goal_tolerance", "carrot", "clearance", "lookahead", "k_yaw", "stop_margin",
-                     "near_goal", "turn_room", "turn_ramp"):
+        for name in ("speed", "goal_tolerance", "carrot", "clearance", "lookahead", "k_yaw", "stop_margin", "brake",
+                     "react_s", "near_goal", "turn_room", "turn_ramp"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"PathFollowerOptions.{name} must be > 0, got {getattr(self, name)!r}")
 
@@ -89,11 +94,10 @@ def points_near_path(points: NDArray[np.float64], path: NDArray[np.float64], rad
     return (dist2 <= radius * radius).any(axis=1)
 
 
-def _ahead_of_box(rel: NDArray[np.float64], yaw: float, direction: NDArray[np.float64],
-                  margin: float) -> NDArray[np.bool_]:
-    """(n,) True where a point ``rel`` (n, 2) [m, world axes, from the base centre] is within ``margin`` of the
-    base's box at ``yaw`` and the box, moving along the unit vector ``direction``, drives toward it (within
-    60 deg)."""
+def _gaps_ahead(rel: NDArray[np.float64], yaw: float, direction: NDArray[np.float64]) -> NDArray[np.float64]:
+    """(n,) distance [m] from the base's box at ``yaw`` to each point ``rel`` (n, 2) [m, world axes, from the
+    base centre] that the box, moving along the unit vector ``direction``, drives toward (within 60 deg);
+    inf for the others."""
     c, s = math.cos(yaw), math.sin(yaw)
     bx = c * rel[:, 0] + s * rel[:, 1]
     by = -s * rel[:, 0] + c * rel[:, 1]
@@ -101,7 +105,7 @@ def _ahead_of_box(rel: NDArray[np.float64], yaw: float, direction: NDArray[np.fl
     gy = by - np.clip(by, -BASE.width / 2, BASE.width / 2)
     gap = np.hypot(gx, gy)
     ux, uy = c * direction[0] + s * direction[1], -s * direction[0] + c * direction[1]
-    return (gap < margin) & (gx * ux + gy * uy > _COS_60 * gap)
+    return np.where(gx * ux + gy * uy > _COS_60 * gap, gap, np.inf)
 
 
 class PathFollower:
@@ -115,6 +119,7 @@ class PathFollower:
         seg = np.linalg.norm(np.diff(self.path, axis=0), axis=1)
         self._cum = np.concatenate([[0.0], np.cumsum(seg)])  # arc length at each vertex
         self.progress = 0.0  # arc length of the closest point reached so far [m]
+        self._speed = 0.0  # [m/s] the speed last commanded
 
     @property
     def length(self) -> float:
@@ -171,10 +176,14 @@ class PathFollower:
         if seen:  # distances to every scan point, once: the stop guard and the turning rule both use them
             rel = scan_points - p
             r = np.sqrt(np.einsum("ij,ij->i", rel, rel))
+        gap_ahead = math.inf  # [m] from the box to the nearest scan point it drives toward
         if seen and dist > 1e-9:
-            front = _ahead_of_box(rel, yaw, delta / dist, o.stop_margin)
-            if front.any():  # the path has led it next to something it did not know of when planned
-                q = scan_points[int(np.argmax(front))]
+            gaps = _gaps_ahead(rel, yaw, delta / dist)
+            k = int(np.argmin(gaps))
+            gap_ahead = float(gaps[k])
+            if gap_ahead < o.stop_margin:  # the path has led it next to something it did not know of when planned
+                self._speed = 0.0
+                q = scan_points[k]
                 where = f"({q[0]:.2f}, {q[1]:.2f})"
                 if remaining <= o.near_goal:
                     return FollowState("reached", reason=f"stopped {remaining:.2f} m short of the goal: an obstacle "
@@ -182,12 +191,16 @@ class PathFollower:
                 return FollowState("blocked",
                                    reason=f"an obstacle at {where} is within {o.stop_margin:g} m of the base ahead")
         speed = min(o.speed, BASE_VELOCITY_LIMITS[0], 0.5 * remaining + 0.05)
+        if math.isfinite(gap_ahead):  # stop short of what is ahead if need be
+            to_stop = gap_ahead - o.stop_margin - self._speed * o.react_s
+            speed = min(speed, math.sqrt(2.0 * o.brake * max(to_stop, 0.0)))
         heading = math.atan2(delta[1], delta[0]) if dist > 1e-9 else yaw
         err = math.atan2(math.sin(heading - yaw), math.cos(heading - yaw))
         room = float(r.min()) if seen else math.inf  # [m] from the centre to the nearest scan point
         if abs(err) > o.turn_first and room >= o.turn_room:
             speed *= max(math.cos(err), 0.0) / math.cos(o.turn_first)  # room to turn before driving off
         vx_w, vy_w = (speed * delta / dist) if dist > 1e-9 else (0.0, 0.0)
+        self._speed = speed if dist > 1e-9 else 0.0
         wz_max = BASE_VELOCITY_LIMITS[2] * min(max((room - o.turn_room) / o.turn_ramp, 0.0), 1.0)
         wz = float(np.clip(o.k_yaw * err, -wz_max, wz_max))
         c, s = math.cos(yaw), math.sin(yaw)

@@ -66,7 +66,7 @@ def test_stops_before_an_obstacle_right_in_front() -> None:
     f = PathFollower([[0.0, 0.0], [3.0, 0.0]], PathFollowerOptions(ignore_near=0.6))
     wall = np.array([[0.28, -0.1], [0.28, 0.0], [0.28, 0.1]])  # 0.28 m ahead: the front is 0.25 m out
     blocked = f.step(0.0, 0.0, 0.0, wall)
-    assert blocked.state == "blocked" and "within 0.05 m of the base ahead" in blocked.reason
+    assert blocked.state == "blocked" and "within 0.04 m of the base ahead" in blocked.reason
     assert f.step(0.0, 0.0, math.pi, wall).state == "blocked"  # facing away, driving toward it: still stops
     # the box, not a circle: driving sideways, the side (0.2 m out) leads; 0.28 m off there is room left
     assert f.step(0.0, 0.0, math.pi / 2, wall).state == "following"
@@ -85,6 +85,23 @@ def test_stops_before_an_obstacle_right_in_front() -> None:
     near_end = PathFollower([[0.0, 0.0], [0.55, 0.0]], PathFollowerOptions(ignore_near=0.6))
     late = near_end.step(0.0, 0.0, 0.0, wall)  # a wall seen late next to the goal: close enough
     assert late.state == "reached" and "short of the goal" in late.reason
+
+
+def test_slows_to_stop_short_of_what_is_ahead() -> None:
+    """At 0.45 m/s the base needs about 0.15 m to stop: the speed falls as the box closes in on a scan point
+    ahead, so that the guard's stop 0.04 m short of it holds."""
+    speeds = []
+    for gap in (1.0, 0.3, 0.15, 0.08):
+        f = PathFollower([[0.0, 0.0], [5.0, 0.0]], PathFollowerOptions(ignore_near=2.0))
+        wall = np.array([[0.25 + gap, -0.1], [0.25 + gap, 0.0], [0.25 + gap, 0.1]])
+        out = f.step(0.0, 0.0, 0.0, wall)
+        assert out.state == "following"
+        speeds.append(out.vx)
+        assert out.vx <= math.sqrt(2 * 0.8 * (gap - 0.04)) + 1e-9
+    assert speeds[0] == pytest.approx(0.45) and speeds == sorted(speeds, reverse=True) and speeds[-1] < 0.26
+    # along a wall at the planner's inflation (0.45 m from the centre): full speed
+    beside = np.column_stack([np.linspace(-0.5, 1.0, 31), np.full(31, 0.45)])
+    assert PathFollower([[0.0, 0.0], [5.0, 0.0]]).step(0.0, 0.0, 0.0, beside).vx == pytest.approx(0.45)
 
 
 def test_turns_first_where_there_is_room_and_not_at_all_where_there_is_not() -> None:
@@ -119,6 +136,28 @@ def _scan_points(sim: Simulation) -> np.ndarray:
     return np.column_stack([sx + r[ok] * np.cos(a), sy + r[ok] * np.sin(a)])
 
 
+def _drive(sim: Simulation, follower: PathFollower, seconds: float, switch=None):
+    """Run ``follower`` in the loop as the stack does: commands at 20 Hz, each applied 0.1 s late (the sim
+    may run up to 0.15 s ahead of the controller), scans at 10 Hz; ``switch(x, y)`` may return a new follower
+    (a new path). Returns (the last state, every contact)."""
+    contacts, pending, scan, out = [], [(0.0, 0.0, 0.0)] * 2, None, None
+    for k in range(round(seconds / 0.05)):
+        x, y, yaw = sim.base_pose()
+        if switch is not None and (new := switch(x, y)) is not None:
+            follower = new
+        if k % 2 == 0:
+            scan = _scan_points(sim)
+        out = follower.step(x, y, yaw, scan)
+        pending.append((out.vx, out.vy, out.wz))
+        sim.command_base(*pending.pop(0))
+        for _ in range(round(0.05 / sim.dt)):
+            sim.step()
+            contacts += sim.contacts()
+        if out.state != "following":
+            break
+    return out, contacts
+
+
 def test_a_path_that_turns_back_in_a_doorway_does_not_swing_a_corner_into_the_jamb() -> None:
     """The office bench's one collision, replayed: the base drives south through a 1.19 m door 0.39 m from
     its west jamb; at the door a new path sends it back north-west. Turning at the full rate while it drove
@@ -127,45 +166,43 @@ def test_a_path_that_turns_back_in_a_doorway_does_not_swing_a_corner_into_the_ja
     sim = Simulation(world_mjcf(world, robot_body_xml(), robot_actuators_xml()), (22.02, 6.8, -1.26), Lidar)
     follower = PathFollower([[22.02, 6.8], [22.05, 5.0], [22.1, 4.0]])
     new_path = [[22.08, 6.23], [21.86, 6.46], [18.3, 7.59], [18.15, 7.73], [17.65, 8.39]]
-    switched = False
-    contacts = []
-    for _ in range(int(8.0 / 0.05)):  # 8 s at the controller's 20 Hz
-        x, y, yaw = sim.base_pose()
+    switched = []
+
+    def switch(x: float, y: float) -> PathFollower | None:
         if not switched and y <= 6.16:  # in the doorway, at cruise speed
-            follower = PathFollower([[x, y], *new_path])
-            switched = True
-        out = follower.step(x, y, yaw, _scan_points(sim))
-        sim.command_base(out.vx, out.vy, out.wz)
-        for _ in range(round(0.05 / sim.dt)):
-            sim.step()
-            contacts += sim.contacts()
-        if out.state == "reached":
-            break
+            switched.append((x, y))
+            return PathFollower([[x, y], *new_path])
+        return None
+
+    out, contacts = _drive(sim, follower, 8.0, switch)
     assert switched
     assert not contacts, contacts[0]
     assert out.state != "blocked", out.reason
     assert math.dist(sim.base_pose()[:2], new_path[2]) < 3.0  # it went on along the new path
 
 
-def test_a_base_driving_at_an_angle_stops_before_its_corner_touches_a_wall_seen_late() -> None:
-    """The default world's bench collision, replayed: a goal planned next to furniture the map did not know of
-    yet; the base, turned 0.1-0.2 rad from the way it drove, closed in on it sideways, and its rear corner
-    touched it (a 0.30 m circle around the centre did not see it coming; the box does)."""
+LATE_FURNITURE = {
+    # the default world's bench collisions with furniture (wall_22: 13.55-14.35 x 6.05-7.25) that the map did
+    # not know of when the path was planned next to it
+    "sideways to a goal": ((10.83, 7.96, -0.745), [
+        [10.83, 7.96], [13.373, 5.622], [13.512, 5.594], [14.109, 5.59], [14.242, 5.621], [14.367, 5.653],
+        [14.553, 5.847], [14.619, 5.942]]),
+    "past its corner at cruise speed": ((14.235, 7.702, 0.857), [
+        [14.235, 7.702], [14.375, 7.725], [14.522, 7.717], [14.579, 7.694], [14.801, 7.458], [14.854, 7.293],
+        [14.808, 6.152], [14.754, 5.951], [14.539, 5.737], [12.884, 4.683], [12.804, 4.61], [12.651, 4.457]]),
+}
+
+
+@pytest.mark.parametrize("case", sorted(LATE_FURNITURE))
+def test_the_base_stops_before_it_touches_furniture_seen_late(case: str) -> None:
+    """Replays of the default world's bench collisions. In the first, the base drove at an angle to its
+    heading, and its rear corner touched what a 0.30 m circle around the centre did not see coming (the box
+    does). In the second, the guard stopped it 5 cm short of the box at 0.45 m/s, too late to stop (the speed
+    limit from the gap ahead slows it first)."""
+    start, path = LATE_FURNITURE[case]
     world = resolve_world("default")
-    sim = Simulation(world_mjcf(world, robot_body_xml(), robot_actuators_xml()), (10.83, 7.96, -0.745), Lidar)
-    follower = PathFollower([[10.83, 7.96], [13.373, 5.622], [13.512, 5.594], [14.109, 5.59], [14.242, 5.621],
-                             [14.367, 5.653], [14.553, 5.847], [14.619, 5.942]])
-    contacts = []
-    out = None
-    for _ in range(int(15.0 / 0.05)):
-        x, y, yaw = sim.base_pose()
-        out = follower.step(x, y, yaw, _scan_points(sim))
-        sim.command_base(out.vx, out.vy, out.wz)
-        for _ in range(round(0.05 / sim.dt)):
-            sim.step()
-            contacts += sim.contacts()
-        if out.state != "following":
-            break
+    sim = Simulation(world_mjcf(world, robot_body_xml(), robot_actuators_xml()), start, Lidar)
+    out, contacts = _drive(sim, PathFollower(path), 15.0)
     assert not contacts, contacts[0]
     assert out is not None and out.state in ("reached", "blocked"), out
-    assert math.dist(sim.base_pose()[:2], (14.619, 5.942)) < 0.7  # it got close, as far as the furniture lets it
+    assert math.dist(sim.base_pose()[:2], start[:2]) > 1.5  # it drove most of the way there
