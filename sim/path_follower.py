@@ -38,7 +38,8 @@ class PathFollowerOptions:
     with no room it drives along the path facing as it is and turns once it has room;
     stop_margin [m], brake [m/s^2], react_s [s]: scan points the base's box (``BASE``: 0.5 x 0.4 m, at the
     pose's yaw) is driving toward (within 60 deg of the way it moves) limit its speed to what stops it
-    ``stop_margin`` short of the nearest (braking at ``brake`` after ``react_s``), and one within
+    ``stop_margin`` short of each (braking at ``brake`` after ``react_s``; what closes the gap is the speed
+    times the cosine of that angle), and one within
     ``stop_margin`` stops it: "reached" within ``near_goal`` [m] of the goal (a wall seen late next to it),
     "blocked" farther out. The box, not a circle: a base that is not facing the way it drives leads with a
     side or a corner (0.32 m from the centre). The speed limit, because at cruise speed the base needs
@@ -94,10 +95,11 @@ def points_near_path(points: NDArray[np.float64], path: NDArray[np.float64], rad
     return (dist2 <= radius * radius).any(axis=1)
 
 
-def _gaps_ahead(rel: NDArray[np.float64], yaw: float, direction: NDArray[np.float64]) -> NDArray[np.float64]:
-    """(n,) distance [m] from the base's box at ``yaw`` to each point ``rel`` (n, 2) [m, world axes, from the
-    base centre] that the box, moving along the unit vector ``direction``, drives toward (within 60 deg);
-    inf for the others."""
+def _gaps_ahead(rel: NDArray[np.float64], yaw: float,
+                direction: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """For each point ``rel`` (n, 2) [m, world axes, from the base centre] that the base's box at ``yaw``,
+    moving along the unit vector ``direction``, drives toward (within 60 deg): its distance [m] from the box
+    and the cosine of that angle (the share of the speed that closes the gap); (inf, 1) for the others."""
     c, s = math.cos(yaw), math.sin(yaw)
     bx = c * rel[:, 0] + s * rel[:, 1]
     by = -s * rel[:, 0] + c * rel[:, 1]
@@ -105,7 +107,9 @@ def _gaps_ahead(rel: NDArray[np.float64], yaw: float, direction: NDArray[np.floa
     gy = by - np.clip(by, -BASE.width / 2, BASE.width / 2)
     gap = np.hypot(gx, gy)
     ux, uy = c * direction[0] + s * direction[1], -s * direction[0] + c * direction[1]
-    return np.where(gx * ux + gy * uy > _COS_60 * gap, gap, np.inf)
+    closing = gx * ux + gy * uy
+    toward = closing > _COS_60 * gap
+    return np.where(toward, gap, np.inf), np.where(toward, closing / np.maximum(gap, 1e-12), 1.0)
 
 
 class PathFollower:
@@ -178,7 +182,7 @@ class PathFollower:
             r = np.sqrt(np.einsum("ij,ij->i", rel, rel))
         gap_ahead = math.inf  # [m] from the box to the nearest scan point it drives toward
         if seen and dist > 1e-9:
-            gaps = _gaps_ahead(rel, yaw, delta / dist)
+            gaps, cos_toward = _gaps_ahead(rel, yaw, delta / dist)
             k = int(np.argmin(gaps))
             gap_ahead = float(gaps[k])
             if gap_ahead < o.stop_margin:  # the path has led it next to something it did not know of when planned
@@ -191,9 +195,11 @@ class PathFollower:
                 return FollowState("blocked",
                                    reason=f"an obstacle at {where} is within {o.stop_margin:g} m of the base ahead")
         speed = min(o.speed, BASE_VELOCITY_LIMITS[0], 0.5 * remaining + 0.05)
-        if math.isfinite(gap_ahead):  # stop short of what is ahead if need be
-            to_stop = gap_ahead - o.stop_margin - self._speed * o.react_s
-            speed = min(speed, math.sqrt(2.0 * o.brake * max(to_stop, 0.0)))
+        if math.isfinite(gap_ahead):  # able to stop short of everything ahead: its closing speed v cos(angle)
+            ahead = np.isfinite(gaps)
+            cos_a = cos_toward[ahead]
+            to_stop = np.maximum(gaps[ahead] - o.stop_margin - self._speed * cos_a * o.react_s, 0.0)
+            speed = min(speed, float(np.min(np.sqrt(2.0 * o.brake * to_stop) / cos_a)))
         heading = math.atan2(delta[1], delta[0]) if dist > 1e-9 else yaw
         err = math.atan2(math.sin(heading - yaw), math.cos(heading - yaw))
         room = float(r.min()) if seen else math.inf  # [m] from the centre to the nearest scan point

@@ -99,6 +99,10 @@ def test_slows_to_stop_short_of_what_is_ahead() -> None:
         speeds.append(out.vx)
         assert out.vx <= math.sqrt(2 * 0.8 * (gap - 0.04)) + 1e-9
     assert speeds[0] == pytest.approx(0.45) and speeds == sorted(speeds, reverse=True) and speeds[-1] < 0.26
+    # a point as near but 50 deg off the way it drives closes in at cos(50 deg) of the speed: faster allowed
+    off = np.array([[0.25 + 0.08 * math.cos(math.radians(50)), 0.2 + 0.08 * math.sin(math.radians(50))]])
+    slanted = PathFollower([[0.0, 0.0], [5.0, 0.0]], PathFollowerOptions(ignore_near=2.0)).step(0.0, 0.0, 0.0, off)
+    assert slanted.vx > speeds[-1] * 1.3
     # along a wall at the planner's inflation (0.45 m from the centre): full speed
     beside = np.column_stack([np.linspace(-0.5, 1.0, 31), np.full(31, 0.45)])
     assert PathFollower([[0.0, 0.0], [5.0, 0.0]]).step(0.0, 0.0, 0.0, beside).vx == pytest.approx(0.45)
