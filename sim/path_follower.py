@@ -30,10 +30,10 @@ class PathFollowerOptions:
     k_yaw [1/s]: heading gain (the base turns to face where it drives); ignore_near: the first metres of the
     path ahead, where scan points do not block [m]; turn_first [rad], turn_room [m], turn_ramp [m]: the
     base is holonomic, so it need not face where it drives, and only turning sweeps its corners (0.32 m
-    from the centre) outside the path's inflated corridor. With no scan point within ``turn_room`` of the
-    centre, a heading error beyond ``turn_first`` slows it with the error's cosine, to a turn on the spot at
-    90 deg (driving off while turning swung a corner into a door jamb). Its turn rate is limited by the
-    room: none with a scan point within ``turn_room``, full with none within ``turn_room + turn_ramp``
+    from the centre) outside the path's inflated corridor. With no scan point within ``turn_room +
+    turn_ramp`` of the centre, a heading error beyond ``turn_first`` slows it with the error's cosine, to a
+    turn on the spot at 90 deg (driving off while turning swung a corner into a door jamb). Its turn rate
+    is limited by the room: none with a scan point within ``turn_room``, full with none within ``turn_room + turn_ramp``
     (turning at full rate as it drove back out of a doorway it had overshot swung a corner into the jamb);
     with no room it drives along the path facing as it is and turns once it has room;
     stop_margin [m], brake [m/s^2], react_s [s]: scan points the base's box (``BASE``: 0.5 x 0.4 m, at the
@@ -203,8 +203,10 @@ class PathFollower:
         heading = math.atan2(delta[1], delta[0]) if dist > 1e-9 else yaw
         err = math.atan2(math.sin(heading - yaw), math.cos(heading - yaw))
         room = float(r.min()) if seen else math.inf  # [m] from the centre to the nearest scan point
-        if abs(err) > o.turn_first and room >= o.turn_room:
-            speed *= max(math.cos(err), 0.0) / math.cos(o.turn_first)  # room to turn before driving off
+        if abs(err) > o.turn_first and room >= o.turn_room + o.turn_ramp:
+            # room to turn at the full rate before driving off (with less, it would stall: hardly turning, and
+            # slowed because it has not turned)
+            speed *= max(math.cos(err), 0.0) / math.cos(o.turn_first)
         vx_w, vy_w = (speed * delta / dist) if dist > 1e-9 else (0.0, 0.0)
         self._speed = speed if dist > 1e-9 else 0.0
         wz_max = BASE_VELOCITY_LIMITS[2] * min(max((room - o.turn_room) / o.turn_ramp, 0.0), 1.0)

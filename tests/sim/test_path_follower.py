@@ -121,8 +121,12 @@ def test_turns_first_where_there_is_room_and_not_at_all_where_there_is_not() -> 
     wall = np.column_stack([np.linspace(-0.3, 0.3, 13), np.full(13, 0.3)])  # 0.3 m beside: no room to turn
     tight = f.step(0.0, 0.0, math.pi, wall)
     assert tight.vx == pytest.approx(-0.45) and tight.wz == 0.0  # drives off backwards, without turning
-    near = f.step(0.0, 0.0, math.pi, wall + np.array([0.0, 0.17]))  # 0.47 m off: half the room it needs, half the rate
-    assert near.vx == pytest.approx(0.0, abs=1e-9) and abs(near.wz) == pytest.approx(0.75, rel=0.02)
+    # 0.47 m off: half the room it needs, half the rate, and it drives off meanwhile (slowing it to turn first
+    # at a crawling turn rate stalled it for the whole of an escape's time budget)
+    near = f.step(0.0, 0.0, math.pi, wall + np.array([0.0, 0.17]))
+    assert near.vx == pytest.approx(-0.45) and abs(near.wz) == pytest.approx(0.75, rel=0.02)
+    edge = f.step(0.0, 0.0, math.pi, wall + np.array([0.0, 0.121]))  # 0.421 m: hardly any turn, still drives
+    assert edge.vx == pytest.approx(-0.45) and abs(edge.wz) < 0.05
     roomy = f.step(0.0, 0.0, math.pi, wall + np.array([0.0, 0.3]))  # 0.6 m off: turns on the spot at the full rate
     assert math.hypot(roomy.vx, roomy.vy) < 1e-9 and abs(roomy.wz) == pytest.approx(1.5)
 
