@@ -137,13 +137,21 @@ def _merge(paths: list[Path], out: Path) -> int:
               file=sys.stderr)
         return 2
     out.mkdir(parents=True, exist_ok=True)
+    _report(runs, out, f"merged {len(runs)} runs from {len(paths)} summaries; ")
+    return 0
+
+
+def _write_summary(runs: list[dict], out: Path) -> list[dict]:
     rows = summarise(runs)
     (out / "summary.json").write_text(json.dumps({"runs": runs, "rows": rows}, indent=1))
-    _print_table(rows)
+    return rows
+
+
+def _report(runs: list[dict], out: Path, lead: str = "") -> None:
+    """summary.json, the table and coverage.png of ``runs`` under ``out``."""
+    _print_table(_write_summary(runs, out))
     _plot(runs, out / "coverage.png")
-    print(f"\nmerged {len(runs)} runs from {len(paths)} summaries; wrote {out / 'summary.json'} and "
-          f"{out / 'coverage.png'}")
-    return 0
+    print(f"\n{lead}wrote {out / 'summary.json'} and {out / 'coverage.png'}")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -184,11 +192,8 @@ def main(argv: list[str] | None = None) -> int:
                           f"plan failures {r['plan_failures']}, collisions {r['collisions']}; {r['done_reason']}"
                           + (f" (exit code {r['exit_code']}: see explore.out)" if r.get("exit_code") else ""),
                           flush=True)
-                (args.out / "summary.json").write_text(json.dumps({"runs": runs, "rows": summarise(runs)}, indent=1))
-    rows = summarise(runs)
-    _print_table(rows)
-    _plot(runs, args.out / "coverage.png")
-    print(f"\nwrote {args.out / 'summary.json'} and {args.out / 'coverage.png'}")
+                _write_summary(runs, args.out)  # after every run: a bench cut short keeps what it measured
+    _report(runs, args.out)
     return 0 if all("error" not in r for r in runs) else 1
 
 

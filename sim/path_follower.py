@@ -177,9 +177,8 @@ class PathFollower:
         dist = float(np.linalg.norm(delta))
         remaining = float(np.linalg.norm(goal - p))
         seen = scan_points is not None and scan_points.shape[0] > 0
-        if seen:  # distances to every scan point, once: the stop guard and the turning rule both use them
+        if seen:  # scan points from the centre, once: the stop guard and the turning rule both use them
             rel = scan_points - p
-            r = np.sqrt(np.einsum("ij,ij->i", rel, rel))
         gap_ahead = math.inf  # [m] from the box to the nearest scan point it drives toward
         if seen and dist > 1e-9:
             gaps, cos_toward = _gaps_ahead(rel, yaw, delta / dist)
@@ -202,7 +201,7 @@ class PathFollower:
             speed = min(speed, float(np.min(np.sqrt(2.0 * o.brake * to_stop) / cos_a)))
         heading = math.atan2(delta[1], delta[0]) if dist > 1e-9 else yaw
         err = math.atan2(math.sin(heading - yaw), math.cos(heading - yaw))
-        room = float(r.min()) if seen else math.inf  # [m] from the centre to the nearest scan point
+        room = math.sqrt(float(np.einsum("ij,ij->i", rel, rel).min())) if seen else math.inf  # [m] to the nearest
         if abs(err) > o.turn_first and room >= o.turn_room + o.turn_ramp:
             # room to turn at the full rate before driving off (with less, it would stall: hardly turning, and
             # slowed because it has not turned)
