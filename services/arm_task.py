@@ -20,6 +20,9 @@ from .bus import messages as m
 __all__ = ["ArmTaskPhase"]
 
 DRIVE_BUDGET_S = 240.0
+DRIVE_REPLANS = 3
+"""Times a drive to the workstation that the controller reports blocked is planned again from where the base
+stopped, before the task fails (the explorer re-plans a blocked goal the same way)."""
 """[s] of sim time to reach the workstation."""
 MOVE_MARGIN_S = 20.0
 """[s] of sim time beyond the trajectory's duration to wait for the sim's "done"."""
@@ -36,6 +39,7 @@ class ArmTaskPhase:
         self.seed = seed
         self.state = "start"
         self.deadline = 0.0
+        self.replans = 0
         self.status: dict = {}
         self.report: dict = {"scene": scene, "workstation": list(workstation)}
         self._lock = threading.Lock()
@@ -84,6 +88,12 @@ class ArmTaskPhase:
             nav = ex._nav_state()
             if nav == "reached":
                 self.state = "planning"
+            elif nav == "blocked" and self.replans < DRIVE_REPLANS and now_s <= self.deadline:
+                self.replans += 1
+                self.node.info(f"arm task: the drive to the workstation was blocked "
+                               f"({ex.nav.get('reason', '')}); planning again ({self.replans}/{DRIVE_REPLANS})")
+                if not ex._plan_to(self.workstation, now_s, ex.map.stamp_ns):
+                    return self._fail("the drive to the workstation was blocked and no new path was found")
             elif nav == "blocked" or now_s > self.deadline:
                 return self._fail(f"the base did not reach the workstation ({nav})")
             return None
