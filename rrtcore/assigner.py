@@ -39,7 +39,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.ndimage import distance_transform_edt
+from scipy.ndimage import distance_transform_edt, label
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components, dijkstra
 from scipy.spatial import cKDTree
@@ -65,6 +65,7 @@ __all__ = [
     "escape_target",
     "information_gain",
     "reachable_within",
+    "region_gain",
     "snap_to_free",
     "travel_cost",
     "traversable_mask",
@@ -74,7 +75,7 @@ __all__ = [
 #: The scoring strategies :class:`AssignerOptions` accepts.
 STRATEGIES = ("revenue", "umari", "nearest")
 #: The gain measures :class:`AssignerOptions` accepts.
-GAIN_MODES = ("area", "visible")
+GAIN_MODES = ("area", "visible", "region")
 #: Reasons a candidate is dropped (``Dropped.reason``).
 DROP_OUTSIDE = "outside map"
 DROP_OCCUPIED = "occupied"
@@ -110,9 +111,12 @@ class AssignerOptions:
         gain_weight: lambda [m per m^2]: how many metres of travel one m^2 of unknown area is worth, > 0.
         hysteresis_gain: h >= 1, multiplies the gain of candidates within ``hysteresis_radius`` of the robot.
         hysteresis_radius: [m], >= 0.
-        info_radius: [m], > 0: radius of the disk whose unknown area is a candidate's gain.
-        gain_mode: "area" (unknown area in the disk) or "visible" (unknown cells in the disk visible from
-            the goal by ray casting, :func:`visible_gain`).
+        info_radius: [m], > 0: radius of the disk whose unknown area is a candidate's gain (for
+            ``gain_mode="region"``: how far the rays that seed the region reach).
+        gain_mode: "area" (unknown area in the disk), "visible" (unknown cells in the disk visible from
+            the goal by ray casting, :func:`visible_gain`) or "region" (the unknown region those visible
+            cells open, flood-filled out to ``region_radius``, :func:`region_gain`).
+        region_radius: [m], > 0: how far the region of ``gain_mode="region"`` is filled.
         visible_rays: rays per goal for ``gain_mode="visible"``, >= 8.
         robot_radius: [m], >= 0: the inflation of occupied cells; the robot's centre may only be on cells
             farther than this from every occupied cell.
@@ -139,6 +143,7 @@ class AssignerOptions:
     hysteresis_radius: float = 3.0
     info_radius: float = 1.0
     gain_mode: str = "area"
+    region_radius: float = 3.0
     visible_rays: int = 180
     robot_radius: float = 0.3
     min_gain: float = 0.25
@@ -166,7 +171,8 @@ class AssignerOptions:
         _number("hysteresis_gain", self.hysteresis_gain, low=1.0)
         for name in ("hysteresis_radius", "robot_radius", "frontier_radius", "snap_margin"):
             _number(name, getattr(self, name), unit=" [m]")
-        for name in ("info_radius", "cluster_radius", "snap_radius", "blacklist_radius", "blacklist_window"):
+        for name in ("info_radius", "region_radius", "cluster_radius", "snap_radius", "blacklist_radius",
+                     "blacklist_window"):
             _number(name, getattr(self, name), strict=True, unit=" [m]")
         _number("min_gain", self.min_gain, unit=" [m^2]")
         for name in ("blacklist_timeout_s", "goal_timeout_s"):
@@ -306,6 +312,38 @@ def information_gain(grid: ArrayLike, resolution: float, origin: ArrayLike, poin
     return out * resolution ** 2
 
 
+def _visible_unknown(g: NDArray[np.integer], resolution: float, origin: ArrayLike, p: NDArray[np.float64],
+                     radius: float, n_rays: int, occupied_threshold: int
+                     ) -> tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.intp]]:
+    """The distinct unknown cells the rays of each point reach within ``radius`` (see :func:`visible_gain`):
+    (point index, row, col), each (m,)."""
+    k = p.shape[0]
+    rows, cols = g.shape
+    start = _cells(p, resolution, origin)[:, ::-1] + 0.5  # (k, 2) (x, y) in grid units, cell centres
+    ang = np.linspace(0.0, 2.0 * math.pi, int(n_rays), endpoint=False)
+    dirs = np.stack([np.cos(ang), np.sin(ang)], axis=1)  # (a, 2)
+    steps = np.arange(1, math.floor(4.0 * radius / resolution) + 1) * 0.25  # (s,) in cells
+    r2 = (radius / resolution * (1.0 + _RTOL)) ** 2  # [cells^2]
+    found = []
+    chunk = max(1, _GATHER_ELEMENTS // (dirs.shape[0] * max(steps.size, 1)))
+    for s0 in range(0, k, chunk):
+        st = start[s0:s0 + chunk]  # (c, 2)
+        xy = st[:, None, None, :] + dirs[None, :, None, :] * steps[None, None, :, None]  # (c, a, s, 2)
+        col = np.floor(xy[..., 0]).astype(np.intp)
+        row = np.floor(xy[..., 1]).astype(np.intp)
+        inside = (row >= 0) & (row < rows) & (col >= 0) & (col < cols)
+        val = np.where(inside, g[np.clip(row, 0, rows - 1), np.clip(col, 0, cols - 1)], occupied_threshold)
+        stop = ~inside | (val >= occupied_threshold)
+        alive = np.cumsum(stop, axis=2) == 0  # samples before the first stop along each ray
+        near = ((col + 0.5 - st[:, None, None, 0]) ** 2 + (row + 0.5 - st[:, None, None, 1]) ** 2
+                <= r2)  # the cell's centre is within the radius, as in information_gain
+        hit = alive & near & (val == _UNKNOWN)
+        c_idx, _, _ = np.nonzero(hit)
+        found.append(np.unique((c_idx + s0) * (rows * cols) + row[hit] * cols + col[hit]))
+    key = np.concatenate(found) if found else np.zeros(0, dtype=np.intp)
+    return key // (rows * cols), (key % (rows * cols)) // cols, key % cols
+
+
 def visible_gain(grid: ArrayLike, resolution: float, origin: ArrayLike, points: ArrayLike, radius: float,
                  n_rays: int = 180, occupied_threshold: int = 50) -> NDArray[np.float64]:
     """Unknown area [m^2] within ``radius`` of each point that is visible from it (ray casting).
@@ -331,33 +369,75 @@ def visible_gain(grid: ArrayLike, resolution: float, origin: ArrayLike, points: 
     """
     g = _as_grid(grid)
     p = np.asarray(points, dtype=float).reshape(-1, 2)
+    if p.shape[0] == 0:
+        return np.zeros(0)
+    idx, _, _ = _visible_unknown(g, resolution, origin, p, radius, n_rays, occupied_threshold)
+    return np.bincount(idx, minlength=p.shape[0]) * resolution ** 2
+
+
+#: 4-connectivity inside each window of a (k, w, w) stack, none across windows (the regions of
+#: :func:`region_gain` do not leak through a wall drawn as a diagonal line of cells).
+_WINDOW_CROSS = np.zeros((3, 3, 3), dtype=bool)
+_WINDOW_CROSS[1] = [[False, True, False], [True, True, True], [False, True, False]]
+
+
+def region_gain(grid: ArrayLike, resolution: float, origin: ArrayLike, points: ArrayLike, radius: float,
+                seed_radius: float, n_rays: int = 180, occupied_threshold: int = 50) -> NDArray[np.float64]:
+    """Unknown area [m^2] behind what each point sees: the unknown region it opens, within ``radius``.
+
+    The unknown cells visible from the point within ``seed_radius`` (:func:`visible_gain`'s rays) seed a
+    flood fill through 4-connected unknown cells whose centre is within ``radius`` of the point's cell
+    centre; the gain is the area filled. A doorway into an unexplored room opens a region that fills the
+    disk, a nook or a gap behind furniture one as small as itself, although both look alike within
+    ``seed_radius``: this is what lets revenue tell them apart. Unknown cells on the far side of a wall
+    are not seeded (the rays stop at it) and are reached only through the wall's unseen gaps.
+    Vectorised: the disk windows of all points are labelled in one pass (``scipy.ndimage.label`` on the
+    (k, w, w) stack, no connectivity across windows).
+
+    Args:
+        grid, resolution, origin: the map (see :func:`information_gain`).
+        points: (k, 2) [m].
+        radius: [m], > 0: the region is cut at this distance.
+        seed_radius: [m], > 0: rays that find the seeds reach this far (at most ``radius``).
+        n_rays: rays per point, >= 1.
+        occupied_threshold: values >= this are occupied (block rays and the fill).
+
+    Returns:
+        (k,) unknown area [m^2], >= the point's :func:`visible_gain` at ``min(seed_radius, radius)``.
+    """
+    g = _as_grid(grid)
+    p = np.asarray(points, dtype=float).reshape(-1, 2)
     k = p.shape[0]
-    rows, cols = g.shape
     if k == 0:
         return np.zeros(0)
-    start = _cells(p, resolution, origin)[:, ::-1] + 0.5  # (k, 2) (x, y) in grid units, cell centres
-    ang = np.linspace(0.0, 2.0 * math.pi, int(n_rays), endpoint=False)
-    dirs = np.stack([np.cos(ang), np.sin(ang)], axis=1)  # (a, 2)
-    steps = np.arange(1, math.floor(4.0 * radius / resolution) + 1) * 0.25  # (s,) in cells
-    r2 = (radius / resolution * (1.0 + _RTOL)) ** 2  # [cells^2]
+    disk = _disk(radius / resolution)
+    r = disk.shape[0] // 2
+    unknown = np.pad(g == _UNKNOWN, 2 * r, constant_values=False)
+    cells = _cells(p, resolution, origin)  # (k, 2) (row, col)
     out = np.zeros(k)
-    chunk = max(1, _GATHER_ELEMENTS // (dirs.shape[0] * max(steps.size, 1)))
-    for s0 in range(0, k, chunk):
-        st = start[s0:s0 + chunk]  # (c, 2)
-        xy = st[:, None, None, :] + dirs[None, :, None, :] * steps[None, None, :, None]  # (c, a, s, 2)
-        col = np.floor(xy[..., 0]).astype(np.intp)
-        row = np.floor(xy[..., 1]).astype(np.intp)
-        inside = (row >= 0) & (row < rows) & (col >= 0) & (col < cols)
-        val = np.where(inside, g[np.clip(row, 0, rows - 1), np.clip(col, 0, cols - 1)], occupied_threshold)
-        stop = ~inside | (val >= occupied_threshold)
-        alive = np.cumsum(stop, axis=2) == 0  # samples before the first stop along each ray
-        near = ((col + 0.5 - st[:, None, None, 0]) ** 2 + (row + 0.5 - st[:, None, None, 1]) ** 2
-                <= r2)  # the cell's centre is within the radius, as in information_gain
-        hit = alive & near & (val == _UNKNOWN)
-        c_idx, _, _ = np.nonzero(hit)
-        key = c_idx * (rows * cols) + row[hit] * cols + col[hit]
-        uniq = np.unique(key)
-        out[s0:s0 + st.shape[0]] = np.bincount(uniq // (rows * cols), minlength=st.shape[0])
+    idx, row, col = _visible_unknown(g, resolution, origin, p, min(seed_radius, radius), n_rays,
+                                     occupied_threshold)
+    near = np.all((cells >= -r) & (cells < np.array(g.shape) + r), axis=1)  # windows that touch the grid
+    wr = np.arange(-r, r + 1)
+    per = max(1, _GATHER_ELEMENTS // disk.size)
+    for s0 in range(0, k, per):
+        sl = np.arange(s0, min(k, s0 + per))
+        sl = sl[near[sl]]
+        if sl.size == 0:
+            continue
+        rr = cells[sl, 0, None] + 2 * r + wr[None, :]  # (c, w) rows in the padded mask
+        cc = cells[sl, 1, None] + 2 * r + wr[None, :]
+        win = unknown[rr[:, :, None], cc[:, None, :]] & disk[None]  # (c, w, w)
+        seeds = np.zeros_like(win)
+        pos = np.full(k, -1)
+        pos[sl] = np.arange(sl.size)
+        mine = pos[idx] >= 0
+        seeds[pos[idx[mine]], row[mine] - cells[idx[mine], 0] + r, col[mine] - cells[idx[mine], 1] + r] = True
+        labels, _ = label(win, structure=_WINDOW_CROSS)
+        good = np.zeros(labels.max() + 1, dtype=bool)
+        good[labels[seeds & win]] = True
+        good[0] = False
+        out[sl] = good[labels].sum(axis=(1, 2))
     return out * resolution ** 2
 
 
@@ -738,13 +818,20 @@ class Assigner:
     def gain_at(self, grid: ArrayLike, resolution: float, origin: ArrayLike, point: ArrayLike) -> float:
         """The information gain [m^2] of one goal on this map, as :meth:`decide` scores its candidates (the
         explorer asks it for the goal it is driving to: a frontier seen on the way leaves nothing to go for)."""
-        o = self.options
         g, org = _as_grid(grid), np.asarray(origin, dtype=float).reshape(2)
         pt = np.asarray(point, dtype=float).reshape(1, 2)
+        return float(self._gains(g, float(resolution), org, pt)[0])
+
+    def _gains(self, g: NDArray[np.integer], res: float, org: NDArray[np.float64],
+               points: NDArray[np.float64]) -> NDArray[np.float64]:
+        """(k,) the information gain [m^2] of each point by ``gain_mode``."""
+        o = self.options
         if o.gain_mode == "visible":
-            return float(visible_gain(g, float(resolution), org, pt, o.info_radius, o.visible_rays,
-                                      o.occupied_threshold)[0])
-        return float(information_gain(g, float(resolution), org, pt, o.info_radius)[0])
+            return visible_gain(g, res, org, points, o.info_radius, o.visible_rays, o.occupied_threshold)
+        if o.gain_mode == "region":
+            return region_gain(g, res, org, points, o.region_radius, o.info_radius, o.visible_rays,
+                               o.occupied_threshold)
+        return information_gain(g, res, org, points, o.info_radius)
 
     def decide(self, grid: ArrayLike, resolution: float, origin: ArrayLike, robot_xy: ArrayLike,
                frontier_points: ArrayLike, now_s: float) -> Decision:
@@ -840,10 +927,7 @@ class Assigner:
                                        f"{o.blacklist_radius:g} m of failed goal {_fmt(bl[j])} "
                                        f"({s.blacklist[j].why})"))
             keep = keep[~hit]
-        if o.gain_mode == "visible":
-            gain = visible_gain(g, res, org, goals[keep], o.info_radius, o.visible_rays, o.occupied_threshold)
-        else:
-            gain = information_gain(g, res, org, goals[keep], o.info_radius)
+        gain = self._gains(g, res, org, goals[keep])
         low = gain < o.min_gain
         for i, gi in zip(keep[low], gain[low], strict=True):
             dropped.append(Dropped((float(centres[i, 0]), float(centres[i, 1])), DROP_LOW_GAIN,

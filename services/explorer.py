@@ -50,6 +50,10 @@ GOAL_BUDGET_PER_M = 6.0
 """[s/m] goal time budget per metre of planned path (the cruise speed is 0.45 m/s: about 2.7x slack)."""
 ESCAPE_ATTEMPTS = 3
 """Escapes from a pocket the explorer tries between two of the assigner's goals (then the run may end)."""
+#: Each assigner's information gain (``--gain-mode``): revenue weighs the unknown region a frontier opens;
+#: umari keeps the original's unknown area in a disk; nearest only filters with it, by what it sees (the
+#: counterpart of explore_lite's minimum frontier size).
+DEFAULT_GAIN_MODE = {"revenue": "region", "umari": "area", "nearest": "visible"}
 
 
 class CoverageMeter:
@@ -302,9 +306,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--max-sim-time", type=float, default=900.0, help="end after this much sim time [s]")
     p.add_argument("--inflation", type=float, default=BASE_INFLATION,
                    help=f"robot radius + margin [m]; must match the global planner's (default {BASE_INFLATION:g})")
-    p.add_argument("--gain-mode", default=None, choices=["visible", "area"],
-                   help="information gain: unknown area visible from the point by ray casting, or all unknown area "
-                        "within the radius (default: area for umari, as the original; visible otherwise)")
+    p.add_argument("--gain-mode", default=None, choices=["region", "visible", "area"],
+                   help="information gain: the unknown region the point opens (the unknown cells it sees, "
+                        "flood-filled through unknown space out to 3 m), the unknown area it sees by ray casting, or "
+                        "all unknown area within the radius (default: region for revenue; area for umari, as the "
+                        "original; visible for nearest, whose filter it is: explore_lite's frontier size)")
     p.add_argument("--min-gain", type=float, default=0.5,
                    help="a frontier with less gain [m^2] is not worth a trip; none left for 5 cycles ends the run")
     p.add_argument("--gain-weight", type=float, default=None,
@@ -323,7 +329,7 @@ def main(argv: list[str] | None = None) -> int:
     meter = CoverageMeter(world, world.start[:2], args.inflation)
     t_wall = time.monotonic()
     with Node("explorer", BusConfig.from_args(args), impl=args.assigner) as node:
-        gain_mode = args.gain_mode or ("area" if args.assigner == "umari" else "visible")
+        gain_mode = args.gain_mode or DEFAULT_GAIN_MODE[args.assigner]
         options = AssignerOptions(strategy=args.assigner, robot_radius=args.inflation, gain_mode=gain_mode,
                                   min_gain=args.min_gain, done_cycles=args.done_cycles,
                                   **({"gain_weight": args.gain_weight} if args.gain_weight is not None else {}))

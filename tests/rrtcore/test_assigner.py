@@ -28,6 +28,7 @@ from rrtcore.assigner import (
     cluster_points,
     information_gain,
     reachable_within,
+    region_gain,
     snap_to_free,
     travel_cost,
     traversable_mask,
@@ -162,6 +163,57 @@ def test_visible_gain_bounded_by_area_and_blocked_by_walls(rng: np.random.Genera
     left_of_wall = information_gain(walled[:, :22], RES, ORIGIN, p, 1.5)[0]
     assert vis <= left_of_wall + 1e-12
     assert vis >= 0.9 * left_of_wall
+
+
+def brute_region(g: np.ndarray, res: float, p: np.ndarray, radius: float, seeds: set) -> float:
+    """Breadth-first fill from the seed cells through 4-connected unknown cells within the radius."""
+    row, col = math.floor(p[1] / res), math.floor(p[0] / res)
+
+    def ok(r: int, c: int) -> bool:
+        return (0 <= r < g.shape[0] and 0 <= c < g.shape[1] and g[r, c] == -1
+                and (r - row) ** 2 + (c - col) ** 2 <= (radius / res) ** 2 * (1 + 1e-9))
+
+    seen = set(seeds)
+    todo = list(seen)
+    while todo:
+        r, c = todo.pop()
+        for n in ((r + 1, c), (r - 1, c), (r, c + 1), (r, c - 1)):
+            if n not in seen and ok(*n):
+                seen.add(n)
+                todo.append(n)
+    return len(seen) * res ** 2
+
+
+def test_region_gain_matches_a_flood_fill_from_the_visible_cells(rng: np.random.Generator) -> None:
+    for _ in range(20):
+        g = random_grid(rng, 40, 50, p_unknown=0.5, p_occupied=0.15)
+        pts = rng.uniform([-0.5, -0.5], [5.5, 4.5], size=(6, 2))  # on, near and off the grid
+        got = region_gain(g, 0.1, ORIGIN, pts, 1.2, 0.5)
+        idx, rows, cols = assigner_module._visible_unknown(g, 0.1, ORIGIN, pts, 0.5, 180, 50)
+        for i, p in enumerate(pts):
+            seeds = {(int(r), int(c)) for r, c in zip(rows[idx == i], cols[idx == i], strict=True)}
+            assert got[i] == pytest.approx(brute_region(g, 0.1, p, 1.2, seeds), abs=1e-12)
+        assert np.all(got >= visible_gain(g, 0.1, ORIGIN, pts, 0.5) - 1e-12)
+        assert np.all(got <= information_gain(g, 0.1, ORIGIN, pts, 1.2) + 1e-12)
+    assert region_gain(g, 0.1, ORIGIN, np.empty((0, 2)), 1.0, 0.5).shape == (0,)
+
+
+def test_region_gain_tells_a_doorway_into_a_room_from_a_nook() -> None:
+    """Both look alike from the corridor within 1 m (an opening 0.8 m wide into unknown space); behind the
+    doorway is an unexplored room, behind the nook a wall the lidar has already drawn."""
+    g = np.full((80, 120), -1, dtype=np.int8)
+    g[10:20, 5:115] = 0  # a known corridor along y = 1..2 m
+    g[9, 5:115] = g[20, 5:115] = 100  # its walls
+    g[20, 20:28] = -1  # a doorway (x 2.0..2.8 m) into the unknown room above
+    g[20, 90:98] = -1  # the nook's opening (x 9.0..9.8 m) ...
+    g[21:29, 89:99] = -1
+    g[29, 89:99] = g[21:30, 89] = g[21:30, 98] = 100  # ... and the walls around it (0.8 m deep)
+    door, nook = centre(17, 24), centre(17, 94)
+    vis = visible_gain(g, RES, ORIGIN, [door, nook], 1.0)
+    assert vis[1] < vis[0] < 1.5 * vis[1]
+    region = region_gain(g, RES, ORIGIN, [door, nook], 3.0, 1.0)
+    assert region[1] == pytest.approx(8 * 9 * RES ** 2)  # the nook and its opening
+    assert region[0] > 5 * region[1]
 
 
 # -- inflation and travel cost --------------------------------------------------------------------------
@@ -436,7 +488,7 @@ def test_visible_gain_mode_runs() -> None:
     assert d.goal is not None and d.goal[0] < 3.0
 
 
-@pytest.mark.parametrize("mode", ["area", "visible"])
+@pytest.mark.parametrize("mode", ["area", "visible", "region"])
 def test_gain_at_scores_the_goal_as_decide_did_and_falls_once_seen(mode: str) -> None:
     """The explorer re-checks the goal it drives to with gain_at: the same figure the decision used, and below
     min_gain once the frontier has been seen on the way."""
@@ -453,7 +505,8 @@ def test_gain_at_scores_the_goal_as_decide_did_and_falls_once_seen(mode: str) ->
 # -- options, exports ---------------------------------------------------------------------------------------
 @pytest.mark.parametrize(("kwargs", "message"), [
     ({"strategy": "rrt"}, "unknown strategy 'rrt'; choose one of: revenue, umari, nearest"),
-    ({"gain_mode": "fov"}, "unknown gain_mode 'fov'; choose one of: area, visible"),
+    ({"gain_mode": "fov"}, "unknown gain_mode 'fov'; choose one of: area, visible, region"),
+    ({"region_radius": 0}, r"region_radius must be a finite number > 0 \[m\], got 0"),
     ({"gain_weight": 0.0}, r"gain_weight must be a finite number > 0 \[m/m\^2\], got 0.0"),
     ({"hysteresis_gain": 0.5}, "hysteresis_gain must be a finite number >= 1, got 0.5"),
     ({"info_radius": -1}, r"info_radius must be a finite number > 0 \[m\], got -1"),
