@@ -531,12 +531,16 @@ def reachable_within(grid: ArrayLike, resolution: float, origin: ArrayLike, robo
                      goal_xy: ArrayLike, inflation: float, radius: float, occupied_threshold: int = 50) -> bool:
     """True when some cell whose centre is within ``radius`` [m] of ``goal_xy`` is reachable from the robot
     on the inflated grid (:func:`travel_cost`): the global planner can then reach the goal or move it there
-    (its goal snap). One Dijkstra pass."""
-    cost = travel_cost(grid, resolution, origin, robot_xy, inflation, occupied_threshold)
-    rows, cols = cost.shape
+    (its goal snap). False for a goal off the grid or in an occupied cell, which the planner refuses rather
+    than moves. One Dijkstra pass."""
+    g = _as_grid(grid)
     org = np.asarray(origin, dtype=float).reshape(2)
     goal = np.asarray(goal_xy, dtype=float).reshape(2)
     c0, r0 = (int(v) for v in np.floor((goal - org) / resolution))
+    rows, cols = g.shape
+    if not (0 <= r0 < rows and 0 <= c0 < cols) or g[r0, c0] >= occupied_threshold:
+        return False
+    cost = travel_cost(g, resolution, origin, robot_xy, inflation, occupied_threshold)
     n = math.ceil(radius / resolution) + 1
     r_lo, r_hi, c_lo, c_hi = max(0, r0 - n), min(rows, r0 + n + 1), max(0, c0 - n), min(cols, c0 + n + 1)
     if r_lo >= r_hi or c_lo >= c_hi:

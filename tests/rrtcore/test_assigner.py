@@ -542,6 +542,9 @@ def test_reachable_within_the_goal_snap() -> None:
     assert not reachable_within(g, 0.1, (0.0, 0.0), robot, (4.5, 2.0), 0.3, 0.5)
     assert not reachable_within(g, 0.1, (0.0, 0.0), robot, (7.0, 2.0), 0.3, 1.0)  # the other room
     assert not reachable_within(g, 0.1, (0.0, 0.0), robot, (50.0, 2.0), 0.3, 1.0)  # off the map
+    # a goal the latest scans put inside a wall: the planner refuses it instead of moving it
+    assert not reachable_within(g, 0.1, (0.0, 0.0), robot, (4.05, 2.0), 0.3, 1.0)
+    assert reachable_within(g, 0.1, (0.0, 0.0), robot, (3.85, 2.0), 0.3, 1.0)
 
 
 def _pocket_world(gap_cells: int) -> np.ndarray:
