@@ -50,10 +50,13 @@ GOAL_BUDGET_PER_M = 6.0
 """[s/m] goal time budget per metre of planned path (the cruise speed is 0.45 m/s: about 2.7x slack)."""
 ESCAPE_ATTEMPTS = 3
 """Escapes from a pocket the explorer tries between two of the assigner's goals (then the run may end)."""
-#: Each assigner's information gain (``--gain-mode``): revenue weighs the unknown region a frontier opens;
-#: umari keeps the original's unknown area in a disk; nearest only filters with it, by what it sees (the
-#: counterpart of explore_lite's minimum frontier size).
-DEFAULT_GAIN_MODE = {"revenue": "region", "umari": "area", "nearest": "visible"}
+#: Each assigner's information gain (``--gain-mode``) and lambda (``--gain-weight``): revenue weighs the
+#: unknown region a frontier opens (up to about 28 m^2 within 3 m), 1 m of travel per m^2; umari keeps the
+#: original's unknown area in a 1 m disk (at most 3.1 m^2) and its lambda 3; nearest only filters with the
+#: gain, by what a frontier shows (the counterpart of explore_lite's minimum frontier size).
+ASSIGNER_GAIN = {"revenue": {"gain_mode": "region", "gain_weight": 1.0},
+                 "umari": {"gain_mode": "area", "gain_weight": 3.0},
+                 "nearest": {"gain_mode": "visible"}}
 
 
 class CoverageMeter:
@@ -314,7 +317,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--min-gain", type=float, default=0.5,
                    help="a frontier with less gain [m^2] is not worth a trip; none left for 5 cycles ends the run")
     p.add_argument("--gain-weight", type=float, default=None,
-                   help="lambda of revenue = lambda * h * gain - cost [m/m^2] (default: the assigner's, 3 as Umari's)")
+                   help="lambda of revenue = lambda * h * gain - cost [m/m^2] (default: 1 for revenue's region gain, 3 "
+                        "for umari, as the original)")
     p.add_argument("--done-cycles", type=int, default=15,
                    help="decision cycles (1 s of sim time each) without any useful reachable frontier before "
                         "exploration is done (default 15: the detectors' trees need a few seconds to find "
@@ -329,10 +333,11 @@ def main(argv: list[str] | None = None) -> int:
     meter = CoverageMeter(world, world.start[:2], args.inflation)
     t_wall = time.monotonic()
     with Node("explorer", BusConfig.from_args(args), impl=args.assigner) as node:
-        gain_mode = args.gain_mode or DEFAULT_GAIN_MODE[args.assigner]
-        options = AssignerOptions(strategy=args.assigner, robot_radius=args.inflation, gain_mode=gain_mode,
-                                  min_gain=args.min_gain, done_cycles=args.done_cycles,
-                                  **({"gain_weight": args.gain_weight} if args.gain_weight is not None else {}))
+        gain = dict(ASSIGNER_GAIN[args.assigner])
+        gain.update({k: v for k, v in (("gain_mode", args.gain_mode), ("gain_weight", args.gain_weight))
+                     if v is not None})
+        options = AssignerOptions(strategy=args.assigner, robot_radius=args.inflation, min_gain=args.min_gain,
+                                  done_cycles=args.done_cycles, **gain)
         ex = Explorer(node, Assigner(options), args.planner, meter, args.inflation)
         ex.map.attach(node)
         node.subscribe(node.keys.of("frontiers", "**"), m.Points, ex.on_points)
