@@ -381,18 +381,27 @@ _WINDOW_CROSS = np.zeros((3, 3, 3), dtype=bool)
 _WINDOW_CROSS[1] = [[False, True, False], [True, True, True], [False, True, False]]
 
 
+#: [m] :func:`region_gain` treats cells this close to an occupied cell as walls, so that its fill does not
+#: leak through the few unseen cells of a wall the lidar has mostly drawn (a gap up to about twice this
+#: wide closes; a doorway stays open).
+REGION_GAP_RADIUS = 0.15
+
+
 def region_gain(grid: ArrayLike, resolution: float, origin: ArrayLike, points: ArrayLike, radius: float,
-                seed_radius: float, n_rays: int = 180, occupied_threshold: int = 50) -> NDArray[np.float64]:
+                seed_radius: float, n_rays: int = 180, occupied_threshold: int = 50,
+                gap_radius: float = REGION_GAP_RADIUS) -> NDArray[np.float64]:
     """Unknown area [m^2] behind what each point sees: the unknown region it opens, within ``radius``.
 
-    The unknown cells visible from the point within ``seed_radius`` (:func:`visible_gain`'s rays) seed a
-    flood fill through 4-connected unknown cells whose centre is within ``radius`` of the point's cell
-    centre; the gain is the area filled. A doorway into an unexplored room opens a region that fills the
-    disk, a nook or a gap behind furniture one as small as itself, although both look alike within
-    ``seed_radius``: this is what lets revenue tell them apart. Unknown cells on the far side of a wall
-    are not seeded (the rays stop at it) and are reached only through the wall's unseen gaps.
-    Vectorised: the disk windows of all points are labelled in one pass (``scipy.ndimage.label`` on the
-    (k, w, w) stack, no connectivity across windows).
+    Cells within ``gap_radius`` of an occupied cell count as walls here. The unknown cells visible from
+    the point within ``seed_radius`` (:func:`visible_gain`'s rays, stopped by those walls) seed a flood
+    fill through 4-connected unknown cells, off the walls, whose centre is within ``radius`` of the
+    point's cell centre; the gain is the area filled. A doorway into an unexplored room opens a region
+    that fills the disk, a nook or a gap behind furniture one as small as itself, although both look
+    alike within ``seed_radius``: this is what lets revenue tell them apart. Unknown space on the far
+    side of a wall is not seeded (the rays stop at it) and is not reached through the few unseen cells of
+    a wall drawn almost whole (gaps narrower than about ``2 * gap_radius``), so the outside of a building
+    does not count. Vectorised: the disk windows of all points are labelled in one pass
+    (``scipy.ndimage.label`` on the (k, w, w) stack, no connectivity across windows).
 
     Args:
         grid, resolution, origin: the map (see :func:`information_gain`).
@@ -400,16 +409,22 @@ def region_gain(grid: ArrayLike, resolution: float, origin: ArrayLike, points: A
         radius: [m], > 0: the region is cut at this distance.
         seed_radius: [m], > 0: rays that find the seeds reach this far (at most ``radius``).
         n_rays: rays per point, >= 1.
-        occupied_threshold: values >= this are occupied (block rays and the fill).
+        occupied_threshold: values >= this are occupied.
+        gap_radius: [m], >= 0 (0: only occupied cells are walls).
 
     Returns:
-        (k,) unknown area [m^2], >= the point's :func:`visible_gain` at ``min(seed_radius, radius)``.
+        (k,) unknown area [m^2], >= the point's :func:`visible_gain` at ``min(seed_radius, radius)`` when
+        ``gap_radius`` is 0.
     """
     g = _as_grid(grid)
     p = np.asarray(points, dtype=float).reshape(-1, 2)
     k = p.shape[0]
     if k == 0:
         return np.zeros(0)
+    occupied = g >= occupied_threshold
+    if gap_radius > 0 and occupied.any():
+        walls = distance_transform_edt(~occupied, sampling=resolution) <= gap_radius * (1.0 + _RTOL)
+        g = np.where(walls, np.int8(max(occupied_threshold, 1)), g).astype(g.dtype)
     disk = _disk(radius / resolution)
     r = disk.shape[0] // 2
     unknown = np.pad(g == _UNKNOWN, 2 * r, constant_values=False)

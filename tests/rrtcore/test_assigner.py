@@ -188,7 +188,7 @@ def test_region_gain_matches_a_flood_fill_from_the_visible_cells(rng: np.random.
     for _ in range(20):
         g = random_grid(rng, 40, 50, p_unknown=0.5, p_occupied=0.15)
         pts = rng.uniform([-0.5, -0.5], [5.5, 4.5], size=(6, 2))  # on, near and off the grid
-        got = region_gain(g, 0.1, ORIGIN, pts, 1.2, 0.5)
+        got = region_gain(g, 0.1, ORIGIN, pts, 1.2, 0.5, gap_radius=0.0)
         idx, rows, cols = assigner_module._visible_unknown(g, 0.1, ORIGIN, pts, 0.5, 180, 50)
         for i, p in enumerate(pts):
             seeds = {(int(r), int(c)) for r, c in zip(rows[idx == i], cols[idx == i], strict=True)}
@@ -196,6 +196,19 @@ def test_region_gain_matches_a_flood_fill_from_the_visible_cells(rng: np.random.
         assert np.all(got >= visible_gain(g, 0.1, ORIGIN, pts, 0.5) - 1e-12)
         assert np.all(got <= information_gain(g, 0.1, ORIGIN, pts, 1.2) + 1e-12)
     assert region_gain(g, 0.1, ORIGIN, np.empty((0, 2)), 1.0, 0.5).shape == (0,)
+
+
+def test_region_gain_does_not_leak_through_the_unseen_cells_of_a_drawn_wall() -> None:
+    """A wall the lidar has drawn but for two cells: the unknown outside is not the frontier's region."""
+    g = np.full((80, 80), -1, dtype=np.int8)
+    g[40:, :] = 0  # known free above y = 4 m
+    g[40, :] = 100  # the building's outer wall along y = 4 m ...
+    g[40, 30:32] = -1  # ... with two unseen cells
+    p = [centre(48, 31)]  # 0.8 m inside, in front of the gap
+    leak = region_gain(g, RES, ORIGIN, p, 3.0, 1.0, gap_radius=0.0)[0]
+    assert leak > 5.0  # the fill pours out through the gap
+    assert region_gain(g, RES, ORIGIN, p, 3.0, 1.0)[0] == 0.0
+    assert visible_gain(g, RES, ORIGIN, p, 1.0)[0] > 0.0  # what the visible gain would still count
 
 
 def test_region_gain_tells_a_doorway_into_a_room_from_a_nook() -> None:
@@ -212,7 +225,8 @@ def test_region_gain_tells_a_doorway_into_a_room_from_a_nook() -> None:
     vis = visible_gain(g, RES, ORIGIN, [door, nook], 1.0)
     assert vis[1] < vis[0] < 1.5 * vis[1]
     region = region_gain(g, RES, ORIGIN, [door, nook], 3.0, 1.0)
-    assert region[1] == pytest.approx(8 * 9 * RES ** 2)  # the nook and its opening
+    # the nook and its opening (8 x 9 cells) without the cells next to its walls (the gap rule)
+    assert region[1] == pytest.approx(6 * 8 * RES ** 2)
     assert region[0] > 5 * region[1]
 
 
