@@ -31,6 +31,7 @@ from scipy import ndimage
 
 from rrtcore import OccupancyGridChecker
 from rrtcore.assigner import DROP_UNREACHABLE, Assigner, AssignerOptions, Decision, escape_target, reachable_within
+from rrtcore.errors import OptionsError
 from rrtcore.rejoin import REJOIN_TOLERANCE, rejoin_path
 from sim.world_constants import BASE_INFLATION, ESCAPE_INFLATION, GOAL_SNAP
 from sim.worlds import resolve_world
@@ -295,6 +296,15 @@ class Explorer:
         return None
 
 
+def assigner_options(assigner: str, inflation: float, min_gain: float, done_cycles: int,
+                     gain_mode: str | None = None, gain_weight: float | None = None) -> AssignerOptions:
+    """The assigner's options for ``--assigner``: its gain and lambda from :data:`ASSIGNER_GAIN` unless given."""
+    gain = dict(ASSIGNER_GAIN[assigner])
+    gain.update({k: v for k, v in (("gain_mode", gain_mode), ("gain_weight", gain_weight)) if v is not None})
+    return AssignerOptions(strategy=assigner, robot_radius=inflation, min_gain=min_gain, done_cycles=done_cycles,
+                           **gain)
+
+
 def first_time_at(curve: list[list[float]], level: float) -> float | None:
     return next((t for t, c in curve if c >= level), None)
 
@@ -329,15 +339,15 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--run-dir", type=Path, default=None, help="write metrics/explore.json here")
     add_bus_arguments(p)
     args = p.parse_args(argv)
+    try:
+        options = assigner_options(args.assigner, args.inflation, args.min_gain, args.done_cycles, args.gain_mode,
+                                   args.gain_weight)
+    except OptionsError as exc:
+        p.error(str(exc))
     world = resolve_world(args.world)
     meter = CoverageMeter(world, world.start[:2], args.inflation)
     t_wall = time.monotonic()
     with Node("explorer", BusConfig.from_args(args), impl=args.assigner) as node:
-        gain = dict(ASSIGNER_GAIN[args.assigner])
-        gain.update({k: v for k, v in (("gain_mode", args.gain_mode), ("gain_weight", args.gain_weight))
-                     if v is not None})
-        options = AssignerOptions(strategy=args.assigner, robot_radius=args.inflation, min_gain=args.min_gain,
-                                  done_cycles=args.done_cycles, **gain)
         ex = Explorer(node, Assigner(options), args.planner, meter, args.inflation)
         ex.map.attach(node)
         node.subscribe(node.keys.of("frontiers", "**"), m.Points, ex.on_points)

@@ -1,0 +1,30 @@
+"""The explorer's assigner options: each assigner's gain and lambda, and the command line's overrides."""
+
+from __future__ import annotations
+
+import pytest
+
+from rrtcore.errors import OptionsError
+from services.explorer import ASSIGNER_GAIN, assigner_options
+
+
+@pytest.mark.parametrize(("assigner", "mode", "weight"), [
+    ("revenue", "region", 1.0),  # the region gain reaches about 28 m^2: 1 m of travel per m^2
+    ("umari", "area", 3.0),  # the original's gain and lambda
+    ("nearest", "visible", 3.0),  # nearest does not weigh its gain (it only filters with it)
+])
+def test_each_assigner_has_its_gain(assigner: str, mode: str, weight: float) -> None:
+    o = assigner_options(assigner, 0.45, 0.5, 15)
+    assert (o.strategy, o.gain_mode, o.gain_weight) == (assigner, mode, weight)
+    assert (o.robot_radius, o.min_gain, o.done_cycles) == (0.45, 0.5, 15)
+
+
+def test_the_command_line_overrides_the_gain_and_lambda() -> None:
+    o = assigner_options("revenue", 0.45, 0.5, 15, gain_mode="visible", gain_weight=3.0)
+    assert (o.gain_mode, o.gain_weight) == ("visible", 3.0)
+    assert ASSIGNER_GAIN["revenue"]["gain_mode"] == "region"  # the table itself is not changed
+
+
+def test_a_bad_override_names_the_option() -> None:
+    with pytest.raises(OptionsError, match="gain_weight must be a finite number > 0"):
+        assigner_options("revenue", 0.45, 0.5, 15, gain_weight=-1.0)
