@@ -13,8 +13,10 @@ snaps each cluster to a cell where the robot fits, scores the candidates and pic
    that is reachable from the robot (finite path cost) and sees the centre (no occupied cell in between),
    within ``snap_radius``; a centre with no such cell is dropped as ``inflated`` (the robot fits nowhere
    near it) or ``unreachable`` (it fits, but not where the robot can drive to);
-4. goals near a blacklisted goal are dropped (``blacklisted``), then goals whose information gain (unknown
-   area within ``info_radius`` of the goal, [m^2]) is below ``min_gain`` (``low gain``);
+4. goals near a blacklisted goal are dropped (``blacklisted``), then goals whose information gain [m^2] is
+   below ``min_gain`` (``low gain``); the gain is, by ``gain_mode``, the unknown area within ``info_radius``
+   of the goal (``area``), the part of it the goal sees (``visible``), or the unknown region those visible
+   cells open, filled out to ``region_radius`` (``region``);
 5. the rest are scored by the strategy: ``revenue`` = lambda * h * gain - path cost (path cost from one
    Dijkstra pass over the inflated grid, :func:`travel_cost`), ``umari`` = the same with the straight-line
    distance (the original), ``nearest`` = the smallest path cost (explore_lite-like baseline). h is
