@@ -46,8 +46,8 @@ __all__ = ["CoverageMeter", "main"]
 
 CYCLE_NS = 1_000_000_000
 PACE_LEAD_S = 2.0
-"""[s] how far the sim may run past the explorer's latest decision cycle (two cycles), so that it never runs
-on with the robot standing still while a decision is being made."""
+"""[s] how far the sim may run past the explorer's latest decision cycle (two cycles): it does not run on
+with the robot standing still while a decision is being made."""
 GOAL_BUDGET_MIN_S = 20.0
 """[s] the least sim time a goal gets before it is given up (plus ``GOAL_BUDGET_PER_M`` per metre of path)."""
 GOAL_BUDGET_PER_M = 6.0
@@ -357,7 +357,9 @@ def main(argv: list[str] | None = None) -> int:
         node.subscribe("odom", m.Odometry, ex.on_odom)
         node.subscribe("nav_status", m.JsonText, ex.on_nav)
         node.ready()
-        node.hold_sim(0, PACE_LEAD_S)  # the sim must not run ahead while the first decision is being made
+        # from the start, not from the first decision on: that one takes seconds of wall time, and at --speed max
+        # the sim ran 4-59 s of sim time meanwhile with the robot standing still (37 of 63 bench runs)
+        node.hold_sim(0, PACE_LEAD_S)
         reason = None
         arm = None if args.arm_task == "none" else ArmTaskPhase(node, ex, world.start[:2], args.arm_task, args.seed)
         arm_outcome = None
@@ -376,9 +378,6 @@ def main(argv: list[str] | None = None) -> int:
                 continue
             if now >= next_cycle and now > 0:
                 next_cycle = now + CYCLE_NS
-                # before deciding, not after: a decision takes wall time (the first one seconds), and at
-                # --speed max the sim would run on meanwhile with the robot standing still
-                node.hold_sim(now, PACE_LEAD_S)
                 if reason is None:
                     reason = ex.cycle(now / 1e9)
                     cov = ex.curve[-1][1] if ex.curve else 0.0
@@ -389,6 +388,7 @@ def main(argv: list[str] | None = None) -> int:
                         node.info(f"exploration ended: {reason}")
                 else:
                     arm_outcome = arm.step(now / 1e9)
+                node.hold_sim(now, PACE_LEAD_S)  # while the next decision is made, the sim runs on to now + 1 cycle
             node.stopping.wait(0.01)
         if reason is None:
             return 0
