@@ -20,10 +20,10 @@ from .bus import messages as m
 __all__ = ["ArmTaskPhase"]
 
 DRIVE_BUDGET_S = 240.0
+"""[s] of sim time to reach the workstation."""
 DRIVE_REPLANS = 3
 """Times a drive to the workstation that the controller reports blocked is planned again from where the base
 stopped, before the task fails (the explorer re-plans a blocked goal the same way)."""
-"""[s] of sim time to reach the workstation."""
 MOVE_MARGIN_S = 20.0
 """[s] of sim time beyond the trajectory's duration to wait for the sim's "done"."""
 
