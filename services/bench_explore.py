@@ -2,7 +2,7 @@
 
     python -m services.bench_explore [--worlds default,office] [--seeds 5] [--first-seed 0]
         [--assigners revenue,umari,nearest]
-        [--out recordings/bench-explore] [--speed max]
+        [--out recordings/bench-explore] [--speed max] [--pace-lead S]
 
 Each run is a real ``sapling explore`` (the whole stack through the supervisor, on its own free port).
 It prints one line per run and then, per world and assigner, medians over the seeds of: final coverage,
@@ -14,6 +14,7 @@ sooner ``revenue`` reaches 95% than each baseline (the issue's goal: >= 15%). It
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import subprocess
 import sys
@@ -22,6 +23,7 @@ from pathlib import Path
 from statistics import median
 
 from .bus import free_tcp_endpoint
+from .bus.node import DEFAULT_PACE_LEAD_S
 
 __all__ = ["main", "run_one", "summarise"]
 
@@ -29,13 +31,14 @@ FIELDS = ("final_coverage", "t90_s", "t95_s", "sim_time_s", "wall_time_s", "dist
           "plan_failures", "collisions")
 
 
-def run_one(world: str, assigner: str, seed: int, out: Path, speed: str, max_sim_time: float) -> dict:
+def run_one(world: str, assigner: str, seed: int, out: Path, speed: str, max_sim_time: float,
+            pace_lead: float = DEFAULT_PACE_LEAD_S) -> dict:
     """One ``sapling explore`` run; its JSON figures (with ``"error"`` set when it did not produce them)."""
     run_dir = out / f"{world}-{assigner}-{seed}"
     json_path = run_dir / "explore.json"
     cmd = [sys.executable, "-m", "services.cli", "explore", "--world", world, "--assigner", assigner, "--seed",
-           str(seed), "--speed", speed, "--max-sim-time", f"{max_sim_time:g}", "--record", str(run_dir), "--json",
-           str(json_path), "--endpoint", free_tcp_endpoint()]
+           str(seed), "--speed", speed, "--max-sim-time", f"{max_sim_time:g}", "--pace-lead", f"{pace_lead:g}",
+           "--record", str(run_dir), "--json", str(json_path), "--endpoint", free_tcp_endpoint()]
     t0 = time.monotonic()
     proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
     run_dir.mkdir(parents=True, exist_ok=True)
@@ -45,6 +48,13 @@ def run_one(world: str, assigner: str, seed: int, out: Path, speed: str, max_sim
         return {"world": world, "assigner": assigner, "seed": seed, "error": f"exit {proc.returncode}: {tail}",
                 "wall_time_s": time.monotonic() - t0}
     return json.loads(json_path.read_text()) | {"exit_code": proc.returncode}
+
+
+def _longest_cycle(run: dict) -> float:
+    """The most sim time between two decision cycles of a run [s]: about 1 when the explorer paced the sim the
+    whole run; more where the sim ran on without it."""
+    t = [c[0] for c in run.get("coverage_curve") or []]
+    return max((b - a for a, b in itertools.pairwise(t)), default=0.0)
 
 
 def _med(values: list) -> float | None:
@@ -164,6 +174,8 @@ def main(argv: list[str] | None = None) -> int:
                    help="the first seed (default 0): --first-seed 10 --seeds 10 runs seeds 10..19, to extend a bench")
     p.add_argument("--speed", default="max", help="sim speed (default max)")
     p.add_argument("--max-sim-time", type=float, default=900.0, help="sim-time cap per run [s] (default 900)")
+    p.add_argument("--pace-lead", type=float, default=DEFAULT_PACE_LEAD_S,
+                   help=f"sapling explore's --pace-lead (default {DEFAULT_PACE_LEAD_S:g}: lock-step)")
     p.add_argument("--out", type=Path, default=Path("recordings") / "bench-explore", help="where runs are written")
     p.add_argument("--merge", type=Path, nargs="+", metavar="SUMMARY", default=None,
                    help="run nothing: print the table of the runs in these summary.json files together (benches of "
@@ -182,14 +194,15 @@ def main(argv: list[str] | None = None) -> int:
     for world in worlds:
         for seed in range(args.first_seed, args.first_seed + args.seeds):
             for assigner in assigners:
-                r = run_one(world, assigner, seed, args.out, args.speed, args.max_sim_time)
+                r = run_one(world, assigner, seed, args.out, args.speed, args.max_sim_time, args.pace_lead)
                 runs.append(r)
                 if "error" in r:
                     print(f"[{len(runs)}/{total}] {world} {assigner} seed {seed}: FAILED {r['error']}", flush=True)
                 else:
                     print(f"[{len(runs)}/{total}] {world} {assigner} seed {seed}: coverage {r['final_coverage']:.3f}, "
                           f"t95 {_fmt(r['t95_s'])} s, {r['sim_time_s']:.0f} s sim / {r['wall_time_s']:.0f} s wall, "
-                          f"plan failures {r['plan_failures']}, collisions {r['collisions']}; {r['done_reason']}"
+                          f"plan failures {r['plan_failures']}, collisions {r['collisions']}, longest cycle "
+                          f"{_longest_cycle(r):.1f} s; {r['done_reason']}"
                           + (f" (exit code {r['exit_code']}: see explore.out)" if r.get("exit_code") else ""),
                           flush=True)
                 _write_summary(runs, args.out)  # after every run: a bench cut short keeps what it measured

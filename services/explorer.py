@@ -1,7 +1,7 @@
 """The explorer process: the assigner of the exploration stack, and the run's scenario.
 
     python -m services.explorer --world NAME [--assigner revenue|umari|nearest] [--planner rrt_star|...]
-        [--until-coverage F] [--max-sim-time S] [--run-dir DIR]
+        [--until-coverage F] [--max-sim-time S] [--pace-lead S] [--run-dir DIR]
 
 Every cycle (1 s of sim time) it takes the frontier points both detectors found, lets
 :class:`rrtcore.assigner.Assigner` choose a goal (and logs why), asks the global planner for a path
@@ -10,6 +10,8 @@ controller's ``nav/status``: a reached goal frees it for the next decision, a bl
 once and then blacklisted. A robot left with no candidate because it is trapped in a pocket of the
 inflated map (it drove in through a gap the map now shows too narrow) plans its way out at the smaller
 ``ESCAPE_INFLATION`` (:func:`rrtcore.assigner.escape_target`) and explores on from there.
+It paces the sim (``--pace-lead``): by default the sim runs to the next cycle and waits there for the
+decision, so a slow decision costs no sim time and the figures do not depend on the machine.
 It ends the run (exit 0) when the assigner says exploration is done, the
 coverage target is reached, or the sim time is up, and writes ``metrics/explore.json``.
 
@@ -39,15 +41,13 @@ from sim.worlds import resolve_world
 from .arm_task import ArmTaskPhase
 from .bus import BusConfig, Node, RequestError, add_bus_arguments
 from .bus import messages as m
+from .bus.node import DEFAULT_PACE_LEAD_S, PACE_CYCLE_S
 from .grid_mirror import LiveMap
 from .runinfo import write_service_metrics
 
 __all__ = ["CoverageMeter", "main"]
 
-CYCLE_NS = 1_000_000_000
-PACE_LEAD_S = 2.0
-"""[s] how far the sim may run past the explorer's latest decision cycle (two cycles): it does not run on
-with the robot standing still while a decision is being made."""
+CYCLE_NS = round(PACE_CYCLE_S * 1e9)
 GOAL_BUDGET_MIN_S = 20.0
 """[s] the least sim time a goal gets before it is given up (plus ``GOAL_BUDGET_PER_M`` per metre of path)."""
 GOAL_BUDGET_PER_M = 6.0
@@ -338,6 +338,11 @@ def main(argv: list[str] | None = None) -> int:
                         "frontiers in a far corner of a large map; 5 ended one office run at 52%%)")
     p.add_argument("--arm-task", default="none", metavar="SCENE|none",
                    help="after exploring, drive back to the start (the workstation) and run this arm scene there")
+    p.add_argument("--pace-lead", type=float, default=DEFAULT_PACE_LEAD_S, metavar="S",
+                   help=f"how far [s of sim time] the sim may run past the latest decision cycle, >= 1 (one cycle; "
+                        f"default {DEFAULT_PACE_LEAD_S:g}). 1 is lock-step: the world waits for each decision, so the "
+                        f"figures do not depend on how fast the machine decides; 2 lets the robot drive on while the "
+                        f"next decision and its plan are made, as it would in real time")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--run-dir", type=Path, default=None, help="write metrics/explore.json here")
     add_bus_arguments(p)
@@ -347,6 +352,8 @@ def main(argv: list[str] | None = None) -> int:
                                    args.gain_weight)
     except OptionsError as exc:
         p.error(str(exc))
+    if not args.pace_lead >= PACE_CYCLE_S:  # less: the sim would stop short of the next cycle and wait forever
+        p.error(f"--pace-lead must be >= {PACE_CYCLE_S:g} s (one decision cycle), got {args.pace_lead:g}")
     world = resolve_world(args.world)
     meter = CoverageMeter(world, world.start[:2], args.inflation)
     t_wall = time.monotonic()
@@ -359,7 +366,7 @@ def main(argv: list[str] | None = None) -> int:
         node.ready()
         # from the start, not from the first decision on: that one takes seconds of wall time, and at --speed max
         # the sim ran 4-59 s of sim time meanwhile with the robot standing still (37 of 63 bench runs)
-        node.hold_sim(0, PACE_LEAD_S)
+        node.hold_sim(0, args.pace_lead)
         reason = None
         arm = None if args.arm_task == "none" else ArmTaskPhase(node, ex, world.start[:2], args.arm_task, args.seed)
         arm_outcome = None
@@ -388,7 +395,7 @@ def main(argv: list[str] | None = None) -> int:
                         node.info(f"exploration ended: {reason}")
                 else:
                     arm_outcome = arm.step(now / 1e9)
-                node.hold_sim(now, PACE_LEAD_S)  # while the next decision is made, the sim runs on to now + 1 cycle
+                node.hold_sim(now, args.pace_lead)  # the sim runs on to the next cycle (and lead - 1 s past it)
             node.stopping.wait(0.01)
         if reason is None:
             return 0

@@ -42,6 +42,13 @@ ROUTED_RPC_ENV = "SAPLING_ROUTED_RPC"
 """Comma-separated rpc names the supervisor routes to this process (it answers them on its instance key)."""
 PACE_HEARTBEAT_S = 0.25
 """How often [s of wall time] :meth:`Node.hold_sim` repeats the latest hold (the sim lets go after 3 s)."""
+PACE_CYCLE_S = 1.0
+"""[s of sim time] the decision cycle of the decider that paces the sim (the explorer). A lead shorter than one
+cycle would stop the sim before the next cycle comes: it would wait for a decision that waits for it."""
+DEFAULT_PACE_LEAD_S = PACE_CYCLE_S
+"""[s of sim time] how far the decider lets the sim run past its latest decision by default (``--pace-lead``):
+one cycle is lock-step, the sim runs to the next cycle and waits there for its decision, so sim-time figures
+do not depend on how fast the machine decides."""
 
 
 def routed_rpc_names() -> set[str]:

@@ -11,6 +11,7 @@ from pathlib import Path
 
 from ..bus import BusConfig, Node, RequestError
 from ..bus import messages as m
+from ..bus.node import DEFAULT_PACE_LEAD_S, PACE_CYCLE_S
 from ..bus.session import DEFAULT_ENDPOINT
 from .launch import LaunchError, load_launch, shipped_launch
 from .supervisor import Supervisor
@@ -27,6 +28,20 @@ def _endpoint_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--endpoint", default=DEFAULT_ENDPOINT,
                    help=f"the run's rendezvous endpoint, where the supervisor listens (default {DEFAULT_ENDPOINT})")
     p.add_argument("--robot", default="robot0", help="robot namespace (default robot0)")
+
+
+def _pace_lead_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--pace-lead", type=float, default=DEFAULT_PACE_LEAD_S, metavar="S",
+                   help=f"how far [s of sim time] the sim may run past the explorer's latest decision, >= 1 (default "
+                        f"{DEFAULT_PACE_LEAD_S:g}: lock-step, the world waits for each decision; 2: the robot drives "
+                        f"on while the next decision and its plan are made)")
+
+
+def _check_pace_lead(value: float) -> str:
+    if not value >= PACE_CYCLE_S:
+        raise CommandError(f"--pace-lead must be >= {PACE_CYCLE_S:g} s (one decision cycle of the explorer), got "
+                           f"{value:g}")
+    return f"{value:g}"
 
 
 def add_up_arguments(p: argparse.ArgumentParser) -> None:
@@ -46,6 +61,7 @@ def add_up_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--planner", default="rrt_star", choices=["rrt_star", "rrt_connect", "informed_rrt_star"],
                    help="the global planner's algorithm (default rrt_star)")
     p.add_argument("--speed", default="1", metavar="F|max", help="sim speed: real-time factor or 'max' (default 1)")
+    _pace_lead_arg(p)
     p.add_argument("--max-sim-time", type=float, default=600.0, metavar="S", help="end after S s of sim time")
     p.add_argument("--record", type=Path, default=None, metavar="DIR",
                    help="write the run here (default recordings/<date-time>-<scenario>)")
@@ -145,7 +161,7 @@ def run_up(args: argparse.Namespace) -> int:
     """Start the run of a launch file and watch it to the end."""
     launch = args.launch or ("main" if args.scenario == "explore" else "tour")
     extra = {"scenario": args.scenario, "arm_task": args.arm_task, "assigner": args.assigner, "planner": args.planner,
-             "until_coverage": "1"}
+             "until_coverage": "1", "pace_lead": _check_pace_lead(args.pace_lead)}
     sup, run_dir, _ = _start_run(args, launch, extra, args.scenario)
     code = sup.run(max_wall_s=args.max_wall_time)
     _print_outputs(run_dir)
@@ -164,6 +180,7 @@ def add_explore_arguments(p: argparse.ArgumentParser) -> None:
                    help="stop when this fraction of the reachable free space is mapped (default: until done)")
     p.add_argument("--max-sim-time", type=float, default=900.0, metavar="S", help="end after S s of sim time")
     p.add_argument("--speed", default="max", metavar="F|max", help="sim speed (default max)")
+    _pace_lead_arg(p)
     p.add_argument("--seed", type=int, default=0, help="random seed of the run")
     p.add_argument("--record", type=Path, default=None, metavar="DIR", help="write the run here")
     p.add_argument("--json", type=Path, default=None, metavar="OUT", help="write the exploration figures here")
@@ -175,7 +192,8 @@ def run_explore(args: argparse.Namespace) -> int:
     """Explore a world headless through the supervisor, until done, covered, or out of time."""
     if not 0.0 < args.until_coverage <= 1.0:
         raise CommandError(f"--until-coverage must be in (0, 1], got {args.until_coverage}")
-    extra = {"assigner": args.assigner, "planner": args.planner, "until_coverage": f"{args.until_coverage:g}"}
+    extra = {"assigner": args.assigner, "planner": args.planner, "until_coverage": f"{args.until_coverage:g}",
+             "pace_lead": _check_pace_lead(args.pace_lead)}
     sup, run_dir, _ = _start_run(args, "explore", extra, f"explore-{args.assigner}")
     progress = _ExploreProgress(args)
     progress.start()

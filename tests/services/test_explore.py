@@ -29,7 +29,8 @@ def test_explore_the_default_world_swapping_the_planner_six_times(tmp_path: Path
     # the default world at 1.5x real time: one and a half to two and a half minutes of exploring, time for six
     # swaps of 4-13 s each (a loaded machine); at least five must happen while it explores
     proc = subprocess.Popen([sys.executable, "-m", "services.cli", "explore", "--world", "default",
-                             "--speed", "1.5", "--max-sim-time", "400", "--record", str(tmp_path / "run"),
+                             "--speed", "1.5", "--pace-lead", "2", "--max-sim-time", "400",
+                             "--record", str(tmp_path / "run"),
                              "--json", str(out),
                              "--endpoint", endpoint, "--max-wall-time", "400"],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
@@ -66,7 +67,8 @@ def test_explore_the_default_world_swapping_the_planner_six_times(tmp_path: Path
     assert doc["final_coverage"] >= 0.6, doc["done_reason"]
     assert doc["goals_reached"] >= 3
     assert doc["goals_seen_early"] >= 1  # a goal whose frontier the lidar saw on the way ends there
-    # at 1.5x real time the robot drives on while a plan is made: the new path is joined from where it is
+    # with --pace-lead 2 the robot drives on while a plan is made (lock-step, the default, would stop the world
+    # meanwhile): the new path is joined from where it is
     assert doc["rejoins"] >= 1
     curve = doc["coverage_curve"]
     assert all(b[0] >= a[0] for a, b in itertools.pairwise(curve))

@@ -179,6 +179,9 @@ def test_cli_errors(tmp_path: Path) -> None:
     assert out.returncode == 2 and "no shipped launch file 'nope'" in out.stderr
     out = sapling("up", "--launch", str(write_launch(tmp_path, [worker("a")])), "--speed", "fast")
     assert out.returncode == 2 and "--speed must be a positive number or 'max', got 'fast'" in out.stderr
+    out = sapling("explore", "--pace-lead", "0.5", "--endpoint", free_tcp_endpoint())
+    assert out.returncode == 2 and "--pace-lead must be >= 1 s (one decision cycle of the explorer), got 0.5" in \
+        out.stderr
 
 
 @pytest.mark.parametrize(("text", "message"), [
