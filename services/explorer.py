@@ -224,9 +224,6 @@ class Explorer:
 
     def cycle(self, now_s: float) -> str | None:
         """One decision cycle; returns why exploration is over, or None."""
-        with self.lock:
-            points = np.vstack(self.new_points) if self.new_points else np.zeros((0, 2))
-            self.new_points = []
         got = self.map.stamped_snapshot()
         cov = 0.0 if got is None else self.meter.coverage(*got[0])
         self.curve.append([round(now_s, 3), round(cov, 5)])
@@ -267,6 +264,9 @@ class Explorer:
                 self.goal = None
             else:
                 return None
+        with self.lock:  # taken only when deciding: the points found while a goal is followed count too
+            points = np.vstack(self.new_points) if self.new_points else np.zeros((0, 2))
+            self.new_points = []
         decision = self.assigner.decide(grid, res, origin, self.pose[:2], points, now_s)
         if decision.candidates:  # the filtered cluster centres, coloured by their gain (for the recording)
             self.node.publish("clusters", m.Points(
