@@ -134,6 +134,9 @@ class AssignerOptions:
         blacklist_min_change: cells, >= 1.
         blacklist_timeout_s: [s] of sim time after which a blacklisted goal is released; None: never by time.
         goal_timeout_s: [s] a goal may stay current before it counts as failed; None: no time budget.
+        switch_margin: [m] of revenue, >= 0: while the robot drives to a goal, :meth:`Assigner.reconsider`
+            switches to a candidate whose revenue beats the goal's own (scored from where the robot is now)
+            by more than this, as Umari's assigner re-assigns every cycle; None: a goal is kept until it ends.
         done_cycles: K >= 1: exploration is done after K decisions in a row without a candidate.
         max_pool_points: >= 1: the pool keeps at most this many frontier points (the newest).
         occupied_threshold: values >= this (1..100) are occupied.
@@ -158,6 +161,7 @@ class AssignerOptions:
     blacklist_min_change: int = 10
     blacklist_timeout_s: float | None = 120.0
     goal_timeout_s: float | None = None
+    switch_margin: float | None = None
     done_cycles: int = 5
     max_pool_points: int = 20000
     occupied_threshold: int = 50
@@ -180,6 +184,8 @@ class AssignerOptions:
         for name in ("blacklist_timeout_s", "goal_timeout_s"):
             if getattr(self, name) is not None:
                 _number(name, getattr(self, name), strict=True, unit=" [s] (or None)")
+        if self.switch_margin is not None:
+            _number("switch_margin", self.switch_margin, unit=" [m] (or None)")
         for name, low in (("visible_rays", 8), ("blacklist_min_change", 1), ("done_cycles", 1),
                           ("max_pool_points", 1)):
             v = getattr(self, name)
@@ -761,6 +767,20 @@ class _State:
     origin: NDArray[np.float64] = field(default_factory=lambda: np.zeros(2))
 
 
+@dataclass
+class _Evaluation:
+    """One pass of the filter and the scores (:meth:`Assigner._evaluate`)."""
+
+    candidates: tuple[Candidate, ...]  # best first
+    dropped: list[Dropped]
+    notes: list[str]
+    robot: NDArray[np.float64]  # (2,) [m]
+    dist: NDArray[np.float64]  # path cost [m] from the robot to every cell (inf: unreachable)
+    reachable: bool  # the robot reaches some cell
+    pool_size: int
+    t0: float  # perf_counter at the start
+
+
 def _fmt(p: ArrayLike) -> str:
     x, y = np.asarray(p, dtype=float).reshape(2)
     return f"({x:.2f}, {y:.2f})"
@@ -854,21 +874,9 @@ class Assigner:
                                o.occupied_threshold)
         return information_gain(g, res, org, points, o.info_radius)
 
-    def decide(self, grid: ArrayLike, resolution: float, origin: ArrayLike, robot_xy: ArrayLike,
-               frontier_points: ArrayLike, now_s: float) -> Decision:
-        """Add the new frontier points to the pool, re-filter the pool on this map, and choose a goal.
-
-        Args:
-            grid: (rows, cols) ROS occupancy (-1 unknown, 0..100); not copied, not modified.
-            resolution: [m/cell], > 0.
-            origin: (x, y) [m] of cell (0, 0)'s lower-left corner.
-            robot_xy: (2,) the robot's position [m].
-            frontier_points: (n, 2) new frontier points [m] (may be empty).
-            now_s: sim time [s].
-
-        Returns:
-            The :class:`Decision`.
-        """
+    def _evaluate(self, grid: ArrayLike, resolution: float, origin: ArrayLike, robot_xy: ArrayLike,
+                  frontier_points: ArrayLike, now_s: float) -> _Evaluation:
+        """The filter and the scores: adds the points to the pool, updates the blacklist, returns the candidates."""
         t0 = time.perf_counter()
         o, s = self.options, self._s
         g = _as_grid(grid)
@@ -960,15 +968,49 @@ class Assigner:
         gk = goals[keep]
         gc = _cells(gk, res, org)
         path = dist[gc[:, 0], gc[:, 1]] if keep.size else np.zeros(0)
-        straight = np.linalg.norm(gk - robot, axis=1)
-        h = np.where(straight <= o.hysteresis_radius * (1.0 + _RTOL), o.hysteresis_gain, 1.0)
-        cost = straight if o.strategy == "umari" else path
-        revenue = -cost if o.strategy == "nearest" else o.gain_weight * h * gain - cost
+        cost, h, revenue = self._score(gain, path, gk, robot)
         order = np.lexsort((cost, -revenue))  # best revenue first; ties: the cheaper
         cands = tuple(Candidate((float(centres[i, 0]), float(centres[i, 1])), (float(goals[i, 0]), float(goals[i, 1])),
                                 int(sizes[i]), float(gain[j]), float(cost[j]), float(path[j]), float(h[j]),
                                 float(revenue[j])) for j, i in ((j, keep[j]) for j in order))
+        return _Evaluation(cands, dropped, notes, robot, dist, bool(reachable.any()), pool.shape[0], t0)
 
+    def _score(self, gain: NDArray[np.float64], path: NDArray[np.float64], goals: NDArray[np.float64],
+               robot: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """(cost, h, revenue) of goals (k, 2) with these gains and path costs, seen from ``robot``."""
+        o = self.options
+        straight = np.linalg.norm(goals - robot, axis=1)
+        h = np.where(straight <= o.hysteresis_radius * (1.0 + _RTOL), o.hysteresis_gain, 1.0)
+        cost = straight if o.strategy == "umari" else path
+        revenue = -cost if o.strategy == "nearest" else o.gain_weight * h * gain - cost
+        return cost, h, revenue
+
+    def _terms(self, c: Candidate) -> str:
+        o = self.options
+        if o.strategy == "nearest":
+            return f"path cost {c.cost:.2f} m (nearest reachable frontier), gain {c.gain:.2f} m^2"
+        kind = "straight-line distance" if o.strategy == "umari" else "path cost"
+        return (f"revenue {c.revenue:.2f} = {o.gain_weight:g} x {c.hysteresis:g} x {c.gain:.2f} m^2 "
+                f"- {c.cost:.2f} m {kind}")
+
+    def decide(self, grid: ArrayLike, resolution: float, origin: ArrayLike, robot_xy: ArrayLike,
+               frontier_points: ArrayLike, now_s: float) -> Decision:
+        """Add the new frontier points to the pool, re-filter the pool on this map, and choose a goal.
+
+        Args:
+            grid: (rows, cols) ROS occupancy (-1 unknown, 0..100); not copied, not modified.
+            resolution: [m/cell], > 0.
+            origin: (x, y) [m] of cell (0, 0)'s lower-left corner.
+            robot_xy: (2,) the robot's position [m].
+            frontier_points: (n, 2) new frontier points [m] (may be empty).
+            now_s: sim time [s].
+
+        Returns:
+            The :class:`Decision`.
+        """
+        ev = self._evaluate(grid, resolution, origin, robot_xy, frontier_points, now_s)
+        o, s = self.options, self._s
+        cands, dropped, notes = ev.candidates, ev.dropped, ev.notes
         if not cands:
             s.cycles_without_goal += 1
             s.goal = None
@@ -978,13 +1020,13 @@ class Assigner:
             why = ", ".join(f"{n} {r}" for r, n in sorted(counts.items())) or "no frontier points"
             done = s.cycles_without_goal >= o.done_cycles
             reason = f"no candidate ({why}); {s.cycles_without_goal} cycle(s) without a goal"
-            if not reachable.any():
-                reason += f"; the robot at {_fmt(robot)} is on no traversable cell"
+            if not ev.reachable:
+                reason += f"; the robot at {_fmt(ev.robot)} is on no traversable cell"
             return Decision(None, reason, o.strategy, candidates=(), dropped=tuple(dropped), done=done,
                             done_reason=(f"no reachable frontier of useful gain for {o.done_cycles} cycles"
                                          if done else None),
-                            cycles_without_goal=s.cycles_without_goal, notes=tuple(notes), pool_size=pool.shape[0],
-                            elapsed_s=time.perf_counter() - t0)
+                            cycles_without_goal=s.cycles_without_goal, notes=tuple(notes), pool_size=ev.pool_size,
+                            elapsed_s=time.perf_counter() - ev.t0)
 
         best = cands[0]
         s.cycles_without_goal = 0
@@ -992,14 +1034,55 @@ class Assigner:
         if s.goal is None or np.linalg.norm(s.goal - goal_arr) > o.blacklist_radius:
             s.goal_since_s = float(now_s)
         s.goal = goal_arr
-        if o.strategy == "nearest":
-            terms = f"path cost {best.cost:.2f} m (nearest reachable frontier), gain {best.gain:.2f} m^2"
-        else:
-            kind = "straight-line distance" if o.strategy == "umari" else "path cost"
-            terms = (f"revenue {best.revenue:.2f} = {o.gain_weight:g} x {best.hysteresis:g} x {best.gain:.2f} m^2 "
-                     f"- {best.cost:.2f} m {kind}")
+        terms = self._terms(best)
         reason = (f"goal {_fmt(best.goal)} (cluster {_fmt(best.centre)}, {best.points} point(s)): {terms}; best of "
                   f"{len(cands)} candidate(s), {len(dropped)} dropped")
         return Decision(best.goal, reason, o.strategy, gain=best.gain, cost=best.cost, revenue=best.revenue,
                         candidates=cands, dropped=tuple(dropped), cycles_without_goal=0, notes=tuple(notes),
-                        pool_size=pool.shape[0], elapsed_s=time.perf_counter() - t0)
+                        pool_size=ev.pool_size, elapsed_s=time.perf_counter() - ev.t0)
+
+    def reconsider(self, grid: ArrayLike, resolution: float, origin: ArrayLike, robot_xy: ArrayLike,
+                   frontier_points: ArrayLike, now_s: float, current: ArrayLike) -> Decision | None:
+        """While the robot drives to ``current``: switch to a better goal, or keep going (None).
+
+        The candidates are scored as :meth:`decide` scores them, and so is ``current``, from where the robot
+        is now (its path cost shrinks on the way, its gain as the scans see it). The best candidate takes
+        over when its revenue beats the current goal's by more than ``switch_margin``; with
+        ``switch_margin=None`` nothing is switched. The pool takes ``frontier_points`` either way, and a
+        cycle without a candidate is not counted towards the end (the robot is on its way somewhere).
+
+        Args:
+            grid, resolution, origin, robot_xy, frontier_points, now_s: as for :meth:`decide`.
+            current: (2,) the goal being driven to [m].
+
+        Returns:
+            The :class:`Decision` for the new goal (its reason names the one it replaces), or None.
+        """
+        o, s = self.options, self._s
+        if o.switch_margin is None:
+            new = np.asarray(frontier_points, dtype=float).reshape(-1, 2)
+            s.pool = np.concatenate([s.pool, new[np.isfinite(new).all(axis=1)]])[-o.max_pool_points:]
+            return None
+        ev = self._evaluate(grid, resolution, origin, robot_xy, frontier_points, now_s)
+        if not ev.candidates:
+            return None
+        best, cur = ev.candidates[0], np.asarray(current, dtype=float).reshape(1, 2)
+        if np.linalg.norm(cur[0] - np.asarray(best.goal)) <= o.blacklist_radius:
+            return None  # the best is the current goal
+        g, res, org = s.grid, s.resolution, s.origin
+        cell = _cells(cur, res, org)
+        path = (ev.dist[cell[:, 0], cell[:, 1]] if _inside(cell, g.shape).all()  # type: ignore[union-attr]
+                else np.full(1, np.inf))
+        gain = self._gains(g, res, org, cur)  # type: ignore[arg-type]
+        cost, h, revenue = self._score(gain, path, cur, ev.robot)
+        if not best.revenue > revenue[0] + o.switch_margin:
+            return None
+        s.goal, s.goal_since_s = np.array(best.goal), float(now_s)
+        was = Candidate((float(cur[0, 0]), float(cur[0, 1])), (float(cur[0, 0]), float(cur[0, 1])), 0,
+                        float(gain[0]), float(cost[0]), float(path[0]), float(h[0]), float(revenue[0]))
+        reason = (f"goal {_fmt(best.goal)} (cluster {_fmt(best.centre)}, {best.points} point(s)) replaces "
+                  f"{_fmt(cur[0])}: {self._terms(best)} beats its {self._terms(was)} by more than "
+                  f"{o.switch_margin:g}; best of {len(ev.candidates)} candidate(s), {len(ev.dropped)} dropped")
+        return Decision(best.goal, reason, o.strategy, gain=best.gain, cost=best.cost, revenue=best.revenue,
+                        candidates=ev.candidates, dropped=tuple(ev.dropped), notes=tuple(ev.notes),
+                        pool_size=ev.pool_size, elapsed_s=time.perf_counter() - ev.t0)

@@ -118,7 +118,7 @@ class Explorer:
         self.escaping = False  # the current goal is an escape from a pocket, not the assigner's
         self.escapes_in_row = 0  # escapes since the assigner's last goal
         self.stats = {"goals_assigned": 0, "goals_reached": 0, "goals_failed": 0, "plan_requests": 0,
-                      "plan_failures": 0, "escapes": 0, "goals_seen_early": 0, "rejoins": 0}
+                      "plan_failures": 0, "escapes": 0, "goals_seen_early": 0, "goals_switched": 0, "rejoins": 0}
         self.distance = 0.0
         self.curve: list[list[float]] = []
 
@@ -262,12 +262,15 @@ class Explorer:
                 self.stats["goals_seen_early"] += 1
                 self.assigner.report_result(self.goal, True, now_s)
                 self.goal = None
-            else:
+            elif self.escaping:
                 return None
-        with self.lock:  # taken only when deciding: the points found while a goal is followed count too
-            points = np.vstack(self.new_points) if self.new_points else np.zeros((0, 2))
-            self.new_points = []
-        decision = self.assigner.decide(grid, res, origin, self.pose[:2], points, now_s)
+            else:  # on its way: a clearly better goal may take over (Umari's assigner re-assigns every cycle)
+                switch = self.assigner.reconsider(grid, res, origin, self.pose[:2], self._take_points(), now_s,
+                                                  self.goal)
+                if switch is not None:
+                    self._take_goal(switch, now_s, cov, replaces=self.goal)
+                return None
+        decision = self.assigner.decide(grid, res, origin, self.pose[:2], self._take_points(), now_s)
         if decision.candidates:  # the filtered cluster centres, coloured by their gain (for the recording)
             self.node.publish("clusters", m.Points(
                 kind="clusters", points=np.array([c.centre for c in decision.candidates]),
@@ -282,28 +285,52 @@ class Explorer:
         if decision.goal is None:
             self.node.info(f"no goal: {decision.reason}")
             return None
-        reachable, checked_ns = self._still_reachable(decision.goal)
-        if not reachable:  # the scans since the decision's snapshot cut it off
-            self.node.info(f"goal ({decision.goal[0]:.2f}, {decision.goal[1]:.2f}) dropped before planning: the "
-                           f"latest map shows no cell within {GOAL_SNAP:g} m of it that the robot can reach")
-            self.assigner.report_result(decision.goal, False, now_s, why="cut off by the latest map")
-            return None
-        if not self._plan_to(decision.goal, now_s, checked_ns):
-            self.stats["goals_failed"] += 1
-            self.assigner.report_result(decision.goal, False, now_s, why="no plan")
-            return None
-        self.goal, self.replanned, self.escapes_in_row = decision.goal, False, 0
-        self.stats["goals_assigned"] += 1
-        self.node.info(f"goal ({decision.goal[0]:.2f}, {decision.goal[1]:.2f}): {decision.reason}; "
-                       f"{len(decision.candidates)} candidates, {len(decision.dropped)} dropped; coverage {cov:.3f}")
+        self._take_goal(decision, now_s, cov)
         return None
+
+    def _take_points(self) -> np.ndarray:
+        """The frontier points heard since the assigner last saw them, (n, 2)."""
+        with self.lock:
+            points = np.vstack(self.new_points) if self.new_points else np.zeros((0, 2))
+            self.new_points = []
+        return points
+
+    def _take_goal(self, decision: Decision, now_s: float, cov: float,
+                   replaces: tuple[float, float] | None = None) -> None:
+        """Plan to the decision's goal and make it the current one; a goal the latest map cuts off or the planner
+        refuses is reported to the assigner (the robot then keeps to the goal it ``replaces``, if any)."""
+        goal = decision.goal
+        assert goal is not None
+        reachable, checked_ns = self._still_reachable(goal)
+        if not reachable:  # the scans since the decision's snapshot cut it off
+            self.node.info(f"goal ({goal[0]:.2f}, {goal[1]:.2f}) dropped before planning: the latest map shows no "
+                           f"cell within {GOAL_SNAP:g} m of it that the robot can reach")
+            self.assigner.report_result(goal, False, now_s, why="cut off by the latest map")
+            return
+        if not self._plan_to(goal, now_s, checked_ns):
+            self.stats["goals_failed"] += 1
+            self.assigner.report_result(goal, False, now_s, why="no plan")
+            return
+        if replaces is not None:
+            self.stats["goals_switched"] += 1
+        self.goal, self.replanned, self.escapes_in_row = goal, False, 0
+        self.stats["goals_assigned"] += 1
+        self.node.info(f"goal ({goal[0]:.2f}, {goal[1]:.2f}): {decision.reason}; {len(decision.candidates)} "
+                       f"candidates, {len(decision.dropped)} dropped; coverage {cov:.3f}")
 
 
 def assigner_options(assigner: str, inflation: float, min_gain: float, done_cycles: int,
-                     gain_mode: str | None = None, gain_weight: float | None = None) -> AssignerOptions:
-    """The assigner's options for ``--assigner``: its gain and lambda from :data:`ASSIGNER_GAIN` unless given."""
+                     gain_mode: str | None = None, gain_weight: float | None = None,
+                     switch_margin: str | None = None) -> AssignerOptions:
+    """The assigner's options for ``--assigner``: its gain, lambda and switch margin from :data:`ASSIGNER_GAIN`
+    unless given (``switch_margin``: a number of metres, or "none")."""
     gain = dict(ASSIGNER_GAIN[assigner])
     gain.update({k: v for k, v in (("gain_mode", gain_mode), ("gain_weight", gain_weight)) if v is not None})
+    if switch_margin is not None:
+        try:
+            gain["switch_margin"] = None if switch_margin.strip().lower() == "none" else float(switch_margin)
+        except ValueError:
+            raise OptionsError(f"--switch-margin must be a number of metres or 'none', got {switch_margin!r}") from None
     return AssignerOptions(strategy=assigner, robot_radius=inflation, min_gain=min_gain, done_cycles=done_cycles,
                            **gain)
 
@@ -332,6 +359,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--gain-weight", type=float, default=None,
                    help="lambda of revenue = lambda * h * gain - cost [m/m^2] (default: 1 for revenue's region gain, 3 "
                         "for umari, as the original)")
+    p.add_argument("--switch-margin", default=None, metavar="M|none",
+                   help="while driving to a goal, switch to a candidate whose revenue beats the goal's by more than M "
+                        "m; none keeps each goal until it ends (default: from the assigner's table)")
     p.add_argument("--done-cycles", type=int, default=15,
                    help="decision cycles (1 s of sim time each) without any useful reachable frontier before "
                         "exploration is done (default 15: the detectors' trees need a few seconds to find "
@@ -349,7 +379,7 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     try:
         options = assigner_options(args.assigner, args.inflation, args.min_gain, args.done_cycles, args.gain_mode,
-                                   args.gain_weight)
+                                   args.gain_weight, args.switch_margin)
     except OptionsError as exc:
         p.error(str(exc))
     if not args.pace_lead >= PACE_CYCLE_S:  # less: the sim would stop short of the next cycle and wait forever

@@ -365,6 +365,38 @@ def test_hysteresis_prefers_candidate_near_robot() -> None:
     assert best.hysteresis == 3.0 and d.candidates[1].hysteresis == 1.0
 
 
+def test_reconsider_switches_to_a_clearly_better_goal_only() -> None:
+    g = two_frontier_map((1, 59), (1, 59))  # the same gain left and right; the robot is nearer the right one
+    robot = centre(30, 62)
+    first = Assigner(AssignerOptions(hysteresis_radius=0.0)).decide(g, RES, ORIGIN, robot, left_right_points(), 0.0)
+    right, left = first.candidates[0], first.candidates[1]
+    assert right.goal[0] > 7.0 and left.goal[0] < 3.0
+    margin = (right.revenue - left.revenue) / 2  # about 2.4 m: the left goal's path is that much longer, twice
+    a = Assigner(AssignerOptions(hysteresis_radius=0.0, switch_margin=margin))
+    d = a.reconsider(g, RES, ORIGIN, robot, left_right_points(), 1.0, left.goal)
+    assert d is not None and d.goal == right.goal
+    assert f"replaces {assigner_module._fmt(left.goal)}" in d.reason and "beats its revenue" in d.reason
+    assert a.current_goal == right.goal
+    assert a.reconsider(g, RES, ORIGIN, robot, left_right_points(), 2.0, right.goal) is None  # it is the best
+    close = Assigner(AssignerOptions(hysteresis_radius=0.0, switch_margin=3 * margin))
+    assert close.reconsider(g, RES, ORIGIN, robot, left_right_points(), 1.0, left.goal) is None
+
+
+def test_reconsider_pools_the_points_and_does_not_count_towards_the_end() -> None:
+    g = two_frontier_map((1, 59), (1, 59))
+    robot, pts = centre(30, 62), left_right_points()
+    keep = Assigner(AssignerOptions(switch_margin=None))
+    assert keep.reconsider(g, RES, ORIGIN, robot, pts, 0.0, centre(30, 20)) is None
+    assert keep.pool.shape == (4, 2)  # kept for the next decision
+    explored = room(60, 100)
+    explored[1:-1, 1:-1] = 0  # no unknown cell left: no candidate
+    a = Assigner(AssignerOptions(switch_margin=1.0, done_cycles=2))
+    for t in range(3):
+        assert a.reconsider(explored, RES, ORIGIN, robot, pts, float(t), centre(30, 20)) is None
+    d = a.decide(explored, RES, ORIGIN, robot, pts, 3.0)
+    assert d.cycles_without_goal == 1 and not d.done
+
+
 def wall_map() -> np.ndarray:
     """A room split by a thick wall with a gap at the top; unknown beyond the right side's far end."""
     g = room(60, 100)
@@ -529,6 +561,7 @@ def test_gain_at_scores_the_goal_as_decide_did_and_falls_once_seen(mode: str) ->
     ({"done_cycles": 0}, "done_cycles must be an integer >= 1, got 0"),
     ({"done_cycles": True}, "done_cycles must be an integer >= 1, got True"),
     ({"blacklist_timeout_s": 0}, r"blacklist_timeout_s must be a finite number > 0 \[s\] \(or None\)"),
+    ({"switch_margin": -1.0}, r"switch_margin must be a finite number >= 0 \[m\] \(or None\), got -1.0"),
     ({"occupied_threshold": 101}, "occupied_threshold must be an integer in 1..100, got 101"),
 ])
 def test_option_validation_messages(kwargs: dict, message: str) -> None:

@@ -28,3 +28,13 @@ def test_the_command_line_overrides_the_gain_and_lambda() -> None:
 def test_a_bad_override_names_the_option() -> None:
     with pytest.raises(OptionsError, match="gain_weight must be a finite number > 0"):
         assigner_options("revenue", 0.45, 0.5, 15, gain_weight=-1.0)
+
+
+def test_the_switch_margin_comes_from_the_table_or_the_command_line() -> None:
+    assert assigner_options("revenue", 0.45, 0.5, 15).switch_margin == ASSIGNER_GAIN["revenue"].get("switch_margin")
+    assert assigner_options("nearest", 0.45, 0.5, 15, switch_margin="2.5").switch_margin == 2.5
+    assert assigner_options("revenue", 0.45, 0.5, 15, switch_margin="none").switch_margin is None
+    with pytest.raises(OptionsError, match="--switch-margin must be a number of metres or 'none', got 'far'"):
+        assigner_options("revenue", 0.45, 0.5, 15, switch_margin="far")
+    with pytest.raises(OptionsError, match="switch_margin must be a finite number >= 0"):
+        assigner_options("revenue", 0.45, 0.5, 15, switch_margin="-1")
