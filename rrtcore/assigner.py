@@ -21,6 +21,10 @@ snaps each cluster to a cell where the robot fits, scores the candidates and pic
    Dijkstra pass over the inflated grid, :func:`travel_cost`), ``umari`` = the same with the straight-line
    distance (the original), ``nearest`` = the smallest path cost (explore_lite-like baseline). h is
    ``hysteresis_gain`` for goals within ``hysteresis_radius`` of the robot, else 1 (Umari's hysteresis).
+   With ``cost_mode="tour"`` revenue's cost is the travel of the whole round that starts with the goal: its
+   path cost plus a nearest-neighbour open tour from it through the other candidates (path costs between
+   them from one multi-source Dijkstra pass), so a goal that leaves frontiers behind to come back for
+   costs what the coming back costs (:func:`open_tour_lengths`).
 
 A failed goal (:meth:`Assigner.report_result`) is blacklisted until the number of known cells in a window
 around it changes (the map there was updated) or ``blacklist_timeout_s`` passes. Exploration is *done*
@@ -50,6 +54,7 @@ from .errors import OptionsError
 from .grid import OccupancyGridChecker
 
 __all__ = [
+    "COST_MODES",
     "DROP_BLACKLISTED",
     "DROP_EXPLORED",
     "DROP_INFLATED",
@@ -66,6 +71,7 @@ __all__ = [
     "cluster_points",
     "escape_target",
     "information_gain",
+    "open_tour_lengths",
     "reachable_within",
     "region_gain",
     "snap_to_free",
@@ -78,6 +84,10 @@ __all__ = [
 STRATEGIES = ("revenue", "umari", "nearest")
 #: The gain measures :class:`AssignerOptions` accepts.
 GAIN_MODES = ("area", "visible", "region")
+#: The travel costs :class:`AssignerOptions` accepts for the revenue strategy.
+COST_MODES = ("path", "tour")
+#: At most this many candidates (the nearest by path cost) are toured; farther ones wait their turn.
+TOUR_MAX_CANDIDATES = 40
 #: Reasons a candidate is dropped (``Dropped.reason``).
 DROP_OUTSIDE = "outside map"
 DROP_OCCUPIED = "occupied"
@@ -119,6 +129,9 @@ class AssignerOptions:
             the goal by ray casting, :func:`visible_gain`) or "region" (the unknown region those visible
             cells open, flood-filled out to ``region_radius``, :func:`region_gain`).
         region_radius: [m], > 0: how far the region of ``gain_mode="region"`` is filled.
+        cost_mode: revenue's cost: "path" (the path cost to the goal) or "tour" (the path cost plus an open
+            tour from the goal through the other candidates, :func:`open_tour_lengths`); "tour" needs
+            ``strategy="revenue"``.
         visible_rays: rays per goal for ``gain_mode="visible"``, >= 8.
         robot_radius: [m], >= 0: the inflation of occupied cells; the robot's centre may only be on cells
             farther than this from every occupied cell.
@@ -149,6 +162,7 @@ class AssignerOptions:
     info_radius: float = 1.0
     gain_mode: str = "area"
     region_radius: float = 3.0
+    cost_mode: str = "path"
     visible_rays: int = 180
     robot_radius: float = 0.3
     min_gain: float = 0.25
@@ -173,6 +187,12 @@ class AssignerOptions:
         if self.gain_mode not in GAIN_MODES:
             raise OptionsError(f"AssignerOptions: unknown gain_mode {self.gain_mode!r}; choose one of: "
                                f"{', '.join(GAIN_MODES)}")
+        if self.cost_mode not in COST_MODES:
+            raise OptionsError(f"AssignerOptions: unknown cost_mode {self.cost_mode!r}; choose one of: "
+                               f"{', '.join(COST_MODES)}")
+        if self.cost_mode == "tour" and self.strategy != "revenue":
+            raise OptionsError(f"AssignerOptions: cost_mode 'tour' is revenue's; strategy {self.strategy!r} "
+                               "scores by its own cost")
         _number("gain_weight", self.gain_weight, strict=True, unit=" [m/m^2]")
         _number("hysteresis_gain", self.hysteresis_gain, low=1.0)
         for name in ("hysteresis_radius", "robot_radius", "frontier_radius", "snap_margin"):
@@ -703,6 +723,61 @@ def snap_to_free(grid: ArrayLike, resolution: float, origin: ArrayLike, point: A
     return None if np.isnan(out).any() else out
 
 
+def open_tour_lengths(first: ArrayLike, pair: ArrayLike) -> NDArray[np.float64]:
+    """For each node i: ``first[i]`` plus the length of the nearest-neighbour open tour that starts at i and
+    visits every other node (no return), on the symmetric cost matrix ``pair`` (k, k) [m].
+
+    ``first`` (k,) is the cost of getting to each node (the robot's path cost). An unreachable node (inf)
+    makes every tour that must visit it inf."""
+    d0 = np.asarray(first, dtype=float).reshape(-1)
+    d = np.asarray(pair, dtype=float)
+    k = d0.shape[0]
+    if d.shape != (k, k):
+        raise ValueError(f"open_tour_lengths: pair must be ({k}, {k}), got {d.shape}")
+    out = d0.copy()
+    for i in range(k):
+        seen = np.zeros(k, dtype=bool)
+        seen[i] = True
+        out[i] += _nn_tour(d[i], d, seen)
+    return out
+
+
+def _nn_tour(start: NDArray[np.float64], pair: NDArray[np.float64], seen: NDArray[np.bool_]) -> float:
+    """Length of the nearest-neighbour open tour from a point with costs ``start`` (k,) to the nodes, through
+    every node not ``seen`` (updated in place)."""
+    total, row = 0.0, start
+    for _ in range(int((~seen).sum())):
+        cand = np.where(seen, np.inf, row)
+        nxt = int(np.argmin(cand))
+        total += float(cand[nxt])
+        seen[nxt] = True
+        row = pair[nxt]
+    return total
+
+
+def _pairwise_travel(free: NDArray[np.bool_], resolution: float, origin: ArrayLike,
+                     points: NDArray[np.float64]) -> NDArray[np.float64]:
+    """(k, k) path costs [m] between points on traversable cells (inf where a point is off the graph or
+    cut off), from one multi-source Dijkstra pass."""
+    k = points.shape[0]
+    out = np.full((k, k), np.inf)
+    if k == 0:
+        return out
+    ids, src, dst, w = _grid_graph(free, resolution)
+    n = int(free.sum())
+    cells = _cells(points, resolution, origin)
+    on = _inside(cells, free.shape)
+    node = np.full(k, -1, dtype=np.intp)
+    node[on] = ids[cells[on, 0], cells[on, 1]]
+    ok = np.flatnonzero(node >= 0)
+    if ok.size == 0 or n == 0:
+        return out
+    graph = coo_matrix((np.concatenate(w), (np.concatenate(src), np.concatenate(dst))), shape=(n, n)).tocsr()
+    dist = dijkstra(graph, directed=False, indices=node[ok])  # (len(ok), n)
+    out[np.ix_(ok, ok)] = dist[:, node[ok]]
+    return out
+
+
 # -- the assigner -------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class Candidate:
@@ -779,6 +854,8 @@ class _Evaluation:
     reachable: bool  # the robot reaches some cell
     pool_size: int
     t0: float  # perf_counter at the start
+    free: NDArray[np.bool_]  # the traversable cells
+    tour: tuple[NDArray[np.float64], NDArray[np.float64]] | None  # cost_mode "tour": the toured goals, their path costs
 
 
 def _fmt(p: ArrayLike) -> str:
@@ -968,20 +1045,28 @@ class Assigner:
         gk = goals[keep]
         gc = _cells(gk, res, org)
         path = dist[gc[:, 0], gc[:, 1]] if keep.size else np.zeros(0)
-        cost, h, revenue = self._score(gain, path, gk, robot)
+        tour = None
+        if o.cost_mode == "tour" and keep.size:
+            near = np.argsort(path, kind="stable")[:TOUR_MAX_CANDIDATES]
+            tour = (gk[near], _pairwise_travel(free, res, org, gk[near]))
+            toured = np.full(path.shape, np.inf)
+            toured[near] = open_tour_lengths(path[near], tour[1])
+        cost, h, revenue = self._score(gain, path, gk, robot, toured if tour is not None else None)
         order = np.lexsort((cost, -revenue))  # best revenue first; ties: the cheaper
         cands = tuple(Candidate((float(centres[i, 0]), float(centres[i, 1])), (float(goals[i, 0]), float(goals[i, 1])),
                                 int(sizes[i]), float(gain[j]), float(cost[j]), float(path[j]), float(h[j]),
                                 float(revenue[j])) for j, i in ((j, keep[j]) for j in order))
-        return _Evaluation(cands, dropped, notes, robot, dist, bool(reachable.any()), pool.shape[0], t0)
+        return _Evaluation(cands, dropped, notes, robot, dist, bool(reachable.any()), pool.shape[0], t0, free, tour)
 
     def _score(self, gain: NDArray[np.float64], path: NDArray[np.float64], goals: NDArray[np.float64],
-               robot: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-        """(cost, h, revenue) of goals (k, 2) with these gains and path costs, seen from ``robot``."""
+               robot: NDArray[np.float64], toured: NDArray[np.float64] | None = None,
+               ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """(cost, h, revenue) of goals (k, 2) with these gains and path costs (and tour costs, for
+        ``cost_mode="tour"``), seen from ``robot``."""
         o = self.options
         straight = np.linalg.norm(goals - robot, axis=1)
         h = np.where(straight <= o.hysteresis_radius * (1.0 + _RTOL), o.hysteresis_gain, 1.0)
-        cost = straight if o.strategy == "umari" else path
+        cost = toured if toured is not None else straight if o.strategy == "umari" else path
         revenue = -cost if o.strategy == "nearest" else o.gain_weight * h * gain - cost
         return cost, h, revenue
 
@@ -989,7 +1074,8 @@ class Assigner:
         o = self.options
         if o.strategy == "nearest":
             return f"path cost {c.cost:.2f} m (nearest reachable frontier), gain {c.gain:.2f} m^2"
-        kind = "straight-line distance" if o.strategy == "umari" else "path cost"
+        kind = ("straight-line distance" if o.strategy == "umari" else
+                f"tour cost (path {c.path_cost:.2f} m)" if o.cost_mode == "tour" else "path cost")
         return (f"revenue {c.revenue:.2f} = {o.gain_weight:g} x {c.hysteresis:g} x {c.gain:.2f} m^2 "
                 f"- {c.cost:.2f} m {kind}")
 
@@ -1074,7 +1160,13 @@ class Assigner:
         path = (ev.dist[cell[:, 0], cell[:, 1]] if _inside(cell, g.shape).all()  # type: ignore[union-attr]
                 else np.full(1, np.inf))
         gain = self._gains(g, res, org, cur)  # type: ignore[arg-type]
-        cost, h, revenue = self._score(gain, path, cur, ev.robot)
+        toured = None
+        if ev.tour is not None:  # its round: the path there, then the tour from it through the candidates
+            field = _travel_from_mask(ev.free, res, org, cur[0], o.robot_radius + 2.0 * res)
+            tc = _cells(ev.tour[0], res, org)
+            seen = np.linalg.norm(ev.tour[0] - cur[0], axis=1) <= o.blacklist_radius  # its own cluster: there
+            toured = path + _nn_tour(field[tc[:, 0], tc[:, 1]], ev.tour[1], seen)
+        cost, h, revenue = self._score(gain, path, cur, ev.robot, toured)
         if not best.revenue > revenue[0] + o.switch_margin:
             return None
         s.goal, s.goal_since_s = np.array(best.goal), float(now_s)

@@ -321,11 +321,12 @@ class Explorer:
 
 def assigner_options(assigner: str, inflation: float, min_gain: float, done_cycles: int,
                      gain_mode: str | None = None, gain_weight: float | None = None,
-                     switch_margin: str | None = None) -> AssignerOptions:
-    """The assigner's options for ``--assigner``: its gain, lambda and switch margin from :data:`ASSIGNER_GAIN`
-    unless given (``switch_margin``: a number of metres, or "none")."""
+                     switch_margin: str | None = None, cost_mode: str | None = None) -> AssignerOptions:
+    """The assigner's options for ``--assigner``: its gain, lambda, cost and switch margin from
+    :data:`ASSIGNER_GAIN` unless given (``switch_margin``: a number of metres, or "none")."""
     gain = dict(ASSIGNER_GAIN[assigner])
-    gain.update({k: v for k, v in (("gain_mode", gain_mode), ("gain_weight", gain_weight)) if v is not None})
+    gain.update({k: v for k, v in (("gain_mode", gain_mode), ("gain_weight", gain_weight),
+                                   ("cost_mode", cost_mode)) if v is not None})
     if switch_margin is not None:
         try:
             gain["switch_margin"] = None if switch_margin.strip().lower() == "none" else float(switch_margin)
@@ -359,6 +360,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--gain-weight", type=float, default=None,
                    help="lambda of revenue = lambda * h * gain - cost [m/m^2] (default: 1 for revenue's region gain, 3 "
                         "for umari, as the original)")
+    p.add_argument("--cost-mode", default=None, choices=["path", "tour"],
+                   help="revenue's travel cost: the path cost to the goal, or that plus a nearest-neighbour tour from "
+                        "it through the other candidates (what leaving frontiers behind costs; default: from the "
+                        "assigner's table)")
     p.add_argument("--switch-margin", default=None, metavar="M|none",
                    help="while driving to a goal, switch to a candidate whose revenue beats the goal's by more than M "
                         "m; none keeps each goal until it ends (default: from the assigner's table)")
@@ -379,7 +384,7 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     try:
         options = assigner_options(args.assigner, args.inflation, args.min_gain, args.done_cycles, args.gain_mode,
-                                   args.gain_weight, args.switch_margin)
+                                   args.gain_weight, args.switch_margin, args.cost_mode)
     except OptionsError as exc:
         p.error(str(exc))
     if not args.pace_lead >= PACE_CYCLE_S:  # less: the sim would stop short of the next cycle and wait forever

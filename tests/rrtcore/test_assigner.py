@@ -27,6 +27,7 @@ from rrtcore.assigner import (
     AssignerOptions,
     cluster_points,
     information_gain,
+    open_tour_lengths,
     reachable_within,
     region_gain,
     snap_to_free,
@@ -397,6 +398,61 @@ def test_reconsider_pools_the_points_and_does_not_count_towards_the_end() -> Non
     assert d.cycles_without_goal == 1 and not d.done
 
 
+def brute_nn_tour(first: list[float], pair: list[list[float]], i: int) -> float:
+    total, at, left = first[i], i, set(range(len(first))) - {i}
+    while left:
+        nxt = min(sorted(left), key=lambda j: pair[at][j])  # ties: the lowest index, as argmin
+        total, at = total + pair[at][nxt], nxt
+        left.remove(nxt)
+    return total
+
+
+def test_open_tour_lengths_match_a_plain_nearest_neighbour_tour(rng: np.random.Generator) -> None:
+    for _ in range(20):
+        k = int(rng.integers(1, 9))
+        pts = rng.random((k, 2)) * 10
+        pair = np.linalg.norm(pts[:, None] - pts[None], axis=2)
+        first = rng.random(k) * 5
+        got = open_tour_lengths(first, pair)
+        assert got == pytest.approx([brute_nn_tour(first.tolist(), pair.tolist(), i) for i in range(k)])
+    with pytest.raises(ValueError, match=r"pair must be \(2, 2\)"):
+        open_tour_lengths([1.0, 2.0], np.zeros((3, 3)))
+
+
+def test_a_tour_counts_the_way_back_to_what_a_goal_leaves_behind() -> None:
+    # on a line: the robot at 0, frontiers at -1, 1 and 2. The nearest (1 or -1) is a tie by path cost, but
+    # going to 1 first leaves -1 behind: 1 + 1 + 3 = 5 against -1 first: 1 + 2 + 1 = 4
+    x = np.array([-1.0, 1.0, 2.0])
+    got = open_tour_lengths(np.abs(x), np.abs(x[:, None] - x[None]))
+    assert got.tolist() == [4.0, 5.0, 5.0]
+
+
+def test_tour_cost_is_the_path_plus_the_tour_through_the_other_candidates() -> None:
+    g = two_frontier_map((1, 59), (25, 36))
+    robot = centre(30, 62)
+    pts = np.vstack([left_right_points(), [centre(45, 79), centre(46, 79)]])
+    g[40:50, 80:99] = -1
+    a = Assigner(AssignerOptions(cost_mode="tour", hysteresis_radius=0.0, min_gain=0.05))
+    d = a.decide(g, RES, ORIGIN, robot, pts, 0.0)
+    assert len(d.candidates) >= 3 and "tour cost (path" in d.reason
+    goals = np.array([c.goal for c in d.candidates])
+    path = np.array([c.path_cost for c in d.candidates])
+    free_cost = [travel_cost(g, RES, ORIGIN, goal, 0.3) for goal in goals]  # independent Dijkstra from each goal
+    cells = np.floor((goals - np.array(ORIGIN)) / RES).astype(int)
+    pair = np.array([[f[r, c] for r, c in cells[:, ::-1]] for f in free_cost])
+    assert pair == pytest.approx(pair.T, abs=1e-9)
+    expect = open_tour_lengths(path, pair)
+    assert [c.cost for c in d.candidates] == pytest.approx(expect.tolist(), abs=1e-9)
+    assert d.revenue == pytest.approx(3.0 * d.gain - d.cost)
+    # driving to the worst candidate, reconsider scores it by the same round (path, then the tour from it)
+    worst = d.candidates[-1]
+    b = Assigner(AssignerOptions(cost_mode="tour", hysteresis_radius=0.0, min_gain=0.05, switch_margin=0.0))
+    switch = b.reconsider(g, RES, ORIGIN, robot, pts, 1.0, worst.goal)
+    assert switch is not None and switch.goal == d.goal
+    assert f"beats its revenue {worst.revenue:.2f} = 3 x 1 x {worst.gain:.2f} m^2 - {worst.cost:.2f} m tour" in \
+        switch.reason
+
+
 def wall_map() -> np.ndarray:
     """A room split by a thick wall with a gap at the top; unknown beyond the right side's far end."""
     g = room(60, 100)
@@ -561,6 +617,8 @@ def test_gain_at_scores_the_goal_as_decide_did_and_falls_once_seen(mode: str) ->
     ({"done_cycles": 0}, "done_cycles must be an integer >= 1, got 0"),
     ({"done_cycles": True}, "done_cycles must be an integer >= 1, got True"),
     ({"blacklist_timeout_s": 0}, r"blacklist_timeout_s must be a finite number > 0 \[s\] \(or None\)"),
+    ({"cost_mode": "flight"}, "unknown cost_mode 'flight'; choose one of: path, tour"),
+    ({"cost_mode": "tour", "strategy": "nearest"}, "cost_mode 'tour' is revenue's; strategy 'nearest' scores"),
     ({"switch_margin": -1.0}, r"switch_margin must be a finite number >= 0 \[m\] \(or None\), got -1.0"),
     ({"occupied_threshold": 101}, "occupied_threshold must be an integer in 1..100, got 101"),
 ])
