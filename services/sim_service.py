@@ -32,6 +32,9 @@ __all__ = ["SimService", "main"]
 
 #: A controller silent for this long [s of wall time] no longer holds the sim back.
 CONTROLLER_SILENCE_S = 1.0
+#: A pace hold not repeated for this long [s of wall time] is let go (its decider died). The decider repeats
+#: it every 0.25 s; 3 s let the sim run on in bench runs while the decider was busy on a loaded machine.
+PACE_SILENCE_S = 10.0
 
 
 class SimService:
@@ -63,6 +66,7 @@ class SimService:
         # other deciders (the explorer) pace the sim the same way through run/pace/<service>
         self.pace_inbox: queue.SimpleQueue[tuple[int, int, float]] = queue.SimpleQueue()
         self.pace_limit: tuple[int, float] = (0, -math.inf)  # (sim ns the sim may not pass, wall time heard)
+        self.released_heard = -math.inf  # the wall time heard of the last hold let go for silence
         self.collisions = 0  # contact events (a new touch), not steps in contact
         self._touching: set[tuple[str, str]] = set()
         self.scan_ms: list[float] = []
@@ -201,8 +205,13 @@ class SimService:
                 except queue.Empty:
                     break
                 self.pace_limit = (max(stamp + lag, self.pace_limit[0]), heard)
-            paced = (time.monotonic() - self.pace_limit[1] < CONTROLLER_SILENCE_S * 3
-                     and self.sim.time_ns > self.pace_limit[0])
+            ahead = self.sim.time_ns > self.pace_limit[0]
+            silent = time.monotonic() - self.pace_limit[1]
+            paced = ahead and silent < PACE_SILENCE_S
+            if ahead and not paced and self.pace_limit[1] > self.released_heard:
+                self.released_heard = self.pace_limit[1]  # once per hold let go
+                self.node.warn(f"the pace hold at {self.pace_limit[0] / 1e9:.1f} s of sim time was not repeated for "
+                               f"{silent:.1f} s of wall time: running on without it")
             if paced or (time.monotonic() - self.last_cmd_wall < CONTROLLER_SILENCE_S
                          and self.sim.time_ns - self.last_cmd_stamp > self.max_lag_ns):
                 self.lag_waits += 1

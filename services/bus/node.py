@@ -41,7 +41,7 @@ __all__ = ["ROUTED_RPC_ENV", "Node", "RequestError", "routed_rpc_names", "setup_
 ROUTED_RPC_ENV = "SAPLING_ROUTED_RPC"
 """Comma-separated rpc names the supervisor routes to this process (it answers them on its instance key)."""
 PACE_HEARTBEAT_S = 0.25
-"""How often [s of wall time] :meth:`Node.hold_sim` repeats the latest hold (the sim lets go after 3 s)."""
+"""How often [s of wall time] :meth:`Node.hold_sim` repeats the latest hold (the sim lets go after 10 s)."""
 PACE_CYCLE_S = 1.0
 """[s of sim time] the decision cycle of the decider that paces the sim (the explorer). A lead shorter than one
 cycle would stop the sim before the next cycle comes: it would wait for a decision that waits for it."""

@@ -96,7 +96,7 @@ def test_serve_with_worker_threads_answers_concurrent_requests(bus_pair) -> None
 
 
 def test_a_pace_hold_is_repeated_until_the_node_closes(bus_pair, wait_for) -> None:
-    """The hold must stand while its process is busy (the sim drops holds it has not heard for 3 s)."""
+    """The hold must stand while its process is busy (the sim drops holds it has not heard for 10 s)."""
     a_cfg, b_cfg = bus_pair
     got: list[m.Clock] = []
     with Node("sim", a_cfg, handle_signals=False) as a:
