@@ -54,13 +54,16 @@ GOAL_BUDGET_PER_M = 6.0
 """[s/m] goal time budget per metre of planned path (the cruise speed is 0.45 m/s: about 2.7x slack)."""
 ESCAPE_ATTEMPTS = 3
 """Escapes from a pocket the explorer tries between two of the assigner's goals (then the run may end)."""
-#: Each assigner's information gain (``--gain-mode``) and lambda (``--gain-weight``): revenue weighs the
-#: unknown region a frontier opens (up to about 28 m^2 within 3 m), 1 m of travel per m^2; umari keeps the
-#: original's unknown area in a 1 m disk (at most 3.1 m^2) and its lambda 3; nearest only filters with the
-#: gain, by what a frontier shows (the counterpart of explore_lite's minimum frontier size).
-ASSIGNER_GAIN = {"revenue": {"gain_mode": "region", "gain_weight": 1.0},
-                 "umari": {"gain_mode": "area", "gain_weight": 3.0},
-                 "nearest": {"gain_mode": "visible"}}
+#: Each assigner's information gain (``--gain-mode``), lambda (``--gain-weight``) and switch margin
+#: (``--switch-margin``): revenue weighs the unknown region a frontier opens (up to about 28 m^2 within 3 m),
+#: 1 m of travel per m^2; umari keeps the original's unknown area in a 1 m disk (at most 3.1 m^2) and its
+#: lambda 3; nearest only filters with the gain, by what a frontier shows (the counterpart of explore_lite's
+#: minimum frontier size). All three re-decide every cycle while they drive, as the originals do (Umari's
+#: assigner re-assigns every cycle, explore_lite re-plans at its planner frequency): umari and nearest switch
+#: for any clearly better goal (0.5 m), revenue, whose gains jump as regions open, for 2 m of revenue.
+ASSIGNER_GAIN = {"revenue": {"gain_mode": "region", "gain_weight": 1.0, "switch_margin": 2.0},
+                 "umari": {"gain_mode": "area", "gain_weight": 3.0, "switch_margin": 0.5},
+                 "nearest": {"gain_mode": "visible", "switch_margin": 0.5}}
 
 
 class CoverageMeter:
