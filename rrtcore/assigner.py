@@ -1167,11 +1167,17 @@ class Assigner:
             seen = np.linalg.norm(ev.tour[0] - cur[0], axis=1) <= o.blacklist_radius  # its own cluster: there
             toured = path + _nn_tour(field[tc[:, 0], tc[:, 1]], ev.tour[1], seen)
         cost, h, revenue = self._score(gain, path, cur, ev.robot, toured)
-        if not best.revenue > revenue[0] + o.switch_margin:
-            return None
-        s.goal, s.goal_since_s = np.array(best.goal), float(now_s)
         was = Candidate((float(cur[0, 0]), float(cur[0, 1])), (float(cur[0, 0]), float(cur[0, 1])), 0,
                         float(gain[0]), float(cost[0]), float(path[0]), float(h[0]), float(revenue[0]))
+        # its frontier's candidate this cycle, if any: the goal cell itself can fall inside the newest inflation
+        # (an infinite path cost) while the frontier, snapped afresh, is as good as ever; switching away from
+        # it and back made an office run thrash between two goals every cycle
+        same = [c for c in ev.candidates[1:] if math.dist(c.goal, was.goal) <= o.blacklist_radius]
+        if same and same[0].revenue > was.revenue:
+            was = same[0]
+        if not best.revenue > was.revenue + o.switch_margin:
+            return None
+        s.goal, s.goal_since_s = np.array(best.goal), float(now_s)
         reason = (f"goal {_fmt(best.goal)} (cluster {_fmt(best.centre)}, {best.points} point(s)) replaces "
                   f"{_fmt(cur[0])}: {self._terms(best)} beats its {self._terms(was)} by more than "
                   f"{o.switch_margin:g}; best of {len(ev.candidates)} candidate(s), {len(ev.dropped)} dropped")

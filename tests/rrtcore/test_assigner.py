@@ -383,6 +383,21 @@ def test_reconsider_switches_to_a_clearly_better_goal_only() -> None:
     assert close.reconsider(g, RES, ORIGIN, robot, left_right_points(), 1.0, left.goal) is None
 
 
+def test_reconsider_scores_a_goal_whose_cell_fell_off_the_map_by_its_frontier() -> None:
+    # the goal cell is no longer traversable (here: unknown; in a run, inside the newest inflation), so its own
+    # path cost is inf; its frontier's candidate, snapped afresh 0.3 m away, is what it is worth
+    g = two_frontier_map((1, 59), (1, 59))
+    robot = centre(30, 62)
+    first = Assigner(AssignerOptions(hysteresis_radius=0.0)).decide(g, RES, ORIGIN, robot, left_right_points(), 0.0)
+    right, left = first.candidates[0], first.candidates[1]
+    off = (left.goal[0] - 0.3, left.goal[1])
+    a = Assigner(AssignerOptions(hysteresis_radius=0.0, switch_margin=2 * (right.revenue - left.revenue)))
+    assert a.reconsider(g, RES, ORIGIN, robot, left_right_points(), 1.0, off) is None
+    eager = Assigner(AssignerOptions(hysteresis_radius=0.0, switch_margin=0.5 * (right.revenue - left.revenue)))
+    d = eager.reconsider(g, RES, ORIGIN, robot, left_right_points(), 1.0, off)
+    assert d is not None and d.goal == right.goal and f"beats its revenue {left.revenue:.2f}" in d.reason
+
+
 def test_reconsider_pools_the_points_and_does_not_count_towards_the_end() -> None:
     g = two_frontier_map((1, 59), (1, 59))
     robot, pts = centre(30, 62), left_right_points()
