@@ -1132,8 +1132,9 @@ class Assigner:
         """While the robot drives to ``current``: switch to a better goal, or keep going (None).
 
         The candidates are scored as :meth:`decide` scores them, and so is ``current``, from where the robot
-        is now (its path cost shrinks on the way, its gain as the scans see it). The best candidate takes
-        over when its revenue beats the current goal's by more than ``switch_margin``; with
+        is now (its path cost shrinks on the way, its gain as the scans see it), or as its frontier's
+        candidate if that scores better. The best candidate takes over when its revenue beats the current
+        goal's by more than ``switch_margin``; a current goal this map cuts off is kept (None); with
         ``switch_margin=None`` nothing is switched. The pool takes ``frontier_points`` either way, and a
         cycle without a candidate is not counted towards the end (the robot is on its way somewhere).
 
@@ -1175,6 +1176,11 @@ class Assigner:
         same = [c for c in ev.candidates[1:] if math.dist(c.goal, was.goal) <= o.blacklist_radius]
         if same and same[0].revenue > was.revenue:
             was = same[0]
+        if not math.isfinite(was.revenue):
+            # cut off on this map, and its frontier has no candidate: keep going. A reachable set that flickers
+            # at a narrow passage made another office run switch away and back every cycle; a goal that really
+            # is cut off ends by the explorer's own rules (blocked, no longer reachable, out of time)
+            return None
         if not best.revenue > was.revenue + o.switch_margin:
             return None
         s.goal, s.goal_since_s = np.array(best.goal), float(now_s)

@@ -396,6 +396,10 @@ def test_reconsider_scores_a_goal_whose_cell_fell_off_the_map_by_its_frontier() 
     eager = Assigner(AssignerOptions(hysteresis_radius=0.0, switch_margin=0.5 * (right.revenue - left.revenue)))
     d = eager.reconsider(g, RES, ORIGIN, robot, left_right_points(), 1.0, off)
     assert d is not None and d.goal == right.goal and f"beats its revenue {left.revenue:.2f}" in d.reason
+    # cut off, and no candidate of its frontier: kept (a reachable set flickering at a narrow passage made a
+    # run switch away and back every cycle); the explorer's blocked / unreachable / budget rules end it
+    cut_off = (left.goal[0] - 1.0, left.goal[1])
+    assert eager.reconsider(g, RES, ORIGIN, robot, left_right_points(), 2.0, cut_off) is None
 
 
 def test_reconsider_pools_the_points_and_does_not_count_towards_the_end() -> None:
