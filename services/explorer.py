@@ -54,14 +54,16 @@ GOAL_BUDGET_PER_M = 6.0
 """[s/m] goal time budget per metre of planned path (the cruise speed is 0.45 m/s: about 2.7x slack)."""
 ESCAPE_ATTEMPTS = 3
 """Escapes from a pocket the explorer tries between two of the assigner's goals (then the run may end)."""
-#: Each assigner's information gain (``--gain-mode``), lambda (``--gain-weight``) and switch margin
-#: (``--switch-margin``): revenue weighs the unknown region a frontier opens (up to about 28 m^2 within 3 m),
-#: 1 m of travel per m^2; umari keeps the original's unknown area in a 1 m disk (at most 3.1 m^2) and its
-#: lambda 3; nearest only filters with the gain, by what a frontier shows (the counterpart of explore_lite's
-#: minimum frontier size). All three re-decide every cycle while they drive, as the originals do (Umari's
-#: assigner re-assigns every cycle, explore_lite re-plans at its planner frequency): umari and nearest switch
-#: for any clearly better goal (0.5 m), revenue, whose gains jump as regions open, for 2 m of revenue.
-ASSIGNER_GAIN = {"revenue": {"gain_mode": "region", "gain_weight": 1.0, "switch_margin": 2.0},
+#: Each assigner's information gain (``--gain-mode``, and its radius), lambda (``--gain-weight``) and switch
+#: margin (``--switch-margin``): revenue weighs the unknown area a goal sees by ray casting out to 3 m (up to
+#: about 28 m^2), 1 m of travel per m^2 (the region gain, a flood fill from what it sees within 1 m, was 30%
+#: slower than nearest on the office: it leaked into unknown space there was nothing to see of); umari keeps
+#: the original's unknown area in a 1 m disk (at most 3.1 m^2) and its lambda 3; nearest only filters with
+#: the gain, by what a frontier shows within 1 m (the counterpart of explore_lite's minimum frontier size).
+#: All three re-decide every cycle while they drive, as the originals do (Umari's assigner re-assigns every
+#: cycle, explore_lite re-plans at its planner frequency): umari and nearest switch for any clearly better
+#: goal (0.5 m), revenue, whose gains jump as rooms open, for 2 m of revenue.
+ASSIGNER_GAIN = {"revenue": {"gain_mode": "visible", "info_radius": 3.0, "gain_weight": 1.0, "switch_margin": 2.0},
                  "umari": {"gain_mode": "area", "gain_weight": 3.0, "switch_margin": 0.5},
                  "nearest": {"gain_mode": "visible", "switch_margin": 0.5}}
 
@@ -356,8 +358,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--gain-mode", default=None, choices=["region", "visible", "area"],
                    help="information gain: the unknown region the point opens (the unknown cells it sees, "
                         "flood-filled through unknown space out to 3 m), the unknown area it sees by ray casting, or "
-                        "all unknown area within the radius (default: region for revenue; area for umari, as the "
-                        "original; visible for nearest, whose filter it is: explore_lite's frontier size)")
+                        "all unknown area within the radius (default: visible for revenue, out to 3 m; area for "
+                        "umari, as the original; visible within 1 m for nearest, whose filter it is: explore_lite's "
+                        "frontier size)")
     p.add_argument("--min-gain", type=float, default=0.5,
                    help="a frontier with less gain [m^2] is not worth a trip; none left for 5 cycles ends the run")
     p.add_argument("--gain-weight", type=float, default=None,

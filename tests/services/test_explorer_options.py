@@ -8,21 +8,21 @@ from rrtcore.errors import OptionsError
 from services.explorer import ASSIGNER_GAIN, assigner_options
 
 
-@pytest.mark.parametrize(("assigner", "mode", "weight"), [
-    ("revenue", "region", 1.0),  # the region gain reaches about 28 m^2: 1 m of travel per m^2
-    ("umari", "area", 3.0),  # the original's gain and lambda
-    ("nearest", "visible", 3.0),  # nearest does not weigh its gain (it only filters with it)
+@pytest.mark.parametrize(("assigner", "mode", "radius", "weight"), [
+    ("revenue", "visible", 3.0, 1.0),  # what a goal sees out to 3 m, up to about 28 m^2: 1 m of travel per m^2
+    ("umari", "area", 1.0, 3.0),  # the original's gain and lambda
+    ("nearest", "visible", 1.0, 3.0),  # nearest does not weigh its gain (it only filters with it)
 ])
-def test_each_assigner_has_its_gain(assigner: str, mode: str, weight: float) -> None:
+def test_each_assigner_has_its_gain(assigner: str, mode: str, radius: float, weight: float) -> None:
     o = assigner_options(assigner, 0.45, 0.5, 15)
-    assert (o.strategy, o.gain_mode, o.gain_weight) == (assigner, mode, weight)
+    assert (o.strategy, o.gain_mode, o.info_radius, o.gain_weight) == (assigner, mode, radius, weight)
     assert (o.robot_radius, o.min_gain, o.done_cycles) == (0.45, 0.5, 15)
 
 
 def test_the_command_line_overrides_the_gain_and_lambda() -> None:
-    o = assigner_options("revenue", 0.45, 0.5, 15, gain_mode="visible", gain_weight=3.0)
-    assert (o.gain_mode, o.gain_weight) == ("visible", 3.0)
-    assert ASSIGNER_GAIN["revenue"]["gain_mode"] == "region"  # the table itself is not changed
+    o = assigner_options("revenue", 0.45, 0.5, 15, gain_mode="region", gain_weight=3.0)
+    assert (o.gain_mode, o.gain_weight) == ("region", 3.0)
+    assert ASSIGNER_GAIN["revenue"]["gain_mode"] == "visible"  # the table itself is not changed
 
 
 def test_a_bad_override_names_the_option() -> None:
