@@ -41,7 +41,7 @@ from sim.worlds import resolve_world
 from .arm_task import ArmTaskPhase
 from .bus import BusConfig, Node, RequestError, add_bus_arguments
 from .bus import messages as m
-from .bus.node import DEFAULT_PACE_LEAD_S, PACE_CYCLE_S
+from .bus.node import DEFAULT_PACE_LEAD_S, PACE_CYCLE_S, PACE_HEARTBEAT_S
 from .grid_mirror import LiveMap
 from .runinfo import write_service_metrics
 
@@ -404,10 +404,14 @@ def main(argv: list[str] | None = None) -> int:
         node.subscribe(node.keys.of("frontiers", "**"), m.Points, ex.on_points)
         node.subscribe("odom", m.Odometry, ex.on_odom)
         node.subscribe("nav_status", m.JsonText, ex.on_nav)
-        node.ready()
-        # from the start, not from the first decision on: that one takes seconds of wall time, and at --speed max
-        # the sim ran 4-59 s of sim time meanwhile with the robot standing still (37 of 63 bench runs)
+        # the hold stands before this process says it is ready: the supervisor starts the sim stepping once every
+        # service is, and a hold sent after that reached the sim 0.3 s late, 13 s of sim time at --speed max with
+        # the robot standing still. It is repeated until the sim's clock (published at t = 0 until the run starts)
+        # has been heard, so the route to the sim is up, and a little after.
         node.hold_sim(0, args.pace_lead)
+        if node.clock_heard.wait(10.0):
+            node.stopping.wait(2 * PACE_HEARTBEAT_S)
+        node.ready()
         reason = None
         arm = None if args.arm_task == "none" else ArmTaskPhase(node, ex, world.start[:2], args.arm_task, args.seed)
         arm_outcome = None

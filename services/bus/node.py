@@ -107,6 +107,7 @@ class Node:
         self.decode_errors = 0
         self.handler_errors = 0
         self.sim_time_ns = 0
+        self.clock_heard = threading.Event()  # set by the first clock message (the sim's routes are up)
         self._stats_period = stats_period_s
         self._handle_signals = handle_signals
         self._session: zenoh.Session | None = None
@@ -200,6 +201,7 @@ class Node:
     # -- time -------------------------------------------------------------------------------------
     def _on_clock(self, msg: m.Clock) -> None:
         self.sim_time_ns = max(self.sim_time_ns, msg.stamp_ns)
+        self.clock_heard.set()
 
     def now_ns(self) -> int:
         """Latest sim time heard on the clock [ns] (0 before the sim speaks)."""
