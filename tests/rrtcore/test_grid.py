@@ -233,10 +233,18 @@ def test_first_hit_enters_a_blocked_cell(case: tuple, data: st.DataObject) -> No
         upper = np.where(blocked & (t_out - t_in > 1e-9), t_in, np.inf).min()
         t_in_t, t_out_t = slab(a, b, lo - tol, hi + tol)
         lower = np.where(blocked & (t_in_t <= t_out_t), t_in_t, np.inf).min()
-        # leaving the grid
+        # leaving the grid: where it leaves the closed grid (upper bound); by the floor rule a point on the
+        # grid's upper edge is already off it, so the lower bound is where it leaves the grid shrunk by tol
+        # (0 when it starts within tol of an edge)
         if not (np.all(b >= glo) and np.all(b <= ghi)):
             _, e_out = slab(a, b, glo[None], ghi[None])
-            upper, lower = min(upper, e_out[0]), min(lower, e_out[0])
+            upper = min(upper, e_out[0])
+        inner_lo, inner_hi = glo + tol, ghi - tol
+        if not (np.all(a > inner_lo) and np.all(a < inner_hi)):
+            lower = 0.0
+        elif not (np.all(b > inner_lo) and np.all(b < inner_hi)):
+            _, s_out = slab(a, b, inner_lo[None], inner_hi[None])
+            lower = min(lower, s_out[0])
         assert lower - 1e-9 <= t <= upper + 1e-9 or (math.isinf(upper) and math.isinf(t)), (a, b, t, lower, upper)
         if math.isinf(t):
             continue
@@ -468,3 +476,12 @@ def test_rasterize_partial_last_cells_and_errors() -> None:
         rasterize(ObstacleChecker(np.tile([0.0, 1.0], (3, 1))), 0.1)
     with pytest.raises(OptionsError, match=r"resolution must be a finite number > 0 \[m/cell\], got -1"):
         rasterize(world, -1)
+
+
+def test_a_segment_along_the_grids_upper_edge_is_off_the_grid_from_its_start() -> None:
+    """Found by hypothesis: y = 4.4 is the upper edge of an 8-row grid at 0.05 m from y = 4; by the floor rule
+    that row is the ninth, off the grid, so the segment along it leaves the grid at once."""
+    g = np.full((8, 8), -1, dtype=np.int8)
+    chk = OccupancyGridChecker(g, 0.05, (0.0, 4.0), unknown_is_free=True)
+    assert chk.segment_first_hit(np.array([0.0, 4.4]), np.array([0.6, 4.4])) == 0.0
+    assert chk.segment_first_hit(np.array([0.0, 4.2]), np.array([0.6, 4.2])) == pytest.approx(0.4 / 0.6)
