@@ -951,6 +951,11 @@ class Assigner:
                                o.occupied_threshold)
         return information_gain(g, res, org, points, o.info_radius)
 
+    def _pooled(self, frontier_points: ArrayLike) -> NDArray[np.float64]:
+        """The pool with the finite ones of ``frontier_points`` added, the newest ``max_pool_points`` kept."""
+        new = np.asarray(frontier_points, dtype=float).reshape(-1, 2)
+        return np.concatenate([self._s.pool, new[np.isfinite(new).all(axis=1)]])[-self.options.max_pool_points:]
+
     def _evaluate(self, grid: ArrayLike, resolution: float, origin: ArrayLike, robot_xy: ArrayLike,
                   frontier_points: ArrayLike, now_s: float) -> _Evaluation:
         """The filter and the scores: adds the points to the pool, updates the blacklist, returns the candidates."""
@@ -960,15 +965,13 @@ class Assigner:
         res = float(resolution)
         org = np.asarray(origin, dtype=float).reshape(2)
         robot = np.asarray(robot_xy, dtype=float).reshape(2)
-        new = np.asarray(frontier_points, dtype=float).reshape(-1, 2)
-        new = new[np.isfinite(new).all(axis=1)]
         s.grid, s.resolution, s.origin = g, res, org
         notes = self._update_blacklist(now_s)
         if s.goal is not None and o.goal_timeout_s is not None and now_s - s.goal_since_s > o.goal_timeout_s:
             notes.append(f"goal {_fmt(s.goal)} timed out after {now_s - s.goal_since_s:.1f} s; blacklisted")
             self.report_result(s.goal, False, now_s, why=f"not reached within {o.goal_timeout_s:g} s")
 
-        pool = np.concatenate([s.pool, new])[-o.max_pool_points:]
+        pool = self._pooled(frontier_points)
         dropped: list[Dropped] = []
 
         # 1. per point: outside, occupied, explored (removed from the pool)
@@ -1147,8 +1150,7 @@ class Assigner:
         """
         o, s = self.options, self._s
         if o.switch_margin is None:
-            new = np.asarray(frontier_points, dtype=float).reshape(-1, 2)
-            s.pool = np.concatenate([s.pool, new[np.isfinite(new).all(axis=1)]])[-o.max_pool_points:]
+            s.pool = self._pooled(frontier_points)
             return None
         ev = self._evaluate(grid, resolution, origin, robot_xy, frontier_points, now_s)
         if not ev.candidates:

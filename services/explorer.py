@@ -364,8 +364,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--min-gain", type=float, default=0.5,
                    help="a frontier with less gain [m^2] is not worth a trip; none left for 5 cycles ends the run")
     p.add_argument("--gain-weight", type=float, default=None,
-                   help="lambda of revenue = lambda * h * gain - cost [m/m^2] (default: 1 for revenue's region gain, 3 "
-                        "for umari, as the original)")
+                   help="lambda of revenue = lambda * h * gain - cost [m/m^2] (default: 1 for revenue's 3 m visible "
+                        "gain, 3 for umari, as the original)")
     p.add_argument("--cost-mode", default=None, choices=["path", "tour"],
                    help="revenue's travel cost: the path cost to the goal, or that plus a nearest-neighbour tour from "
                         "it through the other candidates (what leaving frontiers behind costs; default: from the "
