@@ -362,7 +362,8 @@ def main(argv: list[str] | None = None) -> int:
                         "umari, as the original; visible within 1 m for nearest, whose filter it is: explore_lite's "
                         "frontier size)")
     p.add_argument("--min-gain", type=float, default=0.5,
-                   help="a frontier with less gain [m^2] is not worth a trip; none left for 5 cycles ends the run")
+                   help="a frontier with less gain [m^2] is not worth a trip; none left for --done-cycles cycles ends "
+                        "the run (default 0.5)")
     p.add_argument("--gain-weight", type=float, default=None,
                    help="lambda of revenue = lambda * h * gain - cost [m/m^2] (default: 1 for revenue's 3 m visible "
                         "gain, 3 for umari, as the original)")
