@@ -38,6 +38,7 @@ cell is ``floor((p - origin) / resolution)``. Cells outside the grid are treated
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from dataclasses import dataclass, field
@@ -340,34 +341,64 @@ def information_gain(grid: ArrayLike, resolution: float, origin: ArrayLike, poin
     return out * resolution ** 2
 
 
+@functools.lru_cache(maxsize=8)
+def _ray_cells(radius_cells: float, n_rays: int) -> tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.bool_]]:
+    """The cells the rays of :func:`visible_gain` cross, as offsets from the start cell, the same for every
+    start: (a, L) row and column offsets of the distinct cells each of the ``n_rays`` rays reaches in order,
+    the last one repeated up to the longest ray's count L, and (a, L) whether each cell's centre is within
+    the radius. A ray leaves the start cell's centre and is marched in quarter-cell steps; consecutive
+    steps in one cell are one entry, which is what makes the march about 3x cheaper than step by step."""
+    ang = np.linspace(0.0, 2.0 * math.pi, n_rays, endpoint=False)
+    steps = np.arange(1, math.floor(4.0 * radius_cells) + 1) * 0.25  # (s,) in cells
+    dc = np.floor(0.5 + np.cos(ang)[:, None] * steps[None, :]).astype(np.intp)  # (a, s)
+    dr = np.floor(0.5 + np.sin(ang)[:, None] * steps[None, :]).astype(np.intp)
+    new = np.ones(dc.shape, dtype=bool)
+    new[:, 1:] = (dc[:, 1:] != dc[:, :-1]) | (dr[:, 1:] != dr[:, :-1])
+    count = new.sum(axis=1)
+    length = int(count.max()) if count.size else 0
+    # entry j of ray i: its min(j, count - 1)-th distinct cell
+    rank = np.cumsum(new, axis=1) - 1  # (a, s) index of each step's cell among the ray's distinct cells
+    pick = np.zeros((n_rays, length), dtype=np.intp)
+    ray, step = np.nonzero(new)
+    pick[ray, rank[ray, step]] = step
+    pick = np.where(np.arange(length)[None, :] < count[:, None], pick,
+                    np.take_along_axis(pick, (count - 1)[:, None], axis=1))
+    off_r, off_c = np.take_along_axis(dr, pick, axis=1), np.take_along_axis(dc, pick, axis=1)
+    near = off_r.astype(float) ** 2 + off_c.astype(float) ** 2 <= (radius_cells * (1.0 + _RTOL)) ** 2
+    for a in (off_r, off_c, near):
+        a.setflags(write=False)
+    return off_r, off_c, near
+
+
 def _visible_unknown(g: NDArray[np.integer], resolution: float, origin: ArrayLike, p: NDArray[np.float64],
                      radius: float, n_rays: int, occupied_threshold: int
                      ) -> tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.intp]]:
     """The distinct unknown cells the rays of each point reach within ``radius`` (see :func:`visible_gain`):
     (point index, row, col), each (m,)."""
-    k = p.shape[0]
     rows, cols = g.shape
-    start = _cells(p, resolution, origin)[:, ::-1] + 0.5  # (k, 2) (x, y) in grid units, cell centres
-    ang = np.linspace(0.0, 2.0 * math.pi, int(n_rays), endpoint=False)
-    dirs = np.stack([np.cos(ang), np.sin(ang)], axis=1)  # (a, 2)
-    steps = np.arange(1, math.floor(4.0 * radius / resolution) + 1) * 0.25  # (s,) in cells
-    r2 = (radius / resolution * (1.0 + _RTOL)) ** 2  # [cells^2]
+    off_r, off_c, near = _ray_cells(radius / resolution, int(n_rays))
+    if off_r.size == 0:
+        return (np.zeros(0, dtype=np.intp),) * 3
+    # the grid in a border of occupied cells as wide as a ray is long: leaving the grid stops a ray
+    pad = int(max(np.abs(off_r).max(), np.abs(off_c).max())) + 1
+    padded = np.full((rows + 2 * pad, cols + 2 * pad), occupied_threshold, dtype=g.dtype)
+    padded[pad:pad + rows, pad:pad + cols] = g
+    width = cols + 2 * pad
+    flat = padded.reshape(-1)
+    offsets = off_r * width + off_c  # (a, L) flat offsets in the padded grid
+    cells = _cells(p, resolution, origin)
+    idx = np.flatnonzero(_inside(cells, g.shape))  # a ray's first cell is its start's: off the grid, it stops there
     found = []
-    chunk = max(1, _GATHER_ELEMENTS // (dirs.shape[0] * max(steps.size, 1)))
-    for s0 in range(0, k, chunk):
-        st = start[s0:s0 + chunk]  # (c, 2)
-        xy = st[:, None, None, :] + dirs[None, :, None, :] * steps[None, None, :, None]  # (c, a, s, 2)
-        col = np.floor(xy[..., 0]).astype(np.intp)
-        row = np.floor(xy[..., 1]).astype(np.intp)
-        inside = (row >= 0) & (row < rows) & (col >= 0) & (col < cols)
-        val = np.where(inside, g[np.clip(row, 0, rows - 1), np.clip(col, 0, cols - 1)], occupied_threshold)
-        stop = ~inside | (val >= occupied_threshold)
-        alive = np.cumsum(stop, axis=2) == 0  # samples before the first stop along each ray
-        near = ((col + 0.5 - st[:, None, None, 0]) ** 2 + (row + 0.5 - st[:, None, None, 1]) ** 2
-                <= r2)  # the cell's centre is within the radius, as in information_gain
-        hit = alive & near & (val == _UNKNOWN)
+    chunk = max(1, _GATHER_ELEMENTS // offsets.size)
+    for s0 in range(0, idx.size, chunk):
+        sl = idx[s0:s0 + chunk]
+        at = ((cells[sl, 0] + pad) * width + cells[sl, 1] + pad)[:, None, None] + offsets[None]  # (c, a, L)
+        val = flat[at]
+        alive = np.cumsum(val >= occupied_threshold, axis=2) == 0  # cells before the first occupied one
+        hit = alive & near[None] & (val == _UNKNOWN)
         c_idx, _, _ = np.nonzero(hit)
-        found.append(np.unique((c_idx + s0) * (rows * cols) + row[hit] * cols + col[hit]))
+        f = at[hit]
+        found.append(np.unique(sl[c_idx] * (rows * cols) + (f // width - pad) * cols + (f % width - pad)))
     key = np.concatenate(found) if found else np.zeros(0, dtype=np.intp)
     return key // (rows * cols), (key % (rows * cols)) // cols, key % cols
 
@@ -380,7 +411,9 @@ def visible_gain(grid: ArrayLike, resolution: float, origin: ArrayLike, points: 
     quarter cell up to ``radius`` and stops at the first occupied cell or the grid's edge. The gain is
     ``resolution**2`` times the number of distinct unknown cells the rays of a point reach whose centre is
     within ``radius`` of the start (so it never exceeds :func:`information_gain`; unknown cells do not
-    block: what is behind them is unknown too). Vectorised over points, rays and steps.
+    block: what is behind them is unknown too). The rays' cells, as offsets from the start cell, are the same
+    for every point and are worked out once per radius (:func:`_ray_cells`); the march is vectorised over
+    points, rays and cells.
 
     Note: rrtcore does not depend on ``sim`` (so not on ``sim.ray_traversal.ray_cells``); quarter-cell
     marching can skip a cell a ray only clips at a corner, which is immaterial for a gain estimate.
@@ -647,44 +680,55 @@ def escape_target(grid: ArrayLike, resolution: float, origin: ArrayLike, robot_x
     return (float(x), float(y)), float(cost.flat[k])
 
 
-def _snap_many(good: NDArray[np.bool_], los: OccupancyGridChecker | None, resolution: float, origin: ArrayLike,
-               points: NDArray[np.float64], max_radius: float) -> NDArray[np.float64]:
-    """(n, 2) the centre [m] of the nearest ``good`` cell to each point's cell within ``max_radius`` that
-    sees the point (``los``: segment free of occupied cells, the point's own cell excepted); NaN if none."""
-    out = np.full(points.shape, np.nan)
-    if points.shape[0] == 0 or not good.any():
-        return out
-    rows, cols = good.shape
-    cells = _cells(points, resolution, origin)
-    inside = _inside(cells, good.shape)
-    # fast path: the nearest good cell from one distance transform
-    _, (ir, ic) = distance_transform_edt(~good, return_indices=True)
-    cl = np.clip(cells, 0, [rows - 1, cols - 1])
-    near = np.stack([ir[cl[:, 0], cl[:, 1]], ic[cl[:, 0], cl[:, 1]]], axis=1)
-    cand = _centres(near, resolution, origin)
-    here = _centres(cells, resolution, origin)
-    ok = inside & (np.linalg.norm(cand - here, axis=1) <= max_radius * (1.0 + _RTOL))
-    if los is not None and ok.any():
-        ok[ok] = los.segments_first_hit(cand[ok], points[ok]) >= 1.0
-    out[ok] = cand[ok]
-    # slow path (points whose nearest good cell does not see them): every good cell in the window, by distance
-    disk = _disk(max_radius / resolution)
+@functools.lru_cache(maxsize=8)
+def _disk_offsets(radius_cells: float) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """(row, col) offsets of the cells of :func:`_disk`, nearest first (ties in row-major order), read-only."""
+    disk = _disk(radius_cells)
     r = disk.shape[0] // 2
     dr, dc = np.nonzero(disk)
     dr, dc = dr - r, dc - r
     order = np.argsort(dr ** 2 + dc ** 2, kind="stable")
     dr, dc = dr[order], dc[order]
-    for i in np.flatnonzero(inside & ~ok):
+    dr.setflags(write=False)
+    dc.setflags(write=False)
+    return dr, dc
+
+
+def _snap_many(good: NDArray[np.bool_], los: OccupancyGridChecker | None, resolution: float, origin: ArrayLike,
+               points: NDArray[np.float64], max_radius: float) -> NDArray[np.float64]:
+    """(n, 2) the centre [m] of the nearest ``good`` cell to each point's cell within ``max_radius`` that
+    sees the point (``los``: segment free of occupied cells, the point's own cell excepted); NaN if none.
+    Of cells at the same distance, the first in row-major order of their offsets is taken."""
+    out = np.full(points.shape, np.nan)
+    if points.shape[0] == 0 or not good.any():
+        return out
+    rows, cols = good.shape
+    cells = _cells(points, resolution, origin)
+    dr, dc = _disk_offsets(max_radius / resolution)
+    idx = np.flatnonzero(_inside(cells, good.shape))
+    # fast path: each point's nearest good cell, from one gather over the disks of all points
+    first = np.full(points.shape[0], -1)
+    chunk = max(1, _GATHER_ELEMENTS // dr.size)
+    for s0 in range(0, idx.size, chunk):
+        sl = idx[s0:s0 + chunk]
+        rr, cc = cells[sl, 0:1] + dr[None, :], cells[sl, 1:2] + dc[None, :]  # (c, m)
+        on = (rr >= 0) & (rr < rows) & (cc >= 0) & (cc < cols)
+        hit = on & good[np.clip(rr, 0, rows - 1), np.clip(cc, 0, cols - 1)]
+        first[sl] = np.where(hit.any(axis=1), hit.argmax(axis=1), -1)
+    some = idx[first[idx] >= 0]  # points with a good cell in their disk
+    cand = _centres(np.stack([cells[some, 0] + dr[first[some]], cells[some, 1] + dc[first[some]]], axis=1),
+                    resolution, origin)
+    ok = np.ones(some.size, dtype=bool)
+    if los is not None and some.size:
+        ok = los.segments_first_hit(cand, points[some]) >= 1.0
+    out[some[ok]] = cand[ok]
+    # slow path (points whose nearest good cell does not see them): every good cell in the disk, by distance
+    for i in some[~ok]:
         rr, cc = cells[i, 0] + dr, cells[i, 1] + dc
         m = (rr >= 0) & (rr < rows) & (cc >= 0) & (cc < cols)
         rr, cc = rr[m], cc[m]
         g = good[rr, cc]
-        if not g.any():
-            continue
         c = _centres(np.stack([rr[g], cc[g]], axis=1), resolution, origin)
-        if los is None:
-            out[i] = c[0]
-            continue
         seen = los.segments_first_hit(c, np.repeat(points[i:i + 1], c.shape[0], axis=0)) >= 1.0
         if seen.any():
             out[i] = c[int(np.argmax(seen))]
@@ -996,15 +1040,16 @@ class Assigner:
         s.pool = pool
 
         # 2. cluster; 3. snap to a reachable cell where the robot fits and that sees the centre
-        free = traversable_mask(g, res, o.robot_radius, o.occupied_threshold)
+        inflated = OccupancyGridChecker(g, res, (0.0, 0.0), inflation_radius=o.robot_radius,
+                                        occupied_threshold=o.occupied_threshold)
+        free = ~inflated.blocked  # traversable_mask's, with the distance field kept for the roomy cells
         dist = _travel_from_mask(free, res, org, robot, o.robot_radius + 2.0 * res)
         reachable = np.isfinite(dist)
         centres = cluster_points(pool, o.cluster_radius, "member") if pool.shape[0] else np.empty((0, 2))
         sizes = np.bincount(_cluster_labels(pool, o.cluster_radius)[1]) if pool.shape[0] else np.zeros(0, int)
         # (sizes: frontier points per cluster, for the log)
         los = OccupancyGridChecker(g, res, org, unknown_is_free=True, occupied_threshold=o.occupied_threshold)
-        roomy = (traversable_mask(g, res, o.robot_radius + o.snap_margin, o.occupied_threshold) if o.snap_margin
-                 else free)
+        roomy = free & inflated.clear_of(o.robot_radius + o.snap_margin) if o.snap_margin else free
         goals = _snap_many(roomy & reachable, los, res, org, centres, o.snap_radius)
         late = np.isnan(goals).any(axis=1)
         if late.any() and o.snap_margin:  # no roomy cell near: a cell where the robot just fits will do

@@ -179,6 +179,14 @@ class OccupancyGridChecker:
             self._distance = dist
         return self._distance
 
+    def clear_of(self, radius: float) -> NDArray[np.bool_]:
+        """(rows, cols) True where a cell is farther than ``radius`` [m] from every occupied cell: the cells
+        that an inflation radius of ``radius`` would leave unblocked by obstacles (one distance field for
+        several radii)."""
+        if radius <= 0.0:
+            return ~self._occupied
+        return self.distance > radius * (1.0 + _INFLATION_RTOL)
+
     def __repr__(self) -> str:
         return (f"OccupancyGridChecker({self.rows}x{self.cols} cells at {self.resolution:g} m, origin "
                 f"({self._ox:g}, {self._oy:g}), inflation_radius={self.inflation_radius:g}, "

@@ -166,6 +166,37 @@ def test_visible_gain_bounded_by_area_and_blocked_by_walls(rng: np.random.Genera
     assert vis >= 0.9 * left_of_wall
 
 
+def brute_visible(g: np.ndarray, res: float, p: np.ndarray, radius: float, n_rays: int) -> float:
+    """Ray by ray, step by step: rays leave the centre of p's cell at equal angles, in quarter-cell steps out to
+    the radius; each stops at its first occupied cell or the grid's edge; unknown cells whose centre is within
+    the radius count once."""
+    row0, col0 = math.floor((p[1] - ORIGIN[1]) / res), math.floor((p[0] - ORIGIN[0]) / res)
+    r_cells = radius / res
+    seen = set()
+    # the same angles and the same sin/cos as the code, so that steps landing exactly on a cell edge agree
+    for ang in np.linspace(0.0, 2.0 * math.pi, n_rays, endpoint=False):
+        sin, cos = float(np.sin(ang)), float(np.cos(ang))
+        for k in range(1, math.floor(4.0 * r_cells) + 1):
+            s = 0.25 * k
+            row, col = row0 + math.floor(0.5 + sin * s), col0 + math.floor(0.5 + cos * s)
+            if not (0 <= row < g.shape[0] and 0 <= col < g.shape[1]) or g[row, col] >= 50:
+                break
+            if g[row, col] == -1 and (row - row0) ** 2 + (col - col0) ** 2 <= (r_cells * (1 + 1e-9)) ** 2:
+                seen.add((row, col))
+    return len(seen) * res ** 2
+
+
+def test_visible_gain_matches_a_ray_by_ray_march(rng: np.random.Generator) -> None:
+    for _ in range(8):
+        g = random_grid(rng, 30, 40, p_unknown=0.5, p_occupied=0.1)
+        pts = rng.uniform([-0.3, -0.3], [4.3, 3.3], size=(5, 2))  # on, near and off the grid
+        for radius, n_rays in ((0.8, 90), (1.5, 36)):
+            got = visible_gain(g, RES, ORIGIN, pts, radius, n_rays=n_rays)
+            want = [brute_visible(g, RES, q, radius, n_rays) for q in pts]
+            np.testing.assert_allclose(got, want, atol=1e-12)
+    assert visible_gain(g, RES, ORIGIN, np.empty((0, 2)), 1.0).shape == (0,)
+
+
 def brute_region(g: np.ndarray, res: float, p: np.ndarray, radius: float, seeds: set) -> float:
     """Breadth-first fill from the seed cells through 4-connected unknown cells within the radius."""
     row, col = math.floor(p[1] / res), math.floor(p[0] / res)
@@ -305,6 +336,29 @@ def test_snap_never_returns_a_blocked_cell(rng: np.random.Generator) -> None:
         col, row = (int(v) for v in np.floor(got / 0.1))
         assert free[row, col], (got, p)
         assert np.linalg.norm(got - (np.floor(p / 0.1) + 0.5) * 0.1) <= 0.5 + 1e-9
+
+
+def test_snap_takes_the_nearest_cell_that_fits_and_sees_the_point(rng: np.random.Generator) -> None:
+    from rrtcore.grid import OccupancyGridChecker
+
+    for _ in range(40):
+        g = random_grid(rng, 16, 16, p_unknown=0.2, p_occupied=0.1)
+        infl = float(rng.uniform(0, 0.15))
+        free = brute_free(g, 0.1, infl)
+        los = OccupancyGridChecker(g, 0.1, ORIGIN, unknown_is_free=True)
+        p = rng.uniform(0, 1.6, size=2)
+        here = (np.floor(p / 0.1) + 0.5) * 0.1
+        best = math.inf
+        for r, c in np.argwhere(free):  # every cell that fits, within the radius, whose segment to p is clear
+            q = np.array(centre(r, c, 0.1))
+            d = float(np.linalg.norm(q - here))
+            if d <= 0.5 * (1 + 1e-9) and los.segment_first_hit(q, p) >= 1.0:
+                best = min(best, d)
+        got = snap_to_free(g, 0.1, ORIGIN, p, infl, max_radius=0.5)
+        if math.isinf(best):
+            assert got is None
+        else:
+            assert got is not None and float(np.linalg.norm(got - here)) == pytest.approx(best, abs=1e-9)
 
 
 def test_snap_moves_off_walls_but_not_through_them() -> None:

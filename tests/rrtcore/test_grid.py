@@ -485,3 +485,14 @@ def test_a_segment_along_the_grids_upper_edge_is_off_the_grid_from_its_start() -
     chk = OccupancyGridChecker(g, 0.05, (0.0, 4.0), unknown_is_free=True)
     assert chk.segment_first_hit(np.array([0.0, 4.4]), np.array([0.6, 4.4])) == 0.0
     assert chk.segment_first_hit(np.array([0.0, 4.2]), np.array([0.6, 4.2])) == pytest.approx(0.4 / 0.6)
+
+
+def test_clear_of_is_what_that_inflation_would_leave_unblocked() -> None:
+    rng = np.random.default_rng(7)
+    g = np.where(rng.random((30, 40)) < 0.05, 100, 0).astype(np.int8)
+    base = OccupancyGridChecker(g, 0.1, (0.0, 0.0), inflation_radius=0.2)
+    for radius in (0.0, 0.1, 0.2, 0.35, 0.5):
+        other = OccupancyGridChecker(g, 0.1, (0.0, 0.0), inflation_radius=radius)
+        np.testing.assert_array_equal(base.clear_of(radius), ~other.blocked)
+    empty = OccupancyGridChecker(np.zeros((4, 4), np.int8), 0.1, (0.0, 0.0))
+    assert empty.clear_of(1.0).all()
