@@ -77,7 +77,7 @@ class ArmTaskPhase:
             if here is not None and np.hypot(here[0] - self.workstation[0], here[1] - self.workstation[1]) < 0.3:
                 self.state = "planning"
                 return None
-            if not ex._plan_to(self.workstation, now_s, ex.map.stamp_ns):
+            if not ex.plan_to(self.workstation, now_s, ex.map.stamp_ns):
                 return self._fail(f"no path back to the workstation at ({self.workstation[0]:.2f}, "
                                   f"{self.workstation[1]:.2f})")
             self.node.info(f"arm task: driving to the workstation at ({self.workstation[0]:.2f}, "
@@ -85,14 +85,14 @@ class ArmTaskPhase:
             self.state, self.deadline = "driving", now_s + DRIVE_BUDGET_S
             return None
         if self.state == "driving":
-            nav = ex._nav_state()
+            nav = ex.nav_state()
             if nav == "reached":
                 self.state = "planning"
             elif nav == "blocked" and self.replans < DRIVE_REPLANS and now_s <= self.deadline:
                 self.replans += 1
                 self.node.info(f"arm task: the drive to the workstation was blocked "
                                f"({ex.nav.get('reason', '')}); planning again ({self.replans}/{DRIVE_REPLANS})")
-                if not ex._plan_to(self.workstation, now_s, ex.map.stamp_ns):
+                if not ex.plan_to(self.workstation, now_s, ex.map.stamp_ns):
                     return self._fail("the drive to the workstation was blocked and no new path was found")
             elif nav == "blocked" or now_s > self.deadline:
                 return self._fail(f"the base did not reach the workstation ({nav})")

@@ -139,7 +139,7 @@ class Explorer:
     def on_nav(self, msg: m.JsonText) -> None:
         self.nav = msg.data()
 
-    def _nav_state(self) -> str:
+    def nav_state(self) -> str:
         """The controller's state for the path we sent last ("following" until it says otherwise)."""
         nav = self.nav
         return nav.get("state", "idle") if nav.get("path_seq") == self.path_seq else "following"
@@ -154,7 +154,7 @@ class Explorer:
         snap, stamp_ns = got
         return reachable_within(*snap, self.pose[:2], goal, self.inflation, GOAL_SNAP), stamp_ns
 
-    def _plan_to(self, goal: tuple[float, float], now_s: float, map_stamp_ns: int, inflation: float = 0.0) -> bool:
+    def plan_to(self, goal: tuple[float, float], now_s: float, map_stamp_ns: int, inflation: float = 0.0) -> bool:
         """Ask the global planner for a path to ``goal`` on the map stamped ``map_stamp_ns`` (the one this
         explorer judged the goal on) and send it to the controller; False when the planner refused."""
         x, y, _ = self.pose  # type: ignore[misc]
@@ -211,7 +211,7 @@ class Explorer:
                        f"pocket of the map at inflation {self.inflation:g} m; escaping to ({target[0]:.2f}, "
                        f"{target[1]:.2f}) ({cost:.2f} m at inflation {ESCAPE_INFLATION:g} m)")
         self.escapes_in_row += 1
-        if not self._plan_to(target, now_s, map_stamp_ns, inflation=ESCAPE_INFLATION):
+        if not self.plan_to(target, now_s, map_stamp_ns, inflation=ESCAPE_INFLATION):
             return False
         self.goal, self.replanned, self.escaping = target, True, True  # no replan at the smaller inflation
         self.stats["escapes"] += 1
@@ -236,7 +236,7 @@ class Explorer:
             return None
         (grid, res, origin), stamp_ns = got
         min_gain = self.assigner.options.min_gain
-        state = self._nav_state()
+        state = self.nav_state()
         if self.goal is not None and state == "following" and now_s > self.goal_deadline_s:
             self.node.warn(f"goal ({self.goal[0]:.2f}, {self.goal[1]:.2f}) given up: its time budget ran out "
                            f"at {now_s:.1f} s")
@@ -251,7 +251,7 @@ class Explorer:
             elif state == "blocked":
                 reason = self.nav.get("reason", "")
                 reachable, checked_ns = (True, 0) if self.escaping else self._still_reachable(self.goal)
-                if not self.replanned and reachable and self._plan_to(self.goal, now_s, checked_ns):
+                if not self.replanned and reachable and self.plan_to(self.goal, now_s, checked_ns):
                     self.replanned = True
                     self.node.info(f"replanned around a new obstacle: {reason}")
                     return None
@@ -312,7 +312,7 @@ class Explorer:
                            f"cell within {GOAL_SNAP:g} m of it that the robot can reach")
             self.assigner.report_result(goal, False, now_s, why="cut off by the latest map")
             return
-        if not self._plan_to(goal, now_s, checked_ns):
+        if not self.plan_to(goal, now_s, checked_ns):
             self.stats["goals_failed"] += 1
             self.assigner.report_result(goal, False, now_s, why="no plan")
             return
