@@ -151,7 +151,9 @@ class AssignerOptions:
         switch_margin: [m] of revenue, >= 0: while the robot drives to a goal, :meth:`Assigner.reconsider`
             switches to a candidate whose revenue beats the goal's own (scored from where the robot is now)
             by more than this, as Umari's assigner re-assigns every cycle; None: a goal is kept until it ends.
-        done_cycles: K >= 1: exploration is done after K decisions in a row without a candidate.
+        done_cycles: K >= 1: exploration is done after K decisions in a row without a candidate (15: the
+            frontier detectors' trees need a few seconds to reach a far corner of a large map; 5 ended one
+            office run at 52%).
         max_pool_points: >= 1: the pool keeps at most this many frontier points (the newest).
         occupied_threshold: values >= this (1..100) are occupied.
     """
@@ -166,7 +168,7 @@ class AssignerOptions:
     cost_mode: str = "path"
     visible_rays: int = 180
     robot_radius: float = 0.3
-    min_gain: float = 0.25
+    min_gain: float = 0.5
     cluster_radius: float = 0.5
     frontier_radius: float = 0.15
     snap_radius: float = 1.0
@@ -177,7 +179,7 @@ class AssignerOptions:
     blacklist_timeout_s: float | None = 120.0
     goal_timeout_s: float | None = None
     switch_margin: float | None = None
-    done_cycles: int = 5
+    done_cycles: int = 15
     max_pool_points: int = 20000
     occupied_threshold: int = 50
 

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rrtcore.assigner import Assigner
+from rrtcore.assigner import Assigner, AssignerOptions
 from sim.world_constants import BASE_INFLATION
 
 from .bus import messages as m
@@ -101,7 +101,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.every < 1:
         p.error(f"--every must be >= 1, got {args.every}")
     strategy = args.assigner or (_run_assigner(args.run) if args.run.is_dir() else None) or "revenue"
-    assigner = Assigner(assigner_options(strategy, BASE_INFLATION, 0.5, 15))
+    assigner = Assigner(assigner_options(strategy, BASE_INFLATION, AssignerOptions.min_gain,
+                                         AssignerOptions.done_cycles))
     prof = cProfile.Profile() if args.profile else None
     if prof is not None:
         prof.enable()

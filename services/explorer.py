@@ -361,9 +361,9 @@ def main(argv: list[str] | None = None) -> int:
                         "all unknown area within the radius (default: visible for revenue, out to 3 m; area for "
                         "umari, as the original; visible within 1 m for nearest, whose filter it is: explore_lite's "
                         "frontier size)")
-    p.add_argument("--min-gain", type=float, default=0.5,
+    p.add_argument("--min-gain", type=float, default=AssignerOptions.min_gain,
                    help="a frontier with less gain [m^2] is not worth a trip; none left for --done-cycles cycles ends "
-                        "the run (default 0.5)")
+                        f"the run (default {AssignerOptions.min_gain:g})")
     p.add_argument("--gain-weight", type=float, default=None,
                    help="lambda of revenue = lambda * h * gain - cost [m/m^2] (default: 1 for revenue's 3 m visible "
                         "gain, 3 for umari, as the original)")
@@ -374,9 +374,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--switch-margin", default=None, metavar="M|none",
                    help="while driving to a goal, switch to a candidate whose revenue beats the goal's by more than M "
                         "m; none keeps each goal until it ends (default: from the assigner's table)")
-    p.add_argument("--done-cycles", type=int, default=15,
+    p.add_argument("--done-cycles", type=int, default=AssignerOptions.done_cycles,
                    help="decision cycles (1 s of sim time each) without any useful reachable frontier before "
-                        "exploration is done (default 15: the detectors' trees need a few seconds to find "
+                        f"exploration is done (default {AssignerOptions.done_cycles}: the detectors' trees need a few "
+                        "seconds to find "
                         "frontiers in a far corner of a large map; 5 ended one office run at 52%%)")
     p.add_argument("--arm-task", default="none", metavar="SCENE|none",
                    help="after exploring, drive back to the start (the workstation) and run this arm scene there")
