@@ -147,6 +147,10 @@ class AssignerOptions:
             is watched; the goal is released when the count changes by ``blacklist_min_change`` cells.
         blacklist_min_change: cells, >= 1.
         blacklist_timeout_s: [s] of sim time after which a blacklisted goal is released; None: never by time.
+        max_visits: goals that ended this many times within ``blacklist_radius`` of one place (reached, seen
+            on the way or failed) blacklist that place for good, whatever the map does near it; None: never.
+            A frontier whose cells the lidar keeps seeing and losing again (a furniture edge, grazing beams)
+            otherwise draws the robot back and forth between two such places until the run's time is up.
         goal_timeout_s: [s] a goal may stay current before it counts as failed; None: no time budget.
         switch_margin: [m] of revenue, >= 0: while the robot drives to a goal, :meth:`Assigner.reconsider`
             switches to a candidate whose revenue beats the goal's own (scored from where the robot is now)
@@ -177,6 +181,7 @@ class AssignerOptions:
     blacklist_window: float = 1.0
     blacklist_min_change: int = 10
     blacklist_timeout_s: float | None = 120.0
+    max_visits: int | None = 3
     goal_timeout_s: float | None = None
     switch_margin: float | None = None
     done_cycles: int = 15
@@ -214,6 +219,9 @@ class AssignerOptions:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < low:
                 raise OptionsError(f"AssignerOptions: {name} must be an integer >= {low}, got {v!r}")
+        v = self.max_visits
+        if v is not None and (isinstance(v, bool) or not isinstance(v, int | np.integer) or v < 1):
+            raise OptionsError(f"AssignerOptions: max_visits must be an integer >= 1 or None, got {v!r}")
         t = self.occupied_threshold
         if isinstance(t, bool) or not isinstance(t, int | np.integer) or not 1 <= t <= 100:
             raise OptionsError(f"AssignerOptions: occupied_threshold must be an integer in 1..100, got {t!r}")
@@ -874,12 +882,20 @@ class _Blacklisted:
     since_s: float
     known: int  # known cells in the window when blacklisted
     why: str
+    permanent: bool = False  # kept whatever the map does (max_visits)
+
+
+@dataclass
+class _Visit:
+    goal: NDArray[np.float64]  # (2,) [m]: the first goal that ended here
+    ended: int = 0  # goals that ended within blacklist_radius of it
 
 
 @dataclass
 class _State:
     pool: NDArray[np.float64] = field(default_factory=lambda: np.empty((0, 2)))
     blacklist: list[_Blacklisted] = field(default_factory=list)
+    visits: list[_Visit] = field(default_factory=list)
     cycles_without_goal: int = 0
     goal: NDArray[np.float64] | None = None
     goal_since_s: float = 0.0
@@ -964,12 +980,26 @@ class Assigner:
         if not reached:
             s.blacklist.append(_Blacklisted(g.copy(), float(now_s), self._known_near(g),
                                             why or "the goal was not reached"))
+        o = self.options
+        if o.max_visits is None:
+            return
+        visit = next((v for v in s.visits if np.linalg.norm(v.goal - g) <= o.blacklist_radius), None)
+        if visit is None:
+            visit = _Visit(g.copy())
+            s.visits.append(visit)
+        visit.ended += 1
+        if visit.ended == o.max_visits:
+            s.blacklist.append(_Blacklisted(visit.goal.copy(), float(now_s), self._known_near(visit.goal),
+                                            f"{visit.ended} goals ended here (reached, seen on the way or "
+                                            f"failed) and its frontier is still there", permanent=True))
 
     def _update_blacklist(self, now_s: float) -> list[str]:
         o, notes, keep = self.options, [], []
         for b in self._s.blacklist:
             known = self._known_near(b.goal)
-            if abs(known - b.known) >= o.blacklist_min_change:
+            if b.permanent:
+                keep.append(b)
+            elif abs(known - b.known) >= o.blacklist_min_change:
                 notes.append(f"goal {_fmt(b.goal)} released from the blacklist: the map near it changed "
                              f"({b.known} -> {known} known cells)")
             elif o.blacklist_timeout_s is not None and now_s - b.since_s >= o.blacklist_timeout_s:

@@ -630,6 +630,31 @@ def test_blacklist_expires_when_map_near_it_changes() -> None:
     assert d.goal[0] > 7.0
 
 
+def test_a_place_where_goals_keep_ending_is_blacklisted_for_good() -> None:
+    """The livelock of a CI run: two frontiers whose cells the lidar kept seeing and losing again drew the robot
+    back and forth for 500 s. After ``max_visits`` goals ended at one place it stays blacklisted, past the
+    timeout that releases a failed goal."""
+    g = two_frontier_map((1, 59), (1, 59))
+    robot = centre(30, 62)
+    for max_visits in (3, None):
+        a = Assigner(AssignerOptions(hysteresis_radius=0.0, blacklist_timeout_s=5.0, max_visits=max_visits))
+        right = a.decide(g, RES, ORIGIN, robot, left_right_points(), 0.0).goal
+        assert right[0] > 7.0
+        for k in range(2):  # seen on the way twice (about the same goal): still a candidate
+            a.report_result((right[0] + 0.1 * k, right[1]), reached=True, now_s=1.0 + k)
+        assert a.decide(g, RES, ORIGIN, robot, np.empty((0, 2)), 3.0).goal[0] > 7.0
+        a.report_result(right, reached=True, now_s=4.0)  # the third time
+        d = a.decide(g, RES, ORIGIN, robot, np.empty((0, 2)), 100.0)
+        if max_visits is None:
+            assert d.goal[0] > 7.0 and not a.blacklist
+        else:
+            assert d.goal[0] < 3.0
+            bl = [r for r in d.dropped if r.reason == DROP_BLACKLISTED]
+            assert len(bl) == 1 and "3 goals ended here" in bl[0].detail
+    with pytest.raises(OptionsError, match="max_visits must be an integer >= 1 or None, got 0"):
+        AssignerOptions(max_visits=0)
+
+
 def test_blacklist_expires_after_timeout_and_goal_time_budget() -> None:
     g = two_frontier_map((1, 59), (1, 59))
     a = Assigner(AssignerOptions(hysteresis_radius=0.0, blacklist_timeout_s=10.0, goal_timeout_s=5.0))
