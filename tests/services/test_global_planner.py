@@ -108,7 +108,8 @@ def test_a_request_is_judged_on_the_requesters_map(planner: Node) -> None:
     closed = grid.copy()
     closed[40:50, 50] = 100
     planner.publish("map", m.OccupancyGrid(stamp_ns=1_000_000_000, resolution=0.1, data=grid))
-    # two keys, no order between them: an update that overtook the whole map would be dropped (no grid yet)
+    # two keys, no order between them: had the update overtaken the whole map, the older map would have
+    # replaced it on arrival and the planner would see the door open at every stamp
     time.sleep(0.5)
     planner.publish("map_update", m.GridUpdate(stamp_ns=2_000_000_000, resolution=0.1, width=100, height=60,
                                                data=closed))
