@@ -364,15 +364,10 @@ def _ray_cells(radius_cells: float, n_rays: int) -> tuple[NDArray[np.intp], NDAr
     dr = np.floor(0.5 + np.sin(ang)[:, None] * steps[None, :]).astype(np.intp)
     new = np.ones(dc.shape, dtype=bool)
     new[:, 1:] = (dc[:, 1:] != dc[:, :-1]) | (dr[:, 1:] != dr[:, :-1])
-    count = new.sum(axis=1)
-    length = int(count.max()) if count.size else 0
-    # entry j of ray i: its min(j, count - 1)-th distinct cell
-    rank = np.cumsum(new, axis=1) - 1  # (a, s) index of each step's cell among the ray's distinct cells
-    pick = np.zeros((n_rays, length), dtype=np.intp)
-    ray, step = np.nonzero(new)
-    pick[ray, rank[ray, step]] = step
-    pick = np.where(np.arange(length)[None, :] < count[:, None], pick,
-                    np.take_along_axis(pick, (count - 1)[:, None], axis=1))
+    firsts = [np.flatnonzero(row) for row in new]  # per ray, the step that enters each of its cells
+    length = max((f.size for f in firsts), default=0)
+    pick = np.array([np.pad(f, (0, length - f.size), mode="edge") for f in firsts],
+                    dtype=np.intp).reshape(n_rays, length)
     off_r, off_c = np.take_along_axis(dr, pick, axis=1), np.take_along_axis(dc, pick, axis=1)
     near = off_r.astype(float) ** 2 + off_c.astype(float) ** 2 <= (radius_cells * (1.0 + _RTOL)) ** 2
     for a in (off_r, off_c, near):
@@ -996,10 +991,11 @@ class Assigner:
     def _update_blacklist(self, now_s: float) -> list[str]:
         o, notes, keep = self.options, [], []
         for b in self._s.blacklist:
-            known = self._known_near(b.goal)
             if b.permanent:
                 keep.append(b)
-            elif abs(known - b.known) >= o.blacklist_min_change:
+                continue
+            known = self._known_near(b.goal)
+            if abs(known - b.known) >= o.blacklist_min_change:
                 notes.append(f"goal {_fmt(b.goal)} released from the blacklist: the map near it changed "
                              f"({b.known} -> {known} known cells)")
             elif o.blacklist_timeout_s is not None and now_s - b.since_s >= o.blacklist_timeout_s:

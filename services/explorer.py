@@ -377,8 +377,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--done-cycles", type=int, default=AssignerOptions.done_cycles,
                    help="decision cycles (1 s of sim time each) without any useful reachable frontier before "
                         f"exploration is done (default {AssignerOptions.done_cycles}: the detectors' trees need a few "
-                        "seconds to find "
-                        "frontiers in a far corner of a large map; 5 ended one office run at 52%%)")
+                        "seconds to find frontiers in a far corner of a large map; 5 ended one office run at 52%%)")
     p.add_argument("--arm-task", default="none", metavar="SCENE|none",
                    help="after exploring, drive back to the start (the workstation) and run this arm scene there")
     p.add_argument("--pace-lead", type=float, default=DEFAULT_PACE_LEAD_S, metavar="S",

@@ -195,6 +195,7 @@ def test_visible_gain_matches_a_ray_by_ray_march(rng: np.random.Generator) -> No
             want = [brute_visible(g, RES, q, radius, n_rays) for q in pts]
             np.testing.assert_allclose(got, want, atol=1e-12)
     assert visible_gain(g, RES, ORIGIN, np.empty((0, 2)), 1.0).shape == (0,)
+    assert visible_gain(g, RES, ORIGIN, [[1.0, 1.0]], 0.02).tolist() == [0.0]  # shorter than a quarter cell
 
 
 def brute_region(g: np.ndarray, res: float, p: np.ndarray, radius: float, seeds: set) -> float:
