@@ -33,6 +33,8 @@ _HUGE = 1e200
 _T_END = 1.0 + 1e-12
 #: Up to this many obstacles, one-segment/one-point queries in 2D/3D use the float-loop path.
 SCALAR_MAX_OBSTACLES = 48
+#: ... and batches of at most this many segments run that loop once per segment (cheaper than numpy).
+SMALL_BATCH = 8
 
 
 @runtime_checkable
@@ -100,11 +102,18 @@ class ObstacleChecker:
         self._planes[m:, d] = 1.0
         self._box_rows = [tuple(r) for r in np.hstack([self.box_lo, self.box_hi]).tolist()]
         self._ball_rows = [tuple(r) for r in np.hstack([self.ball_centers, self._r2[:, None]]).tolist()]
+        # per-axis columns for the yes/no batch test (segments_free)
+        self._lo_cols = [self.box_lo[:, k] for k in range(d)]
+        self._hi_cols = [self.box_hi[:, k] for k in range(d)]
+        self._ball_cols = [self.ball_centers[:, k] for k in range(d)]
+        self._cross_pairs = [(0, 1)] if d == 2 else [(0, 1), (0, 2), (1, 2)]
+        self._loop_free = None  # the float-loop first hit, when this world uses it
         self._lo_b = self.bounds[:, 0].tolist()
         self._hi_b = self.bounds[:, 1].tolist()
         if d in (2, 3) and m + self.ball_centers.shape[0] <= SCALAR_MAX_OBSTACLES:
             # instance attributes shadow the numpy methods (see the module docstring)
             self.segment_first_hit = self._first_hit_2d if d == 2 else self._first_hit_3d  # type: ignore[method-assign]
+            self._loop_free = self.segment_first_hit
             self.point_free = self._point_free_scalar  # type: ignore[method-assign]
             self.clearance = self._clearance_scalar  # type: ignore[method-assign]
         elif d in (2, 3):
@@ -415,5 +424,48 @@ class ObstacleChecker:
         return out
 
     def segments_free(self, a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.bool_]:
-        """(n,) True where segment a[i]->b[i] touches no obstacle."""
-        return self.segments_first_hit(a, b) > 1.0
+        """(n,) True where segment a[i]->b[i] touches no obstacle.
+
+        2D and 3D answer the yes/no question directly, without the first-hit fraction: separating axes
+        for the boxes (the coordinate axes, then the segment's direction crossed with each axis, all on
+        the boxes' exact corners) and the closest point for the balls. That is about 3x cheaper per
+        segment than :meth:`segments_first_hit`; other dimensions use that.
+        """
+        if self.dim not in (2, 3):
+            return self.segments_first_hit(a, b) > 1.0
+        a = np.asarray(a, dtype=float).reshape(-1, self.dim)
+        b = np.asarray(b, dtype=float).reshape(-1, self.dim)
+        n = a.shape[0]
+        if n <= SMALL_BATCH and self._loop_free is not None:  # a few segments: the float loop is cheaper
+            one = self._loop_free
+            return np.array([one(a[i], b[i]) > 1.0 for i in range(n)], dtype=bool)
+        hit = np.zeros(n, dtype=bool)
+        if n == 0:
+            return ~hit
+        d = b - a
+        ac = [a[:, k:k + 1] for k in range(self.dim)]  # (n, 1) columns, broadcast over the obstacles
+        dc = [d[:, k:k + 1] for k in range(self.dim)]
+        if self._has_boxes:
+            lo, hi = self._lo_cols, self._hi_cols
+            lo_end, hi_end = np.minimum(a, b), np.maximum(a, b)
+            touch = (hi_end[:, 0:1] >= lo[0]) & (lo_end[:, 0:1] <= hi[0])  # (n, m): the axes
+            for k in range(1, self.dim):
+                touch &= (hi_end[:, k:k + 1] >= lo[k]) & (lo_end[:, k:k + 1] <= hi[k])
+            for i, j in self._cross_pairs:
+                # f(p) = d_i (p_j - a_j) - d_j (p_i - a_i) vanishes on the segment's line; the box touches
+                # the line iff f's range over the box's corners contains 0 (f is linear: ends at corners)
+                pos_i, pos_j = dc[i] >= 0.0, dc[j] >= 0.0
+                f_lo = (dc[i] * (np.where(pos_i, lo[j], hi[j]) - ac[j])
+                        - dc[j] * (np.where(pos_j, hi[i], lo[i]) - ac[i]))
+                f_hi = (dc[i] * (np.where(pos_i, hi[j], lo[j]) - ac[j])
+                        - dc[j] * (np.where(pos_j, lo[i], hi[i]) - ac[i]))
+                touch &= (f_lo <= 0.0) & (f_hi >= 0.0)
+            hit |= touch.any(axis=1)
+        if self._has_balls:
+            f = [self._ball_cols[k] - ac[k] for k in range(self.dim)]  # (n, k): a -> centre
+            dd = sum(dc[k] * dc[k] for k in range(self.dim))  # (n, 1)
+            proj = sum(f[k] * dc[k] for k in range(self.dim))
+            t = np.minimum(np.maximum(proj / np.where(dd > 0.0, dd, 1.0), 0.0), 1.0)  # the closest point's
+            e2 = sum((f[k] - t * dc[k]) ** 2 for k in range(self.dim))
+            hit |= (e2 <= self._r2).any(axis=1)
+        return ~hit

@@ -170,6 +170,26 @@ class Samples:
         early = must & (ts < t - EPS_T)
         assert not early.any(), f"{where}reported first hit at t={t} but sample t={ts[early.argmax()]} is inside"
 
+    def check_free(self, free: bool, what: str = "") -> None:
+        """The contract of a yes/no answer: free only if nothing is deep inside; blocked only if touching.
+
+        A blocked segment comes within rounding of an obstacle; its nearest dense sample is then at
+        most half a sample spacing farther (the distance is 1-Lipschitz along the segment).
+        """
+        where = f"{what} a={self.a.tolist()} b={self.b.tolist()}: "
+        if free:
+            assert not self.must.any(), f"{where}said free but sample t={self.ts[self.must.argmax()]} is inside"
+            return
+        w = self.world
+        pts = self.a + self.ts[:, None] * (self.b - self.a)
+        dist = np.full(pts.shape[0], np.inf)
+        for blo, bhi in zip(w["lo"], w["hi"], strict=True):
+            dist = np.minimum(dist, np.linalg.norm(pts - np.clip(pts, blo, bhi), axis=1))
+        for c, r in zip(w["centers"], w["radii"], strict=True):
+            dist = np.minimum(dist, np.maximum(np.linalg.norm(pts - c, axis=1) - r, 0.0))
+        slack = float(np.linalg.norm(self.b - self.a)) / N_SAMPLES + EPS_X
+        assert dist.min() <= slack, f"{where}said blocked but the segment stays {dist.min()} from every obstacle"
+
     def check_agree(self, results: dict[str, float]) -> None:
         """Every result honours the contract, and all agree to 1e-12 except about zero-depth touches."""
         ref_name, ref = next(iter(results.items()))
@@ -183,6 +203,23 @@ class Samples:
             between = self.must & (self.ts >= lo_t) & (self.ts < hi_t - EPS_T)
             assert not between.any(), (f"{ref_name} {ref} vs {name} {t} for a={self.a.tolist()} "
                                        f"b={self.b.tolist()}; sample t={self.ts[between.argmax()]} is inside")
+
+
+def yes_no(chk: ObstacleChecker, a: np.ndarray, b: np.ndarray) -> dict[str, bool]:
+    """``segments_free`` of a->b alone (the float loop in small 2D/3D worlds) and in a batch big enough
+    for the numpy separating-axis code (the same segment repeated; every answer must be the same)."""
+    n = collision.SMALL_BATCH + 1
+    batch = chk.segments_free(np.tile(a, (n, 1)), np.tile(b, (n, 1)))
+    assert batch.shape == (n,) and (batch == batch[0]).all()
+    return {"alone": bool(chk.segments_free(a[None], b[None])[0]), "batch": bool(batch[0])}
+
+
+def yes_no_paths(world: dict, a: np.ndarray, b: np.ndarray) -> dict[str, bool]:
+    """``segments_free`` of a->b by every code path, in the small world and in the >48-obstacle one."""
+    out = {f"small {k}": v for k, v in yes_no(make(world), a, b).items()}
+    out.update({f"big {k}": v for k, v in yes_no(make(world, n_dummies=collision.SCALAR_MAX_OBSTACLES + 1),
+                                                  a, b).items()})
+    return out
 
 
 def all_paths(world: dict, a: np.ndarray, b: np.ndarray) -> dict[str, float]:
@@ -208,7 +245,10 @@ def test_exact_vs_dense_sampling_and_paths_agree(case: tuple[dict, np.ndarray, n
     """Every path (float loop, numpy one-segment, >SCALAR_MAX_OBSTACLES world, batched) is exact and they agree."""
     world, a, b = case
     results = all_paths(world, a, b)
-    Samples(world, a, b).check_agree(results)
+    samples = Samples(world, a, b)
+    samples.check_agree(results)
+    for name, free in yes_no_paths(world, a, b).items():
+        samples.check_free(free, name)
     small = make(world)
     assert small.segment_free(a, b) == (results["float loop"] > 1.0)
     assert small.point_free(a) == bool(small.points_free(a[None])[0]) == ObstacleChecker.point_free(small, a)
@@ -226,22 +266,28 @@ def test_exact_and_paths_agree_on_aimed_segments(world: dict, data: st.DataObjec
     target = targets[data.draw(st.integers(0, targets.shape[0] - 1))]
     a = np.array([data.draw(coords) for _ in range(d)])
     b = a + data.draw(st.sampled_from([0.5, 1.0, 2.0, 3.0])) * (target - a)
-    Samples(world, a, b).check_agree(all_paths(world, a, b))
+    samples = Samples(world, a, b)
+    samples.check_agree(all_paths(world, a, b))
+    for name, free in yes_no_paths(world, a, b).items():
+        samples.check_free(free, name)
 
 
 @settings(max_examples=60, deadline=None)
 @given(worlds(), st.data())
 def test_batched_exact_vs_dense_sampling(world: dict, data: st.DataObject) -> None:
     """A batch of several segments at once: each entry exact, same as one-segment queries."""
-    segs = [data.draw(segments(world)) for _ in range(data.draw(st.integers(2, 6)))]
+    segs = [data.draw(segments(world)) for _ in range(data.draw(st.integers(2, 2 * collision.SMALL_BATCH)))]
     A = np.array([s[0] for s in segs])
     B = np.array([s[1] for s in segs])
     chk = make(world)
     hits = chk.segments_first_hit(A, B)
     assert hits.shape == (len(segs),)
-    for (a, b), t in zip(segs, hits, strict=True):
-        Samples(world, a, b).check_agree({"batched": float(t), "one-segment": chk.segment_first_hit(a, b)})
-    np.testing.assert_array_equal(chk.segments_free(A, B), hits > 1.0)
+    free = chk.segments_free(A, B)  # the float loop up to SMALL_BATCH segments, else separating axes
+    assert free.shape == (len(segs),)
+    for (a, b), t, ok in zip(segs, hits, free, strict=True):
+        samples = Samples(world, a, b)
+        samples.check_agree({"batched": float(t), "one-segment": chk.segment_first_hit(a, b)})
+        samples.check_free(bool(ok), f"segments_free of {len(segs)}")
 
 
 # -- touching counts, and edge cases ---------------------------------------------------------------------------
@@ -255,8 +301,12 @@ def both_paths(chk: ObstacleChecker, a: list[float], b: list[float]) -> list[flo
         np.vstack([chk.box_hi, np.full((collision.SCALAR_MAX_OBSTACLES + 1, d), 91.0)]),
         chk.ball_centers, chk.ball_radii,
     )
-    return [chk.segment_first_hit(av, bv), ObstacleChecker.segment_first_hit(chk, av, bv),
-            float(chk.segments_first_hit(av[None], bv[None])[0]), big.segment_first_hit(av, bv)]
+    ts = [chk.segment_first_hit(av, bv), ObstacleChecker.segment_first_hit(chk, av, bv),
+          float(chk.segments_first_hit(av[None], bv[None])[0]), big.segment_first_hit(av, bv)]
+    for c in (chk, big):  # these cases are exact, so the yes/no answers must match the first hit
+        for name, free in yes_no(c, av, bv).items():
+            assert free == (ts[0] > 1.0), (name, a, b, ts)
+    return ts
 
 
 UNIT_BOX_2D = ObstacleChecker([[-5, 5], [-5, 5]], [[0.0, 0.0]], [[1.0, 1.0]])
