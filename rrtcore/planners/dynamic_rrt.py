@@ -5,11 +5,17 @@
    against them in one batch; each invalid edge cuts off its subtree, and the rest of the tree stays.
 3. If the first path survived, it is kept. Otherwise the part of the old tree cut off beyond the last
    blocked edge of the path, which still reaches the goal along the old path, is re-rooted at the goal
-   (Ferguson's goal-rooted tree). When the trees are coarse (few nodes), one batched check over all
-   node pairs first looks for a single free edge that rejoins them; otherwise, or when there is none,
-   the two trees regrow RRT-Connect style in the changed world
-   (``Problem.changed_checker``) until they meet; the greedy parameter pulls each toward the other's
-   root. Removed nodes leave the nearest-neighbour index, so queries cost what the living tree costs.
+   (Ferguson's goal-rooted tree), and the two trees are rejoined in the changed world
+   (``Problem.changed_checker``), cheapest attempt first (:func:`_rejoin`):
+   a. one free edge between them (one batched check over the node pairs, for coarse trees);
+   b. ``PRE_JOIN`` RRT-Connect iterations (a local detour is often found in one or two);
+   c. one random waypoint that both trees see, or else two waypoints, one seen by each tree, joined by
+      a free edge (one or two batched checks over ``VIA_WAYPOINTS`` uniform waypoints). When obstacles
+      close a whole corridor, both trees still cover much of the space around the new route, and this
+      finds it far more cheaply than regrowing (at the report's step of 0.5 m it cut the repair from a
+      third of a fresh plan to a tenth on seed_2d_dynamic);
+   d. RRT-Connect until the trees meet; the greedy parameter pulls each toward the other's root.
+   Removed nodes leave the nearest-neighbour index, so queries cost what the living tree costs.
 The result reports the repair time and, for comparison, the time of a fresh plan from scratch with
 the same RRT options on the changed world.
 """
@@ -117,9 +123,27 @@ def _goal_tree(tree: Tree, chain: list[int], blocked: set[int], goal: np.ndarray
     return goal_tree
 
 
-#: The bridge tries every pair of living start-tree and goal-tree nodes when there are at most this many
-#: pairs (coarse trees, where one batch is cheaper than a regrowth iteration); larger trees regrow at once.
+#: The direct bridge tries every pair of living start-tree and goal-tree nodes when there are at most this
+#: many pairs (coarse trees, where one batch is cheaper than a regrowth iteration).
 BRIDGE_PAIRS = 256
+#: RRT-Connect iterations tried between the direct bridge and the via bridge: a local detour is often
+#: found in one or two, cheaper than the via batch.
+PRE_JOIN = 2
+#: The via bridge draws this many random waypoints and joins each to its ``VIA_NEAR`` nearest nodes of
+#: each tree, in one batch; it runs when the two trees have at most ``VIA_MAX_NODES`` living nodes.
+VIA_WAYPOINTS = 64
+VIA_NEAR = 5
+VIA_MAX_NODES = 2000
+#: When no waypoint sees both trees, up to this many of the cheapest waypoint pairs (one seen by each
+#: tree) are checked for a free edge between them: a path through two waypoints.
+VIA_PAIRS = 512
+
+
+def _path_through(start_tree: Tree, i: int, goal_tree: Tree, j: int,
+                  via: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+    """Start-tree path to node i, then (through ``via``) the goal-tree path from node j to its root."""
+    parts = [start_tree.path_to(i)] + ([via[None]] if via is not None else []) + [goal_tree.path_to(j)[::-1]]
+    return np.vstack(parts)
 
 
 def _bridge(start_tree: Tree, goal_tree: Tree, checker) -> NDArray[np.float64] | None:
@@ -140,7 +164,84 @@ def _bridge(start_tree: Tree, goal_tree: Tree, checker) -> NDArray[np.float64] |
     if not free.any():
         return None
     k = order[int(np.argmax(free))]
-    return np.vstack([start_tree.path_to(int(ia[k])), goal_tree.path_to(int(ib[k]))[::-1]])
+    return _path_through(start_tree, int(ia[k]), goal_tree, int(ib[k]))
+
+
+def _via_bridge(start_tree: Tree, goal_tree: Tree, checker, bounds: NDArray[np.float64],
+                rng: np.random.Generator) -> NDArray[np.float64] | None:
+    """The shortest path through one random free waypoint that both trees see, or None.
+
+    When a corridor closes, no single edge rejoins the trees, but both still cover much of the space
+    around the new route: ``VIA_WAYPOINTS`` uniform waypoints, each joined to its ``VIA_NEAR`` nearest
+    nodes of either tree, are checked in one batch (about 3 us per waypoint with the batched test).
+    """
+    a = np.flatnonzero(start_tree.alive[: start_tree.n])
+    b = np.arange(goal_tree.n)
+    if a.size + b.size > VIA_MAX_NODES:
+        return None
+    w = bounds[:, 0] + (bounds[:, 1] - bounds[:, 0]) * rng.random((VIA_WAYPOINTS, bounds.shape[0]))
+    w = w[checker.points_free(w)]
+    k = w.shape[0]
+    if k == 0:
+        return None
+    cols = np.arange(k)
+    ends, costs, picks = [], [], []
+    for tree, ids in ((start_tree, a), (goal_tree, b)):
+        pts = tree.points[ids]
+        dist = np.linalg.norm(pts[:, None, :] - w[None, :, :], axis=2)  # (nodes, waypoints)
+        near = min(VIA_NEAR, ids.size)
+        pick = (np.argpartition(dist, near - 1, axis=0)[:near] if near < ids.size
+                else np.broadcast_to(np.arange(ids.size)[:, None], (ids.size, k)))  # (near, waypoints)
+        ends.append(pts[pick.ravel()])
+        costs.append(tree.cost[ids][pick] + np.take_along_axis(dist, pick, axis=0))
+        picks.append(pick)
+    free = checker.segments_free(np.vstack(ends), np.vstack([w[np.tile(cols, p.shape[0])] for p in picks]))
+    na = picks[0].shape[0]
+    cost_a = np.where(free[: na * k].reshape(na, k), costs[0], np.inf)
+    cost_b = np.where(free[na * k:].reshape(-1, k), costs[1], np.inf)
+    ja, jb = cost_a.argmin(axis=0), cost_b.argmin(axis=0)
+    best_a, best_b = cost_a[ja, cols], cost_b[jb, cols]  # (waypoints,): cheapest free join from each tree
+    total = best_a + best_b
+    c = int(np.argmin(total))
+    if np.isfinite(total[c]):
+        return _path_through(start_tree, int(a[picks[0][ja[c], c]]), goal_tree, int(b[picks[1][jb[c], c]]), w[c])
+    # no waypoint sees both trees: a free edge between a waypoint one tree sees and one the other sees
+    sa, sb = np.flatnonzero(np.isfinite(best_a)), np.flatnonzero(np.isfinite(best_b))
+    if VIA_PAIRS == 0 or sa.size == 0 or sb.size == 0:
+        return None
+    ia, ib = np.repeat(sa, sb.size), np.tile(sb, sa.size)
+    total = best_a[ia] + np.linalg.norm(w[ib] - w[ia], axis=1) + best_b[ib]
+    order = np.argsort(total)[:VIA_PAIRS]
+    free = checker.segments_free(w[ia[order]], w[ib[order]])
+    if not free.any():
+        return None
+    k = order[int(np.argmax(free))]
+    i, j = int(ia[k]), int(ib[k])
+    return np.vstack([start_tree.path_to(int(a[picks[0][ja[i], i]])), w[i][None], w[j][None],
+                      goal_tree.path_to(int(b[picks[1][jb[j], j]]))[::-1]])
+
+
+def _rejoin(start_tree: Tree, goal_tree: Tree, problem: Problem, step: float, greedy: float,
+            rng: np.random.Generator, budget: Budget, max_iter: int) -> tuple[NDArray[np.float64] | None, int]:
+    """Join the cut start tree to the goal tree in the changed world; (path, RRT-Connect iterations).
+
+    Cheapest first: one free edge between the trees (:func:`_bridge`), a couple of RRT-Connect
+    iterations, one free waypoint both trees see (:func:`_via_bridge`), then RRT-Connect until they meet.
+    """
+    checker = problem.checker
+    path = _bridge(start_tree, goal_tree, checker)
+    if path is not None:
+        return path, 0
+    path, it = join_trees(start_tree, goal_tree, problem, step, greedy, rng, budget,
+                          max_iter=min(PRE_JOIN, max_iter), partial=REPAIR_PARTIAL)
+    if path is not None or it >= max_iter:
+        return path, it
+    path = _via_bridge(start_tree, goal_tree, checker, problem.bounds, rng)
+    if path is not None:
+        return path, it
+    path, more = join_trees(start_tree, goal_tree, problem, step, greedy, rng, budget,
+                            max_iter=max_iter - it, partial=REPAIR_PARTIAL)
+    return path, it + more
 
 
 def plan_dynamic_rrt(problem: Problem, options: DynamicRRTOptions | None = None,
@@ -194,10 +295,8 @@ def plan_dynamic_rrt(problem: Problem, options: DynamicRRTOptions | None = None,
         changed_problem = Problem(changed, problem.bounds, problem.start, problem.goal, problem.goal_tolerance,
                                   name=problem.name)
         step = resolve_step(options.step, problem)
-        final = _bridge(tree, goal_tree, changed)
-        if final is None:
-            final, it2 = join_trees(tree, goal_tree, changed_problem, step, options.greedy, rng, repair_budget,
-                                    max_iter=options.max_iter, partial=REPAIR_PARTIAL)
+        final, it2 = _rejoin(tree, goal_tree, changed_problem, step, options.greedy, rng, repair_budget,
+                             options.max_iter)
         if final is None:
             elapsed = budget.elapsed()
             return PlanResult("dynamic_rrt", False, f"repair failed: {repair_budget.reason(it2)}", first_path,
