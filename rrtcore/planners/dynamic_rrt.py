@@ -158,12 +158,12 @@ def _bridge(start_tree: Tree, goal_tree: Tree, checker) -> NDArray[np.float64] |
         return None
     ia, ib = np.repeat(a, b.size), np.tile(b, a.size)
     pa, pb = start_tree.points[ia], goal_tree.points[ib]
-    total = start_tree.cost[ia] + np.linalg.norm(pb - pa, axis=1) + goal_tree.cost[ib]
-    order = np.argsort(total)
-    free = checker.segments_free(pa[order], pb[order])
-    if not free.any():
+    free = np.flatnonzero(checker.segments_free(pa, pb))
+    if free.size == 0:
         return None
-    k = order[int(np.argmax(free))]
+    gap = pb[free] - pa[free]
+    total = start_tree.cost[ia[free]] + np.sqrt(np.einsum("ij,ij->i", gap, gap)) + goal_tree.cost[ib[free]]
+    k = free[int(np.argmin(total))]
     return _path_through(start_tree, int(ia[k]), goal_tree, int(ib[k]))
 
 
