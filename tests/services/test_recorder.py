@@ -296,8 +296,9 @@ def test_replay_delivers_in_order_with_timing_and_robot_prefix(bus_pair, tmp_pat
     assert ("sapling/orig/sim/odom", "sapling.Odometry.v1", "sapling", 8) in channels
     got: list[tuple[str, m.Message]] = []
     with Node("listener", listen_cfg, handle_signals=False) as node:
+        # the replayed keys only: the listener node's own stats (sapling/<robot>/stats/...) would be counted too
         sub = node.session.declare_subscriber(
-            "sapling/**", lambda s: got.append((str(s.key_expr), m.decode(s.payload.to_bytes()))))
+            "sapling/*/sim/**", lambda s: got.append((str(s.key_expr), m.decode(s.payload.to_bytes()))))
         try:
             result = replay(path, connect_cfg, speed=2.0)
             assert result.sent == len(sent) and result.complete
