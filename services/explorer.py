@@ -451,7 +451,7 @@ def main(argv: list[str] | None = None) -> int:
         curve = ex.curve
         write_service_metrics(args.run_dir, "explore", {
             "world": world.name, "assigner": args.assigner, "planner": args.planner, "seed": args.seed,
-            "done_reason": reason, "final_coverage": curve[-1][1] if curve else 0.0,
+            "min_gain": args.min_gain, "done_reason": reason, "final_coverage": curve[-1][1] if curve else 0.0,
             "t90_s": first_time_at(curve, 0.90), "t95_s": first_time_at(curve, 0.95),
             "sim_time_s": (explore_end_ns or node.now_ns()) / 1e9, "wall_time_s": time.monotonic() - t_wall,
             "distance_m": ex.distance, **ex.stats, "coverage_curve": curve,

@@ -9,6 +9,8 @@ import sys
 import time
 from pathlib import Path
 
+from rrtcore.assigner import AssignerOptions
+
 from ..bus import BusConfig, Node, RequestError
 from ..bus import messages as m
 from ..bus.node import DEFAULT_PACE_LEAD_S, PACE_CYCLE_S
@@ -37,6 +39,19 @@ def _pace_lead_arg(p: argparse.ArgumentParser) -> None:
                         f"on while the next decision and its plan are made)")
 
 
+def _min_gain_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--min-gain", type=float, default=AssignerOptions.min_gain, metavar="M2",
+                   help="a frontier that opens less unknown area [m^2] is not worth a trip; when none is left for "
+                        f"{AssignerOptions.done_cycles} decision cycles, exploration is done (default "
+                        f"{AssignerOptions.min_gain:g})")
+
+
+def _check_min_gain(value: float) -> str:
+    if not value >= 0.0:
+        raise CommandError(f"--min-gain must be a number >= 0 (m^2 of unknown area), got {value:g}")
+    return f"{value:g}"
+
+
 def _check_pace_lead(value: float) -> str:
     if not value >= PACE_CYCLE_S:
         raise CommandError(f"--pace-lead must be >= {PACE_CYCLE_S:g} s (one decision cycle of the explorer), got "
@@ -62,6 +77,7 @@ def add_up_arguments(p: argparse.ArgumentParser) -> None:
                    help="the global planner's algorithm (default rrt_star)")
     p.add_argument("--speed", default="1", metavar="F|max", help="sim speed: real-time factor or 'max' (default 1)")
     _pace_lead_arg(p)
+    _min_gain_arg(p)
     p.add_argument("--max-sim-time", type=float, default=600.0, metavar="S", help="end after S s of sim time")
     p.add_argument("--record", type=Path, default=None, metavar="DIR",
                    help="write the run here (default recordings/<date-time>-<scenario>)")
@@ -161,7 +177,8 @@ def run_up(args: argparse.Namespace) -> int:
     """Start the run of a launch file and watch it to the end."""
     launch = args.launch or ("main" if args.scenario == "explore" else "tour")
     extra = {"scenario": args.scenario, "arm_task": args.arm_task, "assigner": args.assigner, "planner": args.planner,
-             "until_coverage": "1", "pace_lead": _check_pace_lead(args.pace_lead)}
+             "until_coverage": "1", "pace_lead": _check_pace_lead(args.pace_lead),
+             "min_gain": _check_min_gain(args.min_gain)}
     sup, run_dir, _ = _start_run(args, launch, extra, args.scenario)
     code = sup.run(max_wall_s=args.max_wall_time)
     _print_outputs(run_dir)
@@ -181,6 +198,7 @@ def add_explore_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--max-sim-time", type=float, default=900.0, metavar="S", help="end after S s of sim time")
     p.add_argument("--speed", default="max", metavar="F|max", help="sim speed (default max)")
     _pace_lead_arg(p)
+    _min_gain_arg(p)
     p.add_argument("--seed", type=int, default=0, help="random seed of the run")
     p.add_argument("--record", type=Path, default=None, metavar="DIR", help="write the run here")
     p.add_argument("--json", type=Path, default=None, metavar="OUT", help="write the exploration figures here")
@@ -193,7 +211,7 @@ def run_explore(args: argparse.Namespace) -> int:
     if not 0.0 < args.until_coverage <= 1.0:
         raise CommandError(f"--until-coverage must be in (0, 1], got {args.until_coverage}")
     extra = {"assigner": args.assigner, "planner": args.planner, "until_coverage": f"{args.until_coverage:g}",
-             "pace_lead": _check_pace_lead(args.pace_lead)}
+             "pace_lead": _check_pace_lead(args.pace_lead), "min_gain": _check_min_gain(args.min_gain)}
     sup, run_dir, _ = _start_run(args, "explore", extra, f"explore-{args.assigner}")
     progress = _ExploreProgress(args)
     progress.start()

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from services.bus import free_tcp_endpoint
-from services.supervisor import LaunchError, load_launch
+from services.supervisor import LaunchError, load_launch, shipped_launch
 
 WORKER = Path(__file__).with_name("worker_script.py")
 
@@ -182,6 +182,20 @@ def test_cli_errors(tmp_path: Path) -> None:
     out = sapling("explore", "--pace-lead", "0.5", "--endpoint", free_tcp_endpoint())
     assert out.returncode == 2 and "--pace-lead must be >= 1 s (one decision cycle of the explorer), got 0.5" in \
         out.stderr
+    out = sapling("up", "--min-gain", "-1", "--endpoint", free_tcp_endpoint())
+    assert out.returncode == 2 and "--min-gain must be a number >= 0 (m^2 of unknown area), got -1" in out.stderr
+
+
+@pytest.mark.parametrize("name", ["explore", "main"])
+def test_shipped_launch_files_pass_min_gain_to_the_explorer(name: str) -> None:
+    """`sapling explore/up --min-gain` reaches the explorer's command line, and the explorer accepts it."""
+    launch = load_launch(shipped_launch(name))
+    explorer = next(s for s in launch.services if s.name == "explorer")
+    values = {k: "x" for k in ("world", "start", "speed", "seed", "robot", "run_dir", "assigner", "planner",
+                               "arm_task", "scenario", "impl", "python")}
+    values.update(max_sim_time="60", until_coverage="1", pace_lead="1", min_gain="2.5")
+    argv = explorer.argv(values)
+    assert argv[argv.index("--min-gain") + 1] == "2.5"
 
 
 @pytest.mark.parametrize(("text", "message"), [
