@@ -12,7 +12,9 @@ obstacles the one-segment and one-point queries run the same formulas as an unro
 (about 4 us on the report's scene). Larger 2D/3D worlds first keep, in one vectorised comparison,
 the obstacles whose bounding box overlaps the segment's, then run the loop on those (about 14 us on
 the 75 obstacles of cluttered_2d, against 31 us vectorised). Batches and other dimensions take the
-numpy path; tests check that every path agrees.
+numpy path; tests check that every path agrees. A batch that only asks yes or no (``segments_free``)
+skips the first-hit fraction in 2D and 3D: separating axes for the boxes and the closest point for the
+balls, about 3x cheaper per segment (0.5 us against 1.5 us on seed_2d's 16 obstacles).
 """
 
 from __future__ import annotations

@@ -32,13 +32,15 @@ FIELDS = ("final_coverage", "t90_s", "t95_s", "sim_time_s", "wall_time_s", "dist
 
 
 def run_one(world: str, assigner: str, seed: int, out: Path, speed: str, max_sim_time: float,
-            pace_lead: float = DEFAULT_PACE_LEAD_S) -> dict:
+            pace_lead: float = DEFAULT_PACE_LEAD_S, min_gain: float | None = None) -> dict:
     """One ``sapling explore`` run; its JSON figures (with ``"error"`` set when it did not produce them)."""
     run_dir = out / f"{world}-{assigner}-{seed}"
     json_path = run_dir / "explore.json"
     cmd = [sys.executable, "-m", "services.cli", "explore", "--world", world, "--assigner", assigner, "--seed",
            str(seed), "--speed", speed, "--max-sim-time", f"{max_sim_time:g}", "--pace-lead", f"{pace_lead:g}",
            "--record", str(run_dir), "--json", str(json_path), "--endpoint", free_tcp_endpoint()]
+    if min_gain is not None:
+        cmd += ["--min-gain", f"{min_gain:g}"]
     t0 = time.monotonic()
     proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
     run_dir.mkdir(parents=True, exist_ok=True)
@@ -176,6 +178,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--max-sim-time", type=float, default=900.0, help="sim-time cap per run [s] (default 900)")
     p.add_argument("--pace-lead", type=float, default=DEFAULT_PACE_LEAD_S,
                    help=f"sapling explore's --pace-lead (default {DEFAULT_PACE_LEAD_S:g}: lock-step)")
+    p.add_argument("--min-gain", type=float, default=None, metavar="M2",
+                   help="sapling explore's --min-gain (default: its default)")
     p.add_argument("--out", type=Path, default=Path("recordings") / "bench-explore", help="where runs are written")
     p.add_argument("--merge", type=Path, nargs="+", metavar="SUMMARY", default=None,
                    help="run nothing: print the table of the runs in these summary.json files together (benches of "
@@ -194,7 +198,8 @@ def main(argv: list[str] | None = None) -> int:
     for world in worlds:
         for seed in range(args.first_seed, args.first_seed + args.seeds):
             for assigner in assigners:
-                r = run_one(world, assigner, seed, args.out, args.speed, args.max_sim_time, args.pace_lead)
+                r = run_one(world, assigner, seed, args.out, args.speed, args.max_sim_time, args.pace_lead,
+                            args.min_gain)
                 runs.append(r)
                 if "error" in r:
                     print(f"[{len(runs)}/{total}] {world} {assigner} seed {seed}: FAILED {r['error']}", flush=True)
