@@ -14,7 +14,8 @@ the obstacles whose bounding box overlaps the segment's, then run the loop on th
 the 75 obstacles of cluttered_2d, against 31 us vectorised). Batches and other dimensions take the
 numpy path; tests check that every path agrees. A batch that only asks yes or no (``segments_free``)
 skips the first-hit fraction in 2D and 3D: separating axes for the boxes and the closest point for the
-balls, about 3x cheaper per segment (0.5 us against 1.5 us on seed_2d's 16 obstacles).
+balls, about 3x cheaper per segment (0.3 us against 1.1 us for each further segment on seed_2d's 16
+obstacles).
 """
 
 from __future__ import annotations
