@@ -27,7 +27,9 @@ class PlanResult:
     cost_curve: (t [s], best cost) each time the best solution improved.
     message: why the run ended, in words.
     For ``dynamic_rrt``: ``replan_time_s`` (repair after the change), ``scratch_time_s`` (a fresh plan
-    on the changed world), ``final_path`` (valid in the changed world), ``replan_needed``.
+    on the changed world), ``final_path`` (valid in the changed world), ``replan_needed``, and
+    ``repair_stage``: how the repair rejoined the trees (``"edge"``: one free edge, ``"waypoint"``: one or
+    two waypoints, ``"regrowth"``: RRT-Connect iterations; None when the first path survived).
     """
 
     planner: str
@@ -44,6 +46,7 @@ class PlanResult:
     scratch_time_s: float | None = None
     final_path: NDArray[np.float64] | None = None
     replan_needed: bool | None = None
+    repair_stage: str | None = None
     extra: dict[str, float] = field(default_factory=dict)
 
     @property

@@ -144,6 +144,9 @@ def _print_table(rows: list[tuple[str, dict[str, Any]]], out: Any = None) -> Non
                   f"{_fmt(s['replan_time_median_s'], ' ms', 1e3, 2)}, fresh plan median "
                   f"{_fmt(s.get('scratch_time_median_s'), ' ms', 1e3, 2)}, ratio "
                   f"{_fmt(s.get('replan_to_scratch_ratio'), '', 1, 3)}", file=out)
+            if s.get("repair_stages"):
+                shares = ", ".join(f"{k} {v * 100:.0f}%" for k, v in s["repair_stages"].items())
+                print(f"{'':<18}repairs by stage: {shares}", file=out)
 
 
 def _parse_sweep(text: str) -> tuple[str, list[float]]:

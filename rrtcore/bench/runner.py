@@ -39,6 +39,7 @@ def trial_record(seed: int, result: PlanResult, smoothed: np.ndarray | None) -> 
         "replan_time_s": result.replan_time_s,
         "scratch_time_s": result.scratch_time_s,
         "replan_needed": result.replan_needed,
+        "repair_stage": result.repair_stage,
         "final_path": _pts(result.final_path),
     }
 
@@ -92,4 +93,7 @@ def summarize(trials: list[dict[str, Any]]) -> dict[str, Any]:
         out["scratch_time_median_s"] = _median(scr)
         if rep and scr:
             out["replan_to_scratch_ratio"] = float(np.median(rep) / np.median(scr))
+        stages = [t.get("repair_stage") for t in needed]
+        out["repair_stages"] = {s: stages.count(s) / len(stages) for s in ("edge", "waypoint", "regrowth")
+                                if stages.count(s)}
     return out

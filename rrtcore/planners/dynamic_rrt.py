@@ -222,8 +222,10 @@ def _via_bridge(start_tree: Tree, goal_tree: Tree, checker, bounds: NDArray[np.f
 
 
 def _rejoin(start_tree: Tree, goal_tree: Tree, problem: Problem, step: float, greedy: float,
-            rng: np.random.Generator, budget: Budget, max_iter: int) -> tuple[NDArray[np.float64] | None, int]:
-    """Join the cut start tree to the goal tree in the changed world; (path, RRT-Connect iterations).
+            rng: np.random.Generator, budget: Budget,
+            max_iter: int) -> tuple[NDArray[np.float64] | None, int, str]:
+    """Join the cut start tree to the goal tree in the changed world; (path, RRT-Connect iterations, the
+    stage that joined them: ``edge``, ``waypoint`` or ``regrowth``).
 
     Cheapest first: one free edge between the trees (:func:`_bridge`), a couple of RRT-Connect
     iterations, one free waypoint both trees see (:func:`_via_bridge`), then RRT-Connect until they meet.
@@ -231,17 +233,17 @@ def _rejoin(start_tree: Tree, goal_tree: Tree, problem: Problem, step: float, gr
     checker = problem.checker
     path = _bridge(start_tree, goal_tree, checker)
     if path is not None:
-        return path, 0
+        return path, 0, "edge"
     path, it = join_trees(start_tree, goal_tree, problem, step, greedy, rng, budget,
                           max_iter=min(PRE_JOIN, max_iter), partial=REPAIR_PARTIAL)
     if path is not None or it >= max_iter:
-        return path, it
+        return path, it, "regrowth"
     path = _via_bridge(start_tree, goal_tree, checker, problem.bounds, rng)
     if path is not None:
-        return path, it
+        return path, it, "waypoint"
     path, more = join_trees(start_tree, goal_tree, problem, step, greedy, rng, budget,
                             max_iter=max_iter - it, partial=REPAIR_PARTIAL)
-    return path, it + more
+    return path, it + more, "regrowth"
 
 
 def plan_dynamic_rrt(problem: Problem, options: DynamicRRTOptions | None = None,
@@ -280,6 +282,7 @@ def plan_dynamic_rrt(problem: Problem, options: DynamicRRTOptions | None = None,
     path_ok = last_leg_ok and not any(i in blocked for i in chain)
     it2 = 0
     removed: list[int] = []
+    stage: str | None = None  # how the repair rejoined the trees (None: the first path survived)
     if path_ok:
         final_path = first_path
         repair_message = "first path still valid"
@@ -295,15 +298,15 @@ def plan_dynamic_rrt(problem: Problem, options: DynamicRRTOptions | None = None,
         changed_problem = Problem(changed, problem.bounds, problem.start, problem.goal, problem.goal_tolerance,
                                   name=problem.name)
         step = resolve_step(options.step, problem)
-        final, it2 = _rejoin(tree, goal_tree, changed_problem, step, options.greedy, rng, repair_budget,
-                             options.max_iter)
+        final, it2, stage = _rejoin(tree, goal_tree, changed_problem, step, options.greedy, rng, repair_budget,
+                                    options.max_iter)
         if final is None:
             elapsed = budget.elapsed()
             return PlanResult("dynamic_rrt", False, f"repair failed: {repair_budget.reason(it2)}", first_path,
                               t_first, elapsed, it1 + it2, int(tree.alive[: tree.n].sum()),
                               replan_time_s=time.perf_counter() - t0, replan_needed=True)
         final_path = final
-        repair_message = (f"repaired after cutting {len(removed)} of {checked + 1} nodes, reusing "
+        repair_message = (f"repaired ({stage}) after cutting {len(removed)} of {checked + 1} nodes, reusing "
                           f"{goal_tree.n - 1} of them as a goal tree")
     replan_time = time.perf_counter() - t0
 
@@ -318,4 +321,5 @@ def plan_dynamic_rrt(problem: Problem, options: DynamicRRTOptions | None = None,
     return PlanResult("dynamic_rrt", True, f"solved; {repair_message}", first_path, t_first,
                       budget.elapsed(), it1 + it2, int(tree.alive[: tree.n].sum()),
                       replan_time_s=replan_time, scratch_time_s=scratch_time, final_path=final_path,
-                      replan_needed=not path_ok, extra={"removed_nodes": float(len(removed))})
+                      replan_needed=not path_ok, repair_stage=stage,
+                      extra={"removed_nodes": float(len(removed))})

@@ -51,6 +51,10 @@ def test_bench_dynamic_reports_replan_and_scratch(tmp_path: Path) -> None:
     doc = json.loads(out.read_text())
     for t in doc["trials"]:
         assert t["replan_time_s"] is not None and t["scratch_time_s"] is not None and t["final_path"]
+        assert (t["repair_stage"] in ("edge", "waypoint", "regrowth")) == t["replan_needed"]
+    stages = [t["repair_stage"] for t in doc["trials"] if t["replan_needed"]]
+    assert doc["summary"]["repair_stages"] == {s: stages.count(s) / len(stages)
+                                               for s in ("edge", "waypoint", "regrowth") if s in stages}
 
 
 def test_bench_sweep_goal_bias(tmp_path: Path) -> None:

@@ -118,6 +118,7 @@ def test_dynamic_rrt_repairs_with_the_new_obstacles() -> None:
         assert r.replan_time_s is not None and r.scratch_time_s is not None
         assert_valid_path(scene, r.path)
         assert_valid_path(scene, r.final_path, dynamic=True)
+        assert (r.repair_stage in ("edge", "waypoint", "regrowth")) == bool(r.replan_needed)
         needed += bool(r.replan_needed)
     assert needed >= 1, "the dynamic obstacles should invalidate at least one first path"
 
