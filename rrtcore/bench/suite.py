@@ -124,7 +124,8 @@ def main(argv: list[str] | None = None) -> int:
             {"ours": a, "repair_median_s": a.get("replan_time_median_s"),
              "fresh_median_s": a.get("scratch_time_median_s")})
         print(f"{'':<44}repair {_ms(a.get('replan_time_median_s'))}, fresh {_ms(a.get('scratch_time_median_s'))}, "
-              f"replan needed in {a.get('replan_needed_rate', 0):.0%}")
+              f"replan needed in {a.get('replan_needed_rate', 0):.0%}; by stage: "
+              + ", ".join(f"{k} {v:.0%}" for k, v in a.get("repair_stages", {}).items()))
     print(f"({time.perf_counter() - t0:.0f} s; {n_fast} trials for first-solution figures, {n_slow} for RRT*)")
     if args.json:
         args.json.write_text(json.dumps(rows, indent=1, default=float))
