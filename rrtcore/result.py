@@ -7,7 +7,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["PlanResult", "path_length"]
+__all__ = ["REPAIR_STAGES", "PlanResult", "path_length"]
+
+#: What can rejoin Dynamic RRT's trees, cheapest first (``PlanResult.repair_stage``).
+REPAIR_STAGES = ("edge", "waypoint", "regrowth")
 
 
 def path_length(path: NDArray[np.float64]) -> float:

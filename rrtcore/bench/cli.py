@@ -15,7 +15,7 @@ from ..planners import PLANNERS, get_planner
 from ..planners.base import resolve_step
 from ..problem import Problem
 from ..scene import Scene, resolve_scene, shipped_scenes
-from .runner import run_trial, summarize
+from .runner import run_trial, stage_shares, summarize
 
 __all__ = ["add_arguments", "build_options", "main", "run"]
 
@@ -145,8 +145,7 @@ def _print_table(rows: list[tuple[str, dict[str, Any]]], out: Any = None) -> Non
                   f"{_fmt(s.get('scratch_time_median_s'), ' ms', 1e3, 2)}, ratio "
                   f"{_fmt(s.get('replan_to_scratch_ratio'), '', 1, 3)}", file=out)
             if s.get("repair_stages"):
-                shares = ", ".join(f"{k} {v * 100:.0f}%" for k, v in s["repair_stages"].items())
-                print(f"{'':<18}repairs by stage: {shares}", file=out)
+                print(f"{'':<18}repairs by stage: {stage_shares(s)}", file=out)
 
 
 def _parse_sweep(text: str) -> tuple[str, list[float]]:

@@ -9,11 +9,11 @@ import numpy as np
 
 from ..planners import get_planner
 from ..problem import Problem
-from ..result import PlanResult, path_length
+from ..result import REPAIR_STAGES, PlanResult, path_length
 from ..scene import Scene
 from ..smoothing import smooth_path
 
-__all__ = ["run_trial", "run_trials", "summarize", "trial_record"]
+__all__ = ["run_trial", "run_trials", "stage_shares", "summarize", "trial_record"]
 
 
 def _pts(path: np.ndarray | None) -> list[list[float]] | None:
@@ -94,6 +94,10 @@ def summarize(trials: list[dict[str, Any]]) -> dict[str, Any]:
         if rep and scr:
             out["replan_to_scratch_ratio"] = float(np.median(rep) / np.median(scr))
         stages = [t.get("repair_stage") for t in needed]
-        out["repair_stages"] = {s: stages.count(s) / len(stages) for s in ("edge", "waypoint", "regrowth")
-                                if stages.count(s)}
+        out["repair_stages"] = {s: stages.count(s) / len(stages) for s in REPAIR_STAGES if stages.count(s)}
     return out
+
+
+def stage_shares(summary: dict[str, Any]) -> str:
+    """``"edge 41%, waypoint 53%, ..."`` from a dynamic_rrt summary ('' when it has none)."""
+    return ", ".join(f"{k} {v:.0%}" for k, v in summary.get("repair_stages", {}).items())

@@ -24,7 +24,7 @@ from ..planners.base import resolve_step
 from ..problem import Problem
 from ..scene import resolve_scene
 from .optimum import visibility_optimum
-from .runner import run_trial, summarize
+from .runner import run_trial, stage_shares, summarize
 
 __all__ = ["main"]
 
@@ -124,8 +124,7 @@ def main(argv: list[str] | None = None) -> int:
             {"ours": a, "repair_median_s": a.get("replan_time_median_s"),
              "fresh_median_s": a.get("scratch_time_median_s")})
         print(f"{'':<44}repair {_ms(a.get('replan_time_median_s'))}, fresh {_ms(a.get('scratch_time_median_s'))}, "
-              f"replan needed in {a.get('replan_needed_rate', 0):.0%}; by stage: "
-              + ", ".join(f"{k} {v:.0%}" for k, v in a.get("repair_stages", {}).items()))
+              f"replan needed in {a.get('replan_needed_rate', 0):.0%}; by stage: {stage_shares(a)}")
     print(f"({time.perf_counter() - t0:.0f} s; {n_fast} trials for first-solution figures, {n_slow} for RRT*)")
     if args.json:
         args.json.write_text(json.dumps(rows, indent=1, default=float))

@@ -140,10 +140,9 @@ VIA_PAIRS = 512
 
 
 def _path_through(start_tree: Tree, i: int, goal_tree: Tree, j: int,
-                  via: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
-    """Start-tree path to node i, then (through ``via``) the goal-tree path from node j to its root."""
-    parts = [start_tree.path_to(i)] + ([via[None]] if via is not None else []) + [goal_tree.path_to(j)[::-1]]
-    return np.vstack(parts)
+                  *via: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Start-tree path to node i, then the ``via`` points, then the goal-tree path from node j to its root."""
+    return np.vstack([start_tree.path_to(i), *(v[None] for v in via), goal_tree.path_to(j)[::-1]])
 
 
 def _bridge(start_tree: Tree, goal_tree: Tree, checker) -> NDArray[np.float64] | None:
@@ -217,8 +216,7 @@ def _via_bridge(start_tree: Tree, goal_tree: Tree, checker, bounds: NDArray[np.f
         return None
     k = order[int(np.argmax(free))]
     i, j = int(ia[k]), int(ib[k])
-    return np.vstack([start_tree.path_to(int(a[picks[0][ja[i], i]])), w[i][None], w[j][None],
-                      goal_tree.path_to(int(b[picks[1][jb[j], j]]))[::-1]])
+    return _path_through(start_tree, int(a[picks[0][ja[i], i]]), goal_tree, int(b[picks[1][jb[j], j]]), w[i], w[j])
 
 
 def _rejoin(start_tree: Tree, goal_tree: Tree, problem: Problem, step: float, greedy: float,

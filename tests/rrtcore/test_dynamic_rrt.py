@@ -52,20 +52,24 @@ def test_direct_bridge_takes_the_cheapest_free_edge() -> None:
     assert dynamic_rrt._bridge(ts, tg, world(blocked)) is None
 
 
+def via_paths(chk: ObstacleChecker, a: list[float], b: list[float], draws: int = 10) -> list[np.ndarray]:
+    """The via bridge's paths between two single-root trees at a and b, one try per seed 0..draws-1."""
+    paths = []
+    for seed in range(draws):
+        ts, tg = two_roots(a, b)
+        assert dynamic_rrt._bridge(ts, tg, chk) is None  # no direct edge: only waypoints can join them
+        path = dynamic_rrt._via_bridge(ts, tg, chk, BOUNDS, np.random.default_rng(seed))
+        if path is not None:
+            np.testing.assert_allclose(path[[0, -1]], [a, b])
+            paths.append(path)
+    return paths
+
+
 def test_via_bridge_finds_one_waypoint_both_trees_see() -> None:
     boxes = [(4.5, 4.0, 5.5, 6.0)]  # the roots cannot see each other; most points above or below see both
-    chk = world(boxes)
-    found = 0
-    for seed in range(10):
-        ts, tg = two_roots([1.0, 5.0], [9.0, 5.0])
-        assert dynamic_rrt._bridge(ts, tg, chk) is None
-        path = dynamic_rrt._via_bridge(ts, tg, chk, BOUNDS, np.random.default_rng(seed))
-        if path is None:
-            continue
-        found += 1
-        assert len(path) == 3 and boxes_free(path, boxes)
-        np.testing.assert_allclose(path[[0, -1]], [[1, 5], [9, 5]])
-    assert found >= 9, f"a waypoint that sees both roots was found in only {found} of 10 draws"
+    paths = via_paths(world(boxes), [1.0, 5.0], [9.0, 5.0])
+    assert all(len(path) == 3 and boxes_free(path, boxes) for path in paths)
+    assert len(paths) >= 9, f"a waypoint that sees both roots was found in only {len(paths)} of 10 draws"
 
 
 def test_via_bridge_goes_through_two_waypoints_when_no_one_sees_both(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -73,19 +77,11 @@ def test_via_bridge_goes_through_two_waypoints_when_no_one_sees_both(monkeypatch
     # top, never past its inner wall, so no point sees both; two points over the walls do
     boxes = [(2.0, 0.0, 3.0, 8.0), (7.0, 0.0, 8.0, 8.0)]
     chk = world(boxes)
-    found = 0
-    for seed in range(10):
-        ts, tg = two_roots([1.0, 1.0], [9.0, 1.0])
-        path = dynamic_rrt._via_bridge(ts, tg, chk, BOUNDS, np.random.default_rng(seed))
-        if path is None:
-            continue
-        found += 1
-        assert len(path) == 4 and boxes_free(path, boxes)
-        np.testing.assert_allclose(path[[0, -1]], [[1, 1], [9, 1]])
-    assert found >= 5, f"two waypoints over the walls were found in only {found} of 10 draws"
+    paths = via_paths(chk, [1.0, 1.0], [9.0, 1.0])
+    assert all(len(path) == 4 and boxes_free(path, boxes) for path in paths)
+    assert len(paths) >= 5, f"two waypoints over the walls were found in only {len(paths)} of 10 draws"
     monkeypatch.setattr(dynamic_rrt, "VIA_PAIRS", 0)  # without the waypoint pairs: nothing
-    ts, tg = two_roots([1.0, 1.0], [9.0, 1.0])
-    assert all(dynamic_rrt._via_bridge(ts, tg, chk, BOUNDS, np.random.default_rng(s)) is None for s in range(10))
+    assert via_paths(chk, [1.0, 1.0], [9.0, 1.0]) == []
 
 
 def test_via_bridge_skips_large_trees(monkeypatch: pytest.MonkeyPatch) -> None:
