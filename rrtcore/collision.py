@@ -14,8 +14,9 @@ the obstacles whose bounding box overlaps the segment's, then run the loop on th
 the 75 obstacles of cluttered_2d, against 31 us vectorised). Batches and other dimensions take the
 numpy path; tests check that every path agrees. A batch that only asks yes or no (``segments_free``)
 skips the first-hit fraction in 2D and 3D: separating axes for the boxes and the closest point for the
-balls, about 3x cheaper per segment (0.3 us against 1.1 us for each further segment on seed_2d's 16
-obstacles).
+balls, on (obstacles, segments) arrays (numpy runs the long axis inside and reduces over the short one
+cheaply), about 7x cheaper per segment (0.16 us against 1.1 us for each further segment on seed_2d's 13
+obstacles; 54 us against 153 us for 100 segments).
 """
 
 from __future__ import annotations
@@ -105,10 +106,11 @@ class ObstacleChecker:
         self._planes[m:, d] = 1.0
         self._box_rows = [tuple(r) for r in np.hstack([self.box_lo, self.box_hi]).tolist()]
         self._ball_rows = [tuple(r) for r in np.hstack([self.ball_centers, self._r2[:, None]]).tolist()]
-        # per-axis columns for the yes/no batch test (segments_free)
-        self._lo_cols = [self.box_lo[:, k] for k in range(d)]
-        self._hi_cols = [self.box_hi[:, k] for k in range(d)]
-        self._ball_cols = [self.ball_centers[:, k] for k in range(d)]
+        # per-axis (m, 1) columns for the batched point and yes/no segment tests
+        self._box_lo_t = [self.box_lo[:, k:k + 1] for k in range(d)]
+        self._box_hi_t = [self.box_hi[:, k:k + 1] for k in range(d)]
+        self._ball_c_t = [self.ball_centers[:, k:k + 1] for k in range(d)]
+        self._ball_r2_t = self._r2[:, None]
         self._cross_pairs = [(0, 1)] if d == 2 else [(0, 1), (0, 2), (1, 2)]
         self._loop_free = None  # the float-loop first hit, when this world uses it
         self._lo_b = self.bounds[:, 0].tolist()
@@ -132,13 +134,18 @@ class ObstacleChecker:
     def points_free(self, points: NDArray[np.float64]) -> NDArray[np.bool_]:
         """(n,) True where a point of (n, d) is inside the bounds and outside every obstacle."""
         p = np.asarray(points, dtype=float).reshape(-1, self.dim)
-        free = np.all((p >= self.bounds[:, 0]) & (p <= self.bounds[:, 1]), axis=1)
+        pt = p.T  # (d, n): obstacles on rows, points on columns (see segments_free)
+        free = (pt[0] >= self._lo_b[0]) & (pt[0] <= self._hi_b[0])
+        for k in range(1, self.dim):
+            free &= (pt[k] >= self._lo_b[k]) & (pt[k] <= self._hi_b[k])
         if self._has_boxes:
-            inside = np.all((p[:, None, :] >= self.box_lo) & (p[:, None, :] <= self.box_hi), axis=2)
-            free &= ~inside.any(axis=1)
+            inside = (pt[0] >= self._box_lo_t[0]) & (pt[0] <= self._box_hi_t[0])  # (m, n)
+            for k in range(1, self.dim):
+                inside &= (pt[k] >= self._box_lo_t[k]) & (pt[k] <= self._box_hi_t[k])
+            free &= ~inside.any(axis=0)
         if self._has_balls:
-            d2 = ((p[:, None, :] - self.ball_centers) ** 2).sum(axis=2)
-            free &= ~(d2 <= self._r2).any(axis=1)
+            d2 = sum((self._ball_c_t[k] - pt[k]) ** 2 for k in range(self.dim))  # (k, n)
+            free &= ~(d2 <= self._ball_r2_t).any(axis=0)
         return free
 
     def point_free(self, p: NDArray[np.float64]) -> bool:
@@ -431,7 +438,7 @@ class ObstacleChecker:
 
         2D and 3D answer the yes/no question directly, without the first-hit fraction: separating axes
         for the boxes (the coordinate axes, then the segment's direction crossed with each axis, all on
-        the boxes' exact corners) and the closest point for the balls. That is about 3x cheaper per
+        the boxes' exact corners) and the closest point for the balls. That is 3-7x cheaper per
         segment than :meth:`segments_first_hit`; other dimensions use that.
         """
         if self.dim not in (2, 3):
@@ -445,30 +452,31 @@ class ObstacleChecker:
         hit = np.zeros(n, dtype=bool)
         if n == 0:
             return ~hit
-        d = b - a
-        ac = [a[:, k:k + 1] for k in range(self.dim)]  # (n, 1) columns, broadcast over the obstacles
-        dc = [d[:, k:k + 1] for k in range(self.dim)]
+        dim = self.dim
+        # obstacles on rows, segments on columns: numpy runs the (obstacles, n) arrays along the long axis
+        # and reduces over the obstacles cheaply ((segments, obstacles) arrays took 1.7x as long)
+        at, bt = a.T, b.T  # (d, n)
+        dt = bt - at
+        lo_end, hi_end = np.minimum(at, bt), np.maximum(at, bt)
         if self._has_boxes:
-            lo, hi = self._lo_cols, self._hi_cols
-            lo_end, hi_end = np.minimum(a, b), np.maximum(a, b)
-            touch = (hi_end[:, 0:1] >= lo[0]) & (lo_end[:, 0:1] <= hi[0])  # (n, m): the axes
-            for k in range(1, self.dim):
-                touch &= (hi_end[:, k:k + 1] >= lo[k]) & (lo_end[:, k:k + 1] <= hi[k])
+            lo, hi = self._box_lo_t, self._box_hi_t  # (m, 1) per axis
+            touch = (hi_end[0] >= lo[0]) & (lo_end[0] <= hi[0])  # (m, n): the coordinate axes
+            for k in range(1, dim):
+                touch &= (hi_end[k] >= lo[k]) & (lo_end[k] <= hi[k])
             for i, j in self._cross_pairs:
                 # f(p) = d_i (p_j - a_j) - d_j (p_i - a_i) vanishes on the segment's line; the box touches
                 # the line iff f's range over the box's corners contains 0 (f is linear: ends at corners)
-                pos_i, pos_j = dc[i] >= 0.0, dc[j] >= 0.0
-                f_lo = (dc[i] * (np.where(pos_i, lo[j], hi[j]) - ac[j])
-                        - dc[j] * (np.where(pos_j, hi[i], lo[i]) - ac[i]))
-                f_hi = (dc[i] * (np.where(pos_i, hi[j], lo[j]) - ac[j])
-                        - dc[j] * (np.where(pos_j, lo[i], hi[i]) - ac[i]))
-                touch &= (f_lo <= 0.0) & (f_hi >= 0.0)
-            hit |= touch.any(axis=1)
+                di, dj = dt[i], dt[j]
+                u_lo, u_hi = di * (lo[j] - at[j]), di * (hi[j] - at[j])
+                v_lo, v_hi = dj * (lo[i] - at[i]), dj * (hi[i] - at[i])
+                touch &= ((np.minimum(u_lo, u_hi) - np.maximum(v_lo, v_hi) <= 0.0)
+                          & (np.maximum(u_lo, u_hi) - np.minimum(v_lo, v_hi) >= 0.0))
+            hit |= touch.any(axis=0)
         if self._has_balls:
-            f = [self._ball_cols[k] - ac[k] for k in range(self.dim)]  # (n, k): a -> centre
-            dd = sum(dc[k] * dc[k] for k in range(self.dim))  # (n, 1)
-            proj = sum(f[k] * dc[k] for k in range(self.dim))
+            f = [self._ball_c_t[k] - at[k] for k in range(dim)]  # (k, n): a -> centre
+            dd = sum(dt[k] * dt[k] for k in range(dim))  # (n,)
+            proj = sum(f[k] * dt[k] for k in range(dim))
             t = np.minimum(np.maximum(proj / np.where(dd > 0.0, dd, 1.0), 0.0), 1.0)  # the closest point's
-            e2 = sum((f[k] - t * dc[k]) ** 2 for k in range(self.dim))
-            hit |= (e2 <= self._r2).any(axis=1)
+            e2 = sum((f[k] - t * dt[k]) ** 2 for k in range(dim))
+            hit |= (e2 <= self._ball_r2_t).any(axis=0)
         return ~hit
