@@ -8,6 +8,8 @@ set (O(log n + sqrt n)) and rebuilding costs O(sqrt(n) log n) amortised per inse
 Points can be removed (:meth:`NearestIndex.remove`): the next query rebuilds the k-d tree over the
 points that are left, so a tree that lost most of its nodes (Dynamic RRT's invalidation, informed
 RRT*'s pruning) is searched at the cost of its living nodes, and no query returns a removed point.
+A rebuild over at most ``SCAN_MAX`` points keeps them for a vectorised scan instead (building and
+asking a k-d tree costs far more than scanning a few hundred points).
 """
 
 from __future__ import annotations
@@ -21,6 +23,39 @@ from scipy.spatial import cKDTree
 __all__ = ["NearestIndex"]
 
 
+#: Up to this many points, a rebuild keeps them for a vectorised scan instead of a k-d tree: after a
+#: removal a small tree was searched at ~90 us (cKDTree build 46 us + one query 43 us) against ~6 us.
+SCAN_MAX = 256
+
+
+class _LinearScan:
+    """The three ``cKDTree`` queries :class:`NearestIndex` asks, by one vectorised scan of a few points."""
+
+    def __init__(self, pts: NDArray[np.float64]) -> None:
+        self._cols = [pts[:, k].copy() for k in range(pts.shape[1])]  # per axis: numpy sums columns fastest
+
+    def _d2(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
+        return sum((c - v) ** 2 for c, v in zip(self._cols, q.tolist(), strict=True))
+
+    def query(self, q: NDArray[np.float64], k: int = 1):
+        d2 = self._d2(q)
+        if k == 1:
+            i = int(d2.argmin())
+            return math.sqrt(d2[i]), i
+        idx = np.argsort(d2, kind="stable")[:k]
+        return np.sqrt(d2[idx]), idx
+
+    def query_ball_point(self, q: NDArray[np.float64], r: float) -> list[int]:
+        return np.flatnonzero(self._d2(q) <= r * r).tolist()
+
+
+def _index(pts: NDArray[np.float64]) -> cKDTree | _LinearScan:
+    """A k-d tree over ``pts``, or a linear scan when there are at most ``SCAN_MAX`` of them."""
+    if pts.shape[0] <= SCAN_MAX:
+        return _LinearScan(pts)
+    return cKDTree(pts, balanced_tree=False, compact_nodes=False)
+
+
 class NearestIndex:
     """Nearest, k-nearest and radius queries over a growing set of points in R^d.
 
@@ -32,7 +67,7 @@ class NearestIndex:
         self._pts = np.empty((max(capacity, 16), dim))  # (cap, d)
         self.n = 0
         self._built = 0  # points [0, _built) are in the k-d tree
-        self._kd: cKDTree | None = None
+        self._kd: cKDTree | _LinearScan | None = None
         self._kd_ids: NDArray[np.intp] | None = None  # k-d tree row -> point index (None: identity)
         self._gone = np.zeros(self._pts.shape[0], dtype=bool)
         self._dirty = False  # points were removed since the last rebuild
@@ -69,11 +104,11 @@ class NearestIndex:
         self._limit = max(self._min_buffer, int(8 * math.sqrt(n)))
         if not self._gone[:n].any():
             self._kd_ids = None
-            self._kd = cKDTree(self._pts[:n].copy(), balanced_tree=False, compact_nodes=False)
+            self._kd = _index(self._pts[:n].copy())
             return
         keep = np.flatnonzero(~self._gone[:n])
         self._kd_ids = keep
-        self._kd = cKDTree(self._pts[keep], balanced_tree=False, compact_nodes=False) if keep.size else None
+        self._kd = _index(self._pts[keep]) if keep.size else None
 
     def nearest(self, q: NDArray[np.float64]) -> tuple[int, float]:
         """Index of the stored point nearest q, and its distance. The index must not be empty.
@@ -94,9 +129,11 @@ class NearestIndex:
         if kd is None:
             return best_i, best_d
         ids = self._kd_ids
-        if best_i < 0:
+        if best_i < 0 or type(kd) is _LinearScan:  # a scan answers directly, cheaper than a ball query
             dist, i = kd.query(q)
-            return (int(i) if ids is None else int(ids[i])), float(dist)
+            if dist < best_d or best_i < 0:
+                return (int(i) if ids is None else int(ids[i])), float(dist)
+            return best_i, best_d
         inside = kd.query_ball_point(q, best_d)
         if inside:
             idx = np.asarray(inside, dtype=np.intp)
