@@ -8,7 +8,7 @@
    (Ferguson's goal-rooted tree), and the two trees are rejoined in the changed world
    (``Problem.changed_checker``), cheapest attempt first (:func:`_rejoin`):
    a. one free edge between them (one batched check over the node pairs, for coarse trees);
-   b. ``PRE_JOIN`` RRT-Connect iterations (a local detour is often found in one or two);
+   b. ``PRE_JOIN`` RRT-Connect iterations (a local detour is often found in a few);
    c. one random waypoint that both trees see, or else two waypoints, one seen by each tree, joined by
       a free edge (one or two batched checks over ``VIA_WAYPOINTS`` uniform waypoints). When obstacles
       close a whole corridor, both trees still cover much of the space around the new route, and this
@@ -126,9 +126,12 @@ def _goal_tree(tree: Tree, chain: list[int], blocked: set[int], goal: np.ndarray
 #: The direct bridge tries every pair of living start-tree and goal-tree nodes when there are at most this
 #: many pairs (coarse trees, where one batch is cheaper than a regrowth iteration).
 BRIDGE_PAIRS = 256
-#: RRT-Connect iterations tried between the direct bridge and the via bridge: a local detour is often
-#: found in one or two, cheaper than the via batch.
-PRE_JOIN = 2
+#: RRT-Connect iterations tried between the direct bridge and the via bridge (about 20 us each): a local
+#: detour is often found in a few, cheaper than the via batch (about 0.3 ms). 8 balances the two shipped
+#: cases: at 2, seed_2d_detour's repair/fresh median was 0.35-0.41 on two of four blocks of 100 seeds (its
+#: medians sit between the direct edge and the via batch); at 8 it is 0.19-0.26, while seed_2d_dynamic,
+#: whose closed corridors need the via batch, goes from 0.19-0.26 to 0.21-0.29.
+PRE_JOIN = 8
 #: The via bridge draws this many random waypoints and joins each to its ``VIA_NEAR`` nearest nodes of
 #: each tree, in one batch; it runs when the two trees have at most ``VIA_MAX_NODES`` living nodes.
 VIA_WAYPOINTS = 64
@@ -143,6 +146,12 @@ def _path_through(start_tree: Tree, i: int, goal_tree: Tree, j: int,
                   *via: NDArray[np.float64]) -> NDArray[np.float64]:
     """Start-tree path to node i, then the ``via`` points, then the goal-tree path from node j to its root."""
     return np.vstack([start_tree.path_to(i), *(v[None] for v in via), goal_tree.path_to(j)[::-1]])
+
+
+def _distances(p: NDArray[np.float64], q: NDArray[np.float64]) -> NDArray[np.float64]:
+    """(len(p), len(q)) Euclidean distances, one axis at a time (numpy reduces a trailing axis of 2 or 3
+    five times slower than it adds columns)."""
+    return np.sqrt(sum((p[:, k:k + 1] - q[:, k]) ** 2 for k in range(p.shape[1])))
 
 
 def _bridge(start_tree: Tree, goal_tree: Tree, checker) -> NDArray[np.float64] | None:
@@ -184,39 +193,38 @@ def _via_bridge(start_tree: Tree, goal_tree: Tree, checker, bounds: NDArray[np.f
     if k == 0:
         return None
     cols = np.arange(k)
-    ends, costs, picks = [], [], []
-    for tree, ids in ((start_tree, a), (goal_tree, b)):
-        pts = tree.points[ids]
-        dist = np.linalg.norm(pts[:, None, :] - w[None, :, :], axis=2)  # (nodes, waypoints)
-        near = min(VIA_NEAR, ids.size)
-        pick = (np.argpartition(dist, near - 1, axis=0)[:near] if near < ids.size
-                else np.broadcast_to(np.arange(ids.size)[:, None], (ids.size, k)))  # (near, waypoints)
-        ends.append(pts[pick.ravel()])
-        costs.append(tree.cost[ids][pick] + np.take_along_axis(dist, pick, axis=0))
-        picks.append(pick)
-    free = checker.segments_free(np.vstack(ends), np.vstack([w[np.tile(cols, p.shape[0])] for p in picks]))
-    na = picks[0].shape[0]
-    cost_a = np.where(free[: na * k].reshape(na, k), costs[0], np.inf)
-    cost_b = np.where(free[na * k:].reshape(-1, k), costs[1], np.inf)
-    ja, jb = cost_a.argmin(axis=0), cost_b.argmin(axis=0)
-    best_a, best_b = cost_a[ja, cols], cost_b[jb, cols]  # (waypoints,): cheapest free join from each tree
+    nodes = np.vstack([start_tree.points[a], goal_tree.points[b]])  # both trees' living nodes, start first
+    cost = np.concatenate([start_tree.cost[a], goal_tree.cost[b]])
+    dist = _distances(nodes, w)  # (nodes, waypoints)
+    rows = []  # per tree, (near, waypoints): the rows of ``nodes`` joined to each waypoint
+    for lo, hi in ((0, a.size), (a.size, a.size + b.size)):
+        near = min(VIA_NEAR, hi - lo)
+        rows.append(lo + np.argpartition(dist[lo:hi], near - 1, axis=0)[:near] if near < hi - lo
+                    else np.repeat(np.arange(lo, hi)[:, None], k, axis=1))
+    na = rows[0].shape[0]
+    rows = np.vstack(rows)
+    free = checker.segments_free(nodes[rows.ravel()], np.tile(w, (rows.shape[0], 1))).reshape(rows.shape)
+    join = np.where(free, cost[rows] + dist[rows, cols], np.inf)  # cost to come through each free join
+    ja, jb = join[:na].argmin(axis=0), na + join[na:].argmin(axis=0)
+    best_a, best_b = join[ja, cols], join[jb, cols]  # (waypoints,): cheapest free join from each tree
     total = best_a + best_b
     c = int(np.argmin(total))
     if np.isfinite(total[c]):
-        return _path_through(start_tree, int(a[picks[0][ja[c], c]]), goal_tree, int(b[picks[1][jb[c], c]]), w[c])
+        return _path_through(start_tree, int(a[rows[ja[c], c]]), goal_tree, int(b[rows[jb[c], c] - a.size]), w[c])
     # no waypoint sees both trees: a free edge between a waypoint one tree sees and one the other sees
     sa, sb = np.flatnonzero(np.isfinite(best_a)), np.flatnonzero(np.isfinite(best_b))
     if VIA_PAIRS == 0 or sa.size == 0 or sb.size == 0:
         return None
     ia, ib = np.repeat(sa, sb.size), np.tile(sb, sa.size)
-    total = best_a[ia] + np.linalg.norm(w[ib] - w[ia], axis=1) + best_b[ib]
+    gap = w[ib] - w[ia]
+    total = best_a[ia] + np.sqrt(np.einsum("ij,ij->i", gap, gap)) + best_b[ib]
     order = np.argsort(total)[:VIA_PAIRS]
     free = checker.segments_free(w[ia[order]], w[ib[order]])
     if not free.any():
         return None
     k = order[int(np.argmax(free))]
     i, j = int(ia[k]), int(ib[k])
-    return _path_through(start_tree, int(a[picks[0][ja[i], i]]), goal_tree, int(b[picks[1][jb[j], j]]), w[i], w[j])
+    return _path_through(start_tree, int(a[rows[ja[i], i]]), goal_tree, int(b[rows[jb[j], j] - a.size]), w[i], w[j])
 
 
 def _rejoin(start_tree: Tree, goal_tree: Tree, problem: Problem, step: float, greedy: float,
@@ -225,7 +233,7 @@ def _rejoin(start_tree: Tree, goal_tree: Tree, problem: Problem, step: float, gr
     """Join the cut start tree to the goal tree in the changed world; (path, RRT-Connect iterations, the
     stage that joined them: ``edge``, ``waypoint`` or ``regrowth``).
 
-    Cheapest first: one free edge between the trees (:func:`_bridge`), a couple of RRT-Connect
+    Cheapest first: one free edge between the trees (:func:`_bridge`), ``PRE_JOIN`` RRT-Connect
     iterations, one free waypoint both trees see (:func:`_via_bridge`), then RRT-Connect until they meet.
     """
     checker = problem.checker
