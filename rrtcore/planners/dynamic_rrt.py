@@ -22,6 +22,7 @@ the same RRT options on the changed world.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 
@@ -118,7 +119,7 @@ def _goal_tree(tree: Tree, chain: list[int], blocked: set[int], goal: np.ndarray
     for i in queue:
         for j in adjacency[i]:
             if j not in new_id:
-                new_id[j] = goal_tree.add(pts[j].copy(), new_id[i], float(np.linalg.norm(pts[j] - pts[i])))
+                new_id[j] = goal_tree.add(pts[j].copy(), new_id[i], math.dist(pts[j], pts[i]))
                 queue.append(j)
     return goal_tree
 
@@ -161,17 +162,18 @@ def _bridge(start_tree: Tree, goal_tree: Tree, checker) -> NDArray[np.float64] |
     exact check over the node pairs finds whether a single edge rejoins them.
     """
     a = np.flatnonzero(start_tree.alive[: start_tree.n])
-    b = np.arange(goal_tree.n)
-    if a.size * b.size > BRIDGE_PAIRS:
+    nb = goal_tree.n
+    if a.size * nb > BRIDGE_PAIRS:
         return None
-    ia, ib = np.repeat(a, b.size), np.tile(b, a.size)
-    pa, pb = start_tree.points[ia], goal_tree.points[ib]
-    free = np.flatnonzero(checker.segments_free(pa, pb))
+    # pair k joins start node a[k // nb] to goal node k % nb
+    free = np.flatnonzero(checker.segments_free(np.repeat(start_tree.points[a], nb, axis=0),
+                                                np.tile(goal_tree.points, (a.size, 1))))
     if free.size == 0:
         return None
-    gap = pb[free] - pa[free]
-    total = start_tree.cost[ia[free]] + np.sqrt(np.einsum("ij,ij->i", gap, gap)) + goal_tree.cost[ib[free]]
-    k = free[int(np.argmin(total))]
+    ia, ib = a[free // nb], free % nb
+    gap = goal_tree.points[ib] - start_tree.points[ia]
+    total = start_tree.cost[ia] + np.sqrt(np.einsum("ij,ij->i", gap, gap)) + goal_tree.cost[ib]
+    k = int(np.argmin(total))
     return _path_through(start_tree, int(ia[k]), goal_tree, int(ib[k]))
 
 
