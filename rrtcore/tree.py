@@ -100,12 +100,15 @@ class Tree:
         p = int(self.parent[i])
         if p >= 0:
             self.children[p].remove(i)
-        self.index.remove(gone)
+        idx = np.asarray(gone, dtype=np.intp)
+        self.index.remove(idx)
+        self.alive[idx] = False
+        self.parent[idx] = -1
+        children = self.children
         for j in gone:
-            self.alive[j] = False
-            self.children[j] = []
-            self.parent[j] = -1
-            if self.on_event is not None:
+            children[j] = []
+        if self.on_event is not None:
+            for j in gone:
                 self.on_event(TreeEvent("remove", self.tree_id, j, -1, self.points[j].copy(), None,
                                         self.iteration))
         return gone
