@@ -37,7 +37,9 @@ class _LinearScan:
     def _d2(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
         return sum((c - v) ** 2 for c, v in zip(self._cols, q.tolist(), strict=True))
 
-    def query(self, q: NDArray[np.float64], k: int = 1):
+    def query(self, q: NDArray[np.float64],
+              k: int = 1) -> tuple[float, int] | tuple[NDArray[np.float64], NDArray[np.intp]]:
+        """(distance, index) of the nearest point, or for k > 1 the k nearest, nearest first."""
         d2 = self._d2(q)
         if k == 1:
             i = int(d2.argmin())
