@@ -457,8 +457,8 @@ class ObstacleChecker:
         # and reduces over the obstacles cheaply ((segments, obstacles) arrays took 1.7x as long)
         at, bt = a.T, b.T  # (d, n)
         dt = bt - at
-        lo_end, hi_end = np.minimum(at, bt), np.maximum(at, bt)
         if self._has_boxes:
+            lo_end, hi_end = np.minimum(at, bt), np.maximum(at, bt)
             lo, hi = self._box_lo_t, self._box_hi_t  # (m, 1) per axis
             touch = (hi_end[0] >= lo[0]) & (lo_end[0] <= hi[0])  # (m, n): the coordinate axes
             for k in range(1, dim):
