@@ -15,16 +15,13 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .collision import CollisionChecker
+from .polyline import arc_lengths
 from .smoothing import greedy_shortcut
 
 __all__ = ["REJOIN_TOLERANCE", "rejoin_path"]
 
 REJOIN_TOLERANCE = 0.05
 """[m] a robot this close to the new path's start needs no join."""
-
-
-def _arc(path: NDArray[np.float64]) -> NDArray[np.float64]:
-    return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
 
 
 def _project(path: NDArray[np.float64], cum: NDArray[np.float64], p: NDArray[np.float64],
@@ -63,7 +60,7 @@ def rejoin_path(robot: ArrayLike, followed: ArrayLike, new_path: ArrayLike, chec
         return new.copy()
     way = [p]
     if old.shape[0] >= 2:
-        cum = _arc(old)
+        cum = arc_lengths(old)
         s_robot, q_robot = _project(old, cum, p)
         s_asked, q_asked = _project(old, cum, new[0], s_max=s_robot)
         inner = old[1:-1][(cum[1:-1] > s_asked) & (cum[1:-1] < s_robot)]

@@ -7,6 +7,8 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from .polyline import arc_lengths, points_at
+
 __all__ = ["GuidedSampler", "InformedSampler", "UniformSampler", "make_sampler", "unit_ball_volume"]
 
 
@@ -53,8 +55,7 @@ class GuidedSampler:
             raise ValueError(f"fraction must be in [0, 1], got {fraction}")
         self._lo, self._hi = bounds[:, 0], bounds[:, 1]
         self._guide = guide
-        seg = np.linalg.norm(np.diff(guide, axis=0), axis=1)
-        self._cum = np.concatenate([[0.0], np.cumsum(seg)])
+        self._cum = arc_lengths(guide)
         self._fraction = fraction
         self._spread = spread
         self._rng = rng
@@ -72,11 +73,7 @@ class GuidedSampler:
             if self._guide.shape[0] == 1 or self._cum[-1] <= 0:
                 base = np.repeat(self._guide[:1], k, axis=0)
             else:
-                s = rng.random(k) * self._cum[-1]
-                i = np.clip(np.searchsorted(self._cum, s, side="right") - 1, 0, self._guide.shape[0] - 2)
-                seg = self._cum[i + 1] - self._cum[i]
-                u = np.where(seg > 0, (s - self._cum[i]) / np.where(seg > 0, seg, 1.0), 0.0)
-                base = self._guide[i] + u[:, None] * (self._guide[i + 1] - self._guide[i])
+                base = points_at(self._guide, self._cum, rng.random(k) * self._cum[-1])
             pts[near] = np.clip(base + rng.normal(0.0, self._spread, (k, d)), self._lo, self._hi)
         self._buf, self._i = pts, 0
 

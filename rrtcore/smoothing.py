@@ -10,6 +10,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .collision import CollisionChecker
+from .polyline import arc_lengths, point_at
 from .result import path_length
 
 __all__ = ["greedy_shortcut", "random_shortcut", "smooth_path"]
@@ -38,15 +39,6 @@ def greedy_shortcut(path: NDArray[np.float64], checker: CollisionChecker) -> NDA
     return path[keep].copy()
 
 
-def _point_at(path: NDArray[np.float64], cum: NDArray[np.float64], s: float) -> tuple[int, NDArray[np.float64]]:
-    """Segment index and point at arc length s along the path."""
-    i = int(np.searchsorted(cum, s, side="right") - 1)
-    i = min(max(i, 0), path.shape[0] - 2)
-    seg = cum[i + 1] - cum[i]
-    u = 0.0 if seg <= 0 else (s - cum[i]) / seg
-    return i, path[i] + u * (path[i + 1] - path[i])
-
-
 def random_shortcut(path: NDArray[np.float64], checker: CollisionChecker, rng: np.random.Generator,
                     attempts: int = 100) -> NDArray[np.float64]:
     """Try ``attempts`` times to join two random points of the path by a free straight segment.
@@ -58,10 +50,10 @@ def random_shortcut(path: NDArray[np.float64], checker: CollisionChecker, rng: n
     for _ in range(attempts):
         if p.shape[0] < 3:
             break
-        cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+        cum = arc_lengths(p)
         s1, s2 = np.sort(rng.random(2) * cum[-1])
-        i1, q1 = _point_at(p, cum, s1)
-        i2, q2 = _point_at(p, cum, s2)
+        i1, q1 = point_at(p, cum, s1)
+        i2, q2 = point_at(p, cum, s2)
         if i1 == i2:
             continue
         if not checker.segment_free(q1, q2):

@@ -16,6 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from rrtcore.polyline import arc_lengths, point_at
+
 from .robot_constants import BASE, BASE_VELOCITY_LIMITS
 
 __all__ = ["FollowState", "PathFollower", "PathFollowerOptions", "points_near_path"]
@@ -120,8 +122,7 @@ class PathFollower:
         if self.path.shape[0] < 1:
             raise ValueError("a path needs at least one point")
         self.options = options or PathFollowerOptions()
-        seg = np.linalg.norm(np.diff(self.path, axis=0), axis=1)
-        self._cum = np.concatenate([[0.0], np.cumsum(seg)])  # arc length at each vertex
+        self._cum = arc_lengths(self.path)  # arc length at each vertex
         self.progress = 0.0  # arc length of the closest point reached so far [m]
         self._speed = 0.0  # [m/s] the speed last commanded
 
@@ -130,14 +131,7 @@ class PathFollower:
         return float(self._cum[-1])
 
     def _point_at(self, s: float) -> NDArray[np.float64]:
-        s = min(max(s, 0.0), self.length)
-        i = int(np.searchsorted(self._cum, s, side="right") - 1)
-        i = min(i, self.path.shape[0] - 2)
-        if i < 0:
-            return self.path[0].copy()
-        seg = self._cum[i + 1] - self._cum[i]
-        u = 0.0 if seg <= 0 else (s - self._cum[i]) / seg
-        return self.path[i] + u * (self.path[i + 1] - self.path[i])
+        return point_at(self.path, self._cum, s)[1]
 
     def _project(self, p: NDArray[np.float64]) -> float:
         """Arc length of the point of the path closest to p, not going back behind ``progress``."""
