@@ -188,6 +188,14 @@ class AssignerOptions:
     max_pool_points: int = 20000
     occupied_threshold: int = 50
 
+    @property
+    def max_gain(self) -> float:
+        """The most unknown area [m^2] a goal's gain can count: the disc of ``region_radius`` for
+        ``gain_mode="region"``, of ``info_radius`` otherwise. A frontier has known space on one side, so
+        its gain rarely reaches half of this, and a ``min_gain`` near it drops nearly every frontier."""
+        r = self.region_radius if self.gain_mode == "region" else self.info_radius
+        return math.pi * r * r
+
     def __post_init__(self) -> None:
         if self.strategy not in STRATEGIES:
             raise OptionsError(f"AssignerOptions: unknown strategy {self.strategy!r}; choose one of: "

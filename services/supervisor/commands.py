@@ -46,9 +46,24 @@ def _min_gain_arg(p: argparse.ArgumentParser) -> None:
                         f"{AssignerOptions.min_gain:g})")
 
 
-def _check_min_gain(value: float) -> str:
+def _check_min_gain(value: float, assigner: str) -> str:
+    """``value`` for the launch file; an error when ``assigner``'s gain can never reach it, a warning when it
+    is more than half of that (nearest and umari count within 1 m: with --min-gain 2 they ended every
+    run at 15-21% coverage on the shipped worlds)."""
     if not value >= 0.0:
         raise CommandError(f"--min-gain must be a number >= 0 (m^2 of unknown area), got {value:g}")
+    from ..explorer import assigner_options
+
+    opts = assigner_options(assigner, AssignerOptions.robot_radius, value, AssignerOptions.done_cycles)
+    top = opts.max_gain
+    radius = opts.region_radius if opts.gain_mode == "region" else opts.info_radius
+    reach = f"the {top:.2f} m^2 that {assigner}'s gain can count ({opts.gain_mode} gain within {radius:g} m)"
+    if value >= top:
+        raise CommandError(f"--min-gain {value:g} can never be met: it is at least {reach}, so exploration "
+                           "would end at once")
+    if value > 0.5 * top:
+        print(f"[sapling] warning: --min-gain {value:g} is {value / top:.0%} of {reach}; a frontier rarely opens "
+              "half of that, so exploration may end early", file=sys.stderr)
     return f"{value:g}"
 
 
@@ -178,7 +193,7 @@ def run_up(args: argparse.Namespace) -> int:
     launch = args.launch or ("main" if args.scenario == "explore" else "tour")
     extra = {"scenario": args.scenario, "arm_task": args.arm_task, "assigner": args.assigner, "planner": args.planner,
              "until_coverage": "1", "pace_lead": _check_pace_lead(args.pace_lead),
-             "min_gain": _check_min_gain(args.min_gain)}
+             "min_gain": _check_min_gain(args.min_gain, args.assigner)}
     sup, run_dir, _ = _start_run(args, launch, extra, args.scenario)
     code = sup.run(max_wall_s=args.max_wall_time)
     _print_outputs(run_dir)
@@ -211,7 +226,7 @@ def run_explore(args: argparse.Namespace) -> int:
     if not 0.0 < args.until_coverage <= 1.0:
         raise CommandError(f"--until-coverage must be in (0, 1], got {args.until_coverage}")
     extra = {"assigner": args.assigner, "planner": args.planner, "until_coverage": f"{args.until_coverage:g}",
-             "pace_lead": _check_pace_lead(args.pace_lead), "min_gain": _check_min_gain(args.min_gain)}
+             "pace_lead": _check_pace_lead(args.pace_lead), "min_gain": _check_min_gain(args.min_gain, args.assigner)}
     sup, run_dir, _ = _start_run(args, "explore", extra, f"explore-{args.assigner}")
     progress = _ExploreProgress(args)
     progress.start()

@@ -148,6 +148,16 @@ def test_information_gain_is_area_in_square_metres() -> None:
     assert information_gain(g, 0.05, (0, 0), np.empty((0, 2)), 1.0).shape == (0,)
 
 
+def test_max_gain_is_the_gain_of_a_goal_in_unknown_space() -> None:
+    g = np.full((101, 101), -1, dtype=np.int8)
+    for r in (1.0, 2.0):
+        top = AssignerOptions(info_radius=r).max_gain  # area gain: the unknown disc of info_radius
+        assert information_gain(g, 0.05, (0, 0), [[2.525, 2.525]], r)[0] == pytest.approx(top, rel=0.01)
+    assert AssignerOptions(gain_mode="visible", info_radius=3.0).max_gain == pytest.approx(math.pi * 9.0)
+    assert AssignerOptions(gain_mode="region", info_radius=1.0, region_radius=2.0).max_gain == \
+        pytest.approx(math.pi * 4.0)
+
+
 def test_visible_gain_bounded_by_area_and_blocked_by_walls(rng: np.random.Generator) -> None:
     for _ in range(10):
         g = random_grid(rng, 15, 15, p_unknown=0.5)

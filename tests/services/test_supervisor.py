@@ -14,6 +14,7 @@ import pytest
 
 from services.bus import free_tcp_endpoint
 from services.supervisor import LaunchError, load_launch, shipped_launch
+from services.supervisor.commands import _check_min_gain
 
 WORKER = Path(__file__).with_name("worker_script.py")
 
@@ -184,6 +185,17 @@ def test_cli_errors(tmp_path: Path) -> None:
         out.stderr
     out = sapling("up", "--min-gain", "-1", "--endpoint", free_tcp_endpoint())
     assert out.returncode == 2 and "--min-gain must be a number >= 0 (m^2 of unknown area), got -1" in out.stderr
+    out = sapling("explore", "--assigner", "nearest", "--min-gain", "4", "--endpoint", free_tcp_endpoint())
+    assert out.returncode == 2 and "--min-gain 4 can never be met: it is at least the 3.14 m^2 that nearest's gain " \
+        "can count (visible gain within 1 m)" in out.stderr
+
+
+def test_min_gain_near_what_the_assigner_can_count_is_warned(capsys: pytest.CaptureFixture[str]) -> None:
+    assert _check_min_gain(2.0, "nearest") == "2"  # 64% of pi m^2: nearest ended runs at 15-21% with it
+    assert "warning: --min-gain 2 is 64% of the 3.14 m^2 that nearest's gain can count" in capsys.readouterr().err
+    assert _check_min_gain(2.0, "revenue") == "2"  # revenue counts within 3 m: 7% of 28.27 m^2
+    assert _check_min_gain(0.5, "nearest") == "0.5"
+    assert capsys.readouterr().err == ""
 
 
 @pytest.mark.parametrize("name", ["explore", "main"])
