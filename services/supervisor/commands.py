@@ -43,7 +43,8 @@ def _min_gain_arg(p: argparse.ArgumentParser) -> None:
     p.add_argument("--min-gain", type=float, default=AssignerOptions.min_gain, metavar="M2",
                    help="a frontier that opens less unknown area [m^2] is not worth a trip; when none is left for "
                         f"{AssignerOptions.done_cycles} decision cycles, exploration is done (default "
-                        f"{AssignerOptions.min_gain:g})")
+                        f"{AssignerOptions.min_gain:g}). It is in the chosen assigner's own gain measure: a value "
+                        "that measure can never reach is refused, one above half of its reach is warned of")
 
 
 def _check_min_gain(value: float, assigner: str) -> str:
