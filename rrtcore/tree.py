@@ -45,13 +45,15 @@ class Tree:
 
     def _add(self, p: NDArray[np.float64], parent: int, cost: float) -> int:
         i = self.index.add(p)
-        if i >= self.parent.shape[0]:
+        if i >= self.parent.shape[0]:  # grow like a fresh tree: no parent, no cost, not alive
             cap = 2 * self.parent.shape[0]
-            self.parent = np.resize(self.parent, cap)
-            self.cost = np.resize(self.cost, cap)
+            parents = np.full(cap, -1, dtype=np.intp)
+            parents[:i] = self.parent[:i]
+            costs = np.zeros(cap)
+            costs[:i] = self.cost[:i]
             alive = np.zeros(cap, dtype=bool)
             alive[:i] = self.alive[:i]
-            self.alive = alive
+            self.parent, self.cost, self.alive = parents, costs, alive
         self.parent[i] = parent
         self.cost[i] = cost
         self.alive[i] = True

@@ -54,3 +54,15 @@ def test_tree_nearest_skips_removed_subtrees() -> None:
     assert i == 0 and np.isclose(dist, 2.1)
     tree.remove_subtree(3)
     assert tree.nearest_alive(np.array([5.0, 5.0]))[0] == 0
+
+
+def test_tree_grows_past_its_capacity_like_a_fresh_tree() -> None:
+    tree = Tree(np.zeros(2), capacity=4)
+    for k in range(1, 10):
+        tree.add(np.array([float(k), 0.0]), k - 1, 1.0)
+    assert tree.n == 10 and tree.parent.shape[0] >= 10
+    np.testing.assert_array_equal(tree.parent[:10], [-1, 0, 1, 2, 3, 4, 5, 6, 7, 8])
+    np.testing.assert_allclose(tree.cost[:10], np.arange(10.0))
+    assert tree.alive[:10].all() and not tree.alive[10:].any()
+    assert (tree.parent[10:] == -1).all() and (tree.cost[10:] == 0).all()
+    np.testing.assert_array_equal(tree.path_to(9)[:, 0], np.arange(10.0))
