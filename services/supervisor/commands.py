@@ -44,13 +44,19 @@ def _min_gain_arg(p: argparse.ArgumentParser) -> None:
                    help="a frontier that opens less unknown area [m^2] is not worth a trip; when none is left for "
                         f"{AssignerOptions.done_cycles} decision cycles, exploration is done (default "
                         f"{AssignerOptions.min_gain:g}). It is in the chosen assigner's own gain measure: a value "
-                        "that measure can never reach is refused, one above half of its reach is warned of")
+                        f"that measure can never reach is refused, one above {MIN_GAIN_WARN * 100:.0f}%% of its reach is "
+                        "warned of")
+
+
+#: ``--min-gain`` above this fraction of what the assigner's gain can count is warned of. nearest and umari
+#: count within 1 m (3.14 m^2); on both shipped worlds, seeds 0-1 or 0-2, they ended at 0.974-0.981
+#: coverage with --min-gain 1 (32%), at 0.945-0.978 with 1.5 (48%), and at 0.15-0.50 with 2 (64%).
+MIN_GAIN_WARN = 0.4
 
 
 def _check_min_gain(value: float, assigner: str) -> str:
-    """``value`` for the launch file; an error when ``assigner``'s gain can never reach it, a warning when it
-    is more than half of that (nearest and umari count within 1 m: with --min-gain 2 they ended every
-    run at 15-21% coverage on the shipped worlds)."""
+    """``value`` for the launch file; an error when ``assigner``'s gain can never reach it, a warning above
+    ``MIN_GAIN_WARN`` of that reach."""
     if not value >= 0.0:
         raise CommandError(f"--min-gain must be a number >= 0 (m^2 of unknown area), got {value:g}")
     from ..explorer import assigner_options
@@ -62,9 +68,9 @@ def _check_min_gain(value: float, assigner: str) -> str:
     if value >= top:
         raise CommandError(f"--min-gain {value:g} can never be met: it is at least {reach}, so exploration "
                            "would end at once")
-    if value > 0.5 * top:
+    if value > MIN_GAIN_WARN * top:
         print(f"[sapling] warning: --min-gain {value:g} is {value / top:.0%} of {reach}; a frontier rarely opens "
-              "half of that, so exploration may end early", file=sys.stderr)
+              "that much, so exploration may end early", file=sys.stderr)
     return f"{value:g}"
 
 

@@ -190,10 +190,19 @@ def test_cli_errors(tmp_path: Path) -> None:
         "can count (visible gain within 1 m)" in out.stderr
 
 
+@pytest.mark.parametrize("command", ["up", "explore", "status", "stop", "swap"])
+def test_every_run_command_explains_itself(command: str) -> None:
+    out = sapling(command, "--help")
+    assert out.returncode == 0 and "usage: sapling" in out.stdout and "--endpoint" in out.stdout, out.stderr
+
+
 def test_min_gain_near_what_the_assigner_can_count_is_warned(capsys: pytest.CaptureFixture[str]) -> None:
     assert _check_min_gain(2.0, "nearest") == "2"  # 64% of pi m^2: nearest ended runs at 15-21% with it
     assert "warning: --min-gain 2 is 64% of the 3.14 m^2 that nearest's gain can count" in capsys.readouterr().err
     assert _check_min_gain(2.0, "revenue") == "2"  # revenue counts within 3 m: 7% of 28.27 m^2
+    assert _check_min_gain(1.5, "nearest") == "1.5"  # 48%: 0.945-0.978 coverage in the bench
+    assert "warning: --min-gain 1.5 is 48% of the 3.14 m^2" in capsys.readouterr().err
+    assert _check_min_gain(1.0, "nearest") == "1"  # 32%: 0.974-0.981
     assert _check_min_gain(0.5, "nearest") == "0.5"
     assert capsys.readouterr().err == ""
 
