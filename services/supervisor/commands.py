@@ -43,9 +43,9 @@ def _min_gain_arg(p: argparse.ArgumentParser) -> None:
     p.add_argument("--min-gain", type=float, default=AssignerOptions.min_gain, metavar="M2",
                    help="a frontier that opens less unknown area [m^2] is not worth a trip; when none is left for "
                         f"{AssignerOptions.done_cycles} decision cycles, exploration is done (default "
-                        f"{AssignerOptions.min_gain:g}). It is in the chosen assigner's own gain measure: a value "
-                        f"that measure can never reach is refused, one above {MIN_GAIN_WARN * 100:.0f}%% of its reach is "
-                        "warned of")
+                        f"{AssignerOptions.min_gain:g}). It is in the chosen assigner's own gain measure: a "
+                        f"value that measure can never reach is refused, one above {MIN_GAIN_WARN * 100:.0f}%% of "
+                        "its reach is warned of")
 
 
 #: ``--min-gain`` above this fraction of what the assigner's gain can count is warned of. nearest and umari
