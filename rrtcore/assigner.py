@@ -189,12 +189,17 @@ class AssignerOptions:
     occupied_threshold: int = 50
 
     @property
+    def gain_radius(self) -> float:
+        """How far from a goal its gain counts [m]: ``region_radius`` for ``gain_mode="region"``, else
+        ``info_radius``."""
+        return self.region_radius if self.gain_mode == "region" else self.info_radius
+
+    @property
     def max_gain(self) -> float:
-        """The most unknown area [m^2] a goal's gain can count: the disc of ``region_radius`` for
-        ``gain_mode="region"``, of ``info_radius`` otherwise. A frontier has known space on one side, so
-        its gain rarely reaches half of this, and a ``min_gain`` near it drops nearly every frontier."""
-        r = self.region_radius if self.gain_mode == "region" else self.info_radius
-        return math.pi * r * r
+        """The most unknown area [m^2] a goal's gain can count: the disc of :attr:`gain_radius`. A frontier
+        has known space on one side, so its gain rarely reaches half of this, and a ``min_gain`` near it
+        drops nearly every frontier."""
+        return math.pi * self.gain_radius ** 2
 
     def __post_init__(self) -> None:
         if self.strategy not in STRATEGIES:

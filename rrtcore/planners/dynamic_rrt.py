@@ -28,6 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.spatial.distance import cdist
 
 from ..errors import PlannerError
 from ..events import OnTreeEvent
@@ -149,12 +150,6 @@ def _path_through(start_tree: Tree, i: int, goal_tree: Tree, j: int,
     return np.vstack([start_tree.path_to(i), *(v[None] for v in via), goal_tree.path_to(j)[::-1]])
 
 
-def _distances(p: NDArray[np.float64], q: NDArray[np.float64]) -> NDArray[np.float64]:
-    """(len(p), len(q)) Euclidean distances, one axis at a time (numpy reduces a trailing axis of 2 or 3
-    five times slower than it adds columns)."""
-    return np.sqrt(sum((p[:, k:k + 1] - q[:, k]) ** 2 for k in range(p.shape[1])))
-
-
 def _bridge(start_tree: Tree, goal_tree: Tree, checker) -> NDArray[np.float64] | None:
     """The shortest path through one free straight segment between the two trees, or None.
 
@@ -185,9 +180,9 @@ def _via_bridge(start_tree: Tree, goal_tree: Tree, checker, bounds: NDArray[np.f
     around the new route: ``VIA_WAYPOINTS`` uniform waypoints, each joined to its ``VIA_NEAR`` nearest
     nodes of either tree, are checked in one batch (about 3 us per waypoint with the batched test).
     """
-    a = np.flatnonzero(start_tree.alive[: start_tree.n])
-    b = np.arange(goal_tree.n)
-    if a.size + b.size > VIA_MAX_NODES:
+    a = np.flatnonzero(start_tree.alive[: start_tree.n])  # the goal tree's nodes are all alive: ids 0..n-1
+    nb = goal_tree.n
+    if a.size + nb > VIA_MAX_NODES:
         return None
     w = bounds[:, 0] + (bounds[:, 1] - bounds[:, 0]) * rng.random((VIA_WAYPOINTS, bounds.shape[0]))
     w = w[checker.points_free(w)]
@@ -195,11 +190,11 @@ def _via_bridge(start_tree: Tree, goal_tree: Tree, checker, bounds: NDArray[np.f
     if k == 0:
         return None
     cols = np.arange(k)
-    nodes = np.vstack([start_tree.points[a], goal_tree.points[b]])  # both trees' living nodes, start first
-    cost = np.concatenate([start_tree.cost[a], goal_tree.cost[b]])
-    dist = _distances(nodes, w)  # (nodes, waypoints)
+    nodes = np.vstack([start_tree.points[a], goal_tree.points])  # both trees' living nodes, start first
+    cost = np.concatenate([start_tree.cost[a], goal_tree.cost[:nb]])
+    dist = cdist(nodes, w)  # (nodes, waypoints)
     rows = []  # per tree, (near, waypoints): the rows of ``nodes`` joined to each waypoint
-    for lo, hi in ((0, a.size), (a.size, a.size + b.size)):
+    for lo, hi in ((0, a.size), (a.size, a.size + nb)):
         near = min(VIA_NEAR, hi - lo)
         rows.append(lo + np.argpartition(dist[lo:hi], near - 1, axis=0)[:near] if near < hi - lo
                     else np.repeat(np.arange(lo, hi)[:, None], k, axis=1))
@@ -212,7 +207,7 @@ def _via_bridge(start_tree: Tree, goal_tree: Tree, checker, bounds: NDArray[np.f
     total = best_a + best_b
     c = int(np.argmin(total))
     if np.isfinite(total[c]):
-        return _path_through(start_tree, int(a[rows[ja[c], c]]), goal_tree, int(b[rows[jb[c], c] - a.size]), w[c])
+        return _path_through(start_tree, int(a[rows[ja[c], c]]), goal_tree, int(rows[jb[c], c] - a.size), w[c])
     # no waypoint sees both trees: a free edge between a waypoint one tree sees and one the other sees
     sa, sb = np.flatnonzero(np.isfinite(best_a)), np.flatnonzero(np.isfinite(best_b))
     if VIA_PAIRS == 0 or sa.size == 0 or sb.size == 0:
@@ -226,7 +221,7 @@ def _via_bridge(start_tree: Tree, goal_tree: Tree, checker, bounds: NDArray[np.f
         return None
     k = order[int(np.argmax(free))]
     i, j = int(ia[k]), int(ib[k])
-    return _path_through(start_tree, int(a[rows[ja[i], i]]), goal_tree, int(b[rows[jb[j], j] - a.size]), w[i], w[j])
+    return _path_through(start_tree, int(a[rows[ja[i], i]]), goal_tree, int(rows[jb[j], j] - a.size), w[i], w[j])
 
 
 def _rejoin(start_tree: Tree, goal_tree: Tree, problem: Problem, step: float, greedy: float,

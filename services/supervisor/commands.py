@@ -63,8 +63,7 @@ def _check_min_gain(value: float, assigner: str) -> str:
 
     opts = assigner_options(assigner, AssignerOptions.robot_radius, value, AssignerOptions.done_cycles)
     top = opts.max_gain
-    radius = opts.region_radius if opts.gain_mode == "region" else opts.info_radius
-    reach = f"the {top:.2f} m^2 that {assigner}'s gain can count ({opts.gain_mode} gain within {radius:g} m)"
+    reach = f"the {top:.2f} m^2 that {assigner}'s gain can count ({opts.gain_mode} gain within {opts.gain_radius:g} m)"
     if value >= top:
         raise CommandError(f"--min-gain {value:g} can never be met: it is at least {reach}, so exploration "
                            "would end at once")
