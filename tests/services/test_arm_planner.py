@@ -66,6 +66,7 @@ def test_errors_say_what_was_wrong(arm_planner) -> None:
         ask(arm_planner, scene=far)
 
 
+@pytest.mark.slow
 def test_the_main_job_explores_then_runs_the_arm_task(tmp_path: Path) -> None:
     """`sapling up` (the README's first command, on a small world): exploration, then the arm task."""
     run = tmp_path / "run"

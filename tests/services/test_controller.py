@@ -9,11 +9,13 @@ import threading
 import time
 
 import numpy as np
+import pytest
 
 from services.bus import Node
 from services.bus import messages as m
 
 
+@pytest.mark.slow
 def test_follow_then_blocked_then_reached(bus_pair) -> None:
     server_cfg, client_cfg = bus_pair
     cmds: list[m.BaseCommand] = []

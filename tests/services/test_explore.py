@@ -9,6 +9,8 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
+
 from services.bus import free_tcp_endpoint
 
 FIELDS = {"world", "assigner", "planner", "seed", "done_reason", "final_coverage", "t90_s", "t95_s", "sim_time_s",
@@ -21,6 +23,7 @@ def _sapling(*args: str, timeout: float = 60) -> subprocess.CompletedProcess[str
                           timeout=timeout, check=False)
 
 
+@pytest.mark.slow
 def test_explore_the_default_world_swapping_the_planner_six_times(tmp_path: Path) -> None:
     """The whole exploration stack; meanwhile the global planner is swapped back and forth six times and not
     one plan request may fail."""

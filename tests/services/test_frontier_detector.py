@@ -58,6 +58,7 @@ def test_detector_publishes_frontiers_on_the_known_unknown_border(bus_pair, mode
             proc.wait(10)
 
 
+@pytest.mark.slow
 def test_a_large_tree_goes_out_less_often(bus_pair, wait_for) -> None:
     """A tree of n edges is published every max(1, n / --tree-edges) tree periods (sim time)."""
     server_cfg, client_cfg = bus_pair

@@ -41,6 +41,7 @@ def planner(bus_pair):
             proc.wait(10)
 
 
+@pytest.mark.slow
 def test_plans_and_refuses_with_reasons(planner: Node) -> None:
     req = m.PlanRequest(start_x=1.0, start_y=1.0, goal_x=8.0, goal_y=1.0)
     with pytest.raises(RequestError, match="no map yet"):
@@ -73,6 +74,7 @@ def test_plans_and_refuses_with_reasons(planner: Node) -> None:
                         m.PlanReply, timeout_s=10)
 
 
+@pytest.mark.slow
 def test_a_request_waits_for_the_requesters_map(planner: Node) -> None:
     """PlanRequest.map_stamp_ns: the planner judges the request on a map at least as new as the explorer's."""
     grid = room()
@@ -102,6 +104,7 @@ def test_a_request_waits_for_the_requesters_map(planner: Node) -> None:
         planner.request("plan", req, m.PlanReply, timeout_s=10)
 
 
+@pytest.mark.slow
 def test_a_request_is_judged_on_the_requesters_map(planner: Node) -> None:
     """The planner plans on the map as of the requester's stamp, not on a scan that arrived in between."""
     grid = room()
@@ -126,6 +129,7 @@ def test_a_request_is_judged_on_the_requesters_map(planner: Node) -> None:
             planner.request("plan", req, m.PlanReply, timeout_s=10)
 
 
+@pytest.mark.slow
 def test_a_request_may_plan_at_a_smaller_inflation(planner: Node) -> None:
     """PlanRequest.inflation: an explorer's escape from a pocket plans through a gap too narrow for the default."""
     grid = room()

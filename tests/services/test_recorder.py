@@ -245,6 +245,7 @@ def test_recorder_records_everything_and_counts_garbage(recorder_bus, wait_for) 
 
 
 @needs_rerun_cli
+@pytest.mark.slow
 def test_sigkill_leaves_readable_files_up_to_the_last_flush(recorder_bus, wait_for) -> None:
     node, rec, out, (_, stats, _) = recorder_bus
     sent = publish_all(node, scenario(n_odom=10))

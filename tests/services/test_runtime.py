@@ -43,6 +43,7 @@ def wait_all_ready(endpoint: str, timeout: float = 90.0) -> dict:
     raise AssertionError(f"the run never got ready: {s}")
 
 
+@pytest.mark.slow
 def test_tour_maps_the_default_world_and_leaves_a_recording(tmp_path: Path) -> None:
     run = tmp_path / "run"
     proc = up(run, free_tcp_endpoint(), "--max-sim-time", "400")
@@ -73,6 +74,7 @@ def test_tour_maps_the_default_world_and_leaves_a_recording(tmp_path: Path) -> N
         assert (run / "logs" / f"{name}.log").stat().st_size > 0
 
 
+@pytest.mark.slow
 def test_a_service_killed_mid_run_is_restarted_and_the_run_completes(tmp_path: Path) -> None:
     endpoint = free_tcp_endpoint()
     run = tmp_path / "run"
@@ -93,6 +95,7 @@ def test_a_service_killed_mid_run_is_restarted_and_the_run_completes(tmp_path: P
         proc.kill()
 
 
+@pytest.mark.slow
 def test_garbage_on_every_key_crashes_nothing(tmp_path: Path) -> None:
     endpoint = free_tcp_endpoint()
     proc = up(tmp_path / "run", endpoint, "--world", "house_small", "--max-sim-time", "30", speed="3")

@@ -7,11 +7,14 @@ import subprocess
 import sys
 import time
 
+import pytest
+
 from services.bus import BusConfig, Node, free_tcp_endpoint
 from services.bus import messages as m
 from services.sim_service import PACE_SILENCE_S
 
 
+@pytest.mark.slow
 def test_the_sim_waits_at_a_hold_and_lets_go_of_a_silent_one(wait_for) -> None:
     ep = free_tcp_endpoint()
     robot = "pace" + ep.rsplit(":", 1)[1]

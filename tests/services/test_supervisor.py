@@ -72,6 +72,7 @@ def pid_alive(pid: int) -> bool:
     return True
 
 
+@pytest.mark.slow
 def test_scenario_end_stops_everything_and_exits_zero(tmp_path: Path) -> None:
     launch = write_launch(tmp_path, [worker("helper"), worker("scenario", "--exit-after", "2", role="scenario")])
     run_dir = tmp_path / "run"
@@ -86,6 +87,7 @@ def test_scenario_end_stops_everything_and_exits_zero(tmp_path: Path) -> None:
     assert not pid_alive(states["helper"]["pid"])
 
 
+@pytest.mark.slow
 def test_a_service_that_ignores_sigterm_is_killed_and_the_run_says_so(tmp_path: Path) -> None:
     launch = write_launch(tmp_path, [worker("stubborn", "--ignore-sigterm", grace_s=1),
                                      worker("scenario", "--exit-after", "2", role="scenario")])
@@ -96,6 +98,7 @@ def test_a_service_that_ignores_sigterm_is_killed_and_the_run_says_so(tmp_path: 
     assert "scenario did not stop" not in out
 
 
+@pytest.mark.slow
 def test_killed_service_is_restarted_and_run_completes(tmp_path: Path) -> None:
     endpoint = free_tcp_endpoint()
     launch = write_launch(tmp_path, [worker("victim"), worker("scenario", "--exit-after", "8", role="scenario")])
@@ -114,6 +117,7 @@ def test_killed_service_is_restarted_and_run_completes(tmp_path: Path) -> None:
         proc.kill()
 
 
+@pytest.mark.slow
 def test_lost_liveliness_gets_the_process_killed_and_restarted(tmp_path: Path) -> None:
     endpoint = free_tcp_endpoint()
     launch = write_launch(tmp_path, [worker("zombie", "--drop-token-after", "1"),
@@ -128,6 +132,7 @@ def test_lost_liveliness_gets_the_process_killed_and_restarted(tmp_path: Path) -
         proc.kill()
 
 
+@pytest.mark.slow
 def test_status_and_stop(tmp_path: Path) -> None:
     endpoint = free_tcp_endpoint()
     launch = write_launch(tmp_path, [worker("a"), worker("b")])
@@ -149,6 +154,7 @@ def test_status_and_stop(tmp_path: Path) -> None:
         proc.kill()
 
 
+@pytest.mark.slow
 def test_crash_loop_backs_off(tmp_path: Path) -> None:
     endpoint = free_tcp_endpoint()
     launch = write_launch(tmp_path, [worker("ok"), worker("flaky", "--exit-after", "0.2", "--code", "4",
@@ -164,6 +170,7 @@ def test_crash_loop_backs_off(tmp_path: Path) -> None:
         proc.kill()
 
 
+@pytest.mark.slow
 def test_service_that_never_gets_ready_fails_the_run_clearly(tmp_path: Path) -> None:
     launch = write_launch(tmp_path, [worker("broken", "--crash-at-start")])
     proc = start_up(launch, tmp_path / "run", free_tcp_endpoint())
@@ -173,6 +180,7 @@ def test_service_that_never_gets_ready_fails_the_run_clearly(tmp_path: Path) -> 
     assert "crashing on purpose" in out  # the log tail is shown
 
 
+@pytest.mark.slow
 def test_cli_errors(tmp_path: Path) -> None:
     out = sapling("status", "--endpoint", free_tcp_endpoint())
     assert out.returncode == 2 and "no run is listening on" in out.stderr
@@ -236,6 +244,7 @@ def test_launch_file_errors(tmp_path: Path, text: str, message: str) -> None:
     assert message in str(info.value) and str(path) in str(info.value)
 
 
+@pytest.mark.slow
 def test_sigterm_to_sapling_up_stops_every_child(tmp_path: Path) -> None:
     endpoint = free_tcp_endpoint()
     launch = write_launch(tmp_path, [worker("a"), worker("b")])
@@ -253,6 +262,7 @@ def test_sigterm_to_sapling_up_stops_every_child(tmp_path: Path) -> None:
         proc.kill()
 
 
+@pytest.mark.slow
 def test_swap_routes_new_requests_and_drops_none(tmp_path: Path) -> None:
     """Six swaps while a client keeps asking: every request is answered, by the implementation in use."""
     out_file = tmp_path / "client.json"
@@ -292,6 +302,7 @@ def test_swap_routes_new_requests_and_drops_none(tmp_path: Path) -> None:
     assert metrics["router"]["failed"] == {} and metrics["router"]["forwarded"]["plan"] >= len(result["ok"])
 
 
+@pytest.mark.slow
 def test_a_killed_supervisor_leaves_no_services_behind(tmp_path: Path) -> None:
     launch = write_launch(tmp_path, [worker("helper"), worker("other")])
     endpoint = free_tcp_endpoint()
