@@ -25,6 +25,7 @@ from numpy.typing import NDArray
 from ..collision import CollisionChecker
 from ..errors import OptionsError
 from ..events import OnTreeEvent
+from ..kernels.backend import check_backend, resolve_backend
 from ..problem import Problem
 from ..result import PlanResult
 from ..sampling import make_sampler
@@ -49,6 +50,8 @@ class RRTConnectOptions:
     partial: a blocked extension adds a node this fraction of the way to the first contact, in [0, 1);
         0 = the classic EXTEND (a blocked extension adds nothing).
     partial_min: ... but only when that node is at least this many steps from its parent, in [0, 1].
+    backend: ``"auto"`` (the compiled loop where the problem allows it, unless ``RRTCORE_BACKEND=reference``),
+        ``"compiled"`` (an error where it cannot run) or ``"reference"`` (the numpy loop below).
     """
 
     step: float | None = None
@@ -57,8 +60,10 @@ class RRTConnectOptions:
     time_limit: float | None = None
     partial: float = PARTIAL
     partial_min: float = PARTIAL_MIN
+    backend: str = "auto"
 
     def __post_init__(self) -> None:
+        check_backend(self.backend)
         check_positive("step", self.step)
         check_fraction("greedy", self.greedy)
         check_fraction("partial_min", self.partial_min)
@@ -142,8 +147,11 @@ def plan_rrt_connect(problem: Problem, options: RRTConnectOptions | None = None,
     """Plan with RRT-Connect; stops at the first solution."""
     options = options or RRTConnectOptions()
     rng = as_rng(rng)
+    compiled = resolve_backend(options.backend, problem, on_event)
     budget = Budget(options.max_iter, options.time_limit).start()
     step = resolve_step(options.step, problem)
+    if compiled:
+        return _plan_compiled(problem, options, rng, budget, step)
     ts = Tree(problem.start.astype(float), tree_id=0, on_event=on_event)
     tg = Tree(problem.goal.astype(float), tree_id=1, on_event=on_event)
     path, it = join_trees(ts, tg, problem, step, options.greedy, rng, budget, max_iter=options.max_iter,
@@ -153,3 +161,21 @@ def plan_rrt_connect(problem: Problem, options: RRTConnectOptions | None = None,
         return PlanResult("rrt_connect", False, f"no solution: {budget.reason(it)}", np.empty((0, problem.dim)),
                           None, elapsed, it, ts.n + tg.n)
     return PlanResult("rrt_connect", True, "solved", path, elapsed, elapsed, it, ts.n + tg.n)
+
+
+def _plan_compiled(problem: Problem, options: RRTConnectOptions, rng: np.random.Generator, budget: Budget,
+                   step: float) -> PlanResult:
+    """:func:`join_trees` as one compiled loop (:mod:`rrtcore.kernels.rrt_connect`); same draws, same path."""
+    from ..kernels.checker import world_arrays
+    from ..kernels.rrt_connect import ConnectTrees, run_connect
+
+    trees = ConnectTrees(problem.start.astype(float), problem.goal.astype(float))
+    path, it = run_connect(trees, rng, world_arrays(problem.checker), problem.bounds, step, options.greedy,
+                           options.partial, options.partial_min, options.max_iter, budget.t0, options.time_limit,
+                           problem.extent)
+    elapsed = budget.elapsed()
+    nodes = int(trees.n.sum())
+    if path is None:
+        return PlanResult("rrt_connect", False, f"no solution: {budget.reason(it)}", np.empty((0, problem.dim)),
+                          None, elapsed, it, nodes)
+    return PlanResult("rrt_connect", True, "solved", path, elapsed, elapsed, it, nodes)

@@ -1,0 +1,234 @@
+"""RRT-Connect with every iteration compiled: sample, nearest, steer, exact check, add, greedy connect.
+
+The loop is :func:`rrtcore.planners.rrt_connect.join_trees` (the reference) statement for statement:
+the same draws from the same ``numpy.random.Generator`` (numba drives its bit generator, so the stream
+is the caller's), the same uniform sampler blocks, the same floating-point operations. In 2D the
+compiled planner returns the reference's path for the same seed bit for bit; in 3D the reference's
+nearest-neighbour distances are sometimes summed in another order (numpy's einsum), which can move a
+node by an ulp.
+
+State lives in arrays the caller owns, so the kernel can return when a tree is full (the caller grows
+the arrays and calls again) and resume where it stopped.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from numba import njit
+
+from .geometry import first_hit
+from .kdtree import kd_insert, kd_nearest
+from .rng import handle, next_double
+
+__all__ = ["CONNECT_DONE", "CONNECT_FULL", "CONNECT_OUT_OF_BUDGET", "TIME_CHUNK", "ConnectTrees", "connect_loop",
+           "run_connect"]
+
+CONNECT_DONE = 0  # the trees met
+CONNECT_FULL = 1  # a tree needs more room: grow the arrays and call again
+CONNECT_OUT_OF_BUDGET = 2  # the iteration or time budget ran out
+#: Uniform samples are drawn in blocks of this many points, as :class:`rrtcore.sampling.UniformSampler`.
+SAMPLE_BLOCK = 256
+#: With a time limit, the kernel returns after this many iterations so that Python can read the clock
+#: (the reference reads it every 64; compiled code has no cheap clock, and a return costs about 2 us).
+TIME_CHUNK = 512
+
+
+@njit(cache=True, nogil=True)
+def _add(pts, links, alive, n, t, x, par):  # pragma: no cover - compiled
+    i = n[t]
+    for k in range(x.shape[0]):
+        pts[t, i, k] = x[k]
+    links[t, 0, i] = par
+    alive[t, i] = True
+    kd_insert(pts[t], links[t, 1], links[t, 2], links[t, 3], i)
+    n[t] = i + 1
+    return i
+
+
+@njit(cache=True, nogil=True)
+def connect_loop(bitgen, pts, links, alive, n, state, buf, lo, span, box_lo, box_hi, centres, r2, params,
+                 max_iter, per_iter, stack, bounds):  # pragma: no cover - compiled
+    """Run RRT-Connect iterations on trees 0 (start) and 1 (goal) until they meet, a tree is full or the
+    iteration count reaches ``max_iter``.
+
+    bitgen: :func:`~rrtcore.kernels.rng.handle` of the Generator; pts (2, cap, d); links (2, 4, cap) int64
+    rows parent, k-d left, k-d right, k-d axis; alive (2, cap) bool; n (2,) node counts; state (int64):
+    [iterations, active tree, sample index in ``buf``, node of the active tree where they met, node of the
+    other tree]; buf (SAMPLE_BLOCK, d) the current block of uniform samples (index SAMPLE_BLOCK: draw a new
+    block); lo, span (d,) the bounds; params [step, greedy, partial, partial length]; ``per_iter``: most
+    nodes one iteration adds to a tree. Returns CONNECT_DONE, CONNECT_FULL (a tree is full, or the
+    iterations reached ``max_iter``: the caller tells which) .
+    """
+    step, greedy, partial, min_len = params[0], params[1], params[2], params[3]
+    d = lo.shape[0]
+    cap = pts.shape[1]
+    target = np.empty(d)
+    x_new = np.empty(d)
+    a = np.empty(d)
+    direction = np.empty(d)
+    it = state[0]
+    active = state[1]
+    bi = state[2]
+    while it < max_iter:
+        if n[0] + per_iter > cap or n[1] + per_iter > cap:
+            break
+        it += 1
+        ta = active
+        tb = 1 - active
+        if next_double(bitgen) < greedy:
+            for k in range(d):
+                target[k] = pts[tb, 0, k]
+        else:
+            if bi == SAMPLE_BLOCK:
+                for r in range(SAMPLE_BLOCK):
+                    for k in range(d):
+                        buf[r, k] = next_double(bitgen)
+                for r in range(SAMPLE_BLOCK):
+                    for k in range(d):
+                        buf[r, k] = lo[k] + span[k] * buf[r, k]
+                bi = 0
+            for k in range(d):
+                target[k] = buf[bi, k]
+            bi += 1
+        i_near, _ = kd_nearest(pts[ta], links[ta, 1], links[ta, 2], links[ta, 3], alive[ta], target, stack, bounds)
+        # steer
+        s2 = 0.0
+        for k in range(d):
+            dk = target[k] - pts[ta, i_near, k]
+            s2 += dk * dk
+        dist = math.sqrt(s2)
+        if dist <= step:
+            for k in range(d):
+                x_new[k] = target[k]
+        else:
+            f = step / dist
+            for k in range(d):
+                x_new[k] = pts[ta, i_near, k] + (target[k] - pts[ta, i_near, k]) * f
+            dist = step
+        if dist > 0.0:
+            t_hit = first_hit(pts[ta, i_near], x_new, box_lo, box_hi, centres, r2)
+            if t_hit <= 1.0:  # blocked: keep part of the free stretch, or nothing
+                keep = partial * t_hit * dist
+                if partial > 0.0 and keep >= min_len:
+                    f = keep / dist
+                    for k in range(d):
+                        x_new[k] = pts[ta, i_near, k] + (x_new[k] - pts[ta, i_near, k]) * f
+                    dist = keep
+                else:
+                    dist = 0.0
+        if dist > 0.0:
+            i_new = _add(pts, links, alive, n, ta, x_new, i_near)
+            # greedy connect of the other tree toward x_new
+            j, d2 = kd_nearest(pts[tb], links[tb, 1], links[tb, 2], links[tb, 3], alive[tb], x_new, stack, bounds)
+            cdist = math.sqrt(d2)
+            reached = False
+            if cdist == 0.0:
+                reached = True
+            else:
+                for k in range(d):
+                    a[k] = pts[tb, j, k]
+                th = first_hit(a, x_new, box_lo, box_hi, centres, r2)
+                for k in range(d):
+                    direction[k] = (x_new[k] - a[k]) / cdist
+                reach = cdist if th > 1.0 else th * cdist
+                n_full = math.floor(reach / step) if th > 1.0 else math.ceil(reach / step) - 1
+                last = j
+                for m in range(1, n_full + 1):
+                    s = m * step
+                    if s >= cdist:
+                        break
+                    for k in range(d):
+                        target[k] = a[k] + direction[k] * s
+                    last = _add(pts, links, alive, n, tb, target, last)
+                if th > 1.0:
+                    last = _add(pts, links, alive, n, tb, x_new, last)
+                    reached = True
+                j = last
+            if reached:
+                state[0] = it
+                state[1] = active
+                state[2] = bi
+                state[3] = i_new
+                state[4] = j
+                return CONNECT_DONE
+        active = 1 - active
+    state[0] = it
+    state[1] = active
+    state[2] = bi
+    return CONNECT_FULL
+
+
+class ConnectTrees:
+    """The two trees of a compiled RRT-Connect run, in arrays the kernel fills (grown by doubling)."""
+
+    def __init__(self, start: np.ndarray, goal: np.ndarray, capacity: int = 256) -> None:
+        # rows >= n are never read (the kernel writes every field of a node as it adds it)
+        d = start.shape[0]
+        self.pts = np.empty((2, capacity, d))
+        self.links = np.empty((2, 4, capacity), dtype=np.int64)  # parent, k-d left, k-d right, k-d axis
+        self.alive = np.empty((2, capacity), dtype=np.bool_)
+        self.n = np.ones(2, dtype=np.int64)
+        self.pts[0, 0], self.pts[1, 0] = start, goal
+        self.links[:, :3, 0] = -1
+        self.links[:, 3, 0] = 0
+        self.alive[:, 0] = True
+        self.stack = np.empty(capacity + 1, dtype=np.int64)
+        self.bounds = np.empty(capacity + 1)
+
+    def grow(self) -> None:
+        """Double the capacity, keeping every node."""
+        cap = self.pts.shape[1]
+        pts = np.empty((2, 2 * cap, self.pts.shape[2]))
+        pts[:, :cap] = self.pts
+        links = np.empty((2, 4, 2 * cap), dtype=np.int64)
+        links[:, :, :cap] = self.links
+        alive = np.empty((2, 2 * cap), dtype=np.bool_)
+        alive[:, :cap] = self.alive
+        self.pts, self.links, self.alive = pts, links, alive
+        self.stack = np.empty(2 * cap + 1, dtype=np.int64)
+        self.bounds = np.empty(2 * cap + 1)
+
+    def path_to(self, t: int, i: int) -> np.ndarray:
+        """(k, d) positions from tree t's root to its node i."""
+        parent = self.links[t, 0]
+        chain = []
+        while i >= 0:
+            chain.append(i)
+            i = int(parent[i])
+        return self.pts[t, chain[::-1]]
+
+
+def run_connect(trees: ConnectTrees, rng: np.random.Generator, world: tuple[np.ndarray, ...],
+                bounds: np.ndarray, step: float, greedy: float, partial: float, partial_min: float,
+                max_iter: int, t0: float, time_limit: float | None, extent: float) -> tuple[np.ndarray | None, int]:
+    """Run :func:`connect_loop` to the end (growing the trees as needed, reading the clock every
+    :data:`TIME_CHUNK` iterations when there is a time limit); returns (path start -> goal, or None when
+    a budget ran out, iterations)."""
+    _, _, box_lo, box_hi, centres, r2 = world
+    lo = np.ascontiguousarray(bounds[:, 0], dtype=float)
+    span = np.ascontiguousarray(bounds[:, 1] - bounds[:, 0], dtype=float)
+    d = lo.shape[0]
+    state = np.array([0, 0, SAMPLE_BLOCK, -1, -1], dtype=np.int64)
+    buf = np.empty((SAMPLE_BLOCK, d))
+    params = np.array([step, greedy, partial, partial_min * step])
+    per_iter = 3 + math.ceil(extent / step)
+    bitgen = handle(rng)
+    status = CONNECT_FULL
+    while status == CONNECT_FULL:
+        it = int(state[0])
+        if it >= max_iter or (time_limit is not None and it and time.perf_counter() - t0 >= time_limit):
+            break
+        if int(trees.n.max()) + per_iter > trees.pts.shape[1]:
+            trees.grow()
+        end = max_iter if time_limit is None else min(max_iter, it + TIME_CHUNK)
+        status = connect_loop(bitgen, trees.pts, trees.links, trees.alive, trees.n, state, buf, lo, span, box_lo,
+                              box_hi, centres, r2, params, end, per_iter, trees.stack, trees.bounds)
+    it = int(state[0])
+    if status != CONNECT_DONE:
+        return None, it
+    active, i_new, j = int(state[1]), int(state[3]), int(state[4])
+    pa, pb = trees.path_to(active, i_new), trees.path_to(1 - active, j)
+    return (np.vstack([pa, pb[::-1][1:]]) if active == 0 else np.vstack([pb, pa[::-1][1:]])), it
