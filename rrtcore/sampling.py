@@ -144,3 +144,17 @@ class InformedSampler:
             self._refill()
         self._i += 1
         return self._buf[self._i - 1]
+
+    @property
+    def block(self) -> int:
+        """How many points one refill draws (fewer are kept: those outside the bounds are rejected)."""
+        return self._block
+
+    def take_block(self) -> NDArray[np.float64]:
+        """(k, d) the samples that the next k calls would return, k >= 1, drawing exactly as those calls
+        would (for the compiled planners, which consume them one by one)."""
+        while self._i == self._buf.shape[0]:
+            self._refill()
+        out = self._buf[self._i:]
+        self._i = self._buf.shape[0]
+        return out

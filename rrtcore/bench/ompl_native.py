@@ -48,7 +48,8 @@ def _compiler() -> str | None:
 def _ompl_flags() -> list[str] | None:
     """Compiler and linker flags for OMPL (pkg-config's, or Debian's paths), or None when it is absent."""
     if shutil.which("pkg-config"):
-        out = subprocess.run(["pkg-config", "--cflags", "--libs", "ompl"], capture_output=True, text=True)
+        out = subprocess.run(["pkg-config", "--cflags", "--libs", "ompl"], check=False, capture_output=True,
+                             text=True)
         if out.returncode == 0:
             # Debian's ompl.pc lists boost libraries by full path and one broken -L; libompl links them itself
             return [f for f in out.stdout.split() if f.startswith(("-I", "-l", "-std")) and "NOTFOUND" not in f]
@@ -95,7 +96,8 @@ def build_native() -> Path:
     src = exe.parent / "ompl_peer.cpp"
     src.write_bytes(source)
     tmp = exe.with_suffix(".tmp")
-    out = subprocess.run([cxx, *cmd_flags, str(src), "-o", str(tmp), *libs], capture_output=True, text=True)
+    out = subprocess.run([cxx, *cmd_flags, str(src), "-o", str(tmp), *libs], check=False, capture_output=True,
+                         text=True)
     if out.returncode != 0:
         raise PlannerError(f"building the native OMPL peer failed ({cxx} exit {out.returncode}): "
                            f"{out.stderr.strip()[-800:]}")
@@ -137,7 +139,7 @@ def run_native(problem: Problem, planner: str, *, seeds: range, step: float, goa
     text = _problem_text(problem) + (f"{name} {float(step)!r} {float(goal_bias)!r} {float(time_limit)!r} "
                                      f"{float(resolution)!r} {int(max_nodes or 0)} {len(seeds)} {seeds.start} "
                                      f"{int(record_cost_curve)}\n")
-    out = subprocess.run([str(exe)], input=text, capture_output=True, text=True)
+    out = subprocess.run([str(exe)], check=False, input=text, capture_output=True, text=True)
     if out.returncode != 0:
         raise PlannerError(f"the native OMPL peer failed (exit {out.returncode}): {out.stderr.strip()[-500:]}")
     lines = out.stdout.split("\n")

@@ -61,97 +61,102 @@ def kd_nearest(pts, left, right, axis, alive, q, stack, bounds):  # pragma: no c
     """(index, squared distance) of the living node nearest q; (-1, inf) when none lives.
 
     ``stack`` (int64) and ``bounds`` (float64) are scratch arrays at least as long as the tree is deep
-    plus one; the caller keeps them (and grows them with the tree).
+    plus one; the caller keeps them (and grows them with the tree). A subtree is entered only when the
+    squared distance from q to its splitting plane (its lower bound) is below the best so far.
     """
     best = -1
     bd2 = math.inf
-    sp = 0
     stack[0] = 0
     bounds[0] = 0.0
     sp = 1
     while sp > 0:
         sp -= 1
-        node = stack[sp]
-        if bounds[sp] > bd2:
+        lb = bounds[sp]
+        if lb >= bd2:
             continue
-        if alive[node]:
-            s = _d2(pts, node, q)
-            if s < bd2:
-                bd2 = s
-                best = node
-        ax = axis[node]
-        diff = q[ax] - pts[node, ax]
-        if diff < 0.0:
-            near, far = left[node], right[node]
-        else:
-            near, far = right[node], left[node]
-        if far >= 0:
-            stack[sp] = far
-            bounds[sp] = diff * diff
-            sp += 1
-        if near >= 0:
-            stack[sp] = near
-            bounds[sp] = 0.0
-            sp += 1
+        node = stack[sp]
+        # descend toward q, pushing the far sides
+        while node >= 0:
+            if alive[node]:
+                s = _d2(pts, node, q)
+                if s < bd2:
+                    bd2 = s
+                    best = node
+            ax = axis[node]
+            diff = q[ax] - pts[node, ax]
+            if diff < 0.0:
+                near, far = left[node], right[node]
+            else:
+                near, far = right[node], left[node]
+            if far >= 0:
+                fb = diff * diff
+                fb = max(fb, lb)
+                if fb < bd2:
+                    stack[sp] = far
+                    bounds[sp] = fb
+                    sp += 1
+            node = near
     return best, bd2
 
 
 @njit(cache=True, nogil=True)
 def kd_k_nearest(pts, left, right, axis, alive, q, k, out_i, out_d2, stack, bounds):  # pragma: no cover
-    """The (up to) k living nodes nearest q into ``out_i``/``out_d2`` (a max-heap: unordered); returns
-    how many. ``out_i``/``out_d2`` must hold k entries."""
+    """The (up to) k living nodes nearest q into ``out_i``/``out_d2`` (a max-heap on the squared
+    distance: unordered); returns how many. ``out_i``/``out_d2`` must hold k entries."""
     m = 0
-    sp = 1
     stack[0] = 0
     bounds[0] = 0.0
+    sp = 1
     while sp > 0:
         sp -= 1
-        node = stack[sp]
-        if m == k and bounds[sp] > out_d2[0]:
+        lb = bounds[sp]
+        if m == k and lb >= out_d2[0]:
             continue
-        if alive[node]:
-            s = _d2(pts, node, q)
-            if m < k:  # sift up into the max-heap
-                j = m
-                m += 1
-                while j > 0:
-                    p = (j - 1) >> 1
-                    if out_d2[p] >= s:
-                        break
-                    out_d2[j] = out_d2[p]
-                    out_i[j] = out_i[p]
-                    j = p
-                out_d2[j] = s
-                out_i[j] = node
-            elif s < out_d2[0]:  # replace the farthest, sift down
-                j = 0
-                while True:
-                    c = 2 * j + 1
-                    if c >= m:
-                        break
-                    if c + 1 < m and out_d2[c + 1] > out_d2[c]:
-                        c += 1
-                    if out_d2[c] <= s:
-                        break
-                    out_d2[j] = out_d2[c]
-                    out_i[j] = out_i[c]
-                    j = c
-                out_d2[j] = s
-                out_i[j] = node
-        ax = axis[node]
-        diff = q[ax] - pts[node, ax]
-        if diff < 0.0:
-            near, far = left[node], right[node]
-        else:
-            near, far = right[node], left[node]
-        if far >= 0:
-            stack[sp] = far
-            bounds[sp] = diff * diff
-            sp += 1
-        if near >= 0:
-            stack[sp] = near
-            bounds[sp] = 0.0
-            sp += 1
+        node = stack[sp]
+        while node >= 0:
+            if alive[node]:
+                s = _d2(pts, node, q)
+                if m < k:  # sift up into the max-heap
+                    j = m
+                    m += 1
+                    while j > 0:
+                        p = (j - 1) >> 1
+                        if out_d2[p] >= s:
+                            break
+                        out_d2[j] = out_d2[p]
+                        out_i[j] = out_i[p]
+                        j = p
+                    out_d2[j] = s
+                    out_i[j] = node
+                elif s < out_d2[0]:  # replace the farthest, sift down
+                    j = 0
+                    while True:
+                        c = 2 * j + 1
+                        if c >= m:
+                            break
+                        if c + 1 < m and out_d2[c + 1] > out_d2[c]:
+                            c += 1
+                        if out_d2[c] <= s:
+                            break
+                        out_d2[j] = out_d2[c]
+                        out_i[j] = out_i[c]
+                        j = c
+                    out_d2[j] = s
+                    out_i[j] = node
+            ax = axis[node]
+            diff = q[ax] - pts[node, ax]
+            if diff < 0.0:
+                near, far = left[node], right[node]
+            else:
+                near, far = right[node], left[node]
+            if far >= 0:
+                fb = diff * diff
+                fb = max(fb, lb)
+                if m < k or fb < out_d2[0]:
+                    stack[sp] = far
+                    bounds[sp] = fb
+                    sp += 1
+            node = near
     return m
 
 

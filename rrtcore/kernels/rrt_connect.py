@@ -161,20 +161,53 @@ def connect_loop(bitgen, pts, links, alive, n, state, buf, lo, span, box_lo, box
     return CONNECT_FULL
 
 
+@njit(cache=True, nogil=True)
+def _chain(parent, i, out):  # pragma: no cover - compiled
+    """Node ids from i up to the root into ``out``; returns how many."""
+    m = 0
+    while i >= 0:
+        out[m] = i
+        m += 1
+        i = parent[i]
+    return m
+
+
+@njit(cache=True, nogil=True)
+def join_path(pts, links, active, i_new, j):  # pragma: no cover - compiled
+    """(k, d) path start -> goal through node i_new of tree ``active`` and node j of the other tree, which
+    stand on the same point (the active tree's root path, then the other tree's reversed, less one)."""
+    cap = pts.shape[1]
+    d = pts.shape[2]
+    ca = np.empty(cap, dtype=np.int64)
+    cb = np.empty(cap, dtype=np.int64)
+    na = _chain(links[active, 0], i_new, ca)
+    nb = _chain(links[1 - active, 0], j, cb)
+    out = np.empty((na + nb - 1, d))
+    # tree 0's chain runs start -> meeting point, tree 1's meeting point -> goal
+    c0, n0, c1, n1 = (ca, na, cb, nb) if active == 0 else (cb, nb, ca, na)
+    for r in range(n0):
+        for k in range(d):
+            out[r, k] = pts[0, c0[n0 - 1 - r], k]
+    for r in range(1, n1):
+        for k in range(d):
+            out[n0 - 1 + r, k] = pts[1, c1[r], k]
+    return out
+
+
 class ConnectTrees:
-    """The two trees of a compiled RRT-Connect run, in arrays the kernel fills (grown by doubling)."""
+    """The two trees of a compiled RRT-Connect run, in arrays the kernel fills (grown by doubling).
+
+    Rows at and beyond ``n`` are never read: the kernel writes every field of a node as it adds it.
+    """
 
     def __init__(self, start: np.ndarray, goal: np.ndarray, capacity: int = 256) -> None:
-        # rows >= n are never read (the kernel writes every field of a node as it adds it)
         d = start.shape[0]
         self.pts = np.empty((2, capacity, d))
-        self.links = np.empty((2, 4, capacity), dtype=np.int64)  # parent, k-d left, k-d right, k-d axis
-        self.alive = np.empty((2, capacity), dtype=np.bool_)
-        self.n = np.ones(2, dtype=np.int64)
         self.pts[0, 0], self.pts[1, 0] = start, goal
-        self.links[:, :3, 0] = -1
-        self.links[:, 3, 0] = 0
-        self.alive[:, 0] = True
+        self.links = np.empty((2, 4, capacity), dtype=np.int64)  # parent, k-d left, k-d right, k-d axis
+        self.links[:, :, 0] = (-1, -1, -1, 0)
+        self.alive = np.ones((2, capacity), dtype=np.bool_)  # nothing is removed from these trees
+        self.n = np.ones(2, dtype=np.int64)
         self.stack = np.empty(capacity + 1, dtype=np.int64)
         self.bounds = np.empty(capacity + 1)
 
@@ -185,36 +218,26 @@ class ConnectTrees:
         pts[:, :cap] = self.pts
         links = np.empty((2, 4, 2 * cap), dtype=np.int64)
         links[:, :, :cap] = self.links
-        alive = np.empty((2, 2 * cap), dtype=np.bool_)
-        alive[:, :cap] = self.alive
-        self.pts, self.links, self.alive = pts, links, alive
+        self.pts, self.links = pts, links
+        self.alive = np.ones((2, 2 * cap), dtype=np.bool_)
         self.stack = np.empty(2 * cap + 1, dtype=np.int64)
         self.bounds = np.empty(2 * cap + 1)
-
-    def path_to(self, t: int, i: int) -> np.ndarray:
-        """(k, d) positions from tree t's root to its node i."""
-        parent = self.links[t, 0]
-        chain = []
-        while i >= 0:
-            chain.append(i)
-            i = int(parent[i])
-        return self.pts[t, chain[::-1]]
 
 
 def run_connect(trees: ConnectTrees, rng: np.random.Generator, world: tuple[np.ndarray, ...],
                 bounds: np.ndarray, step: float, greedy: float, partial: float, partial_min: float,
-                max_iter: int, t0: float, time_limit: float | None, extent: float) -> tuple[np.ndarray | None, int]:
+                max_iter: int, t0: float, time_limit: float | None) -> tuple[np.ndarray | None, int]:
     """Run :func:`connect_loop` to the end (growing the trees as needed, reading the clock every
     :data:`TIME_CHUNK` iterations when there is a time limit); returns (path start -> goal, or None when
     a budget ran out, iterations)."""
     _, _, box_lo, box_hi, centres, r2 = world
-    lo = np.ascontiguousarray(bounds[:, 0], dtype=float)
-    span = np.ascontiguousarray(bounds[:, 1] - bounds[:, 0], dtype=float)
-    d = lo.shape[0]
+    lo = bounds[:, 0].copy()
+    span = bounds[:, 1] - lo
     state = np.array([0, 0, SAMPLE_BLOCK, -1, -1], dtype=np.int64)
-    buf = np.empty((SAMPLE_BLOCK, d))
+    buf = np.empty((SAMPLE_BLOCK, lo.shape[0]))
     params = np.array([step, greedy, partial, partial_min * step])
-    per_iter = 3 + math.ceil(extent / step)
+    # most nodes one iteration adds to a tree: the extension, the connect's whole steps, its last node
+    per_iter = 3 + math.ceil(math.sqrt(float(span @ span)) / step)
     bitgen = handle(rng)
     status = CONNECT_FULL
     while status == CONNECT_FULL:
@@ -226,9 +249,6 @@ def run_connect(trees: ConnectTrees, rng: np.random.Generator, world: tuple[np.n
         end = max_iter if time_limit is None else min(max_iter, it + TIME_CHUNK)
         status = connect_loop(bitgen, trees.pts, trees.links, trees.alive, trees.n, state, buf, lo, span, box_lo,
                               box_hi, centres, r2, params, end, per_iter, trees.stack, trees.bounds)
-    it = int(state[0])
     if status != CONNECT_DONE:
-        return None, it
-    active, i_new, j = int(state[1]), int(state[3]), int(state[4])
-    pa, pb = trees.path_to(active, i_new), trees.path_to(1 - active, j)
-    return (np.vstack([pa, pb[::-1][1:]]) if active == 0 else np.vstack([pb, pa[::-1][1:]])), it
+        return None, int(state[0])
+    return join_path(trees.pts, trees.links, int(state[1]), int(state[3]), int(state[4])), int(state[0])

@@ -14,6 +14,7 @@ import numpy as np
 
 from ..errors import OptionsError
 from ..events import OnTreeEvent
+from ..kernels.backend import check_backend
 from ..problem import Problem
 from ..result import PlanResult
 from .base import as_rng, check_fraction, check_positive
@@ -27,7 +28,7 @@ class InformedRRTStarOptions:
     """Options of :func:`plan_informed_rrt_star` (as :class:`RRTStarOptions`, plus pruning).
 
     Defaults to a 2 s time budget and no node budget. prune_ratio: prune when the best cost falls by
-    this fraction since the last prune (0 disables pruning).
+    this fraction since the last prune (0 disables pruning). backend: as :class:`RRTStarOptions`.
     """
 
     step: float | None = None
@@ -38,8 +39,10 @@ class InformedRRTStarOptions:
     neighbours: str = "k_nearest"
     rewire_factor: float = 1.5
     prune_ratio: float = 0.01
+    backend: str = "auto"
 
     def __post_init__(self) -> None:
+        check_backend(self.backend)
         check_positive("step", self.step)
         check_fraction("goal_bias", self.goal_bias)
         check_positive("max_nodes", self.max_nodes)
@@ -54,7 +57,7 @@ class InformedRRTStarOptions:
     def as_rrt_star(self) -> RRTStarOptions:
         return RRTStarOptions(step=self.step, goal_bias=self.goal_bias, max_nodes=self.max_nodes,
                               time_limit=self.time_limit, max_iter=self.max_iter, neighbours=self.neighbours,
-                              rewire_factor=self.rewire_factor)
+                              rewire_factor=self.rewire_factor, backend=self.backend)
 
 
 class _InformedSearch(RRTStarSearch):

@@ -171,8 +171,7 @@ def _plan_compiled(problem: Problem, options: RRTConnectOptions, rng: np.random.
 
     trees = ConnectTrees(problem.start.astype(float), problem.goal.astype(float))
     path, it = run_connect(trees, rng, world_arrays(problem.checker), problem.bounds, step, options.greedy,
-                           options.partial, options.partial_min, options.max_iter, budget.t0, options.time_limit,
-                           problem.extent)
+                           options.partial, options.partial_min, options.max_iter, budget.t0, options.time_limit)
     elapsed = budget.elapsed()
     nodes = int(trees.n.sum())
     if path is None:

@@ -20,6 +20,7 @@ is inside already).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,6 +28,7 @@ from numpy.typing import NDArray
 
 from ..errors import OptionsError
 from ..events import OnTreeEvent
+from ..kernels.backend import check_backend, resolve_backend
 from ..problem import Problem
 from ..result import PlanResult
 from ..sampling import InformedSampler, make_sampler, unit_ball_volume
@@ -51,6 +53,8 @@ class RRTStarOptions:
     rewire_factor: multiplier f >= 1 on the rule's constant (OMPL uses 1.1; 1.5 measured shorter
         paths and faster runs on seed_2d: more rewiring per node, fewer wasted nodes).
     stop_at_first: stop at the first solution (for comparisons with non-optimising planners).
+    backend: ``"auto"`` (the compiled loop where the problem allows it, unless ``RRTCORE_BACKEND=reference``),
+        ``"compiled"`` (an error where it cannot run) or ``"reference"`` (the numpy loop).
     """
 
     step: float | None = None
@@ -61,8 +65,10 @@ class RRTStarOptions:
     neighbours: str = "k_nearest"
     rewire_factor: float = 1.5
     stop_at_first: bool = False
+    backend: str = "auto"
 
     def __post_init__(self) -> None:
+        check_backend(self.backend)
         check_positive("step", self.step)
         check_fraction("goal_bias", self.goal_bias)
         check_positive("max_nodes", self.max_nodes)
@@ -92,17 +98,19 @@ class RRTStarSearch:
                  on_event: OnTreeEvent | None, *, informed: bool = False, prune_ratio: float = 0.0) -> None:
         self.problem = problem
         self.options = options
+        self.compiled = resolve_backend(options.backend, problem, on_event)
         self.rng = rng
         self.informed = informed
         self.prune_ratio = prune_ratio
-        self.tree = Tree(problem.start.astype(float), on_event=on_event)
         self.checker = problem.checker
         # optional: checkers that know exact clearance let short edges skip the exact test
         clearance = getattr(self.checker, "clearance", None)
         self._clear_fn = clearance
-        self.clear = np.zeros(1024)
-        if clearance is not None:
-            self.clear[0] = clearance(problem.start)
+        if not self.compiled:
+            self.tree = Tree(problem.start.astype(float), on_event=on_event)
+            self.clear = np.zeros(1024)
+            if clearance is not None:
+                self.clear[0] = clearance(problem.start)
         self.goal_nodes = np.empty(0, dtype=np.intp)
         self.goal_legs = np.empty(0)
         self._n_goal = 0
@@ -114,7 +122,11 @@ class RRTStarSearch:
 
     def _neighbours(self, x: NDArray[np.float64], n: int, step: float, d: int, k_rrt: float,
                     r_rrt: float) -> tuple[NDArray[np.intp], NDArray[np.float64]]:
-        """Living neighbours of x by the options' rule, and their distances (unordered)."""
+        """Living neighbours of x by the options' rule, and their distances, in node-id order.
+
+        The order is the rewiring order, and a rewire can lower a later neighbour's cost, so it is fixed
+        (by id) rather than left to the index's internals: the compiled planner rewires in the same order.
+        """
         index = self.tree.index
         if self.options.neighbours == "k_nearest":
             nb, dists = index.k_nearest_unsorted(x, math.ceil(k_rrt * math.log(n + 1)))
@@ -125,8 +137,9 @@ class RRTStarSearch:
             dists = np.sqrt(np.einsum("ij,ij->i", diff, diff))
         if self.pruned:
             keep = self.tree.alive[nb]
-            return nb[keep], dists[keep]
-        return nb, dists
+            nb, dists = nb[keep], dists[keep]
+        order = np.argsort(nb)
+        return nb[order], dists[order]
 
     def _goal_leg(self, i: int, reach: float) -> float | None:
         """Length of node i's straight leg into the goal ball; None when it has none (too far, blocked)."""
@@ -193,8 +206,7 @@ class RRTStarSearch:
         self._n_goal = m
 
     def run(self) -> PlanResult:
-        opts, problem, tree, rng = self.options, self.problem, self.tree, self.rng
-        budget = Budget(opts.max_iter, opts.time_limit).start()
+        opts, problem, rng = self.options, self.problem, self.rng
         d = problem.dim
         step = resolve_step(opts.step, problem)
         k_rrt = opts.rewire_factor * (math.e + math.e / d)
@@ -202,6 +214,12 @@ class RRTStarSearch:
         if opts.neighbours == "radius":
             mu = free_volume(problem, np.random.default_rng(0))
             r_rrt = opts.rewire_factor * (2 * (1 + 1 / d) * mu / unit_ball_volume(d)) ** (1 / d)
+        if self.compiled:
+            from ..kernels.rrt_star import run_star
+
+            return run_star(self, step, k_rrt, r_rrt)
+        tree = self.tree
+        budget = Budget(opts.max_iter, opts.time_limit).start()
         uniform = make_sampler(problem.bounds, rng, problem.sampling_guide)
         informed = InformedSampler(problem.start, problem.goal, problem.bounds, rng) if self.informed else None
         goal, tol = problem.goal, problem.goal_tolerance
@@ -292,17 +310,24 @@ class RRTStarSearch:
         return self._result(budget.elapsed(), it, stop)
 
     def _result(self, elapsed: float, it: int, stop: str) -> PlanResult:
-        problem, tree = self.problem, self.tree
+        tree = self.tree
+        return self.result_from(tree.path_to, int(tree.alive[: tree.n].sum()), elapsed, it, stop)
+
+    def result_from(self, path_to: Callable[[int], NDArray[np.float64]], nodes: int, elapsed: float, it: int,
+                    stop: str) -> PlanResult:
+        """The PlanResult of a finished run (reference or compiled): ``path_to(i)`` gives node i's tree path,
+        ``nodes`` the living nodes; the best node, cost curve and pruned count are this search's."""
+        problem = self.problem
         extra = {"pruned": float(self.pruned)}
         if self.best_node < 0:
             return PlanResult(self.name, False, f"no solution: {stop}", np.empty((0, problem.dim)), None,
-                              elapsed, it, int(tree.alive[: tree.n].sum()), extra=extra)
-        path = tree.path_to(self.best_node)
+                              elapsed, it, nodes, extra=extra)
+        path = path_to(self.best_node)
         gap = float(np.linalg.norm(path[-1] - problem.goal))
         if gap > problem.goal_tolerance:
             path = np.vstack([path, self._goal_entry(path[-1], gap)])
         return PlanResult(self.name, True, f"solved; {stop}", path, self.time_to_first, elapsed, it,
-                          int(tree.alive[: tree.n].sum()), tuple(self.cost_curve), extra=extra)
+                          nodes, tuple(self.cost_curve), extra=extra)
 
 
 def plan_rrt_star(problem: Problem, options: RRTStarOptions | None = None,

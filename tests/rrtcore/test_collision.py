@@ -22,6 +22,7 @@ from hypothesis import strategies as st
 
 from rrtcore import collision
 from rrtcore.collision import CollisionChecker, ObstacleChecker
+from rrtcore.kernels.checker import CompiledObstacleChecker
 
 N_SAMPLES = 4000
 BOUND = 6.0  # every world's bounds are [-BOUND, BOUND]^d; obstacles and segments stay inside
@@ -87,15 +88,21 @@ def dense_samples(a: np.ndarray, b: np.ndarray, world: dict) -> tuple[np.ndarray
     return ts, inside, inside & (depth > DEPTH_TOL)
 
 
-def make(world: dict, n_dummies: int = 0) -> ObstacleChecker:
-    """A checker over the world, plus n_dummies tiny boxes far outside the bounds (forces the numpy path)."""
+def make(world: dict, n_dummies: int = 0, cls: type[ObstacleChecker] = ObstacleChecker) -> ObstacleChecker:
+    """A checker over the world, plus n_dummies tiny boxes far outside the bounds (forces the numpy path);
+    ``cls``: the reference ObstacleChecker or the CompiledObstacleChecker."""
     d = world["dim"]
     lo, hi = world["lo"], world["hi"]
     if n_dummies:
         far = 100.0 + np.arange(n_dummies, dtype=float)[:, None] * np.ones(d)
         lo, hi = np.vstack([lo, far]), np.vstack([hi, far + 0.5])
     bounds = np.tile([-BOUND, BOUND], (d, 1))
-    return ObstacleChecker(bounds, lo, hi, world["centers"], world["radii"])
+    return cls(bounds, lo, hi, world["centers"], world["radii"])
+
+
+def compiled_twin(chk: ObstacleChecker) -> CompiledObstacleChecker:
+    """The compiled checker over the same world as ``chk``."""
+    return CompiledObstacleChecker(chk.bounds, chk.box_lo, chk.box_hi, chk.ball_centers, chk.ball_radii)
 
 
 # -- strategies ----------------------------------------------------------------------------------------
@@ -219,6 +226,7 @@ def yes_no_paths(world: dict, a: np.ndarray, b: np.ndarray) -> dict[str, bool]:
     out = {f"small {k}": v for k, v in yes_no(make(world), a, b).items()}
     out.update({f"big {k}": v for k, v in yes_no(make(world, n_dummies=collision.SCALAR_MAX_OBSTACLES + 1),
                                                   a, b).items()})
+    out.update({f"compiled {k}": v for k, v in yes_no(make(world, cls=CompiledObstacleChecker), a, b).items()})
     return out
 
 
@@ -229,8 +237,15 @@ def all_paths(world: dict, a: np.ndarray, b: np.ndarray) -> dict[str, float]:
     assert small.segment_first_hit.__name__.startswith("_first_hit_")  # the float-loop fast path is in use
     filtered = big.segment_first_hit.__name__ == "_first_hit_filtered"  # 2D/3D: bounding-box filter + loop
     assert filtered == (world["dim"] in (2, 3))
+    compiled = make(world, cls=CompiledObstacleChecker)
+    loop = small.segment_first_hit(a, b)
+    hit = compiled.segment_first_hit(a, b)
+    # the compiled check runs the float loop's formulas in the same order: the same float, not just close
+    assert hit == loop or (math.isnan(hit) and math.isnan(loop)), (hit, loop)
     return {
-        "float loop": small.segment_first_hit(a, b),
+        "float loop": loop,
+        "compiled": hit,
+        "compiled batched": float(compiled.segments_first_hit(a[None], b[None])[0]),
         "numpy one-segment": ObstacleChecker.segment_first_hit(small, a, b),  # the class method: numpy code
         "big world": big.segment_first_hit(a, b),  # filtered loop (2D/3D) or numpy, by the obstacle count
         "big world numpy": ObstacleChecker.segment_first_hit(big, a, b),
@@ -255,6 +270,11 @@ def test_exact_vs_dense_sampling_and_paths_agree(case: tuple[dict, np.ndarray, n
     big = make(world, n_dummies=collision.SCALAR_MAX_OBSTACLES + 1)
     for p in (a, b, (a + b) / 2):
         assert big.point_free(p) == bool(big.points_free(p[None])[0]) == ObstacleChecker.point_free(big, p)
+    compiled = make(world, cls=CompiledObstacleChecker)
+    for p in (a, b, (a + b) / 2):
+        assert compiled.point_free(p) == bool(compiled.points_free(p[None])[0]) == small.point_free(p)
+        assert compiled.clearance(p) == small.clearance(p)
+    assert compiled.segment_free(a, b) == (results["compiled"] > 1.0)
 
 
 @settings(max_examples=80, deadline=None)
@@ -273,13 +293,13 @@ def test_exact_and_paths_agree_on_aimed_segments(world: dict, data: st.DataObjec
 
 
 @settings(max_examples=60, deadline=None)
-@given(worlds(), st.data())
-def test_batched_exact_vs_dense_sampling(world: dict, data: st.DataObject) -> None:
+@given(worlds(), st.data(), st.sampled_from([ObstacleChecker, CompiledObstacleChecker]))
+def test_batched_exact_vs_dense_sampling(world: dict, data: st.DataObject, cls: type[ObstacleChecker]) -> None:
     """A batch of several segments at once: each entry exact, same as one-segment queries."""
     segs = [data.draw(segments(world)) for _ in range(data.draw(st.integers(2, 2 * collision.SMALL_BATCH)))]
     A = np.array([s[0] for s in segs])
     B = np.array([s[1] for s in segs])
-    chk = make(world)
+    chk = make(world, cls=cls)
     hits = chk.segments_first_hit(A, B)
     assert hits.shape == (len(segs),)
     free = chk.segments_free(A, B)  # the float loop up to SMALL_BATCH segments, else separating axes
@@ -301,9 +321,12 @@ def both_paths(chk: ObstacleChecker, a: list[float], b: list[float]) -> list[flo
         np.vstack([chk.box_hi, np.full((collision.SCALAR_MAX_OBSTACLES + 1, d), 91.0)]),
         chk.ball_centers, chk.ball_radii,
     )
+    compiled = compiled_twin(chk)
     ts = [chk.segment_first_hit(av, bv), ObstacleChecker.segment_first_hit(chk, av, bv),
-          float(chk.segments_first_hit(av[None], bv[None])[0]), big.segment_first_hit(av, bv)]
-    for c in (chk, big):  # these cases are exact, so the yes/no answers must match the first hit
+          float(chk.segments_first_hit(av[None], bv[None])[0]), big.segment_first_hit(av, bv),
+          compiled.segment_first_hit(av, bv), float(compiled.segments_first_hit(av[None], bv[None])[0]),
+          compiled_twin(big).segment_first_hit(av, bv)]
+    for c in (chk, big, compiled):  # these cases are exact, so the yes/no answers must match the first hit
         for name, free in yes_no(c, av, bv).items():
             assert free == (ts[0] > 1.0), (name, a, b, ts)
     return ts
@@ -431,9 +454,10 @@ def test_segment_ending_exactly_on_sphere() -> None:
         assert t == pytest.approx(1.0, abs=1e-12)
 
 
-def test_no_obstacles() -> None:
+@pytest.mark.parametrize("cls", [ObstacleChecker, CompiledObstacleChecker])
+def test_no_obstacles(cls: type[ObstacleChecker]) -> None:
     for d in (2, 3, 4):
-        chk = ObstacleChecker(np.tile([-1.0, 1.0], (d, 1)))
+        chk = cls(np.tile([-1.0, 1.0], (d, 1)))
         a, b = np.full(d, -0.5), np.full(d, 0.5)
         assert chk.segment_first_hit(a, b) == math.inf
         assert chk.segment_free(a, b)
@@ -444,8 +468,8 @@ def test_no_obstacles() -> None:
         assert chk.segments_first_hit(np.empty((0, d)), np.empty((0, d))).shape == (0,)
 
 
-def test_points_outside_bounds_are_not_free() -> None:
-    chk = UNIT_BOX_2D
+@pytest.mark.parametrize("chk", [UNIT_BOX_2D, compiled_twin(UNIT_BOX_2D)])
+def test_points_outside_bounds_are_not_free(chk: ObstacleChecker) -> None:
     pts = np.array([[5.0, 5.0], [-5.0, 0.0], [5.0 + 1e-12, 0.0], [0.0, -5.1], [2.0, 2.0]])
     np.testing.assert_array_equal(chk.points_free(pts), [True, True, False, False, True])
     assert [chk.point_free(p) for p in pts] == [True, True, False, False, True]
@@ -454,11 +478,15 @@ def test_points_outside_bounds_are_not_free() -> None:
 @settings(max_examples=50, deadline=None)
 @given(world_and_segment(dims=(4,), max_boxes=3, max_balls=2))
 def test_four_dimensional_numpy_path(case: tuple[dict, np.ndarray, np.ndarray]) -> None:
-    """d = 4 always takes the numpy one-segment path; it must agree with the batch and the sampling."""
+    """d = 4 always takes the numpy one-segment path; it must agree with the batch, the compiled check (its
+    loops run over any number of axes) and the sampling."""
     world, a, b = case
     chk = make(world)
+    compiled = make(world, cls=CompiledObstacleChecker)
     Samples(world, a, b).check_agree({"one-segment": chk.segment_first_hit(a, b),
-                                      "batched": float(chk.segments_first_hit(a[None], b[None])[0])})
+                                      "batched": float(chk.segments_first_hit(a[None], b[None])[0]),
+                                      "compiled": compiled.segment_first_hit(a, b)})
+    assert compiled.point_free(a) == chk.point_free(a)
 
 
 def test_protocol() -> None:
@@ -468,12 +496,12 @@ def test_protocol() -> None:
 
 # -- clearances ----------------------------------------------------------------------------------------------
 @settings(max_examples=50, deadline=None)
-@given(worlds(), st.integers(0, 2**32 - 1))
-def test_clearances_brute_force(world: dict, seed: int) -> None:
+@given(worlds(), st.integers(0, 2**32 - 1), st.sampled_from([ObstacleChecker, CompiledObstacleChecker]))
+def test_clearances_brute_force(world: dict, seed: int, cls: type[ObstacleChecker]) -> None:
     rng = np.random.default_rng(seed)
     d = world["dim"]
     pts = rng.uniform(-BOUND, BOUND, size=(64, d))
-    chk = make(world)
+    chk = make(world, cls=cls)
     got = chk.clearances(pts)
     assert got.shape == (64,)
     expected = np.array([distance_to_obstacles(p, world["lo"], world["hi"], world["centers"], world["radii"])

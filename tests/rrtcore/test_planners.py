@@ -84,13 +84,16 @@ def test_rrt_star_cost_curve_decreases_and_matches_path(seed_problem: Problem) -
     assert "node budget" in r.message
 
 
-def test_rrt_star_costs_are_exact_after_rewiring(seed_problem: Problem) -> None:
+@pytest.mark.parametrize("backend", ["reference", "compiled"])
+def test_rrt_star_costs_are_exact_after_rewiring(seed_problem: Problem, backend: str) -> None:
     """cost[i] must equal the length of the tree path to i for every node (rewire propagation)."""
     from rrtcore.planners.rrt_star import RRTStarOptions, RRTStarSearch
 
-    search = RRTStarSearch(seed_problem, RRTStarOptions(max_nodes=2000), np.random.default_rng(5), None)
+    search = RRTStarSearch(seed_problem, RRTStarOptions(max_nodes=2000, backend=backend), np.random.default_rng(5),
+                           None)
     search.run()
-    tree = search.tree
+    tree = search.tree if backend == "reference" else search.compiled_tree
+    assert tree.n == 2000
     for i in range(0, tree.n, 37):
         path = tree.path_to(i)
         assert tree.cost[i] == pytest.approx(np.linalg.norm(np.diff(path, axis=0), axis=1).sum(), abs=1e-9)
