@@ -152,6 +152,6 @@ def test_backend_errors_name_the_choices() -> None:
         RRTStarOptions(backend="numba")
     grid = OccupancyGridChecker(np.zeros((20, 20), dtype=np.int8), 0.1, (0.0, 0.0))
     problem = Problem(grid, np.array([[0.0, 2.0], [0.0, 2.0]]), np.array([0.2, 0.2]), np.array([1.8, 1.8]))
-    with pytest.raises(PlannerError, match="need an ObstacleChecker .* not a OccupancyGridChecker"):
+    with pytest.raises(PlannerError, match=r"need an ObstacleChecker .* not a OccupancyGridChecker"):
         plan(problem, "rrt_connect", rng=0, backend="compiled")
     assert plan(problem, "rrt_connect", rng=0).success  # auto falls back to the reference
