@@ -51,9 +51,11 @@ OMPL_PLANNERS: dict[str, str] = {
     "rrt_star": "RRTstar",
     "informed_rrt_star": "InformedRRTstar",
     "dynamic_rrt": "RRT",
+    "bit_star": "BITstar",
 }
 
-_OPTIMISING = frozenset({"rrt_star", "informed_rrt_star"})
+_OPTIMISING = frozenset({"rrt_star", "informed_rrt_star", "bit_star"})
+_RANGED = frozenset({"rrt", "rrt_connect", "rrt_star", "informed_rrt_star", "dynamic_rrt"})  # BIT* has no range
 _GOAL_BIASED = frozenset({"rrt", "rrt_star", "informed_rrt_star", "dynamic_rrt"})
 _INSTALL_HINT = 'OMPL is not installed; install the peers extra: pip install -e ".[peers]"'
 _MAX_SEED = 2**32 - 2  # OMPL seeds are 32-bit and must be > 0; the OMPL seed is seed + 1
@@ -215,7 +217,8 @@ def _run(ob: ModuleType, og: ModuleType, problem: Problem, planner: str, *, step
     if resolution is not None:
         si.setStateValidityCheckingResolution(float(resolution))
     pl = getattr(og, OMPL_PLANNERS[planner])(si)
-    pl.setRange(float(step))
+    if planner in _RANGED:
+        pl.setRange(float(step))
     if planner in _GOAL_BIASED:
         pl.setGoalBias(float(goal_bias))
     ss.setPlanner(pl)

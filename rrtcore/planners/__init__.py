@@ -13,6 +13,7 @@ from ..errors import OptionsError, PlannerError
 from ..events import OnTreeEvent
 from ..problem import Problem
 from ..result import PlanResult
+from .bit_star import BITStarOptions, plan_bit_star
 from .dynamic_rrt import DynamicRRTOptions, plan_dynamic_rrt
 from .informed_rrt_star import InformedRRTStarOptions, plan_informed_rrt_star
 from .rrt import RRTOptions, plan_rrt
@@ -21,6 +22,7 @@ from .rrt_star import RRTStarOptions, plan_rrt_star
 
 __all__ = [
     "PLANNERS",
+    "BITStarOptions",
     "DynamicRRTOptions",
     "InformedRRTStarOptions",
     "PlannerSpec",
@@ -29,6 +31,7 @@ __all__ = [
     "RRTStarOptions",
     "get_planner",
     "plan",
+    "plan_bit_star",
     "plan_dynamic_rrt",
     "plan_informed_rrt_star",
     "plan_rrt",
@@ -67,6 +70,8 @@ PLANNERS: dict[str, PlannerSpec] = {
                     "Informed RRT*: ellipsoid sampling and pruning after the first solution"),
         PlannerSpec("dynamic_rrt", plan_dynamic_rrt, DynamicRRTOptions, False,
                     "RRT that repairs its tree when obstacles appear"),
+        PlannerSpec("bit_star", plan_bit_star, BITStarOptions, True,
+                    "BIT*: batches of informed samples searched in order of estimated cost (compiled)"),
     )
 }
 
