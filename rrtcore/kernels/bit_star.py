@@ -120,9 +120,7 @@ def _near(pts, v, r, lo, cell, dims, cell_start, cell_items, out):  # pragma: no
         base[k] = min(max(q, 0), dims[k] - 1)
     m = 0
     r2 = r * r
-    total = 1
-    for k in range(d):
-        total *= 3
+    total = 3**d
     for code in range(total):
         c = 0
         ok = True
@@ -286,10 +284,9 @@ def batch_loop(pts, links, g, gh, hh, alive, in_tree, in_old, expanded, qv_k, qv
                 if not in_tree[x]:
                     if gh[v] + chat + hh[x] < cg:
                         nqe = _push(qe_k, qe_a, qe_b, nqe, g[v] + chat + hh[x], v, x)
-                elif not in_old[v]:
-                    if (links[PARENT, x] != v and links[PARENT, v] != x and gh[v] + chat + hh[x] < cg
-                            and g[v] + chat < g[x]):
-                        nqe = _push(qe_k, qe_a, qe_b, nqe, g[v] + chat + hh[x], v, x)
+                elif (not in_old[v] and links[PARENT, x] != v and links[PARENT, v] != x
+                      and gh[v] + chat + hh[x] < cg and g[v] + chat < g[x]):
+                    nqe = _push(qe_k, qe_a, qe_b, nqe, g[v] + chat + hh[x], v, x)
             continue
         if nqe == 0:
             nqv = 0
