@@ -15,7 +15,7 @@ from ..planners import PLANNERS, get_planner
 from ..planners.base import resolve_step
 from ..problem import Problem
 from ..scene import Scene, resolve_scene, shipped_scenes
-from .runner import run_trial, stage_shares, summarize
+from .runner import exact_valid, run_trial, stage_shares, summarize, warm_up
 
 __all__ = ["add_arguments", "build_options", "main", "run"]
 
@@ -42,8 +42,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", type=Path, default=None, metavar="OUT", help="write every trial and the summary here")
     p.add_argument("--plot", type=Path, default=None, metavar="PNG",
                    help="cost vs time (optimising planners) or time vs the swept value (--sweep)")
-    p.add_argument("--vs", choices=["ompl"], default=None,
-                   help="also run OMPL's equivalent planner on the same trials and print both side by side")
+    p.add_argument("--vs", choices=["ompl", "ompl-native"], default=None,
+                   help="also run OMPL's equivalent planner on the same trials and print both side by side: "
+                        "'ompl' from Python (a Python validity callback), 'ompl-native' that and OMPL's C++ "
+                        "with a compiled validity check (needs Debian's libompl-dev and g++)")
     p.add_argument("--sweep", default=None, metavar="PARAM=V1,V2,...",
                    help="repeat the benchmark for each value, e.g. goal-bias=0,0.05,0.1,0.2,0.3,0.5,0.8")
 
@@ -93,6 +95,7 @@ class _Progress:
 
 def _run_ours(scene: Scene, planner: str, options: Any, trials: int, seed: int, label: str) -> list[dict[str, Any]]:
     problem = Problem.from_scene(scene)
+    warm_up(problem, planner)
     bar = _Progress(label, sys.stderr.isatty() or trials >= 10)
     out = []
     for i in range(trials):
@@ -115,14 +118,41 @@ def _run_ompl(scene: Scene, planner: str, options: Any, trials: int, seed: int) 
     for i in range(trials):
         t = run_ompl(problem, planner, seed=seed + i, step=step, goal_bias=bias, time_limit=time_limit,
                      max_nodes=max_nodes, record_cost_curve=spec.optimising)
-        clips = bool(t.success and not problem.checker.segments_free(t.path[:-1], t.path[1:]).all())
-        out.append({"seed": seed + i, "success": t.success, "clips_obstacle": clips, "time_s": t.time_s,
-                    "elapsed_s": t.elapsed_s,
-                    "nodes": t.nodes, "path": np.round(t.path, 6).tolist() if t.success else [],
-                    "path_length": t.path_length if t.success else None, "smoothed_length": None,
-                    "cost_curve": [[round(a, 6), c] for a, c in t.cost_curve]})
+        out.append(_ompl_record(problem, seed + i, t))
         bar(i + 1, trials)
     return out
+
+
+def _ompl_record(problem: Problem, seed: int, t: Any) -> dict[str, Any]:
+    """A trial record of an OMPL run (Python or native), its path exact-checked by our checker."""
+    clips = bool(t.success and not exact_valid(problem, t.path))
+    return {"seed": seed, "success": t.success, "clips_obstacle": clips, "exact_valid": t.success and not clips,
+            "time_s": t.time_s, "elapsed_s": t.elapsed_s, "nodes": t.nodes,
+            "path": np.round(t.path, 6).tolist() if t.success else [],
+            "path_length": t.path_length if t.success else None, "smoothed_length": None,
+            "cost_curve": [[round(a, 6), c] for a, c in t.cost_curve]}
+
+
+def _run_native(scene: Scene, planner: str, options: Any, trials: int, seed: int) -> list[dict[str, Any]]:
+    from .ompl_native import run_native
+
+    problem = Problem.from_scene(scene)
+    step = resolve_step(getattr(options, "step", None), problem)
+    bias = getattr(options, "goal_bias", getattr(options, "greedy", 0.05))
+    spec = get_planner(planner)
+    time_limit = getattr(options, "time_limit", None) or (30.0 if spec.optimising else 60.0)
+    runs = run_native(problem, planner, seeds=range(seed, seed + trials), step=step, goal_bias=bias,
+                      time_limit=time_limit, max_nodes=getattr(options, "max_nodes", None),
+                      record_cost_curve=spec.optimising)
+    return [_ompl_record(problem, seed + i, t) for i, t in enumerate(runs)]
+
+
+def _peer(trials: list[dict[str, Any]]) -> dict[str, Any]:
+    """:func:`summarize` of peer trials, plus the share of their paths that cut an inflated obstacle."""
+    summary = summarize(trials)
+    ok = [t for t in trials if t["success"]]
+    summary["clipping_rate"] = sum(t["clips_obstacle"] for t in ok) / len(ok) if ok else 0.0
+    return summary
 
 
 def _fmt(v: float | None, unit: str = "", scale: float = 1.0, digits: int = 3) -> str:
@@ -160,7 +190,8 @@ def _parse_sweep(text: str) -> tuple[str, list[float]]:
 
 
 def _plot(path: Path, planner: str, scene: str, ours: list[dict[str, Any]], ompl: list[dict[str, Any]] | None,
-          sweep: list[dict[str, Any]] | None, sweep_name: str | None) -> None:
+          sweep: list[dict[str, Any]] | None, sweep_name: str | None,
+          native: list[dict[str, Any]] | None = None) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -177,7 +208,8 @@ def _plot(path: Path, planner: str, scene: str, ours: list[dict[str, Any]], ompl
         ax.set_ylabel("time to first solution [ms]")
         ax.set_title(f"{planner} on {scene}: time vs {sweep_name}")
     else:
-        for label, trials, colour in (("rrtcore", ours, "tab:green"), ("OMPL", ompl or [], "tab:blue")):
+        for label, trials, colour in (("rrtcore", ours, "tab:green"), ("OMPL (Python)", ompl or [], "tab:blue"),
+                                      ("OMPL (C++)", native or [], "tab:red")):
             for k, t in enumerate(trials):
                 curve = np.array(t["cost_curve"]) if t["cost_curve"] else None
                 if curve is not None and len(curve):
@@ -228,29 +260,41 @@ def run(args: argparse.Namespace) -> int:
         doc["trials"] = trials
         doc["summary"] = summarize(trials)
         rows = [("rrtcore " + planner, doc["summary"])]
-        ompl_trials = None
-        if args.vs == "ompl":
+        ompl_trials = native_trials = None
+        if args.vs == "ompl-native":
+            from .ompl_native import native_unavailable
+
+            reason = native_unavailable()
+            if reason is not None:
+                raise OptionsError(f"--vs ompl-native: {reason}")
+        if args.vs in ("ompl", "ompl-native"):
             from .ompl_peer import OMPL_PLANNERS
 
             ompl_trials = _run_ompl(scene, planner, options, args.trials, args.seed)
-            doc["ompl"] = {"planner": OMPL_PLANNERS[planner], "trials": ompl_trials,
-                           "summary": summarize(ompl_trials)}
-            ok = [t for t in ompl_trials if t["success"]]
-            doc["ompl"]["summary"]["clipping_rate"] = sum(t["clips_obstacle"] for t in ok) / len(ok) if ok else 0.0
+            doc["ompl"] = {"planner": OMPL_PLANNERS[planner], "trials": ompl_trials, "summary": _peer(ompl_trials)}
             rows.append(("OMPL " + OMPL_PLANNERS[planner], doc["ompl"]["summary"]))
+        if args.vs == "ompl-native":
+            native_trials = _run_native(scene, planner, options, args.trials, args.seed)
+            doc["ompl_native"] = {"planner": OMPL_PLANNERS[planner], "trials": native_trials,
+                                  "summary": _peer(native_trials)}
+            rows.append(("OMPL C++ " + OMPL_PLANNERS[planner], doc["ompl_native"]["summary"]))
         _print_table(rows)
-        if ompl_trials is not None:
-            a, b = doc["summary"]["time_median_s"], doc["ompl"]["summary"]["time_median_s"]
-            la, lb = doc["summary"]["length_median"], doc["ompl"]["summary"]["length_median"]
+        for key, label in (("ompl", "OMPL"), ("ompl_native", "OMPL C++")):
+            if key not in doc:
+                continue
+            a, b = doc["summary"]["time_median_s"], doc[key]["summary"]["time_median_s"]
+            la, lb = doc["summary"]["length_median"], doc[key]["summary"]["length_median"]
             if a and b:
-                print(f"median time to first solution: rrtcore / OMPL = {a / b:.2f} "
-                      f"({'rrtcore' if a < b else 'OMPL'} faster by {max(a, b) / min(a, b):.2f}x)")
+                print(f"median time to first solution: rrtcore / {label} = {a / b:.2f} "
+                      f"({'rrtcore' if a < b else label} faster by {max(a, b) / min(a, b):.2f}x)")
             if la and lb:
-                print(f"median path length: rrtcore / OMPL = {la / lb:.4f}")
-            print(f"OMPL paths that cut an inflated obstacle (OMPL samples motions, rrtcore checks them exactly): "
-                  f"{doc['ompl']['summary']['clipping_rate']:.0%}")
+                print(f"median path length: rrtcore / {label} = {la / lb:.4f}")
+            print(f"{label} paths that cut an inflated obstacle (OMPL samples motions, rrtcore checks them "
+                  f"exactly): {doc[key]['summary']['clipping_rate']:.0%}")
+        if "exact_valid_rate" in doc["summary"]:
+            print(f"rrtcore paths that pass the exact check: {doc['summary']['exact_valid_rate']:.0%}")
         if args.plot:
-            _plot(args.plot, planner, scene.name, trials, ompl_trials, None, None)
+            _plot(args.plot, planner, scene.name, trials, ompl_trials, None, None, native_trials)
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(doc, indent=1, default=float))

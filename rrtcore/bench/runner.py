@@ -13,15 +13,37 @@ from ..result import REPAIR_STAGES, PlanResult, path_length
 from ..scene import Scene
 from ..smoothing import smooth_path
 
-__all__ = ["run_trial", "run_trials", "stage_shares", "summarize", "trial_record"]
+__all__ = ["exact_valid", "run_trial", "run_trials", "stage_shares", "summarize", "trial_record", "warm_up"]
+
+#: Small budgets for :func:`warm_up` (the rest of a planner's options stay at their defaults).
+_WARM_UP = {"rrt_star": {"max_nodes": 100}, "informed_rrt_star": {"max_nodes": 100, "time_limit": None},
+            "bit_star": {"max_batches": 1, "time_limit": None}}
+
+
+def warm_up(problem: Problem, planner: str) -> None:
+    """Run ``planner`` once on ``problem`` with a small budget, untimed, so that the first timed trial
+    does not pay for loading the compiled kernels (about 0.5 s per process once cached; the first run on
+    a machine compiles them, about 20 s)."""
+    if problem.added_checker is not None and planner == "dynamic_rrt":
+        get_planner(planner).plan(problem, None, np.random.default_rng(0))
+        return
+    spec = get_planner(planner)
+    spec.plan(problem, spec.make_options(**_WARM_UP.get(planner, {})), np.random.default_rng(0))
+
+
+def exact_valid(problem: Problem, path: np.ndarray) -> bool:
+    """True when every segment of ``path`` (k, d) is free by the exact checker."""
+    return path.shape[0] >= 1 and bool(problem.checker.segments_free(path[:-1], path[1:]).all())
 
 
 def _pts(path: np.ndarray | None) -> list[list[float]] | None:
     return None if path is None else np.round(path, 6).tolist()
 
 
-def trial_record(seed: int, result: PlanResult, smoothed: np.ndarray | None) -> dict[str, Any]:
-    """One trial in the JSON contract of ``sapling bench --json``."""
+def trial_record(seed: int, result: PlanResult, smoothed: np.ndarray | None,
+                 problem: Problem | None = None) -> dict[str, Any]:
+    """One trial in the JSON contract of ``sapling bench --json`` (``exact_valid``: the path passes the
+    exact check of ``problem``'s checker; None without a problem)."""
     ok = result.success
     return {
         "seed": seed,
@@ -33,6 +55,7 @@ def trial_record(seed: int, result: PlanResult, smoothed: np.ndarray | None) -> 
         "nodes": result.nodes,
         "path": _pts(result.path) if ok else [],
         "path_length": result.path_length if ok else None,
+        "exact_valid": None if problem is None else bool(ok and exact_valid(problem, result.path)),
         "smoothed_path": _pts(smoothed) if ok and smoothed is not None else [],
         "smoothed_length": path_length(smoothed) if ok and smoothed is not None else None,
         "cost_curve": [[round(t, 6), c] for t, c in result.cost_curve],
@@ -51,13 +74,14 @@ def run_trial(problem: Problem, planner: str, options: Any, seed: int, smooth: b
     smoothed = None
     if smooth and result.success:
         smoothed = smooth_path(result.path, problem.checker, np.random.default_rng(seed + 1_000_003))
-    return trial_record(seed, result, smoothed)
+    return trial_record(seed, result, smoothed, problem)
 
 
 def run_trials(scene: Scene, planner: str, options: Any, trials: int, seed: int,
                progress: Callable[[int, int], None] | None = None) -> list[dict[str, Any]]:
     """Trials i = 0 .. trials-1 with seed ``seed + i``."""
     problem = Problem.from_scene(scene)
+    warm_up(problem, planner)
     out = []
     for i in range(trials):
         out.append(run_trial(problem, planner, options, seed + i))
@@ -83,6 +107,9 @@ def summarize(trials: list[dict[str, Any]]) -> dict[str, Any]:
         "smoothed_length_median": _median([t["smoothed_length"] for t in ok if t["smoothed_length"] is not None]),
         "nodes_median": _median([t["nodes"] for t in trials]),
     }
+    checked = [t["exact_valid"] for t in ok if t.get("exact_valid") is not None]
+    if checked:
+        out["exact_valid_rate"] = sum(checked) / len(checked)
     replans = [t for t in ok if t.get("replan_time_s") is not None]
     if replans:
         needed = [t for t in replans if t["replan_needed"]]
