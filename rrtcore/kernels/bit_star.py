@@ -195,11 +195,12 @@ def prune_states(links, g, gh, hh, alive, in_tree, n, c_best, stack, reach):  # 
     """BIT*'s Prune(c_best): samples with f^ >= c and vertices with f^ > c die; vertices cut off from the
     root by that become samples again. Returns how many states died."""
     dead = 0
+    limit = c_best * (1 + 1e-9)  # rounding must not cut the best path's own vertices (f^ <= c on it)
     for i in range(n):
         if not alive[i]:
             continue
         f = gh[i] + hh[i]
-        if (not in_tree[i] and f >= c_best) or (in_tree[i] and f > c_best):
+        if (not in_tree[i] and f >= limit) or (in_tree[i] and f > limit):
             if in_tree[i] and i == 0:
                 continue  # the root stays
             alive[i] = False
@@ -224,14 +225,8 @@ def prune_states(links, g, gh, hh, alive, in_tree, n, c_best, stack, reach):  # 
         if in_tree[i] and not reach[i]:
             in_tree[i] = False
             g[i] = math.inf
-    for i in range(1, n):  # rebuild the child lists of what is left
-        if not in_tree[i]:
-            links[PARENT, i] = -1
-            links[NEXT, i] = -1
-            links[PREV, i] = -1
-            links[CHILD, i] = -1
-    for i in range(n):
-        if in_tree[i]:
+    for i in range(n):  # unlink the vertices that left the tree from their parents' lists (first:
+        if in_tree[i]:  # the walk needs their sibling links)
             c = links[CHILD, i]
             prev = -1
             while c >= 0:  # drop the children that left the tree
@@ -246,6 +241,12 @@ def prune_states(links, g, gh, hh, alive, in_tree, n, c_best, stack, reach):  # 
                 else:
                     prev = c
                 c = nxt
+    for i in range(1, n):  # then forget their links
+        if not in_tree[i]:
+            links[PARENT, i] = -1
+            links[NEXT, i] = -1
+            links[PREV, i] = -1
+            links[CHILD, i] = -1
     return dead
 
 
@@ -327,8 +328,8 @@ def batch_loop(pts, links, g, gh, hh, alive, in_tree, in_old, expanded, qv_k, qv
             _attach(links, x, v)
             g[x] = new_g
             nqv = _push(qv_k, qv_a, qv_b, nqv, new_g + hh[x], x, 0)
-        if g[goal] < cg:
-            k = state[I_NCURVE]
+        k = state[I_NCURVE]
+        if g[goal] < cg and (k == 0 or g[goal] < curve_c[k - 1]):
             curve_pops[k] = pops
             curve_c[k] = g[goal]
             state[I_NCURVE] = k + 1

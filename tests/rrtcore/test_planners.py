@@ -180,8 +180,8 @@ def test_budget_exhaustion_is_a_clean_failure() -> None:
         assert "no solution" in r.message
 
 
-def test_registry_lists_all_five() -> None:
-    assert list(PLANNERS) == ["rrt", "rrt_connect", "rrt_star", "informed_rrt_star", "dynamic_rrt"]
+def test_registry_lists_all_six() -> None:
+    assert list(PLANNERS) == ["rrt", "rrt_connect", "rrt_star", "informed_rrt_star", "dynamic_rrt", "bit_star"]
 
 
 def test_rrt_connect_partial_extension_keeps_blocked_progress() -> None:
