@@ -68,7 +68,7 @@ def test_bit_star_options_and_problem_errors() -> None:
         plan(Problem.from_scene(resolve_scene("seed_2d")), "bit_star", time_limit=None)
     with pytest.raises(OptionsError, match="batch_size must be a positive integer, got 0"):
         plan(Problem.from_scene(resolve_scene("seed_2d")), "bit_star", batch_size=0)
-    with pytest.raises(OptionsError, match="bit_star has no option.* step"):
+    with pytest.raises(OptionsError, match=r"bit_star has no option.* step"):
         plan(Problem.from_scene(resolve_scene("seed_2d")), "bit_star", step=1.0)
     grid = OccupancyGridChecker(np.zeros((20, 20), dtype=np.int8), 0.1, (0.0, 0.0))
     problem = Problem(grid, np.array([[0.0, 2.0], [0.0, 2.0]]), np.array([0.2, 0.2]), np.array([1.8, 1.8]))
