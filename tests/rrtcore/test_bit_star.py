@@ -38,15 +38,15 @@ def test_bit_star_solves_with_valid_paths(scene: str) -> None:
 
 
 def test_bit_star_converges_toward_the_optimum() -> None:
-    """More batches, lower cost; 300 batches (30,000 samples) come within 1% of the exact optimum to the
-    goal point (the visibility graph's, plus the goal tolerance it subtracts)."""
+    """More batches, lower cost; 60 batches (6,000 samples) come within 0.5% of the exact optimum to the
+    goal point (the visibility graph's, plus the goal tolerance it subtracts; 0.28-0.33% on seeds 1-3)."""
     scene = resolve_scene("seed_2d")
     problem = Problem.from_scene(scene)
     few = plan(problem, "bit_star", rng=1, max_batches=5, time_limit=None)
-    many = plan(problem, "bit_star", rng=1, max_batches=300, time_limit=None)
+    many = plan(problem, "bit_star", rng=1, max_batches=60, time_limit=None)
     optimum = visibility_optimum(scene) + scene.goal_tolerance
     assert optimum <= many.path_length <= few.path_length
-    assert many.path_length <= optimum * 1.01
+    assert many.path_length <= optimum * 1.005
 
 
 def test_bit_star_same_seed_same_path() -> None:
