@@ -194,6 +194,51 @@ def join_path(pts, links, active, i_new, j):  # pragma: no cover - compiled
     return out
 
 
+@njit(cache=True, nogil=True)
+def connect_solve(bitgen, start, goal, lo, span, box_lo, box_hi, centres, r2, params, max_iter,
+                  per_iter):  # pragma: no cover - compiled
+    """A whole RRT-Connect run without a time limit in one call: the trees are allocated and grown
+    here. Returns (CONNECT_DONE or CONNECT_OUT_OF_BUDGET, iterations, nodes, path (k, d); (0, d) when
+    the iteration budget ran out)."""
+    d = start.shape[0]
+    cap = 256
+    pts = np.empty((2, cap, d))
+    tl = np.empty((2, 4, cap), dtype=np.int64)
+    alive = np.ones((2, cap), dtype=np.bool_)
+    n = np.ones(2, dtype=np.int64)
+    for k in range(d):
+        pts[0, 0, k] = start[k]
+        pts[1, 0, k] = goal[k]
+    for t in range(2):
+        tl[t, 0, 0] = -1
+        tl[t, 1, 0] = -1
+        tl[t, 2, 0] = -1
+        tl[t, 3, 0] = 0
+    state = np.zeros(5, dtype=np.int64)
+    state[2] = SAMPLE_BLOCK
+    buf = np.empty((SAMPLE_BLOCK, d))
+    stack = np.empty(cap + 1, dtype=np.int64)
+    bounds = np.empty(cap + 1)
+    status = CONNECT_FULL
+    while status == CONNECT_FULL and state[0] < max_iter:
+        if max(n[0], n[1]) + per_iter > cap:
+            cap *= 2
+            pts2 = np.empty((2, cap, d))
+            pts2[:, : pts.shape[1]] = pts
+            tl2 = np.empty((2, 4, cap), dtype=np.int64)
+            tl2[:, :, : tl.shape[2]] = tl
+            pts, tl = pts2, tl2
+            alive = np.ones((2, cap), dtype=np.bool_)
+            stack = np.empty(cap + 1, dtype=np.int64)
+            bounds = np.empty(cap + 1)
+        status = connect_loop(bitgen, pts, tl, alive, n, state, buf, lo, span, box_lo, box_hi, centres, r2,
+                              params, max_iter, per_iter, stack, bounds)
+    nodes = n[0] + n[1]
+    if status != CONNECT_DONE:
+        return CONNECT_OUT_OF_BUDGET, state[0], nodes, np.empty((0, d))
+    return CONNECT_DONE, state[0], nodes, join_path(pts, tl, state[1], state[3], state[4])
+
+
 class ConnectTrees:
     """The two trees of a compiled RRT-Connect run, in arrays the kernel fills (grown by doubling).
 
@@ -233,12 +278,17 @@ def run_connect(trees: ConnectTrees, rng: np.random.Generator, world: tuple[np.n
     _, _, box_lo, box_hi, centres, r2 = world
     lo = bounds[:, 0].copy()
     span = bounds[:, 1] - lo
-    state = np.array([0, 0, SAMPLE_BLOCK, -1, -1], dtype=np.int64)
-    buf = np.empty((SAMPLE_BLOCK, lo.shape[0]))
     params = np.array([step, greedy, partial, partial_min * step])
     # most nodes one iteration adds to a tree: the extension, the connect's whole steps, its last node
     per_iter = 3 + math.ceil(math.sqrt(float(span @ span)) / step)
     bitgen = handle(rng)
+    if time_limit is None:  # one call does it all
+        status, it, nodes, path = connect_solve(bitgen, trees.pts[0, 0], trees.pts[1, 0], lo, span, box_lo,
+                                                box_hi, centres, r2, params, max_iter, per_iter)
+        trees.n[:] = (nodes, 0)  # the caller reads the node count only
+        return (path if status == CONNECT_DONE else None), int(it)
+    state = np.array([0, 0, SAMPLE_BLOCK, -1, -1], dtype=np.int64)
+    buf = np.empty((SAMPLE_BLOCK, lo.shape[0]))
     status = CONNECT_FULL
     while status == CONNECT_FULL:
         it = int(state[0])
