@@ -9,7 +9,6 @@ asked from a thread), ``moving``
 
 from __future__ import annotations
 
-import json
 import threading
 
 import numpy as np
@@ -40,25 +39,24 @@ class ArmTaskPhase:
         self.state = "start"
         self.deadline = 0.0
         self.replans = 0
-        self.status: dict = {}
+        self.status: m.ArmStatus | None = None
         self.report: dict = {"scene": scene, "workstation": list(workstation)}
         self._lock = threading.Lock()
         self.joints: np.ndarray | None = None
-        node.subscribe("arm_status", m.JsonText, self._on_status)
+        node.subscribe("arm_status", m.ArmStatus, self._on_status)
         node.subscribe("joint_states", m.JointState, self._on_joints)
 
     def _on_joints(self, msg: m.JointState) -> None:
         with self._lock:
             self.joints = np.asarray(msg.position, dtype=float).copy()
 
-    def _on_status(self, msg: m.JsonText) -> None:
+    def _on_status(self, msg: m.ArmStatus) -> None:
         with self._lock:
-            self.status = msg.data()
+            self.status = msg
 
-    def _ask(self, request: dict) -> None:
+    def _ask(self, request: m.ArmPlanRequest) -> None:
         try:
-            reply = self.node.request("arm_plan", m.JsonText(text=json.dumps(request)), m.JsonText, timeout_s=120.0)
-            self._reply.append(reply.data())
+            self._reply.append(self.node.request("arm_plan", request, timeout_s=120.0))
         except RequestError as exc:
             self._reply.append(str(exc))
 
@@ -91,17 +89,17 @@ class ArmTaskPhase:
             elif nav == "blocked" and self.replans < DRIVE_REPLANS and now_s <= self.deadline:
                 self.replans += 1
                 self.node.info(f"arm task: the drive to the workstation was blocked "
-                               f"({ex.nav.get('reason', '')}); planning again ({self.replans}/{DRIVE_REPLANS})")
+                               f"({ex.nav_reason()}); planning again ({self.replans}/{DRIVE_REPLANS})")
                 if not ex.plan_to(self.workstation, now_s, ex.map.stamp_ns):
                     return self._fail("the drive to the workstation was blocked and no new path was found")
             elif nav == "blocked" or now_s > self.deadline:
                 return self._fail(f"the base did not reach the workstation ({nav})")
             return None
         if self.state == "planning":
-            request = {"scene": self.scene, "seed": self.seed, "execute": True}
+            request = m.ArmPlanRequest(scene=self.scene, seed=self.seed, execute=True)
             with self._lock:
                 if self.joints is not None:
-                    request["from_q"] = self.joints.tolist()
+                    request.from_q = self.joints.copy()
             # asked from a thread: the explorer's loop keeps pacing the sim while the planner works (a blocked
             # loop goes silent, and the sim then runs on without it)
             self._reply: list = []
@@ -111,29 +109,28 @@ class ArmTaskPhase:
         if self.state == "waiting":
             if not self._reply:
                 return None
-            doc = self._reply[0]
-            if isinstance(doc, str):
-                return self._fail(f"no arm plan: {doc}")
-            self.report.update({k: doc.get(k) for k in ("planner", "retime", "plan_time_s", "duration_s",
-                                                        "min_clearance_m")})
-            self.report["task_waypoints"] = len(doc.get("task_waypoints", []))
-            self.seq = doc.get("executing_seq")
-            self.node.info(f"arm task: executing a {doc['duration_s']:.2f} s trajectory planned by {doc['planner']} "
-                           f"in {doc['plan_time_s'] * 1e3:.0f} ms")
-            total = doc["duration_s"] + (doc.get("approach") or {}).get("duration_s", 0.0)
-            self.report["approach"] = doc.get("approach")
+            plan = self._reply[0]
+            if isinstance(plan, str):
+                return self._fail(f"no arm plan: {plan}")
+            self.report.update({k: getattr(plan, k) for k in ("planner", "retime", "plan_time_s", "duration_s",
+                                                              "min_clearance_m")})
+            self.report["task_waypoints"] = len(plan.task_waypoints)
+            self.seq = plan.executing_seq
+            self.node.info(f"arm task: executing a {plan.duration_s:.2f} s trajectory planned by {plan.planner} "
+                           f"in {plan.plan_time_s * 1e3:.0f} ms")
+            total = plan.duration_s + plan.approach_duration_s
+            self.report["approach"] = plan.to_dict().get("approach")
             self.state, self.deadline = "moving", now_s + total + MOVE_MARGIN_S
             return None
         if self.state == "moving":
             with self._lock:
-                status = dict(self.status)
-            if status.get("state") == "done" and status.get("seq") == self.seq:
-                self.report.update({k: status.get(k) for k in ("tracking_error_max_rad", "tracking_error_rms_rad",
-                                                               "final_error_rad")})
+                status = self.status
+            if status is not None and status.state == "done" and status.trajectory_seq == self.seq:
+                self.report.update({k: getattr(status, k) for k in ("tracking_error_max_rad", "tracking_error_rms_rad",
+                                                                    "final_error_rad")})
                 self.state = "done"
                 self.report["result"] = "done"
-                err = status.get("tracking_error_max_rad") or 0.0
-                return f"done (tracking error max {err * 1e3:.1f} mrad)"
+                return f"done (tracking error max {status.tracking_error_max_rad * 1e3:.1f} mrad)"
             if now_s > self.deadline:
                 return self._fail("the sim never reported the trajectory done")
             return None

@@ -26,10 +26,9 @@ import numpy as np
 from rrtcore.assigner import Assigner, AssignerOptions
 from sim.world_constants import BASE_INFLATION
 
-from .bus import messages as m
 from .bus.keys import Keys
 from .explorer import assigner_options
-from .recording.replay import ReadReport, iter_messages
+from .recording.replay import ReadReport, ReplayError, iter_messages, recording_files
 
 __all__ = ["main", "replay_cycles"]
 
@@ -46,13 +45,13 @@ def replay_cycles(mcap: Path, assigner: Assigner, every: int = 1, robot: str = "
     maps = 0
     report = ReadReport()
     for rec in iter_messages(mcap, topics=wanted, report=report):
-        msg = m.decode(rec.data)
+        msg = rec.decoded()
         if rec.topic.startswith(frontiers):
             points.append(np.asarray(msg.points, dtype=float)[:, :2])
         elif rec.topic == keys.ground_truth:
             pose = np.array([msg.x, msg.y])
         elif rec.topic == keys.goal:
-            goal = (float(msg.points[0][0]), float(msg.points[0][1])) if len(msg.points) else None
+            goal = (msg.x, msg.y)
         elif rec.topic == keys.map and pose is not None:
             maps += 1
             if (maps - 1) % every:
@@ -89,15 +88,17 @@ def _run_assigner(run: Path) -> str | None:
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m services.bench_assigner", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("run", type=Path, help="a run directory with run.mcap, or an .mcap file")
+    p.add_argument("run", type=Path, help="a run directory (its run-NNN.mcap segments), or an .mcap file")
     p.add_argument("--assigner", choices=["revenue", "umari", "nearest"], default=None,
                    help="assigner to replay (default: the one the run used, from its explore.json; else revenue)")
     p.add_argument("--every", type=int, default=1, help="replay every Nth recorded map (default 1: all)")
     p.add_argument("--profile", action="store_true", help="also print the 25 costliest functions (cProfile)")
     args = p.parse_args(argv)
-    mcap = args.run / "run.mcap" if args.run.is_dir() else args.run
-    if not mcap.is_file():
-        p.error(f"no recording at {mcap} (give a run directory with run.mcap, or an .mcap file)")
+    mcap = args.run
+    try:
+        recording_files(mcap)
+    except ReplayError as exc:
+        p.error(f"no recording at {mcap}: {exc} (give a run directory with run-NNN.mcap segments, or an .mcap file)")
     if args.every < 1:
         p.error(f"--every must be >= 1, got {args.every}")
     strategy = args.assigner or (_run_assigner(args.run) if args.run.is_dir() else None) or "revenue"

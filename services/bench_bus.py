@@ -17,7 +17,7 @@ import time
 
 import numpy as np
 
-from .bus import BusConfig, Node, free_tcp_endpoint
+from .bus import BusConfig, Node, free_tcp_endpoint, wire
 from .bus import messages as m
 
 __all__ = ["main"]
@@ -74,15 +74,15 @@ def main(argv: list[str] | None = None) -> int:
         period = 1.0 / args.rate
         for i in range(args.count):
             node.publish(node.keys.prefix + "/bench/ping",
-                         m.LaserScan(stamp_ns=time.monotonic_ns(), seq=i + 1, ranges=ranges))
+                         m.LaserScan(stamp_ns=time.monotonic_ns(), seq=i + 1, angle_increment=0.0175, ranges=ranges))
             time.sleep(period)
         out, _ = child.communicate(timeout=120)
         token.undeclare()
         time.sleep(0.2)
     r = np.array(rtt) / 1e6
     one = next((line.split()[1:] for line in out.splitlines() if line.startswith("ONE_WAY")), None)
-    print(f"scan message ({len(m.encode(m.LaserScan(ranges=ranges)))} bytes), {args.count} sent at {args.rate:g} Hz, "
-          f"{len(rtt)} echoed back")
+    size = len(wire.encode(m.LaserScan(angle_increment=0.0175, ranges=ranges))[0])
+    print(f"scan message ({size} bytes), {args.count} sent at {args.rate:g} Hz, {len(rtt)} echoed back")
     if one:
         print(f"one-way latency  p50 {float(one[0]):.3f} ms  p90 {float(one[1]):.3f} ms  p99 {float(one[2]):.3f} ms")
     print(f"round trip       p50 {np.percentile(r, 50):.3f} ms  p90 {np.percentile(r, 90):.3f} ms  "

@@ -15,6 +15,7 @@ from rrtcore.bench import cli as bench_cli
 from rrtcore.errors import RRTCoreError
 from sim.arm import cli as arm_cli
 
+from .recording import recover as recover_cli
 from .recording import replay as replay_cli
 from .supervisor import commands
 
@@ -52,9 +53,10 @@ def build_parser() -> argparse.ArgumentParser:
     status = sub.add_parser("status", help="show the services of the running run")
     commands.add_status_arguments(status)
     status.set_defaults(handler=commands.handle(commands.run_status))
-    replay = sub.add_parser("replay", help="put a recorded run.mcap back onto the bus (or --list its channels)",
-                            description="Replay the raw bus messages of an MCAP recording onto the bus with their "
-                                        "original timing (scaled by --speed), to test a service against them.")
+    replay = sub.add_parser("replay", help="put a recording back onto the bus (or --list its channels)",
+                            description="Replay the bus messages of a recording (a run directory or an MCAP file) "
+                                        "onto the bus with their original timing (scaled by --speed), to test a "
+                                        "service against them. Example: sapling replay recordings/RUN --key scan")
     replay_cli.add_arguments(replay)
     replay.set_defaults(handler=replay_cli.run)
     swap = sub.add_parser("swap", help="replace a running service's implementation without dropping a request",
@@ -72,6 +74,13 @@ def build_parser() -> argparse.ArgumentParser:
     stop = sub.add_parser("stop", help="stop the running run")
     commands.add_stop_arguments(stop)
     stop.set_defaults(handler=commands.handle(commands.run_stop))
+    recover = sub.add_parser("recover", help="make a crashed run's recording readable (MCAP segments, .rrd)",
+                             description="Close the MCAP segments a killed recorder or a full disk left without "
+                                         "their footer, and rewrite .rrd files that 'rerun rrd verify' refuses, "
+                                         "keeping every message that reached the disk. "
+                                         "Example: sapling recover recordings/RUN")
+    recover_cli.add_arguments(recover)
+    recover.set_defaults(handler=recover_cli.run)
     return parser
 
 

@@ -2,16 +2,16 @@
 
     python -m services.controller [--speed 0.45] [--clearance 0.25] [--lookahead 2.0]
 
-It follows the latest ``nav/path`` of kind "plan" with :class:`sim.path_follower.PathFollower`, sends
-body-frame commands on ``cmd/base`` at 20 Hz of sim time (stamped with the odometry they answer), and
-reports its state on ``nav/status`` whenever it changes: following, reached, or blocked (with the
-obstacle's position), so the explorer can ask for a new plan.
+It follows the latest ``nav/path`` with :class:`sim.path_follower.PathFollower`, sends body-frame commands
+on ``cmd/base`` at 20 Hz of sim time (stamped with the odometry they answer), and reports its state on
+``nav/status`` whenever it changes: following, reached, or blocked (with the obstacle's position), so the
+explorer can ask for a new plan. A command it computes that is not finite is never sent (it stops the base
+instead, and says so): the bus already refuses non-finite inputs, this is the second line.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import math
 
 import numpy as np
@@ -37,9 +37,10 @@ class Controller:
         self.state = "idle"
         self.scan_points = np.zeros((0, 2))
         self._last_cmd = -(1 << 62)
+        self.refused = 0  # commands not sent because they were not finite
 
     def on_path(self, msg: m.Path) -> None:
-        if msg.kind != "plan" or msg.points.shape[0] < 1:
+        if msg.points.shape[0] < 1:
             return
         self.follower = PathFollower(msg.points[:, :2], self.options)
         self.path_seq = msg.seq
@@ -47,7 +48,7 @@ class Controller:
 
     def on_scan(self, msg: m.LaserScan) -> None:
         r = msg.ranges.astype(float)
-        ok = np.isfinite(r) & (r > msg.range_min)
+        ok = np.isfinite(r) & (r > 0.0)  # REP 117: +inf no return, -inf too close
         a = msg.angle_min + msg.angle_increment * np.flatnonzero(ok) + msg.sensor_yaw
         self.scan_points = np.column_stack([msg.sensor_x + r[ok] * np.cos(a), msg.sensor_y + r[ok] * np.sin(a)])
 
@@ -60,6 +61,12 @@ class Controller:
                 self.node.publish("cmd_base", m.BaseCommand(stamp_ns=msg.stamp_ns))
             return
         out = self.follower.step(msg.x, msg.y, msg.yaw, self.scan_points)
+        if not all(math.isfinite(v) for v in (out.vx, out.vy, out.wz)):
+            self.refused += 1
+            self.node.error(f"the path follower computed a non-finite command ({out.vx}, {out.vy}, {out.wz}) at "
+                            f"({msg.x:.2f}, {msg.y:.2f}); stopping instead ({self.refused} so far)")
+            self.node.publish("cmd_base", m.BaseCommand(stamp_ns=msg.stamp_ns))
+            return
         self.node.publish("cmd_base", m.BaseCommand(stamp_ns=msg.stamp_ns, vx=out.vx, vy=out.vy, wz=out.wz))
         if out.state != self.state:
             self._report(out.state, out.reason)
@@ -68,8 +75,7 @@ class Controller:
         self.state = state
         if state != "following" or "new path" in reason:
             self.node.info(f"{state}: {reason}")
-        self.node.publish("nav_status", m.JsonText(text=json.dumps({"state": state, "path_seq": self.path_seq,
-                                                                    "reason": reason})))
+        self.node.publish("nav_status", m.NavStatus(state=state, path_seq=self.path_seq, reason=reason))
 
 
 def main(argv: list[str] | None = None) -> int:

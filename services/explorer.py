@@ -114,7 +114,7 @@ class Explorer:
         self.lock = threading.Lock()  # guards the frontier points
         self.new_points: list[np.ndarray] = []
         self.pose: tuple[float, float, float] | None = None
-        self.nav: dict = {"state": "idle"}
+        self.nav: m.NavStatus | None = None  # the controller's latest status
         self.goal: tuple[float, float] | None = None
         self.goal_deadline_s = math.inf  # sim time when the current goal is given up
         self.path_seq = 0  # seq of the path we sent last: only the controller's status for it counts
@@ -129,20 +129,24 @@ class Explorer:
 
     def on_points(self, msg: m.Points) -> None:
         with self.lock:
-            self.new_points.append(np.asarray(msg.points, dtype=float).reshape(-1, 2))
+            self.new_points.append(np.asarray(msg.points, dtype=float)[:, :2])
 
     def on_odom(self, msg: m.Odometry) -> None:
         if self.pose is not None:
             self.distance += math.hypot(msg.x - self.pose[0], msg.y - self.pose[1])
         self.pose = (msg.x, msg.y, msg.yaw)
 
-    def on_nav(self, msg: m.JsonText) -> None:
-        self.nav = msg.data()
+    def on_nav(self, msg: m.NavStatus) -> None:
+        self.nav = msg
 
     def nav_state(self) -> str:
         """The controller's state for the path we sent last ("following" until it says otherwise)."""
         nav = self.nav
-        return nav.get("state", "idle") if nav.get("path_seq") == self.path_seq else "following"
+        return nav.state if nav is not None and nav.path_seq == self.path_seq else "following"
+
+    def nav_reason(self) -> str:
+        """Why the controller is in its state (e.g. where the obstacle that blocks the path is)."""
+        return self.nav.reason if self.nav is not None else ""
 
     def _still_reachable(self, goal: tuple[float, float]) -> tuple[bool, int]:
         """Whether the latest map still lets the planner reach ``goal`` or a cell within its goal snap (the
@@ -162,16 +166,15 @@ class Explorer:
         try:
             reply = self.node.request("plan", m.PlanRequest(start_x=x, start_y=y, goal_x=goal[0], goal_y=goal[1],
                                                             planner=self.planner, map_stamp_ns=map_stamp_ns,
-                                                            inflation=inflation),
-                                     m.PlanReply, timeout_s=10.0)
+                                                            inflation=inflation), timeout_s=10.0)
         except RequestError as exc:
             self.stats["plan_failures"] += 1
             self.node.warn(f"no plan to ({goal[0]:.2f}, {goal[1]:.2f}): {exc}")
             return False
-        path = m.Path(kind="plan", points=self._rejoined(reply.path, inflation or self.inflation))
+        path = m.Path(points=self._rejoined(reply.path, inflation or self.inflation))
         self._send_path(path)
         self.goal_deadline_s = now_s + GOAL_BUDGET_MIN_S + GOAL_BUDGET_PER_M * reply.length
-        self.node.publish("goal", m.Points(kind="goal", points=np.array([goal])))
+        self.node.publish("goal", m.Pose2D(x=float(goal[0]), y=float(goal[1])))
         return True
 
     def _send_path(self, path: m.Path) -> None:
@@ -240,7 +243,7 @@ class Explorer:
         if self.goal is not None and state == "following" and now_s > self.goal_deadline_s:
             self.node.warn(f"goal ({self.goal[0]:.2f}, {self.goal[1]:.2f}) given up: its time budget ran out "
                            f"at {now_s:.1f} s")
-            self._send_path(m.Path(kind="plan", points=np.array([self.pose[:2]])))  # stop here
+            self._send_path(m.Path(points=np.array([self.pose[:2]])))  # stop here
             self._end_goal(False, now_s, "time budget exceeded")
         if self.goal is not None:
             if state == "reached":
@@ -249,7 +252,7 @@ class Explorer:
                 # map near it changes (the blacklist's rule), instead of driving there again
                 self._end_goal(True, now_s, "reached, frontier still unknown")
             elif state == "blocked":
-                reason = self.nav.get("reason", "")
+                reason = self.nav_reason()
                 reachable, checked_ns = (True, 0) if self.escaping else self._still_reachable(self.goal)
                 if not self.replanned and reachable and self.plan_to(self.goal, now_s, checked_ns):
                     self.replanned = True
@@ -278,7 +281,7 @@ class Explorer:
         decision = self.assigner.decide(grid, res, origin, self.pose[:2], self._take_points(), now_s)
         if decision.candidates:  # the filtered cluster centres, coloured by their gain (for the recording)
             self.node.publish("clusters", m.Points(
-                kind="clusters", points=np.array([c.centre for c in decision.candidates]),
+                points=np.array([c.centre for c in decision.candidates]),
                 values=np.array([c.gain for c in decision.candidates])))
         for note in decision.notes:
             self.node.info(note)
@@ -404,7 +407,7 @@ def main(argv: list[str] | None = None) -> int:
         ex.map.attach(node)
         node.subscribe(node.keys.of("frontiers", "**"), m.Points, ex.on_points)
         node.subscribe("odom", m.Odometry, ex.on_odom)
-        node.subscribe("nav_status", m.JsonText, ex.on_nav)
+        node.subscribe("nav_status", m.NavStatus, ex.on_nav)
         # the hold stands before this process says it is ready: the supervisor starts the sim stepping once every
         # service is, and a hold sent after that reached the sim 0.3 s late, 13 s of sim time at --speed max with
         # the robot standing still. It is repeated until the sim's clock (published at t = 0 until the run starts)

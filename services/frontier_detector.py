@@ -59,13 +59,13 @@ class FrontierService:
         if result.points.shape[0]:
             self.found += result.points.shape[0]
             self.node.publish(self.node.keys.of("frontiers", self.mode),
-                              m.Points(stamp_ns=msg.stamp_ns, kind=f"frontiers_{self.mode}", points=result.points))
+                              m.Points(stamp_ns=msg.stamp_ns, points=result.points))
         if msg.stamp_ns >= self._next_tree:
             edges = self.detector.tree_edges()
             periods = max(1.0, len(edges) / self.tree_edges_per_period)
             self._next_tree = msg.stamp_ns + int(self.tree_period_ns * periods)
             self.node.publish(self.node.keys.of("trees", self.mode),
-                              m.TreeEdges(stamp_ns=msg.stamp_ns, kind=f"tree_{self.mode}", segments=edges))
+                              m.TreeEdges(stamp_ns=msg.stamp_ns, segments=edges))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -79,7 +79,7 @@ class GlobalPlanner:
                        f"with {plan.planner or planner}: {plan.length:.2f} m (raw {plan.raw_length:.2f} m) "
                        f"in {plan.plan_time_s:.3f} s" + (f"; {plan.note}" if plan.note else ""))
         self.node.timing("plan", plan.plan_time_s)
-        self.node.publish("path", m.Path(kind="planned", points=plan.path))  # shown; the explorer decides
+        self.node.publish("planned", m.Path(points=plan.path))  # shown; the explorer decides what is followed
         return m.PlanReply(planner=plan.planner or planner, length=plan.length, raw_length=plan.raw_length,
                            plan_time_s=plan.plan_time_s, path=plan.path)
 
@@ -103,7 +103,7 @@ def main(argv: list[str] | None = None) -> int:
         service = GlobalPlanner(node, args.planner, args.inflation, args.time_limit, args.step, args.seed,
                                 args.goal_snap)
         service.map.attach(node)
-        node.serve("plan", m.PlanRequest, service.on_plan, workers=1)
+        node.serve("plan", service.on_plan, workers=1)
         node.ready()
         node.spin()
     return 0

@@ -153,7 +153,7 @@ class LiveMap:
                 if not self.mirror.empty:
                     return  # a full grid came on the topic first
             try:
-                grid = node.request("map", m.JsonText(text="{}"), m.OccupancyGrid, timeout_s=1.0)
+                grid = node.request("map", m.MapRequest(), timeout_s=1.0)
             except RequestError:
                 node.stopping.wait(0.5)  # no mapper yet
                 continue

@@ -16,9 +16,11 @@ from pathlib import Path
 import numpy as np
 
 from sim.mapping import OccupancyMapper, map_accuracy
+from sim.robot_constants import LIDAR_MAX_RANGE
 
 from .bus import BusConfig, Node, add_bus_arguments
 from .bus import messages as m
+from .bus.keys import KEYS
 from .runinfo import write_service_metrics
 
 __all__ = ["MapperService", "main"]
@@ -46,8 +48,7 @@ class MapperService:
         with self._lock:
             t0 = time.perf_counter()
             info = self.mapper.integrate(msg.ranges, self._beam_angles(msg),
-                                         (msg.sensor_x, msg.sensor_y, msg.sensor_yaw),
-                                         max_range=msg.range_max, min_range=msg.range_min)
+                                         (msg.sensor_x, msg.sensor_y, msg.sensor_yaw))  # REP 117 ranges
             self.scan_times.append(time.perf_counter() - t0)
             self.node.timing("integrate", self.scan_times[-1])
             meta = self.mapper.metadata
@@ -64,7 +65,7 @@ class MapperService:
                     origin_y=meta.origin[1], width=meta.width, height=meta.height, row0=info.bbox.row0,
                     col0=info.bbox.col0, data=self.mapper.region(info.bbox)))
 
-    def on_map_request(self, _req: m.JsonText) -> m.OccupancyGrid:
+    def on_map_request(self, _req: m.MapRequest) -> m.OccupancyGrid:
         """The whole current grid (``rpc/map``), for a service that starts late or restarts."""
         with self._lock:
             meta = self.mapper.metadata
@@ -101,13 +102,19 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--full-period", type=float, default=2.0, help="sim seconds between full grids (default 2)")
     p.add_argument("--run-dir", type=Path, default=None, help="save map.yaml/map.pgm and metrics here at exit")
     p.add_argument("--world", default=None, help="world name/path, for the accuracy against ground truth")
+    p.add_argument("--max-range", type=float, default=LIDAR_MAX_RANGE,
+                   help=f"how far a beam with no return clears the map [m] (default {LIDAR_MAX_RANGE:g}: the lidar's "
+                        "range, sim.robot_constants.LIDAR_MAX_RANGE)")
     add_bus_arguments(p)
     args = p.parse_args(argv)
     w, h = (float(v) for v in args.size.split(","))
     with Node("mapper", BusConfig.from_args(args), impl="log-odds") as node:
-        service = MapperService(node, OccupancyMapper(resolution=args.resolution, size_m=(w, h)), args.full_period)
+        # the grid never outgrows what the bus carries (the map key's payload limit, one byte a cell)
+        mapper = OccupancyMapper(resolution=args.resolution, size_m=(w, h), max_range=args.max_range,
+                                 max_cells=node.limit_of(KEYS["map"]))
+        service = MapperService(node, mapper, args.full_period)
         node.subscribe("scan", m.LaserScan, service.on_scan)
-        node.serve("map", m.JsonText, service.on_map_request)
+        node.serve("map", service.on_map_request)
         node.ready()
         node.spin()
         service.finish(args.run_dir, args.world)

@@ -1,12 +1,16 @@
-"""The recorder process: everything on the robot's keys into ``OUT/run.rrd`` and ``OUT/run.mcap``.
+"""The recorder process: every message on the robot's keys into MCAP segments and a Rerun recording.
 
-    python -m services.recorder --out recordings/run1 [--flush-every 1.0] [bus options]
+    python -m services.recorder --out recordings/run1 [--flush-every 1.0] [--segment-s 60] [bus options]
 
 A thin wiring of :class:`services.recording.RecordingSink` to the bus: one subscriber on
-``sapling/<robot>/**`` hands every payload (with its key) to the sink's queue; the sink's writer thread
-decodes and writes both files and flushes them every ``--flush-every`` seconds, so a recorder killed with
-SIGKILL leaves both files readable up to the last flush. SIGTERM/SIGINT drain the queue and close both
-files cleanly. Undecodable payloads are counted (``decode_errors`` in the recorder's stats) and logged.
+``sapling/<robot>/**`` hands every sample to the sink's queue (bounded in messages and bytes); the sink's
+writer thread passes each through the node's gate (size, header, type, fields, stamp: a rejected payload is
+counted per key and reason and never recorded), writes ``OUT/run-NNN.mcap`` (each bus message once, as
+published) and ``OUT/run.rrd``, and flushes both every ``--flush-every`` seconds, so a recorder killed with
+SIGKILL loses at most that much. When it starts it first closes what a killed predecessor left unfinished
+(:mod:`services.recording.recover`). A full or failing disk stops the recording, never the run: the state
+goes out on ``rec/status`` (the supervisor's summary says when and why). SIGTERM/SIGINT drain the queue and
+close both files.
 """
 
 from __future__ import annotations
@@ -16,6 +20,8 @@ from pathlib import Path
 
 from services.bus import BusConfig, Node, add_bus_arguments
 from services.recording import RecordingSink
+from services.recording.mcap_writer import segment_paths
+from services.recording.recover import complete_mcap, mcap_state, recover_rrd
 
 __all__ = ["build_parser", "main"]
 
@@ -23,35 +29,73 @@ __all__ = ["build_parser", "main"]
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m services.recorder", description=__doc__.split("\n")[0])
     parser.add_argument("--out", type=Path, required=True, metavar="DIR",
-                        help="the run directory: writes DIR/run.rrd and DIR/run.mcap (run.N.* if they exist)")
+                        help="the run directory: writes DIR/run-NNN.mcap segments and DIR/run.rrd (run.N.rrd after a "
+                             "restart)")
     parser.add_argument("--flush-every", type=float, default=1.0, metavar="S",
-                        help="flush both files every S seconds of wall time (default 1.0)")
+                        help="flush both files every S seconds of wall time: what a killed recorder can lose "
+                             "(default 1)")
+    parser.add_argument("--segment-s", type=float, default=60.0, metavar="S",
+                        help="start a new MCAP segment every S seconds of wall time (default 60)")
+    parser.add_argument("--segment-mb", type=float, default=256.0, metavar="MB",
+                        help="... or when the segment reaches MB megabytes (default 256)")
+    parser.add_argument("--disk-reserve-kb", type=float, default=512.0, metavar="KB",
+                        help="stop recording while the disk still has this much room, so the files close cleanly "
+                             "(default 512)")
     parser.add_argument("--run-name", default=None, help="recording name and Rerun recording id (default: DIR's name)")
     add_bus_arguments(parser)
     return parser
 
 
+def _recover_previous(node: Node, mcaps: list[Path], rrds: list[Path]) -> None:
+    """Close what an earlier recorder of this run left unfinished (it was killed)."""
+    for path in mcaps:
+        if mcap_state(path) == "incomplete":
+            result = complete_mcap(path)
+            (node.warn if result.action == "failed" else node.info)(
+                f"previous segment {path.name}: {result.action} {result.detail}".rstrip())
+    for path in rrds:
+        result = recover_rrd(path)
+        if result.action != "complete":
+            (node.warn if result.action == "failed" else node.info)(
+                f"previous recording {path.name}: {result.action} {result.detail}".rstrip())
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the recorder until SIGTERM/SIGINT."""
-    args = build_parser().parse_args(argv)
-    if not args.flush_every > 0:
-        raise SystemExit(f"recorder: --flush-every must be > 0, got {args.flush_every}")
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    for name in ("flush_every", "segment_s", "segment_mb"):
+        if not getattr(args, name) > 0:
+            parser.error(f"--{name.replace('_', '-')} must be > 0, got {getattr(args, name)}")
+    if not args.disk_reserve_kb >= 0:
+        parser.error(f"--disk-reserve-kb must be >= 0, got {args.disk_reserve_kb}")
+    args.out.mkdir(parents=True, exist_ok=True)
+    previous_mcaps, previous_rrds = segment_paths(args.out), sorted(args.out.glob("*.rrd"))
     with Node("recorder", BusConfig.from_args(args)) as node:
         levels = {"info": node.info, "warn": node.warn}
 
         def report(level: str, text: str) -> None:
             levels.get(level, node.error)(text)
 
-        sink = RecordingSink(args.out, run_name=args.run_name, flush_every_s=args.flush_every, report=report,
-                             on_decode_error=node.count_decode_error).start()
-        # the exact bytes and the key of everything: the sink decodes (and counts errors) on its own thread
+        def publish_state(s: RecordingSink) -> None:
+            node.publish("recording", s.status())
+
+        sink = RecordingSink(args.out, lambda k, p, e, a: node.check_payload(k, p, e, a, None),
+                             run_name=args.run_name, flush_every_s=args.flush_every, segment_s=args.segment_s,
+                             segment_bytes=int(args.segment_mb * 1e6),
+                             disk_reserve_bytes=int(args.disk_reserve_kb * 1024),
+                             report=report, on_reject=node.reject, on_state=publish_state).start(spawn=node.spawn)
         node.subscribe_raw(node.keys.everything, sink.submit)
+        if previous_mcaps or previous_rrds:
+            node.spawn("recover", lambda: _recover_previous(node, previous_mcaps, previous_rrds), restart=False)
         try:
-            node.info(f"recording {node.keys.everything} to {sink.rrd_path} and {sink.mcap_path}")
+            node.info(f"recording {node.keys.everything} to {args.out} ({sink.rrd_path.name} and run-NNN.mcap "
+                      "segments)")
             node.ready()
             node.spin()
         finally:
             sink.close()
+            publish_state(sink)
     return 0
 
 

@@ -10,9 +10,7 @@ clock, ``--speed 4`` runs four times faster, ``--speed max`` as fast as the mach
 from __future__ import annotations
 
 import argparse
-import json
 import math
-import queue
 import threading
 import time
 from pathlib import Path
@@ -24,7 +22,7 @@ from sim.robot_model import robot_actuators_xml, robot_body_xml
 from sim.simulation import Simulation
 from sim.worlds import resolve_world, world_mjcf
 
-from .bus import BusConfig, Node, add_bus_arguments
+from .bus import BoundedQueue, BusConfig, Node, add_bus_arguments
 from .bus import messages as m
 from .runinfo import write_service_metrics
 
@@ -35,6 +33,9 @@ CONTROLLER_SILENCE_S = 1.0
 #: A pace hold not repeated for this long [s of wall time] is let go (its decider died). The decider repeats
 #: it every 0.25 s; 3 s let the sim run on in bench runs while the decider was busy on a loaded machine.
 PACE_SILENCE_S = 10.0
+#: Commands waiting for the stepping thread: the newest matter, so a flood drops the oldest (and is counted).
+INBOX_ITEMS = 256
+INBOX_BYTES = 64 << 20
 
 
 class SimService:
@@ -54,7 +55,9 @@ class SimService:
         self.next_due = dict.fromkeys(self.periods, 0)
         # commands arrive on Zenoh's threads; they are queued and applied by the stepping thread only, so
         # a callback never waits for the physics (a blocked callback stalls the session's receive path)
-        self.inbox: queue.SimpleQueue[m.Message] = queue.SimpleQueue()
+        self.inbox: BoundedQueue[m.Message] = BoundedQueue(INBOX_ITEMS, INBOX_BYTES, policy="drop-old")
+        self.commands_refused = 0  # commands the physics refused (non-finite, malformed trajectory)
+        self.commands_clamped = 0  # base commands over the base's limits, applied clipped
         self.running = threading.Event()
         self.stepping_wall = (0.0, 0.0)  # wall times [s] of the first and last step
         # closed-loop pacing: while a controller is talking, the sim runs at most max_lag ahead of the
@@ -64,7 +67,7 @@ class SimService:
         self.last_cmd_wall = -math.inf
         self.lag_waits = 0
         # other deciders (the explorer) pace the sim the same way through run/pace/<service>
-        self.pace_inbox: queue.SimpleQueue[tuple[int, int, float]] = queue.SimpleQueue()
+        self.pace_inbox: BoundedQueue[tuple[int, int, float]] = BoundedQueue(INBOX_ITEMS, 1 << 20, policy="drop-old")
         self.pace_limit: tuple[int, float] = (0, -math.inf)  # (sim ns the sim may not pass, wall time heard)
         self.released_heard = -math.inf  # the wall time heard of the last hold let go for silence
         self.collisions = 0  # contact events (a new touch), not steps in contact
@@ -76,28 +79,38 @@ class SimService:
     # -- inputs -----------------------------------------------------------------------------------
     def on_command(self, msg: m.Message) -> None:
         """Zenoh callback for base and arm commands: queue only."""
-        self.inbox.put(msg)
+        size = msg.q.nbytes * 3 if isinstance(msg, m.ArmTrajectory) else 64
+        if not self.inbox.put(msg, size):
+            self.node.note_dropped()
 
     def apply_commands(self) -> None:
         """Apply the queued commands (stepping thread)."""
-        while True:
-            try:
-                msg = self.inbox.get_nowait()
-            except queue.Empty:
-                return
+        while (msg := self.inbox.get_nowait()) is not None:
             if isinstance(msg, m.BaseCommand):
-                self.sim.command_base(msg.vx, msg.vy, msg.wz)
+                try:
+                    clamped = self.sim.command_base(msg.vx, msg.vy, msg.wz)
+                except ValueError as exc:  # defence in depth: the bus checks first
+                    self.commands_refused += 1
+                    self.node.warn(f"refused a base command: {exc} ({self.commands_refused} refused so far)")
+                    continue
+                if clamped:
+                    self.commands_clamped += 1
+                    if self.commands_clamped == 1 or self.commands_clamped % 100 == 0:
+                        self.node.warn(f"a base command ({msg.vx:g}, {msg.vy:g}, {msg.wz:g}) exceeded the base's "
+                                       f"limits and was clipped ({self.commands_clamped} so far)")
                 self.last_cmd_stamp = max(self.last_cmd_stamp, msg.stamp_ns)
                 self.last_cmd_wall = time.monotonic()
             elif isinstance(msg, m.ArmTrajectory):
                 try:
                     self.sim.command_arm(msg.t, msg.q, msg.qd if msg.qd.shape == msg.q.shape else None)
                 except ValueError as exc:
+                    self.commands_refused += 1
                     self.node.warn(f"rejected an arm trajectory: {exc}")
                     continue
                 self.node.info(f"executing an arm trajectory of {msg.t.shape[0]} samples, {float(msg.t[-1]):.2f} s")
                 self._arm = {"seq": msg.seq, "duration_s": float(msg.t[-1]), "errors": []}
-                self.node.publish("arm_status", m.JsonText(text=json.dumps({"state": "executing", "seq": msg.seq})))
+                self.node.publish("arm_status", m.ArmStatus(state="executing", trajectory_seq=msg.seq,
+                                                            duration_s=float(msg.t[-1])))
 
     def track_arm(self) -> None:
         """Record the tracking error of the running arm trajectory; report when it (and the settle) ends."""
@@ -115,7 +128,10 @@ class SimService:
             self._arm = None
             self.node.info(f"arm trajectory done: tracking error max {run['tracking_error_max_rad'] * 1e3:.2f} mrad, "
                            f"rms {run['tracking_error_rms_rad'] * 1e3:.2f} mrad")
-            self.node.publish("arm_status", m.JsonText(text=json.dumps({"state": "done", **run})))
+            self.node.publish("arm_status", m.ArmStatus(
+                state="done", trajectory_seq=run["seq"], duration_s=run["duration_s"],
+                tracking_error_max_rad=run["tracking_error_max_rad"],
+                tracking_error_rms_rad=run["tracking_error_rms_rad"], final_error_rad=run["final_error_rad"]))
 
     # -- outputs ----------------------------------------------------------------------------------
     def _due(self, name: str, now: int) -> bool:
@@ -127,7 +143,7 @@ class SimService:
     def publish_due(self) -> None:
         sim, node = self.sim, self.node
         now = sim.time_ns
-        node.sim_time_ns = now  # the sim owns the clock
+        node.set_sim_time(now)  # the sim owns the clock
         if self._due("clock", now):
             node.publish("clock", m.Clock(stamp_ns=now))
         if self._due("odom", now):
@@ -136,7 +152,7 @@ class SimService:
             node.publish("odom", m.Odometry(stamp_ns=now, x=x, y=y, yaw=yaw, vx=vx, vy=vy, wz=wz))
         if self._due("ground_truth", now):
             x, y, yaw = sim.base_pose()
-            node.publish("ground_truth", m.Odometry(stamp_ns=now, x=x, y=y, yaw=yaw))
+            node.publish("ground_truth", m.Pose2D(stamp_ns=now, x=x, y=y, yaw=yaw))
         if self._due("joint_states", now):
             q, qd = sim.joint_state()
             node.publish("joint_states", m.JointState(stamp_ns=now, position=q, velocity=qd))
@@ -148,9 +164,8 @@ class SimService:
             lx, ly, lyaw = sim.lidar_pose()
             lid = sim.lidar
             node.publish("scan", m.LaserScan(stamp_ns=now, angle_min=lid.angle_min,
-                                             angle_increment=lid.angle_increment, range_min=lid.min_range,
-                                             range_max=lid.max_range, sensor_x=lx, sensor_y=ly, sensor_yaw=lyaw,
-                                             ranges=ranges))
+                                             angle_increment=lid.angle_increment, sensor_x=lx, sensor_y=ly,
+                                             sensor_yaw=lyaw, ranges=ranges))
         if self._due("world", now):
             self.world_msg.stamp_ns, self.world_msg.seq = now, 0
             node.publish("world", self.world_msg)
@@ -168,12 +183,12 @@ class SimService:
                                                         y=c.position[1]))
             self.node.warn(f"collision: {names} at ({c.position[0]:.2f}, {c.position[1]:.2f})")
 
-    def on_pace(self, msg: m.Clock) -> None:
+    def on_pace(self, msg: m.PaceHold) -> None:
         """A decider says which sim time it has caught up with (stamp) and how far ahead the sim may run."""
-        self.pace_inbox.put((msg.stamp_ns, int(msg.speed * 1e9), time.monotonic()))
+        self.pace_inbox.put((msg.stamp_ns, int(msg.lead_s * 1e9), time.monotonic()), 32)
 
-    def on_run_state(self, msg: m.JsonText) -> None:
-        if msg.data().get("state") == "running":
+    def on_run_state(self, msg: m.RunState) -> None:
+        if msg.state == "running":
             self.running.set()
 
     def run(self, speed: float | None, max_sim_time: float | None) -> None:
@@ -199,11 +214,8 @@ class SimService:
                 self.node.stopping.wait(0.05)
                 continue
             self.apply_commands()
-            while True:
-                try:
-                    stamp, lag, heard = self.pace_inbox.get_nowait()
-                except queue.Empty:
-                    break
+            while (hold := self.pace_inbox.get_nowait()) is not None:
+                stamp, lag, heard = hold
                 self.pace_limit = (max(stamp + lag, self.pace_limit[0]), heard)
             ahead = self.sim.time_ns > self.pace_limit[0]
             silent = time.monotonic() - self.pace_limit[1]
@@ -230,7 +242,7 @@ class SimService:
 
 def world_info(world) -> m.WorldInfo:
     """The WorldInfo message of a world."""
-    return m.WorldInfo(name=world.name, boxes=np.asarray(world.boxes, dtype=float), bounds=world.bounds)
+    return m.WorldInfo(name=world.name, boxes=np.asarray(world.boxes, dtype=float))
 
 
 def parse_speed(text: str) -> float | None:
@@ -272,8 +284,8 @@ def main(argv: list[str] | None = None) -> int:
                              joints_hz=args.odom_hz)
         node.subscribe("cmd_base", m.BaseCommand, service.on_command)
         node.subscribe("cmd_arm", m.ArmTrajectory, service.on_command)
-        node.subscribe("run_state", m.JsonText, service.on_run_state)
-        node.subscribe(node.keys.of("pace", "**"), m.Clock, service.on_pace)
+        node.subscribe("run_state", m.RunState, service.on_run_state)
+        node.subscribe(node.keys.of("pace", "**"), m.PaceHold, service.on_pace)
         if args.no_wait:
             service.running.set()
         node.ready()
@@ -285,7 +297,9 @@ def main(argv: list[str] | None = None) -> int:
             "world": world.name, "sim_time_s": sim.time, "wall_time_s": wall, "stepping_wall_time_s": stepping,
             "real_time_factor": sim.time / stepping if stepping > 0 else math.nan, "collisions": service.collisions,
             "scan_ms_median": float(np.median(service.scan_ms)) if service.scan_ms else None,
-            "waits_for_controller": service.lag_waits, "arm_trajectories": service.arm_runs})
+            "waits_for_controller": service.lag_waits, "arm_trajectories": service.arm_runs,
+            "commands_refused": service.commands_refused, "commands_clamped": service.commands_clamped,
+            "commands_dropped": service.inbox.dropped})
     return 0
 
 

@@ -51,7 +51,7 @@ def main(argv: list[str] | None = None) -> int:
     reason: list[str] = []
     with Node("tour", BusConfig.from_args(args), impl="waypoints") as node:
         last_cmd = [-(1 << 62)]
-        tour_path = m.Path(kind="tour", points=np.asarray(world.tour, dtype=float))
+        tour_points = np.asarray(world.tour, dtype=float)
 
         def on_odom(msg: m.Odometry) -> None:
             if done.is_set():
@@ -76,13 +76,13 @@ def main(argv: list[str] | None = None) -> int:
 
         node.subscribe("odom", m.Odometry, on_odom)
         node.ready()
-        node.publish("path", tour_path)
+        node.publish("tour", m.Path(points=tour_points))
         t0 = time.monotonic()
         while not done.is_set() and not node.stopping.is_set():
             if node.now_ns() == 0 and time.monotonic() - t0 > NO_ODOM_TIMEOUT_S:
                 node.error(f"no odometry from the sim within {NO_ODOM_TIMEOUT_S:g} s of wall time")
                 return 1
-            node.publish("path", m.Path(kind="tour", points=tour_path.points))
+            node.publish("tour", m.Path(points=tour_points))
             done.wait(2.0)
         if not done.is_set():
             return 0  # stopped from outside

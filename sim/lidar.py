@@ -23,7 +23,7 @@ import mujoco
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .robot_constants import NAMES, ROBOT_GEOM_GROUP
+from .robot_constants import LIDAR_MAX_RANGE, LIDAR_MIN_RANGE, NAMES, ROBOT_GEOM_GROUP
 
 __all__ = ["N_GEOM_GROUPS", "Lidar", "LidarError"]
 
@@ -73,8 +73,8 @@ class Lidar:
         model: mujoco.MjModel,
         frame: str | ArrayLike = NAMES.lidar_site,
         n_beams: int = 360,
-        max_range: float = 8.0,
-        min_range: float = 0.05,
+        max_range: float = LIDAR_MAX_RANGE,
+        min_range: float = LIDAR_MIN_RANGE,
         noise_std: float = 0.0,
         exclude_group: int | Sequence[int] | None = ROBOT_GEOM_GROUP,
         exclude_body: str | int | None = None,

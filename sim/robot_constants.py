@@ -44,6 +44,8 @@ __all__ = [
     "BASE_TIME_CONSTANT",
     "BASE_VELOCITY_LIMITS",
     "HOUSING_HALF_LENGTHS",
+    "LIDAR_MAX_RANGE",
+    "LIDAR_MIN_RANGE",
     "LIDAR_MOUNT_POS",
     "LINK_MASSES",
     "LINK_RADII",
@@ -173,6 +175,11 @@ ARM_MOUNT_YAW = 0.0
 """[rad] rotation of frame {0} about the base z axis (0: the arm's x0 points forward; z0 is up)."""
 LIDAR_MOUNT_POS = _ro([0.20, 0.0, BASE.deck_height + 0.03])
 """(3,) [m] the 2D lidar's origin in the base frame (front of the deck, scanning in the base x-y plane)."""
+LIDAR_MAX_RANGE = 8.0
+"""[m] the lidar's farthest return: a scan reports +inf beyond (REP 117), and the mapper clears a no-return
+beam's cells out to this range (the scan on the bus carries no range limits: this is the one place)."""
+LIDAR_MIN_RANGE = 0.05
+"""[m] the lidar's closest return: nearer hits report -inf."""
 
 # ------------------------------------------------------------------------------------------ groups, names
 ROBOT_GEOM_GROUP = 1

@@ -124,10 +124,17 @@ class Simulation:
         return float(pos[0]), float(pos[1]), float(math.atan2(mat[1, 0], mat[0, 0]))
 
     # -- commands ---------------------------------------------------------------------------------
-    def command_base(self, vx: float, vy: float, wz: float) -> None:
-        """Body-frame velocity command, clipped to the base limits; expires after CMD_TIMEOUT_S of sim time."""
-        self._cmd[:] = np.clip([vx, vy, wz], -BASE_VELOCITY_LIMITS, BASE_VELOCITY_LIMITS)
+    def command_base(self, vx: float, vy: float, wz: float) -> bool:
+        """Body-frame velocity command, clipped to the base limits; expires after CMD_TIMEOUT_S of sim time.
+        Returns True when the command exceeded the limits and was clipped. Raises ValueError for a non-finite
+        command (the base keeps the last valid one: a nan must never reach the physics)."""
+        cmd = np.array([vx, vy, wz], dtype=float)
+        if not np.all(np.isfinite(cmd)):
+            raise ValueError(f"base command ({vx}, {vy}, {wz}) is not finite")
+        clipped = np.clip(cmd, -BASE_VELOCITY_LIMITS, BASE_VELOCITY_LIMITS)
+        self._cmd[:] = clipped
         self._cmd_time = self.time
+        return bool(np.any(clipped != cmd))
 
     def command_arm(self, t: NDArray[np.float64], q: NDArray[np.float64], qd: NDArray[np.float64] | None = None
                     ) -> None:

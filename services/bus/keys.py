@@ -14,22 +14,34 @@ from dataclasses import dataclass
 
 from . import messages as m
 
-__all__ = ["KEYS", "QUERIES", "KeySpec", "Keys", "valid_robot_name"]
+__all__ = ["GRID_MAX_BYTES", "KEYS", "QUERIES", "KeySpec", "Keys", "relative", "spec_of", "valid_robot_name"]
 
 ROOT = "sapling"
 
 
+KIB = 1 << 10
+MIB = 1 << 20
+SMALL = 64 * KIB
+"""[bytes] the default payload limit of a key: every message but grids, trees, paths and arm plans is far smaller."""
+GRID_MAX_BYTES = 16 * MIB
+"""[bytes] a whole occupancy grid, the largest legitimate message: 16 M cells (a 200 x 200 m building at 5 cm)."""
+
+
 @dataclass(frozen=True)
 class KeySpec:
-    """One key: its path under the robot prefix, its message type, who publishes it, how often."""
+    """One key: its path under the robot prefix, its message type (a query's request type, with ``reply``
+    the type of its answer), who publishes it, how often, and the largest payload [bytes] a receiver
+    accepts on it (``max_bytes``; bigger ones are dropped unread and counted)."""
 
     name: str
     path: str
-    message: type[m.Message] | None
+    message: type[m.Message]
     publisher: str
     kind: str = "topic"  # "topic" | "query"
     rate_hz: float | None = None
     description: str = ""
+    reply: type[m.Message] | None = None
+    max_bytes: int = SMALL
 
 
 KEYS: dict[str, KeySpec] = {
@@ -37,52 +49,72 @@ KEYS: dict[str, KeySpec] = {
     for s in (
         KeySpec("clock", "sim/clock", m.Clock, "sim", rate_hz=50, description="sim time"),
         KeySpec("odom", "sim/odom", m.Odometry, "sim", rate_hz=50, description="base pose and velocity"),
-        KeySpec("scan", "sim/scan", m.LaserScan, "sim", rate_hz=10, description="2D lidar scan"),
+        KeySpec("scan", "sim/scan", m.LaserScan, "sim", rate_hz=10, max_bytes=2 * MIB,
+                description="2D lidar scan (REP 117: +inf no return, -inf too close)"),
         KeySpec("joint_states", "sim/joint_states", m.JointState, "sim", rate_hz=50, description="arm joints"),
-        KeySpec("ground_truth", "sim/ground_truth", m.Odometry, "sim", rate_hz=10,
+        KeySpec("ground_truth", "sim/ground_truth", m.Pose2D, "sim", rate_hz=10,
                 description="true base pose (metrics only)"),
-        KeySpec("world", "sim/world", m.WorldInfo, "sim", rate_hz=0.5, description="static world geometry"),
+        KeySpec("world", "sim/world", m.WorldInfo, "sim", rate_hz=0.5, max_bytes=8 * MIB,
+                description="static world geometry"),
         KeySpec("collisions", "sim/collisions", m.Collision, "sim", description="robot-world contacts"),
         KeySpec("cmd_base", "cmd/base", m.BaseCommand, "controller", rate_hz=20,
-                description="body-frame base velocity command"),
-        KeySpec("cmd_arm", "cmd/arm", m.ArmTrajectory, "arm_planner", description="timed arm trajectory"),
-        KeySpec("arm_status", "sim/arm_status", m.JsonText, "sim",
-                description='{"state": "executing" | "done", "seq", tracking errors [rad] when done}'),
-        KeySpec("arm_tree", "arm/tree", m.TreeEdges, "arm_planner", description="the arm planner's task-space tree"),
-        KeySpec("arm_path", "arm/path", m.Path, "arm_planner",
+                description="body-frame base velocity command (also the explorer's and the tour's stop)"),
+        KeySpec("cmd_arm", "cmd/arm", m.ArmTrajectory, "arm_planner", max_bytes=8 * MIB,
+                description="timed arm trajectory"),
+        KeySpec("arm_status", "sim/arm_status", m.ArmStatus, "sim",
+                description="the arm's execution state: executing, or done with the tracking errors"),
+        KeySpec("arm_tree", "arm/tree", m.TreeEdges, "arm_planner", max_bytes=16 * MIB,
+                description="the arm planner's task-space tree"),
+        KeySpec("arm_path", "arm/path", m.Path, "arm_planner", max_bytes=8 * MIB,
                 description="the planned end-effector path (n, 3) [m] in the world frame"),
-        KeySpec("map", "map/full", m.OccupancyGrid, "mapper", rate_hz=0.5, description="whole occupancy grid"),
-        KeySpec("map_update", "map/update", m.GridUpdate, "mapper", rate_hz=10, description="changed grid region"),
-        KeySpec("path", "nav/path", m.Path, "controller", description="the path being followed"),
-        KeySpec("goal", "nav/goal", m.Points, "controller", description="the current goal"),
-        KeySpec("run_state", "run/state", m.JsonText, "supervisor", rate_hz=1,
-                description='{"state": "starting" | "running" | "stopping"}: the sim steps only while running'),
-        KeySpec("frontiers", "explore/frontiers", m.Points, "frontier_detector", rate_hz=2,
+        KeySpec("map", "map/full", m.OccupancyGrid, "mapper", rate_hz=0.5, max_bytes=GRID_MAX_BYTES,
+                description="whole occupancy grid"),
+        KeySpec("map_update", "map/update", m.GridUpdate, "mapper", rate_hz=10, max_bytes=GRID_MAX_BYTES,
+                description="changed grid region"),
+        KeySpec("path", "nav/path", m.Path, "explorer", max_bytes=8 * MIB,
+                description="the path the base controller follows"),
+        KeySpec("planned", "nav/planned", m.Path, "global_planner", max_bytes=8 * MIB,
+                description="the global planner's latest plan, for the recording (the explorer decides what is "
+                            "followed)"),
+        KeySpec("tour", "nav/tour", m.Path, "tour", max_bytes=8 * MIB, description="the tour scenario's waypoints"),
+        KeySpec("goal", "nav/goal", m.Pose2D, "explorer", description="the current exploration goal"),
+        KeySpec("run_state", "run/state", m.RunState, "supervisor", rate_hz=1,
+                description="starting, running or stopping: the sim steps only while running"),
+        KeySpec("frontiers", "explore/frontiers", m.Points, "frontier_detector", rate_hz=2, max_bytes=16 * MIB,
                 description="frontier points, per detector: explore/frontiers/<global|local>"),
-        KeySpec("clusters", "explore/clusters", m.Points, "explorer",
+        KeySpec("clusters", "explore/clusters", m.Points, "explorer", max_bytes=16 * MIB,
                 description="the assigner's filtered cluster centres, values = information gain [m^2]"),
-        KeySpec("trees", "explore/tree", m.TreeEdges, "frontier_detector", rate_hz=0.5,
+        KeySpec("trees", "explore/tree", m.TreeEdges, "frontier_detector", rate_hz=0.5, max_bytes=GRID_MAX_BYTES,
                 description="a detector's tree, throttled: explore/tree/<global|local>"),
-        KeySpec("nav_status", "nav/status", m.JsonText, "controller",
-                description='the base controller\'s state: {"state": "idle"|"following"|"reached"|"blocked", '
-                            '"path_seq", "reason"}'),
-        KeySpec("pace", "run/pace", m.Clock, "any",
+        KeySpec("nav_status", "nav/status", m.NavStatus, "controller",
+                description="the base controller's state for the path it follows: idle, following, reached or "
+                            "blocked, with the path's sequence number and a reason"),
+        KeySpec("pace", "run/pace", m.PaceHold, "any",
                 description="run/pace/<service>: the sim time a slow decider has caught up with (stamp) and the "
-                            "lag it allows (speed field, [s]); the sim waits for it at --speed max"),
-        KeySpec("log", "log", m.LogLine, "any", description="readable log lines of every service"),
-        KeySpec("stats", "stats", m.ServiceStats, "any", rate_hz=1, description="rates, errors, CPU per service"),
+                            "lead it allows [s]; the sim waits for it at --speed max"),
+        KeySpec("log", "log", m.LogLine, "any", description="readable log lines of every service: log/<service>"),
+        KeySpec("stats", "stats", m.ServiceStats, "any", rate_hz=1,
+                description="rates, errors, CPU per service: stats/<service>"),
+        KeySpec("health", "health", m.Heartbeat, "any", rate_hz=2,
+                description="heartbeats with progress, per service: health/<service>"),
+        KeySpec("recording", "rec/status", m.RecordingStatus, "recorder", rate_hz=1,
+                description="the recorder's state: recording, truncated (why, and the last stamp written) or closed"),
         # request/reply endpoints (Zenoh queries) under rpc/<name>
-        KeySpec("plan", "rpc/plan", m.PlanRequest, "global_planner", kind="query",
+        KeySpec("plan", "rpc/plan", m.PlanRequest, "global_planner", kind="query", reply=m.PlanReply,
+                max_bytes=8 * MIB,
                 description="a base path on the current map: PlanReply or ErrorReply (routed by the supervisor)"),
-        KeySpec("map_query", "rpc/map", m.JsonText, "mapper", kind="query",
+        KeySpec("map_query", "rpc/map", m.MapRequest, "mapper", kind="query", reply=m.OccupancyGrid,
+                max_bytes=GRID_MAX_BYTES,
                 description="the whole current occupancy grid, for a service that joins late"),
-        KeySpec("arm_plan", "rpc/arm_plan", m.JsonText, "arm_planner", kind="query",
+        KeySpec("arm_plan", "rpc/arm_plan", m.ArmPlanRequest, "arm_planner", kind="query", reply=m.ArmPlanReply,
+                max_bytes=16 * MIB,
                 description="an arm motion: ArmPlanReply or ErrorReply (routed by the supervisor)"),
-        KeySpec("status", "rpc/status", m.JsonText, "supervisor", kind="query", description="every service's state"),
-        KeySpec("stop", "rpc/stop", m.JsonText, "supervisor", kind="query", description="end the run"),
-        KeySpec("swap", "rpc/swap", m.JsonText, "supervisor", kind="query",
-                description='{"service", "impl"}: replace a service by another implementation without a dropped '
-                            'request'),
+        KeySpec("status", "rpc/status", m.StatusRequest, "supervisor", kind="query", reply=m.StatusReply,
+                max_bytes=4 * MIB, description="every service's state"),
+        KeySpec("stop", "rpc/stop", m.StopRequest, "supervisor", kind="query", reply=m.StopReply,
+                description="end the run"),
+        KeySpec("swap", "rpc/swap", m.SwapRequest, "supervisor", kind="query", reply=m.SwapReply,
+                description="replace a service by another implementation without a dropped request"),
     )
 }
 QUERIES = {spec.path.removeprefix("rpc/"): spec for spec in KEYS.values() if spec.kind == "query"}
@@ -113,12 +145,8 @@ class Keys:
         return f"{self.prefix}/{spec.path}"
 
     def spec_of(self, key: str) -> KeySpec | None:
-        """The registered spec whose key is ``key`` (per-service suffixes of log/stats included)."""
-        rel = key.removeprefix(self.prefix + "/")
-        for spec in KEYS.values():
-            if rel == spec.path or rel.startswith(spec.path + "/"):
-                return spec
-        return None
+        """The registered spec of ``key`` (any robot's; per-service suffixes of log/stats included)."""
+        return spec_of(key)
 
     def of(self, name: str, *suffix: str) -> str:
         """A registered key with extra chunks, e.g. ``of("log", "mapper")``."""
@@ -142,6 +170,21 @@ class Keys:
     def everything(self) -> str:
         """Wildcard over every key of this robot (what the recorder subscribes to)."""
         return f"{self.prefix}/**"
+
+
+def relative(key: str) -> str:
+    """``sapling/<robot>/a/b`` -> ``a/b`` (other keys are returned unchanged)."""
+    parts = key.split("/", 2)
+    return parts[2] if len(parts) == 3 and parts[0] == ROOT else key
+
+
+def spec_of(key: str) -> KeySpec | None:
+    """The registered spec of a full key of any robot (per-service suffixes of log/stats included)."""
+    rel = relative(key)
+    for spec in KEYS.values():
+        if rel == spec.path or rel.startswith(spec.path + "/"):
+            return spec
+    return None
 
 
 def new_instance_id() -> str:

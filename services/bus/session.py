@@ -5,6 +5,10 @@ port and connects to the run's rendezvous endpoint (``tcp/127.0.0.1:7447``, wher
 listens); gossip then lets the peers find each other directly. ``--connect`` / ``--listen`` (or
 ``SAPLING_ZENOH_CONNECT`` / ``SAPLING_ZENOH_LISTEN``, comma separated, or a JSON5 file in
 ``SAPLING_ZENOH_CONFIG``) join a router or processes on other hosts.
+
+Size limits: a receiver drops, unread, any payload over its key's limit (``KeySpec.max_bytes``; override
+per key with ``SAPLING_MAX_PAYLOAD="map=32MiB,scan=1MiB"``), and Zenoh itself drops any message larger than
+the largest key limit plus a little (``transport/link/rx/max_message_size``), before it is reassembled.
 """
 
 from __future__ import annotations
@@ -18,13 +22,41 @@ from pathlib import Path
 
 import zenoh
 
-__all__ = ["DEFAULT_ENDPOINT", "BusConfig", "add_bus_arguments", "free_tcp_endpoint", "open_session"]
+from .keys import KEYS
+
+__all__ = ["DEFAULT_ENDPOINT", "MESSAGE_SLACK_BYTES", "BusConfig", "add_bus_arguments", "free_tcp_endpoint",
+           "open_session", "parse_payload_limits"]
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
+MESSAGE_SLACK_BYTES = 64 * 1024
+"""[bytes] Zenoh's message limit is the largest payload limit plus this (header, key, encoding)."""
+_UNITS = {"": 1, "b": 1, "kib": 1 << 10, "kb": 1000, "mib": 1 << 20, "mb": 1000**2, "gib": 1 << 30, "gb": 1000**3}
 
 
 def _split(text: str | None) -> tuple[str, ...]:
     return tuple(p.strip() for p in (text or "").split(",") if p.strip())
+
+
+def parse_payload_limits(text: str) -> dict[str, int]:
+    """``"map=32MiB,scan=1MiB"`` -> ``{"map": 33554432, "scan": 1048576}`` (key names of the registry, or
+    ``*`` for unregistered keys). Raises ValueError naming the bad item."""
+    out: dict[str, int] = {}
+    for item in _split(text):
+        name, sep, size = item.partition("=")
+        name, size = name.strip(), size.strip().lower().replace(" ", "")
+        if not sep or (name not in KEYS and name != "*"):
+            raise ValueError(f"payload limit {item!r}: expected KEY=SIZE with KEY one of {', '.join(KEYS)} or *")
+        digits = size.rstrip("abcdefghijklmnopqrstuvwxyz")
+        unit = size[len(digits):]
+        try:
+            value = int(float(digits) * _UNITS[unit])
+        except (ValueError, KeyError):
+            raise ValueError(f"payload limit {item!r}: size must be a number with an optional unit "
+                             f"(B, KiB, MiB, GiB, kB, MB, GB)") from None
+        if value < 1:
+            raise ValueError(f"payload limit {item!r}: size must be at least 1 byte")
+        out[name] = value
+    return out
 
 
 @dataclass(frozen=True)
@@ -36,10 +68,18 @@ class BusConfig:
     connect: tuple[str, ...] = (DEFAULT_ENDPOINT,)
     config_file: Path | None = None
     extra: dict[str, str] = field(default_factory=dict)  # JSON5 key -> value, for anything else
+    payload_limits: dict[str, int] = field(default_factory=dict)  # key name -> bytes (overrides the registry)
+    mode: str = "peer"  # "client" for a short-lived tool (status, stop, replay): one link, to the endpoint
+    @property
+    def max_message_bytes(self) -> int:
+        """Zenoh's limit: the largest payload any key accepts, plus :data:`MESSAGE_SLACK_BYTES`."""
+        largest = max([spec.max_bytes for spec in KEYS.values()] + list(self.payload_limits.values()))
+        return largest + MESSAGE_SLACK_BYTES
 
     @classmethod
     def from_env(cls, env: dict[str, str] | None = None) -> BusConfig:
-        """Defaults overridden by SAPLING_ROBOT, SAPLING_ZENOH_LISTEN, SAPLING_ZENOH_CONNECT, SAPLING_ZENOH_CONFIG."""
+        """Defaults overridden by SAPLING_ROBOT, SAPLING_ZENOH_LISTEN, SAPLING_ZENOH_CONNECT, SAPLING_ZENOH_CONFIG,
+        SAPLING_MAX_PAYLOAD."""
         env = dict(os.environ if env is None else env)
         cfg = cls()
         if env.get("SAPLING_ROBOT"):
@@ -50,6 +90,8 @@ class BusConfig:
             cfg = replace(cfg, connect=_split(env["SAPLING_ZENOH_CONNECT"]))
         if env.get("SAPLING_ZENOH_CONFIG"):
             cfg = replace(cfg, config_file=Path(env["SAPLING_ZENOH_CONFIG"]))
+        if env.get("SAPLING_MAX_PAYLOAD"):
+            cfg = replace(cfg, payload_limits=parse_payload_limits(env["SAPLING_MAX_PAYLOAD"]))
         return cfg
 
     @classmethod
@@ -72,6 +114,8 @@ class BusConfig:
                "SAPLING_ZENOH_CONNECT": ",".join(self.connect)}
         if self.config_file:
             out["SAPLING_ZENOH_CONFIG"] = str(self.config_file)
+        if self.payload_limits:
+            out["SAPLING_MAX_PAYLOAD"] = ",".join(f"{k}={v}" for k, v in self.payload_limits.items())
         return out
 
     def zenoh_config(self) -> zenoh.Config:
@@ -82,11 +126,16 @@ class BusConfig:
             conf = zenoh.Config.from_file(str(self.config_file))
         else:
             conf = zenoh.Config()
-        conf.insert_json5("mode", '"peer"')
+        if self.mode not in ("peer", "client"):
+            raise ValueError(f"bus mode must be 'peer' or 'client', got {self.mode!r}")
+        conf.insert_json5("mode", json.dumps(self.mode))
         conf.insert_json5("scouting/multicast/enabled", "false")
         conf.insert_json5("scouting/gossip/enabled", "true")
-        conf.insert_json5("listen/endpoints", json.dumps(list(self.listen)))
+        # a client has one link, to the endpoint, whose peer routes for it: it never dials the other peers
+        # (a frozen peer then cannot stall a `sapling status`: its handshake would have taken the lease, 10 s)
+        conf.insert_json5("listen/endpoints", json.dumps(list(self.listen) if self.mode == "peer" else []))
         conf.insert_json5("connect/endpoints", json.dumps(list(self.connect)))
+        conf.insert_json5("transport/link/rx/max_message_size", str(self.max_message_bytes))
         for key, value in self.extra.items():
             conf.insert_json5(key, value)
         return conf

@@ -1,371 +1,211 @@
-"""Bus messages -> MCAP (``run.mcap``): Foxglove well-known schemas for viewing, raw bus messages for replay.
+"""Bus messages -> MCAP segments (``run-000.mcap``, ``run-001.mcap``, ...): each bus message once, as published.
 
-Two kinds of channel:
+Every message goes on a channel whose topic is its Zenoh key (``sapling/robot0/sim/scan``), with message
+encoding ``protobuf`` and the schema of its wire type (``foxglove.LaserScan``, ``sapling.v1.BaseCommand``, ...:
+a ``FileDescriptorSet``, as Foxglove and every MCAP tool read it), and the payload exactly as it was on the
+bus. So one file opens in Foxglove (scans, the grid, poses, paths, point clouds, the walls and logs are Foxglove
+well-known schemas) and replays onto the bus byte for byte (:mod:`.replay`). Record times: log time = wall
+clock [ns] when the recorder received the message, publish time = its sim stamp [ns], sequence = the
+publisher's sequence number on the key. Channel metadata: ``{"zenoh_key", "encoding"}`` (the sample's Zenoh
+encoding, for replay).
 
-* **raw**: every bus message, byte for byte as received, on a channel whose topic is its Zenoh key, with
-  message encoding ``"sapling"`` (the codec of :mod:`services.bus.messages`), a schema named
-  ``sapling.<Type>.v<version>`` (schema encoding ``"sapling"``, data: a JSON description of the fields) and
-  channel metadata ``{"zenoh_key", "sapling_type", "type_id", "version"}``. :mod:`.replay` puts these back
-  onto the bus.
-* **foxglove** (protobuf, topics start with ``/`` so they never collide with a Zenoh key):
+Crash safety: chunks are small and :meth:`McapSegments.flush` (every second) closes the current one, so a
+recorder killed with SIGKILL leaves the current segment whole up to its last flush, only without its summary;
+:func:`services.recording.recover.recover_mcap` (run by the restarted recorder, and by ``sapling recover``)
+rewrites such a segment into a complete file. Segments rotate every ``segment_s`` of wall time or
+``segment_bytes`` (rosbag2's split by duration or size); each closed segment has its summary and footer.
 
-  ============================  =========================  ==============================================
-  topic                          schema                     from
-  ============================  =========================  ==============================================
-  ``/<robot>/map``               foxglove.Grid              OccupancyGrid + GridUpdate (throttled copy)
-  ``/<robot>/pose``              foxglove.PoseInFrame       Odometry (``/<robot>/ground_truth`` for truth)
-  ``/tf``                        foxglove.FrameTransform    Odometry: ``world`` -> ``base_link``
-  ``/<robot>/scan``              foxglove.LaserScan         LaserScan (frame ``world``, pose = sensor pose)
-  ``/<robot>/scene/walls``       foxglove.SceneUpdate       WorldInfo boxes as cubes
-  ``/<robot>/scene/robot``       foxglove.SceneUpdate       base box (frame ``base_link``, frame locked)
-  ``/<robot>/scene/arm``         foxglove.SceneUpdate       JointState -> arm line strip (``base_link``), when moved
-  ``/<robot>/scene/<key>``       foxglove.SceneUpdate       Path (line strip), TreeEdges (line list)
-  ``/<robot>/points/<key>``      foxglove.PointCloud        Points (x, y, z, value)
-  ``/<robot>/log``               foxglove.Log               LogLine, Collision
-  ``/<robot>/stats/<service>``   JSON (jsonschema)          ServiceStats with rates parsed
-  ============================  =========================  ==============================================
-
-Times: log time = wall clock [ns] when the recorder received the message, publish time = the message's sim
-stamp [ns]; timestamps inside Foxglove messages are sim time. Chunks are small and :meth:`McapWriter.flush`
-closes the current one, so a recorder killed with SIGKILL leaves a file readable (by a reader tolerant of
-the missing summary and footer, see :func:`services.recording.replay.iter_messages`) up to its last flush.
-Not thread-safe: call from one thread.
+Write errors (a full disk) raise OSError out of :meth:`McapSegments.record` / :meth:`flush`; the caller stops
+recording with :meth:`McapSegments.abort`, which cuts the segment back to its last good flush and closes it
+with a summary when the disk lets it (else leaves it for recovery). Not thread-safe: call from one thread.
 """
 
 from __future__ import annotations
 
-import dataclasses
-import json
-import math
+import contextlib
+import os
+import re
 import time
-import zlib
-from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
-from typing import IO, Any
+from typing import IO
 
-import numpy as np
-from foxglove_schemas_protobuf.Color_pb2 import Color
-from foxglove_schemas_protobuf.CubePrimitive_pb2 import CubePrimitive
-from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
-from foxglove_schemas_protobuf.Grid_pb2 import Grid
-from foxglove_schemas_protobuf.LaserScan_pb2 import LaserScan
-from foxglove_schemas_protobuf.LinePrimitive_pb2 import LinePrimitive
-from foxglove_schemas_protobuf.Log_pb2 import Log
-from foxglove_schemas_protobuf.PackedElementField_pb2 import PackedElementField
-from foxglove_schemas_protobuf.Point3_pb2 import Point3
-from foxglove_schemas_protobuf.PointCloud_pb2 import PointCloud
-from foxglove_schemas_protobuf.Pose_pb2 import Pose
-from foxglove_schemas_protobuf.PoseInFrame_pb2 import PoseInFrame
-from foxglove_schemas_protobuf.Quaternion_pb2 import Quaternion
-from foxglove_schemas_protobuf.SceneEntity_pb2 import SceneEntity
-from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
-from foxglove_schemas_protobuf.Vector2_pb2 import Vector2
-from foxglove_schemas_protobuf.Vector3_pb2 import Vector3
-from google.protobuf.timestamp_pb2 import Timestamp
 from mcap.writer import CompressionType
-from mcap.writer import Writer as _McapFileWriter
-from mcap_protobuf.schema import register_schema
+from mcap.writer import Writer as _FileWriter
+from mcap_protobuf.schema import build_file_descriptor_set
 
 from services.bus import messages as m
+from services.bus import wire
 
-from ..grid_mirror import GridMirror
-from .rerun_writer import ArmRedraw, RobotModel, relative_key
+__all__ = ["PROTOBUF", "SEGMENT_PATTERN", "McapSegments", "next_segment_index", "segment_paths"]
 
-__all__ = ["RAW_ENCODING", "WORLD_FRAME", "McapWriter", "raw_schema_name"]
-
-RAW_ENCODING = "sapling"
-"""Message (and schema) encoding of the raw channels: the bus codec."""
-WORLD_FRAME = "world"
-BASE_FRAME = "base_link"
-
-_LOG_LEVELS = {"debug": Log.DEBUG, "info": Log.INFO, "warn": Log.WARNING, "warning": Log.WARNING,
-               "error": Log.ERROR, "critical": Log.FATAL, "fatal": Log.FATAL}
+PROTOBUF = "protobuf"
+SEGMENT_PATTERN = re.compile(r"^(?P<stem>.+)-(?P<index>\d{3,})\.mcap$")
+"""``<stem>-<index>.mcap``: one segment of a recording."""
 
 
-def raw_schema_name(cls: type[m.Message]) -> str:
-    """``sapling.LaserScan.v1``: the schema name of a raw channel."""
-    return f"sapling.{cls.__name__}.v{cls.VERSION}"
+def segment_paths(folder: Path, stem: str = "run") -> list[Path]:
+    """The segments of recording ``stem`` in ``folder``, in order."""
+    found = []
+    for p in Path(folder).glob(f"{stem}-*.mcap"):
+        mt = SEGMENT_PATTERN.match(p.name)
+        if mt and mt.group("stem") == stem:
+            found.append((int(mt.group("index")), p))
+    return [p for _, p in sorted(found)]
 
 
-def _layout_json(cls: type[m.Message]) -> bytes:
-    sample = cls()
-    fields = []
-    for f in dataclasses.fields(cls):
-        value = getattr(sample, f.name)
-        if isinstance(value, np.ndarray):
-            fields.append({"name": f.name, "kind": "array", "dtype": value.dtype.str, "ndim": value.ndim})
-        else:
-            fields.append({"name": f.name, "kind": "scalar", "type": type(value).__name__})
-    return json.dumps({"type": cls.__name__, "type_id": cls.TYPE_ID, "version": cls.VERSION,
-                       "wire": "services.bus.messages: b'SPL1' | u16 type_id | u16 version | i64 stamp_ns | "
-                               "u32 seq | u32 meta_len | JSON meta | raw arrays", "fields": fields}).encode()
+def next_segment_index(folder: Path, stem: str = "run") -> int:
+    """The index after the highest existing segment (a restarted recorder goes on, never overwrites)."""
+    paths = segment_paths(folder, stem)
+    return int(SEGMENT_PATTERN.match(paths[-1].name).group("index")) + 1 if paths else 0  # type: ignore[union-attr]
 
 
-def _stamp(ns: int) -> Timestamp:
-    ns = max(int(ns), 0)
-    return Timestamp(seconds=ns // 1_000_000_000, nanos=ns % 1_000_000_000)
+@dataclass
+class _Segment:
+    path: Path
+    file: IO[bytes]
+    writer: _FileWriter
+    opened_wall: float
+    good_offset: int  # the file is whole up to here (after the last successful flush)
 
 
-def _yaw_quat(yaw: float) -> Quaternion:
-    return Quaternion(x=0.0, y=0.0, z=math.sin(yaw / 2), w=math.cos(yaw / 2))
+class McapSegments:
+    """Writes bus messages into rotating MCAP segments ``<folder>/<stem>-NNN.mcap``.
 
-
-def _pose(x: float = 0.0, y: float = 0.0, z: float = 0.0, yaw: float = 0.0) -> Pose:
-    return Pose(position=Vector3(x=x, y=y, z=z), orientation=_yaw_quat(yaw))
-
-
-def _color(r: float, g: float, b: float, a: float = 1.0) -> Color:
-    return Color(r=r, g=g, b=b, a=a)
-
-
-def _points3(xyz: np.ndarray) -> list[Point3]:
-    return [Point3(x=float(p[0]), y=float(p[1]), z=float(p[2])) for p in xyz]
-
-
-def _as_xyz(points: np.ndarray, z: float) -> np.ndarray:
-    pts = np.asarray(points, np.float64)
-    if pts.ndim != 2 or pts.shape[1] < 2:
-        raise ValueError(f"expected points of shape (n, d >= 2); got {pts.shape}")
-    return pts[:, :3] if pts.shape[1] >= 3 else np.column_stack([pts[:, :2], np.full(len(pts), z)])
-
-
-@dataclasses.dataclass
-class _GridChannel:
-    """The grid of one robot and when it was last written."""
-
-    mirror: GridMirror = dataclasses.field(default_factory=GridMirror)
-    written_version: int = 0
-    written_wall_ns: int = -(1 << 62)
-    changed_wall_ns: int = 0
-
-
-class McapWriter:
-    """Writes bus messages to an MCAP file: :meth:`record` each message with the bytes received.
-
-    ``chunk_size`` [bytes]: a chunk is closed when it grows past this (and at every :meth:`flush`).
-    ``grid_period_s``: the Foxglove grid is re-written at most this often [s of wall time].
+    ``chunk_size`` [bytes]: a chunk closes when it grows past this (and at every :meth:`flush`).
+    ``metadata``: written into every segment (a ``sapling`` metadata record), with the segment's index.
     """
 
-    def __init__(self, path: Path, *, chunk_size: int = 256 * 1024, grid_period_s: float = 0.5,
-                 robot: RobotModel | None = None, metadata: dict[str, str] | None = None) -> None:
-        self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self.robot = robot or RobotModel()
-        self.arm_redraw = ArmRedraw()
-        self.grid_period_ns = int(grid_period_s * 1e9)
+    def __init__(self, folder: Path, *, stem: str = "run", segment_s: float = 60.0, segment_bytes: int = 256 << 20,
+                 chunk_size: int = 256 * 1024, metadata: dict[str, str] | None = None) -> None:
+        if not segment_s > 0 or segment_bytes < 1:
+            raise ValueError(f"segments need a positive duration and size; got {segment_s} s, {segment_bytes} bytes")
+        self.folder = Path(folder)
+        self.folder.mkdir(parents=True, exist_ok=True)
+        self.stem = stem
+        self.segment_s = segment_s
+        self.segment_bytes = segment_bytes
+        self.chunk_size = chunk_size
+        self.metadata = dict(metadata or {})
+        self.index = next_segment_index(self.folder, stem)
+        self.closed_paths: list[Path] = []
         self.counts: dict[str, int] = {}
-        self._file: IO[bytes] = open(self.path, "wb")  # noqa: SIM115 - closed in close()
-        self._w = _McapFileWriter(self._file, chunk_size=chunk_size, compression=CompressionType.ZSTD)
-        self._w.start(profile="", library="sapling recorder")
-        if metadata:
-            self._w.add_metadata("sapling", {str(k): str(v) for k, v in metadata.items()})
+        self._segment: _Segment | None = None
         self._schemas: dict[str, int] = {}
-        self._channels: dict[tuple[str, str], int] = {}  # (topic, schema name) -> channel id
-        self._grids: dict[str, _GridChannel] = {}  # per robot
-        self._world_digest: dict[str, int] = {}
-        self._robot_scene_sent: set[str] = set()
+        self._channels: dict[tuple[str, str], int] = {}
         self._closed = False
 
-    # -- channels ---------------------------------------------------------------------------------
-    def _schema_id(self, name: str, encoding: str, data: Callable[[], bytes]) -> int:
-        if name not in self._schemas:
-            self._schemas[name] = self._w.register_schema(name=name, encoding=encoding, data=data())
-        return self._schemas[name]
+    @property
+    def current_path(self) -> Path | None:
+        """The segment being written (None between segments)."""
+        return None if self._segment is None else self._segment.path
 
-    def _channel(self, topic: str, schema_name: str, schema_id: int, encoding: str,
-                 metadata: dict[str, str] | None = None) -> int:
-        ident = (topic, schema_name)
+    @property
+    def paths(self) -> list[Path]:
+        """Every segment this writer made, the open one last."""
+        return self.closed_paths + ([self._segment.path] if self._segment is not None else [])
+
+    # -- segments ---------------------------------------------------------------------------------
+    def _open(self) -> _Segment:
+        path = self.folder / f"{self.stem}-{self.index:03d}.mcap"
+        self.index += 1
+        f = open(path, "wb")  # noqa: SIM115 - closed in _close
+        writer = _FileWriter(f, chunk_size=self.chunk_size, compression=CompressionType.ZSTD)
+        writer.start(profile="", library="sapling recorder")
+        writer.add_metadata("sapling", {**self.metadata, "segment": path.name,
+                                        "opened_unix_ns": str(time.time_ns())})
+        self._schemas, self._channels = {}, {}
+        writer.flush()
+        f.flush()
+        self._segment = _Segment(path, f, writer, time.monotonic(), f.tell())
+        return self._segment
+
+    def _close_segment(self) -> None:
+        seg = self._segment
+        if seg is None:
+            return
+        self._segment = None
+        try:
+            seg.writer.finish()
+            seg.file.flush()
+        finally:
+            seg.file.close()
+        self.closed_paths.append(seg.path)
+
+    def _channel(self, seg: _Segment, key: str, cls: type[m.Message]) -> int:
+        proto = wire.proto_type(cls)
+        schema_name = proto.DESCRIPTOR.full_name
+        if schema_name not in self._schemas:
+            data = build_file_descriptor_set(proto).SerializeToString()
+            self._schemas[schema_name] = seg.writer.register_schema(name=schema_name, encoding=PROTOBUF, data=data)
+        ident = (key, schema_name)
         if ident not in self._channels:
-            self._channels[ident] = self._w.register_channel(topic=topic, message_encoding=encoding,
-                                                             schema_id=schema_id, metadata=metadata or {})
+            self._channels[ident] = seg.writer.register_channel(
+                topic=key, message_encoding=PROTOBUF, schema_id=self._schemas[schema_name],
+                metadata={"zenoh_key": key, "encoding": wire.encoding_of(cls)})
         return self._channels[ident]
 
-    def _write_proto(self, topic: str, proto: Any, wall_ns: int, stamp_ns: int) -> None:
-        name = type(proto).DESCRIPTOR.full_name
-        if name not in self._schemas:
-            self._schemas[name] = register_schema(self._w, type(proto))
-        channel = self._channel(topic, name, self._schemas[name], "protobuf")
-        self._w.add_message(channel_id=channel, log_time=wall_ns, data=proto.SerializeToString(),
-                            publish_time=max(int(stamp_ns), 0))
+    # -- writing ----------------------------------------------------------------------------------
+    def record(self, key: str, msg: m.Message, payload: bytes | None = None, wall_ns: int | None = None) -> None:
+        """Write one bus message (``payload`` exactly as received on ``key``; None: ``msg`` encoded now) received
+        at ``wall_ns`` (None: now). Raises OSError on a write error."""
+        if self._closed:
+            raise ValueError("the MCAP writer is closed")
+        if payload is None:
+            payload = wire.encode(msg)[0]
+        if wall_ns is None:
+            wall_ns = time.time_ns()
+        seg = self._segment or self._open()
+        channel = self._channel(seg, key, type(msg))
+        seg.writer.add_message(channel_id=channel, log_time=int(wall_ns), data=payload,
+                               publish_time=max(int(msg.stamp_ns), 0), sequence=int(msg.seq) & 0xFFFFFFFF)
+        name = type(msg).__name__
         self.counts[name] = self.counts.get(name, 0) + 1
 
-    def _write_json(self, topic: str, obj: dict[str, Any], wall_ns: int, stamp_ns: int) -> None:
-        sid = self._schema_id("sapling.ServiceStats.json", "jsonschema", lambda: b'{"type": "object"}')
-        channel = self._channel(topic, "sapling.ServiceStats.json", sid, "json")
-        self._w.add_message(channel_id=channel, log_time=wall_ns, data=json.dumps(obj).encode(),
-                            publish_time=max(int(stamp_ns), 0))
-
-    def write_raw(self, key: str, msg_type: type[m.Message], payload: bytes, *, wall_ns: int, stamp_ns: int,
-                  seq: int = 0) -> None:
-        """Write ``payload`` (bus bytes of a ``msg_type``) on the raw channel of ``key``."""
-        schema = raw_schema_name(msg_type)
-        sid = self._schema_id(schema, RAW_ENCODING, lambda: _layout_json(msg_type))
-        channel = self._channel(key, schema, sid, RAW_ENCODING, {
-            "zenoh_key": key, "sapling_type": msg_type.__name__, "type_id": str(msg_type.TYPE_ID),
-            "version": str(msg_type.VERSION)})
-        self._w.add_message(channel_id=channel, log_time=wall_ns, data=bytes(payload),
-                            publish_time=max(int(stamp_ns), 0), sequence=int(seq) & 0xFFFFFFFF)
-        self.counts["raw"] = self.counts.get("raw", 0) + 1
-
-    # -- dispatch ---------------------------------------------------------------------------------
-    def record(self, key: str, msg: m.Message, payload: bytes | None = None, wall_ns: int | None = None) -> None:
-        """Write ``msg`` received on ``key``: raw (``payload`` as received, else re-encoded) and, where a
-        Foxglove schema fits, converted."""
-        wall = time.time_ns() if wall_ns is None else int(wall_ns)
-        self.write_raw(key, type(msg), m.encode(msg) if payload is None else payload, wall_ns=wall,
-                       stamp_ns=msg.stamp_ns, seq=msg.seq)
-        parts = key.split("/")
-        robot = parts[1] if len(parts) > 2 and parts[0] == "sapling" else "robot"
-        rel = relative_key(key)
-        base = f"/{robot}"
-        t = msg.stamp_ns
-        if isinstance(msg, m.Odometry):
-            self._odom(base, rel, msg, wall)
-        elif isinstance(msg, m.LaserScan):
-            n = len(msg.ranges)
-            self._write_proto(f"{base}/scan", LaserScan(
-                timestamp=_stamp(t), frame_id=WORLD_FRAME, pose=_pose(msg.sensor_x, msg.sensor_y, self.robot.lidar_z,
-                                                                     msg.sensor_yaw),
-                start_angle=msg.angle_min, end_angle=msg.angle_min + msg.angle_increment * max(n - 1, 0),
-                ranges=np.asarray(msg.ranges, np.float64).tolist()), wall, t)
-        elif isinstance(msg, m.OccupancyGrid | m.GridUpdate):
-            ch = self._grids.setdefault(robot, _GridChannel())
-            if isinstance(msg, m.OccupancyGrid):
-                ch.mirror.apply_full(msg)
-            else:
-                ch.mirror.apply_update(msg)
-            ch.changed_wall_ns = wall
-            self._maybe_write_grid(robot)
-        elif isinstance(msg, m.WorldInfo):
-            self._world(base, msg, wall)
-        elif isinstance(msg, m.JointState):
-            q = np.asarray(msg.position, np.float64)
-            pts = self.robot.arm_points(q) if self.arm_redraw.due(q) else None
-            if pts is not None:
-                self._write_proto(f"{base}/scene/arm", SceneUpdate(entities=[SceneEntity(
-                    timestamp=_stamp(t), frame_id=BASE_FRAME, id="arm", frame_locked=True,
-                    lines=[LinePrimitive(type=LinePrimitive.LINE_STRIP, pose=_pose(), thickness=0.03,
-                                         points=_points3(pts), color=_color(0.3, 0.3, 0.35))])]), wall, t)
-        elif isinstance(msg, m.Path):
-            xyz = _as_xyz(msg.points, 0.02)
-            self._write_proto(f"{base}/scene/{rel}", SceneUpdate(entities=[SceneEntity(
-                timestamp=_stamp(t), frame_id=WORLD_FRAME, id=rel, lines=[LinePrimitive(
-                    type=LinePrimitive.LINE_STRIP, pose=_pose(), thickness=0.04, points=_points3(xyz),
-                    color=_color(0.1, 0.35, 0.9))])]), wall, t)
-        elif isinstance(msg, m.TreeEdges):
-            seg = np.asarray(msg.segments, np.float64)
-            if seg.ndim != 3 or seg.shape[1] != 2:
-                raise ValueError(f"tree edges on {key} must have shape (n, 2, d); got {seg.shape}")
-            xyz = _as_xyz(seg.reshape(-1, seg.shape[2]), 0.01)
-            self._write_proto(f"{base}/scene/{rel}", SceneUpdate(entities=[SceneEntity(
-                timestamp=_stamp(t), frame_id=WORLD_FRAME, id=rel, lines=[LinePrimitive(
-                    type=LinePrimitive.LINE_LIST, pose=_pose(), thickness=0.01, points=_points3(xyz),
-                    color=_color(0.5, 0.5, 0.9, 0.6))])]), wall, t)
-        elif isinstance(msg, m.Points):
-            self._points(f"{base}/points/{rel}", msg, wall)
-        elif isinstance(msg, m.LogLine):
-            level = _LOG_LEVELS.get(msg.level.lower(), Log.INFO)
-            self._write_proto(f"{base}/log", Log(timestamp=_stamp(t), level=level, message=msg.text,
-                                                 name=msg.service), wall, t)
-        elif isinstance(msg, m.Collision):
-            if msg.count > 0:
-                self._write_proto(f"{base}/log", Log(
-                    timestamp=_stamp(t), level=Log.WARNING, name="collisions",
-                    message=f"{msg.count} contact(s) at ({msg.x:.2f}, {msg.y:.2f}): {msg.bodies}"), wall, t)
-        elif isinstance(msg, m.ServiceStats):
-            try:
-                rates: Any = json.loads(msg.rates_json or "{}")
-            except ValueError:
-                rates = {"unparsed": msg.rates_json}
-            self._write_json(f"{base}/stats/{msg.service or 'unknown'}", {
-                "service": msg.service, "instance": msg.instance, "impl": msg.impl, "pid": msg.pid,
-                "cpu_s": msg.cpu_s, "decode_errors": msg.decode_errors, "rates": rates,
-                "stamp_ns": msg.stamp_ns}, wall, t)
-
-    # -- conversions ------------------------------------------------------------------------------
-    def _odom(self, base: str, rel: str, msg: m.Odometry, wall: int) -> None:
-        t = msg.stamp_ns
-        pose = _pose(msg.x, msg.y, 0.0, msg.yaw)
-        if rel.startswith("sim/ground_truth"):
-            self._write_proto(f"{base}/ground_truth", PoseInFrame(timestamp=_stamp(t), frame_id=WORLD_FRAME,
-                                                                  pose=pose), wall, t)
-            return
-        self._write_proto(f"{base}/pose", PoseInFrame(timestamp=_stamp(t), frame_id=WORLD_FRAME, pose=pose), wall, t)
-        self._write_proto("/tf", FrameTransform(timestamp=_stamp(t), parent_frame_id=WORLD_FRAME,
-                                                child_frame_id=BASE_FRAME, translation=pose.position,
-                                                rotation=pose.orientation), wall, t)
-        if base not in self._robot_scene_sent:
-            self._robot_scene_sent.add(base)
-            size = self.robot.base_size
-            self._write_proto(f"{base}/scene/robot", SceneUpdate(entities=[SceneEntity(
-                timestamp=_stamp(t), frame_id=BASE_FRAME, id="base", frame_locked=True, cubes=[CubePrimitive(
-                    pose=_pose(z=self.robot.base_clearance + size[2] / 2),
-                    size=Vector3(x=size[0], y=size[1], z=size[2]), color=_color(0.9, 0.47, 0.08))])]), wall, t)
-
-    def _world(self, base: str, msg: m.WorldInfo, wall: int) -> None:
-        boxes = np.asarray(msg.boxes, np.float64).reshape(-1, 6)
-        digest = zlib.crc32(boxes.tobytes())
-        if self._world_digest.get(base) == digest:
-            return
-        self._world_digest[base] = digest
-        cubes = [CubePrimitive(pose=_pose(b[0], b[1], b[2]), size=Vector3(x=b[3], y=b[4], z=b[5]),
-                               color=_color(0.6, 0.63, 0.7)) for b in boxes]
-        self._write_proto(f"{base}/scene/walls", SceneUpdate(entities=[SceneEntity(
-            timestamp=_stamp(msg.stamp_ns), frame_id=WORLD_FRAME, id="walls", cubes=cubes)]), wall, msg.stamp_ns)
-
-    def _points(self, topic: str, msg: m.Points, wall: int) -> None:
-        xyz = _as_xyz(msg.points, 0.05).astype(np.float32)
-        values = np.asarray(msg.values, np.float32)
-        if values.shape != (len(xyz),):
-            values = np.zeros(len(xyz), np.float32)
-        packed = np.column_stack([xyz, values]).astype("<f4")
-        fields = [PackedElementField(name=n, offset=4 * i, type=PackedElementField.FLOAT32)
-                  for i, n in enumerate(("x", "y", "z", "value"))]
-        self._write_proto(topic, PointCloud(timestamp=_stamp(msg.stamp_ns), frame_id=WORLD_FRAME, pose=_pose(),
-                                            point_stride=16, fields=fields, data=packed.tobytes()), wall, msg.stamp_ns)
-
-    def _maybe_write_grid(self, robot: str, force: bool = False) -> None:
-        ch = self._grids[robot]
-        grid = ch.mirror
-        if grid.version == ch.written_version or grid.empty:
-            return
-        if not force and ch.changed_wall_ns - ch.written_wall_ns < self.grid_period_ns:
-            return
-        grey = grid.grey()
-        h, w = grey.shape
-        cells = np.empty((h, w, 5), np.uint8)  # r, g, b, a, occupancy (int8)
-        cells[..., 0] = cells[..., 1] = cells[..., 2] = grey
-        cells[..., 3] = np.where(grid.data == -1, 90, 255)
-        cells[..., 4] = grid.data.view(np.uint8)
-        fields = [PackedElementField(name=n, offset=i, type=PackedElementField.UINT8)
-                  for i, n in enumerate(("red", "green", "blue", "alpha"))]
-        fields.append(PackedElementField(name="occupancy", offset=4, type=PackedElementField.INT8))
-        self._write_proto(f"/{robot}/map", Grid(
-            timestamp=_stamp(grid.stamp_ns), frame_id=WORLD_FRAME, pose=_pose(grid.origin_x, grid.origin_y),
-            column_count=w, cell_size=Vector2(x=grid.resolution, y=grid.resolution), row_stride=5 * w,
-            cell_stride=5, fields=fields, data=cells.tobytes()), ch.changed_wall_ns, grid.stamp_ns)
-        ch.written_version, ch.written_wall_ns = grid.version, ch.changed_wall_ns
-
-    # -- lifecycle --------------------------------------------------------------------------------
     def flush(self) -> None:
-        """Write the grid throttling held back, close the current chunk and flush the file."""
-        if self._closed:
+        """Close the current chunk and push it to the disk; rotate the segment when it is old or big enough.
+        Raises OSError on a write error."""
+        seg = self._segment
+        if seg is None or self._closed:
             return
-        for robot in self._grids:
-            self._maybe_write_grid(robot, force=True)
-        self._w.flush()
+        seg.writer.flush()
+        seg.file.flush()
+        seg.good_offset = seg.file.tell()
+        if time.monotonic() - seg.opened_wall >= self.segment_s or seg.good_offset >= self.segment_bytes:
+            self._close_segment()
 
     def close(self) -> None:
-        """Finish the file (summary, footer) and close it; idempotent."""
+        """Finish the current segment (summary, footer); idempotent. Raises OSError on a write error."""
         if self._closed:
             return
-        self.flush()
         self._closed = True
-        self._w.finish()
-        self._file.close()
+        self._close_segment()
 
-    def __enter__(self) -> McapWriter:
+    def __enter__(self) -> McapSegments:
         return self
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+    def abort(self) -> str:
+        """Stop after a write error: cut the open segment back to its last good flush and close it there with a
+        data end and a footer (:func:`~services.recording.recover.complete_mcap`, about 40 bytes). Returns what
+        became of it (for the log); never raises."""
+        from .recover import complete_mcap
+
+        self._closed = True
+        seg, self._segment = self._segment, None
+        if seg is None:
+            return "no segment was open"
+        with contextlib.suppress(OSError):
+            seg.file.close()  # its buffered tail may not fit on the disk: what lies past the last flush is cut
+        try:
+            os.truncate(seg.path, seg.good_offset)
+        except OSError as exc:
+            return f"{seg.path.name} could not be cut back to its last flush ({exc}); run sapling recover on it"
+        result = complete_mcap(seg.path)
+        if result.action == "failed":
+            return (f"{seg.path.name} ends at its last flush but could not be closed ({result.detail}); run "
+                    "sapling recover")
+        self.closed_paths.append(seg.path)
+        return f"{seg.path.name} was closed at its last flush"

@@ -20,7 +20,6 @@ which :meth:`RerunWriter.close` writes). Not thread-safe: call from one thread.
 
 from __future__ import annotations
 
-import json
 import logging
 import math
 import time
@@ -35,7 +34,7 @@ import rerun.blueprint as rrb
 from numpy.typing import ArrayLike, NDArray
 
 from services.bus import messages as m
-from services.bus.keys import KEYS, ROOT
+from services.bus.keys import ROOT, relative, spec_of
 
 from ..grid_mirror import GridMirror
 
@@ -62,17 +61,13 @@ _FIXED_COLORS = {"plan": (20, 90, 230), "path": (20, 90, 230), "goal": (0, 200, 
                  "tour": (160, 40, 200), "tree": (120, 110, 210), "rrt": (120, 110, 210)}
 
 
-def relative_key(key: str) -> str:
-    """``sapling/<robot>/a/b`` -> ``a/b`` (other keys are returned unchanged)."""
-    parts = key.split("/")
-    return "/".join(parts[2:]) if len(parts) > 2 and parts[0] == ROOT else key
+relative_key = relative
+"""``sapling/<robot>/a/b`` -> ``a/b`` (:func:`services.bus.keys.relative`)."""
 
 
 def _spec_name(rel: str) -> str | None:
-    for spec in KEYS.values():
-        if rel == spec.path or rel.startswith(spec.path + "/"):
-            return spec.name
-    return None
+    spec = spec_of(f"{ROOT}/r/{rel}")
+    return None if spec is None else spec.name
 
 
 def _entity(base: str, rel: str) -> str:
@@ -291,6 +286,7 @@ class RerunWriter:
         self._clock: tuple[int, int] | None = None
         self._series: set[str] = set()
         self._columns: dict[str, _Columns] = {}
+        self._states: dict[str, str] = {}
         self._static_setup()
 
     # -- plumbing ---------------------------------------------------------------------------------
@@ -362,7 +358,13 @@ class RerunWriter:
         rel = relative_key(key)
         spec = _spec_name(rel)
         if isinstance(msg, m.Odometry):
-            self.log_odom(msg, wall_ns, role="ground_truth" if spec == "ground_truth" else "odom")
+            self.log_odom(msg, wall_ns)
+        elif isinstance(msg, m.Pose2D):
+            if spec == "ground_truth":
+                self.log_odom(msg, wall_ns, role="ground_truth")
+            else:
+                self.log_points(m.Points(stamp_ns=msg.stamp_ns, points=np.array([[msg.x, msg.y]])), wall_ns,
+                                source=rel)
         elif isinstance(msg, m.LaserScan):
             self.log_scan(msg, wall_ns)
         elif isinstance(msg, m.OccupancyGrid):
@@ -394,6 +396,10 @@ class RerunWriter:
         elif isinstance(msg, m.ErrorReply):
             self._at(msg.stamp_ns, wall_ns)
             self._rec.log(_entity("log", rel), rr.TextLog(f"error reply on {rel}: {msg.reason}", level="ERROR"))
+        elif isinstance(msg, m.Heartbeat | m.NavStatus | m.ArmStatus | m.RecordingStatus | m.RunState):
+            self.log_state(msg, wall_ns, source=rel)
+        elif isinstance(msg, m.PaceHold):
+            self._count("pace")
         else:
             self._count("unhandled")
             return False
@@ -403,15 +409,15 @@ class RerunWriter:
     def log_scan(self, msg: m.LaserScan, wall_ns: int | None = None) -> None:
         """Scan hits in world metres (2D map and 3D at the lidar height); no-return rays are left out."""
         self._at(msg.stamp_ns, wall_ns)
-        r = np.asarray(msg.ranges, np.float64)  # (n,)
+        r = np.asarray(msg.ranges, np.float64)  # (n,) REP 117: +inf no return, -inf too close
         ang = msg.sensor_yaw + msg.angle_min + np.arange(r.size) * msg.angle_increment
-        ok = np.isfinite(r) & (r >= msg.range_min) & (r < msg.range_max)
+        ok = np.isfinite(r) & (r > 0.0)
         xy = np.column_stack([msg.sensor_x + r[ok] * np.cos(ang[ok]), msg.sensor_y + r[ok] * np.sin(ang[ok])])
         self._rec.log(f"{MAP_FRAME}/scan", rr.Points2D(xy))  # style: static, see _static_setup
         self._rec.log(f"{WORLD}/scan", rr.Points3D(np.column_stack([xy, np.full(len(xy), self.robot.lidar_z)])))
         self._count("scan")
 
-    def log_odom(self, msg: m.Odometry, wall_ns: int | None = None, *, role: str = "odom") -> None:
+    def log_odom(self, msg: m.Odometry | m.Pose2D, wall_ns: int | None = None, *, role: str = "odom") -> None:
         """The base pose: footprint, heading arrow and trail in the map; the robot transform in 3D.
         ``role="ground_truth"`` draws only a thin arrow at ``map/world/ground_truth``."""
         wall = self._wall(wall_ns)  # rows carry their own times (the trail sets the timelines itself)
@@ -497,7 +503,7 @@ class RerunWriter:
     def log_world(self, msg: m.WorldInfo, wall_ns: int | None = None) -> None:
         """Walls as solid boxes in 3D and outlines in the map (static; re-logged only when they change)."""
         boxes = np.asarray(msg.boxes, np.float64).reshape(-1, 6)
-        digest = zlib.crc32(boxes.tobytes() + np.asarray(msg.bounds, np.float64).tobytes() + msg.name.encode())
+        digest = zlib.crc32(boxes.tobytes() + msg.name.encode())
         self._count("world")
         if digest == self._world_digest:
             return
@@ -514,42 +520,45 @@ class RerunWriter:
     def log_path(self, msg: m.Path, wall_ns: int | None = None, *, source: str = "") -> None:
         """A polyline in the map and in 3D (at z = 2 cm for 2D paths); an empty path clears the old one."""
         self._at(msg.stamp_ns, wall_ns)
-        name = source or f"paths/{msg.kind or 'path'}"
+        name = source or "paths/path"
         pts = np.asarray(msg.points, np.float64)
         if pts.ndim != 2 or pts.shape[0] == 0:
             self._rec.log(_entity(MAP_FRAME, name), rr.Clear(recursive=False))
             self._rec.log(_entity(WORLD, name), rr.Clear(recursive=False))
             return
-        color = _color(msg.kind or name)
+        color = _color(name)
+        label = name.rsplit("/", 1)[-1]
         self._rec.log(_entity(MAP_FRAME, name), rr.LineStrips2D([pts[:, :2]], colors=[color], radii=0.03,
-                                                                labels=[msg.kind] if msg.kind else None, draw_order=35))
-        xyz = pts[:, :3] if pts.shape[1] >= 3 else np.column_stack([pts[:, :2], np.full(len(pts), 0.02)])
+                                                                labels=[label], draw_order=35))
+        flat = pts.shape[1] < 3 or not bool(np.any(pts[:, 2]))  # a base path lies on the floor: lift it to show
+        xyz = np.column_stack([pts[:, :2], np.full(len(pts), 0.02)]) if flat else pts[:, :3]
         self._rec.log(_entity(WORLD, name), rr.LineStrips3D([xyz], colors=[color], radii=0.02))
         self._count("path")
 
     def log_points(self, msg: m.Points, wall_ns: int | None = None, *, source: str = "") -> None:
         """Points (frontiers, goals) in the map and 3D, coloured by ``values`` when present."""
         self._at(msg.stamp_ns, wall_ns)
-        name = source or f"points/{msg.kind or 'points'}"
+        name = source or "points/points"
         pts = np.asarray(msg.points, np.float64)
         if pts.ndim != 2 or pts.shape[1] < 2:
             raise ValueError(f"points on {name} must have shape (n, d >= 2); got {pts.shape}")
         values = np.asarray(msg.values, np.float64)
-        colors: Any = _value_colors(values) if values.shape == (len(pts),) and len(pts) else [_color(msg.kind or name)]
+        colors: Any = _value_colors(values) if values.shape == (len(pts),) and len(pts) else [_color(name)]
         radius = 0.12 if "goal" in name else 0.06
         self._rec.log(_entity(MAP_FRAME, name), rr.Points2D(pts[:, :2], radii=radius, colors=colors, draw_order=45))
-        xyz = pts[:, :3] if pts.shape[1] >= 3 else np.column_stack([pts[:, :2], np.full(len(pts), 0.05)])
+        flat = pts.shape[1] < 3 or not bool(np.any(pts[:, 2]))
+        xyz = np.column_stack([pts[:, :2], np.full(len(pts), 0.05)]) if flat else pts[:, :3]
         self._rec.log(_entity(WORLD, name), rr.Points3D(xyz, radii=radius / 2, colors=colors))
         self._count("points")
 
     def log_tree(self, msg: m.TreeEdges, wall_ns: int | None = None, *, source: str = "") -> None:
         """Planner tree edges as line segments in the map (and in 3D for 3D trees)."""
         self._at(msg.stamp_ns, wall_ns)
-        name = source or f"trees/{msg.kind or 'tree'}"
+        name = source or "trees/tree"
         seg = np.asarray(msg.segments, np.float64)
         if seg.ndim != 3 or seg.shape[1] != 2:
             raise ValueError(f"tree edges on {name} must have shape (n, 2, d); got {seg.shape}")
-        color = (*_color(msg.kind or name), 200)
+        color = (*_color(name), 200)
         self._rec.log(_entity(MAP_FRAME, name), rr.LineStrips2D(seg[:, :, :2], colors=[color], radii=0.012,
                                                                 draw_order=20))
         if seg.shape[2] >= 3:
@@ -564,42 +573,48 @@ class RerunWriter:
         self._count("log")
 
     def log_stats(self, msg: m.ServiceStats, wall_ns: int | None = None) -> None:
-        """Message rates per key, CPU use and decode errors per service, and any timings it reports.
-
-        ``rates_json`` holds ``{"in": {key: Hz}, "out": {key: Hz}}``; any other member that is a number or
-        an object of numbers is drawn under ``timings/<service>/...``."""
+        """Message rates per key, timings, CPU use, rejected payloads and handler errors per service."""
         wall = self._at(msg.stamp_ns, wall_ns)
         service = msg.service or "unknown"
-        try:
-            rates = json.loads(msg.rates_json or "{}")
-        except ValueError as exc:
-            raise ValueError(f"stats of {service}: rates_json is not JSON: {exc}") from None
-        if not isinstance(rates, dict):
-            raise ValueError(f"stats of {service}: rates_json must be an object, got {type(rates).__name__}")
-        for member, value in rates.items():
-            if member in ("in", "out") and isinstance(value, dict):
-                for key, hz in value.items():
-                    if isinstance(hz, int | float):
-                        self._scalar(_entity(f"rates/{_entity_part(service)}/{member}", relative_key(key)),
-                                     float(hz), f"{service} {member} {relative_key(key)}")
-            elif isinstance(value, dict):
-                group = f"timings/{_entity_part(service)}"
-                if not member.startswith("timing"):  # {"timings": {...}} needs no extra level
-                    group += f"/{_entity_part(member)}"
-                for name, v in value.items():
-                    if isinstance(v, int | float):
-                        self._scalar(_entity(group, str(name)), float(v), f"{service} {name}")
-            elif isinstance(value, int | float) and not isinstance(value, bool):
-                self._scalar(_entity(f"timings/{_entity_part(service)}", member), float(value), f"{service} {member}")
+        part = _entity_part(service)
+        for member, rates in (("in", msg.rate_in), ("out", msg.rate_out)):
+            for key, hz in rates.items():
+                self._scalar(_entity(f"rates/{part}/{member}", relative_key(key)), float(hz),
+                             f"{service} {member} {relative_key(key)}")
+        for name, ms in msg.timings_ms.items():
+            self._scalar(_entity(f"timings/{part}", f"{name}_ms"), float(ms), f"{service} {name} [ms]")
         ident = (service, msg.instance)
         prev = self._cpu.get(ident)
         if prev is not None and wall > prev[1]:
-            self._scalar(f"health/{_entity_part(service)}/cpu_percent",
-                         100.0 * (msg.cpu_s - prev[0]) / ((wall - prev[1]) / 1e9), f"{service} CPU [%]")
+            self._scalar(f"health/{part}/cpu_percent", 100.0 * (msg.cpu_s - prev[0]) / ((wall - prev[1]) / 1e9),
+                         f"{service} CPU [%]")
         self._cpu[ident] = (msg.cpu_s, wall)
-        self._scalar(f"health/{_entity_part(service)}/decode_errors", float(msg.decode_errors),
-                     f"{service} decode errors")
+        self._scalar(f"health/{part}/rejected", float(sum(msg.rejected.values())), f"{service} rejected payloads")
+        self._scalar(f"health/{part}/handler_errors", float(msg.handler_errors), f"{service} handler errors")
         self._count("stats")
+
+    def log_state(self, msg: m.Message, wall_ns: int | None = None, *, source: str = "") -> None:
+        """A state message (a heartbeat, the controller's, the arm's, the recording's, the run's): a text log line
+        when the state changes (heartbeats: when a service stops being ok, and when it is ok again)."""
+        key = source or type(msg).__name__
+        if isinstance(msg, m.Heartbeat):
+            state, text = msg.state, f"{msg.service} is {msg.state}" + (f": {msg.reason}" if msg.reason else "")
+        elif isinstance(msg, m.NavStatus):
+            state, text = f"{msg.state}:{msg.path_seq}", f"controller: {msg.state} ({msg.reason})"
+        elif isinstance(msg, m.ArmStatus):
+            state, text = f"{msg.state}:{msg.trajectory_seq}", f"arm: {msg.state}"
+        elif isinstance(msg, m.RecordingStatus):
+            state, text = msg.state, f"recording: {msg.state}" + (f" ({msg.reason})" if msg.reason else "")
+        else:
+            state, text = getattr(msg, "state", ""), f"{key}: {getattr(msg, 'state', '')}"
+        if self._states.get(key) != state and not (isinstance(msg, m.Heartbeat) and key not in self._states
+                                                   and state == "ok"):
+            self._at(msg.stamp_ns, wall_ns)
+            level = "INFO" if state in ("ok", "recording", "closed") or ":" in state else "WARN"
+            self._rec.log(_entity("log", key.rsplit("/", 1)[-1] if isinstance(msg, m.Heartbeat) else key),
+                          rr.TextLog(text, level=level))
+        self._states[key] = state
+        self._count("state")
 
     def log_collision(self, msg: m.Collision, wall_ns: int | None = None) -> None:
         """Contacts: a red mark in the map, a warning in the log, the count as a time series."""

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import shutil
 import socket
 import sys
 import time
@@ -177,6 +179,7 @@ def _start_run(args: argparse.Namespace, launch_name: str, extra: dict[str, str]
         raise CommandError(f"{args.endpoint} is in use: another run is going (stop it with 'sapling stop') or pass "
                            "--endpoint tcp/127.0.0.1:PORT")
     run_dir = (args.record or Path("recordings") / f"{time.strftime('%Y%m%d-%H%M%S')}-{label}").resolve()
+    _check_writable(run_dir, "--record" if args.record else "the recording folder")
     values["run_dir"] = str(run_dir)
     bus = BusConfig(robot=args.robot, listen=(args.endpoint,), connect=())
     print(f"[sapling] run {launch.name} ({launch_path}) -> {run_dir}", flush=True)
@@ -187,8 +190,26 @@ def _start_run(args: argparse.Namespace, launch_name: str, extra: dict[str, str]
     return sup, run_dir, launch_path
 
 
+def _check_writable(run_dir: Path, what: str) -> None:
+    """Refuse a recording folder that cannot be created or written, before anything starts."""
+    try:
+        run_dir.mkdir(parents=True, exist_ok=True)
+        probe = run_dir / f".sapling-write-test-{os.getpid()}"
+        probe.write_bytes(b"x" * 4096)
+        probe.unlink()
+    except OSError as exc:
+        raise CommandError(f"{what} {run_dir} is not writable: {exc.strerror or exc}") from None
+    free = shutil.disk_usage(run_dir).free
+    if free < 4 << 20:
+        print(f"[sapling] warning: only {free // 1024} KiB free in {run_dir}: the recording will stop early "
+              "(the run goes on)", file=sys.stderr)
+
+
 def _print_outputs(run_dir: Path) -> None:
-    for name in ("run.rrd", "run.mcap", "metrics.json", "map.yaml"):
+    segments = sorted(run_dir.glob("run-*.mcap"))
+    if segments:
+        print(f"[sapling] MCAP: {len(segments)} segment(s) {segments[0].name}...{segments[-1].name} in {run_dir}")
+    for name in ("run.rrd", "metrics.json", "map.yaml"):
         if (run_dir / name).exists():
             print(f"[sapling] {name}: {run_dir / name}")
     print(f"[sapling] logs: {run_dir / 'logs'}")
@@ -270,7 +291,8 @@ class _ExploreProgress:
         def attach() -> None:
             time.sleep(1.0)
             try:
-                self.node = Node("progress", BusConfig(robot=self.args.robot, listen=(), connect=(self.args.endpoint,)),
+                self.node = Node("progress", BusConfig(robot=self.args.robot, listen=(), connect=(self.args.endpoint,),
+                                                       mode="client"),
                                  handle_signals=False, stats_period_s=3600).__enter__()
                 self.node.subscribe(self.node.keys.of("log", "explorer"), m.LogLine,
                                     lambda msg: print(f"[explore {msg.stamp_ns / 1e9:7.1f} s] {msg.text}", flush=True))
@@ -285,18 +307,17 @@ class _ExploreProgress:
 
 
 def _client(args: argparse.Namespace) -> Node:
-    return Node("cli", BusConfig(robot=args.robot, listen=(), connect=(args.endpoint,)), handle_signals=False,
-                stats_period_s=3600)
+    return Node("cli", BusConfig(robot=args.robot, listen=(), connect=(args.endpoint,), mode="client"),
+                handle_signals=False, stats_period_s=3600)
 
 
-def _ask(args: argparse.Namespace, name: str) -> dict:
+def _ask(args: argparse.Namespace, name: str, request: m.Message) -> m.Message:
     if not _port_in_use(args.endpoint):
         raise CommandError(f"no run is listening on {args.endpoint} (start one with 'sapling up')")
     with _client(args) as node:
         for attempt in range(20):
             try:
-                reply = node.request(name, m.JsonText(text="{}"), m.JsonText, timeout_s=2.0)
-                return reply.data()
+                return node.request(name, request, timeout_s=2.0)
             except RequestError:
                 if attempt == 19:
                     raise
@@ -305,21 +326,27 @@ def _ask(args: argparse.Namespace, name: str) -> dict:
 
 
 def run_status(args: argparse.Namespace) -> int:
-    """Print each service's name, pid, state, restarts, uptime and message rates."""
+    """Print each service's name, state, health, pid, restarts, uptime and message rate."""
     try:
-        status = _ask(args, "status")
+        status = _ask(args, "status", m.StatusRequest())
     except RequestError as exc:
         raise CommandError(f"the supervisor did not answer: {exc}") from None
     if args.json:
-        print(json.dumps(status, indent=1))
+        print(json.dumps(status.to_dict(), indent=1))
         return 0
-    print(f"run {status['run']} in {status['run_dir']}, up {status['uptime_s']:.0f} s")
-    print(f"{'service':<16}{'state':<10}{'pid':>8}{'restarts':>10}{'swaps':>7}{'uptime':>10}  {'impl':<18}"
-          f"{'out msg/s':>10}")
-    for s in status["services"]:
-        out = sum(s.get("rates", {}).get("out", {}).values())
-        print(f"{s['name']:<16}{s['state']:<10}{s['pid'] or '-':>8}{s['restarts']:>10}{s.get('swaps', 0):>7}"
-              f"{s['uptime_s']:>9.0f}s  {s['impl'] or '-':<18}{out:>10.1f}")
+    print(f"run {status.run} in {status.run_dir}, up {status.uptime_s:.0f} s")
+    if status.recording:
+        print(f"recording: {status.recording}")
+    if status.foreign_tokens:
+        print(f"ignored {status.foreign_tokens} liveliness tokens or heartbeats from instances this run did not start")
+    print(f"{'service':<16}{'state':<9}{'pid':>8}{'restarts':>9}{'swaps':>6}{'uptime':>8}  {'impl':<18}"
+          f"{'out msg/s':>9}{'rejected':>9}{'errors':>7}  health")
+    for s in status.services:
+        health = s.health or "-"
+        if s.state == "stalled":
+            health = s.last_reason
+        print(f"{s.name:<16}{s.state:<9}{s.pid or '-':>8}{s.restarts:>9}{s.swaps:>6}{s.uptime_s:>7.0f}s  "
+              f"{s.impl or '-':<18}{s.rate_out_hz:>9.1f}{s.rejected:>9}{s.handler_errors:>7}  {health}")
     return 0
 
 
@@ -329,23 +356,21 @@ def run_swap(args: argparse.Namespace) -> int:
         raise CommandError(f"no run is listening on {args.endpoint} (start one with 'sapling up')")
     with _client(args) as node:
         try:
-            reply = node.request("swap", m.JsonText(text=json.dumps({"service": args.role, "impl": args.impl})),
-                                 m.JsonText, timeout_s=args.timeout)
+            out = node.request("swap", m.SwapRequest(service=args.role, impl=args.impl), timeout_s=args.timeout)
         except RequestError as exc:
             raise CommandError(str(exc).split(": ", 1)[-1].removeprefix("supervisor failed: ")) from None
-    out = reply.data()
-    if not out.get("changed"):
-        print(f"{args.role} already runs {args.impl} (pid {out.get('pid')})")
+    if not out.changed:
+        print(f"{args.role} already runs {args.impl} (pid {out.pid})")
     else:
-        print(f"{args.role}: {out['previous']} -> {out['impl']} (pid {out['pid']}) in {out['swap_s']:.2f} s"
-              + ("" if out.get("drained", True) else "; the old instance was stopped with requests unanswered"))
+        print(f"{args.role}: {out.previous} -> {out.impl} (pid {out.pid}) in {out.swap_s:.2f} s"
+              + ("" if out.drained else "; the old instance was stopped with requests unanswered"))
     return 0
 
 
 def run_stop(args: argparse.Namespace) -> int:
     """Ask the running supervisor to stop the run."""
     try:
-        _ask(args, "stop")
+        _ask(args, "stop", m.StopRequest(reason="sapling stop"))
     except RequestError as exc:
         raise CommandError(f"the supervisor did not answer: {exc}") from None
     print("stopping the run")

@@ -16,6 +16,9 @@
                                        #   dropped request)
     impls = ["rrt_star", "rrt_connect"]  # optional: implementations `sapling swap` may switch to; the
                                        #   {impl} placeholder in args is the one in use
+    heartbeat = true                   # it is a bus node that sends heartbeats (false for other programs)
+    stall_restart_s = 20               # no heartbeat for this long while the process lives: killed, restarted
+                                       #   (it shows as "stalled" after STALL_AFTER_S, 3 s)
 """
 
 from __future__ import annotations
@@ -33,7 +36,9 @@ RESTART_POLICIES = ("always", "on-failure", "never")
 ROLES = ("", "scenario")
 _PLACEHOLDER = re.compile(r"\{([a-z_]+)\}")
 _SERVICE_KEYS = {"name", "module", "command", "args", "restart", "ready_timeout_s", "env", "impl", "role",
-                 "grace_s", "wait_ready", "routes", "impls"}
+                 "grace_s", "wait_ready", "routes", "impls", "heartbeat", "stall_restart_s"}
+STALL_AFTER_S = 3.0
+"""[s of wall time] a ready service whose heartbeat is this late shows as ``stalled`` (it beats every 0.5 s)."""
 
 
 class LaunchError(ValueError):
@@ -55,6 +60,8 @@ class ServiceSpec:
     wait_ready: bool = True
     routes: tuple[str, ...] = ()
     impls: tuple[str, ...] = ()
+    heartbeat: bool = True
+    stall_restart_s: float = 20.0
 
     def fill(self, text: str, values: dict[str, str]) -> str:
         """``text`` with its ``{placeholders}`` filled from ``values``."""
@@ -161,9 +168,16 @@ def parse_launch(data: dict[str, Any], source: str = "<memory>") -> LaunchFile:
                 raise _err(source, f"{where}.routes", f"{r!r} is not a registered rpc endpoint; known: "
                                                         f"{', '.join(QUERIES)}")
         impls = _names(source, f"{where}.impls", item.get("impls", []))
+        heartbeat = item.get("heartbeat", True)
+        if not isinstance(heartbeat, bool):
+            raise _err(source, f"{where}.heartbeat", f"must be true or false, got {heartbeat!r}")
+        stall = item.get("stall_restart_s", 20.0)
+        if not isinstance(stall, int | float) or isinstance(stall, bool) or not stall > STALL_AFTER_S:
+            raise _err(source, f"{where}.stall_restart_s", f"must be a number of seconds > {STALL_AFTER_S:g} (a "
+                                                           f"service shows as stalled after that), got {stall!r}")
         services.append(ServiceSpec(name, command, restart, float(timeout), {k: str(v) for k, v in env.items()},
                                     str(item.get("impl", "")), role, float(grace), bool(item.get("wait_ready", True)),
-                                    routes, impls))
+                                    routes, impls, heartbeat, float(stall)))
     return LaunchFile(str(run.get("name", Path(source).stem)), tuple(services), source)
 
 

@@ -8,7 +8,7 @@ import signal
 import subprocess
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 __all__ = ["ChildProcess", "ProcessState"]
@@ -40,7 +40,7 @@ class ProcessState:
     """What the supervisor knows of one service."""
 
     name: str
-    state: str = "pending"  # pending | starting | ready | exited | backoff | stopped | failed
+    state: str = "pending"  # pending | starting | ready | stalled | exited | backoff | stopped | failed
     pid: int | None = None
     restarts: int = 0
     swaps: int = 0
@@ -49,13 +49,25 @@ class ProcessState:
     exit_code: int | None = None
     last_reason: str = ""
     impl: str = ""
-    instance: str | None = None
+    instance: str | None = None  # the instance id this supervisor gave the running process
     cpu_s: float = 0.0
-    decode_errors: int = 0
-    rates: dict[str, dict[str, float]] = field(default_factory=dict)
+    rejected: int = 0
+    handler_errors: int = 0
+    handled: int = 0
+    health: str = ""  # the service's own word: ok | failing | unhealthy (with health_reason)
+    health_reason: str = ""
+    heartbeat_at: float | None = None  # monotonic time of the current instance's latest heartbeat
+    stalled_since: float | None = None
+    rate_out_hz: float = 0.0
+    host: str = "local"
 
     def uptime(self, now: float | None = None) -> float:
         return 0.0 if self.started_at is None else (now or time.monotonic()) - self.started_at
+
+    def heartbeat_age(self, now: float | None = None) -> float:
+        """[s] since the latest heartbeat (or since it became ready, before the first one)."""
+        last = self.heartbeat_at if self.heartbeat_at is not None else self.ready_at
+        return 0.0 if last is None else (now or time.monotonic()) - last
 
 
 class ChildProcess:
@@ -72,10 +84,17 @@ class ChildProcess:
         self.killed = False  # the last stop had to SIGKILL it after grace_s
 
     def start(self) -> int:
-        self.log_path.parent.mkdir(parents=True, exist_ok=True)
-        with self.log_path.open("ab") as log:
-            log.write(f"\n==== {time.strftime('%Y-%m-%d %H:%M:%S')} start: {' '.join(self.argv)}\n".encode())
-            log.flush()
+        """Start the process, its output appended to the log file (to nowhere when the log cannot be opened:
+        a full or read-only disk must not keep a service from starting)."""
+        try:
+            self.log_path.parent.mkdir(parents=True, exist_ok=True)
+            log = self.log_path.open("ab")
+        except OSError:
+            log = open(os.devnull, "ab")  # noqa: SIM115 - closed below
+        with log:
+            with contextlib.suppress(OSError):  # the header is a courtesy; a full disk refuses it
+                log.write(f"\n==== {time.strftime('%Y-%m-%d %H:%M:%S')} start: {' '.join(self.argv)}\n".encode())
+                log.flush()
             self.proc = subprocess.Popen(self.argv, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
                                          env={**os.environ, **self.env}, start_new_session=True,
                                          preexec_fn=_DIE_WITH_PARENT)  # noqa: PLW1509 (a C call only)

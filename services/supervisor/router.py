@@ -16,7 +16,7 @@ from collections.abc import Callable
 
 import zenoh
 
-from ..bus import Node
+from ..bus import Node, wire
 from ..bus import messages as m
 
 __all__ = ["RpcRouter"]
@@ -49,10 +49,8 @@ class RpcRouter:
         queryable = self.node.session.declare_queryable(key)
         self.node._keep.append(queryable)
         for i in range(self.workers):
-            thread = threading.Thread(target=self._work, args=(rpc, key, queryable), name=f"route-{rpc}-{i}",
-                                      daemon=True)
-            thread.start()
-            self.node.workers.append(thread)
+            self.node.workers.append(self.node.spawn(f"route-{rpc}-{i}",
+                                                     lambda: self._work(rpc, key, queryable)))
 
     # -- routes -----------------------------------------------------------------------------------
     def set_current(self, service: str, instance: str) -> str | None:
@@ -63,12 +61,17 @@ class RpcRouter:
             self._cond.notify_all()
         return old
 
-    def drop_instance(self, service: str, instance: str) -> None:
-        """``instance`` is gone: stop routing to it (requests wait for the next one)."""
+    def drop_instance(self, service: str, instance: str, fallback: str | None = None) -> None:
+        """``instance`` is gone: stop routing to it, at once to ``fallback`` (another live instance of the
+        service) when there is one, else requests wait for the next instance."""
         with self._cond:
             self.gone.add(instance)
             if self.current.get(service) == instance:
-                del self.current[service]
+                if fallback is not None and fallback not in self.gone:
+                    self.current[service] = fallback
+                    self.log(f"{service} instance {instance} went away; routing to {fallback}")
+                else:
+                    del self.current[service]
             self._cond.notify_all()
 
     def wait_idle(self, instance: str, timeout_s: float) -> bool:
@@ -106,34 +109,39 @@ class RpcRouter:
         while not self.node.stopping.is_set():
             try:
                 query = queryable.recv()
-            except Exception:  # undeclared: the supervisor is closing
-                return
+            except zenoh.ZError:  # undeclared: the supervisor is closing
+                if self.node.stopping.is_set():
+                    return
+                raise
             try:
                 self._forward(rpc, key, query)
             except Exception as exc:  # never leave a caller without an answer
                 self.failed[rpc] += 1
                 self.log(f"routing a request on {key} failed: {exc!r}")
-                query.reply(key, m.encode(m.ErrorReply(reason=f"the supervisor could not route the request: {exc}")))
+                self._error(query, key, f"the supervisor could not route the request: {exc}")
             finally:
                 query.drop()
 
     def _forward(self, rpc: str, key: str, query: zenoh.Query) -> None:
         service = self.service_of[rpc]
         payload = query.payload.to_bytes() if query.payload is not None else b""
+        encoding = query.encoding
+        attachment = query.attachment.to_bytes() if query.attachment is not None else None
         for _attempt in range(2):  # a second try only if the instance vanished while it had the request
             instance = self._acquire(service)
             if instance is None:
                 self.failed[rpc] += 1
-                query.reply(key, m.encode(m.ErrorReply(
-                    reason=f"{service} is not running (no ready instance within {ROUTE_WAIT_S:g} s)")))
+                self._error(query, key, f"{service} is not running (no ready instance within {ROUTE_WAIT_S:g} s)")
                 return
             try:
                 self.forwarded[rpc] += 1
                 replies = self.node.session.get(self.node.keys.instance_query(instance, rpc), payload=payload,
-                                                timeout=FORWARD_TIMEOUT_S)
+                                                encoding=encoding, attachment=attachment, timeout=FORWARD_TIMEOUT_S)
                 for reply in replies:
                     if reply.ok is not None:
-                        query.reply(key, reply.ok.payload.to_bytes())
+                        ok = reply.ok
+                        query.reply(key, ok.payload.to_bytes(), encoding=ok.encoding,
+                                    attachment=ok.attachment.to_bytes() if ok.attachment is not None else None)
                     else:
                         err = reply.err
                         query.reply_err(err.payload.to_bytes() if err is not None else b"error")
@@ -146,5 +154,8 @@ class RpcRouter:
                 break
             self.log(f"{service} instance {instance} went away with a request on {key}; retrying on the next one")
         self.failed[rpc] += 1
-        query.reply(key, m.encode(m.ErrorReply(
-            reason=f"{service} instance {instance} did not answer within {FORWARD_TIMEOUT_S:g} s")))
+        self._error(query, key, f"{service} instance {instance} did not answer within {FORWARD_TIMEOUT_S:g} s")
+
+    def _error(self, query: zenoh.Query, key: str, reason: str) -> None:
+        payload, encoding = wire.encode(m.ErrorReply(stamp_ns=self.node.now_ns(), reason=reason))
+        query.reply(key, payload, encoding=encoding, attachment=wire.header(0, payload))

@@ -32,3 +32,35 @@ def _wait_for(predicate: Callable[[], bool], timeout: float = 10.0) -> bool:
 def wait_for() -> Callable[..., bool]:
     """``wait_for(predicate, timeout=10.0)``: poll until the predicate holds; its last value."""
     return _wait_for
+
+
+def wait_matching(session, key: str, timeout: float = 10.0) -> bool:
+    """Wait until a subscriber of ``key`` is reachable from ``session`` (Zenoh's matching status), so that a
+    put that follows is heard; the condition, not a sleep."""
+    pub = session.declare_publisher(key)
+    try:
+        return _wait_for(lambda: pub.matching_status.matching, timeout)
+    finally:
+        pub.undeclare()
+
+
+@pytest.fixture
+def matching() -> Callable[..., bool]:
+    """``matching(node, key)``: wait until ``key`` (a registry name or full key) has a subscriber in reach."""
+    return lambda node, key, timeout=10.0: wait_matching(node.session, key if "/" in key else getattr(node.keys, key),
+                                                          timeout)
+
+
+def wait_queryable(session, key: str, timeout: float = 10.0) -> bool:
+    """Wait until a queryable of ``key`` is reachable from ``session``, so that a request that follows is heard."""
+    querier = session.declare_querier(key)
+    try:
+        return _wait_for(lambda: querier.matching_status.matching, timeout)
+    finally:
+        querier.undeclare()
+
+
+@pytest.fixture
+def serving() -> Callable[..., bool]:
+    """``serving(node, rpc_name)``: wait until someone answers ``rpc/<rpc_name>`` within reach of ``node``."""
+    return lambda node, name, timeout=10.0: wait_queryable(node.session, node.keys.query(name), timeout)

@@ -5,13 +5,14 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
 
 from services.bus import BusConfig, Node, RequestError, free_tcp_endpoint
 from services.bus import messages as m
+
+from .conftest import wait_queryable
 
 CONTRACT = {"success", "error", "planner", "retime", "plan_time_s", "timings", "task_waypoints_raw", "task_waypoints",
             "joint_waypoints", "trajectory", "duration_s", "min_clearance_m"}
@@ -29,14 +30,9 @@ def arm_planner():
         proc = subprocess.Popen([sys.executable, "-m", "services.arm_planner"], env={**os.environ, **env_cfg.env()},
                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         try:
-            end = time.monotonic() + 60
-            while time.monotonic() < end:
-                try:
-                    client.request("arm_plan", m.JsonText(text='{"scene": "nope"}'), m.JsonText, timeout_s=2)
-                except RequestError as exc:
-                    if "bad scene" in str(exc):
-                        break
-                time.sleep(0.3)
+            assert wait_queryable(client.session, client.keys.query("arm_plan"), 60), "the arm planner never came up"
+            with pytest.raises(RequestError, match="bad scene"):
+                client.request("arm_plan", m.ArmPlanRequest(scene="nope"), timeout_s=30)
             yield client
         finally:
             proc.terminate()
@@ -44,7 +40,12 @@ def arm_planner():
 
 
 def ask(client: Node, **request) -> dict:
-    return client.request("arm_plan", m.JsonText(text=json.dumps(request)), m.JsonText, timeout_s=60).data()
+    scene = request.pop("scene", "report_task")
+    if isinstance(scene, dict):
+        request["scene_json"] = json.dumps(scene)
+    else:
+        request["scene"] = scene
+    return client.request("arm_plan", m.ArmPlanRequest(**request), timeout_s=60).to_dict()
 
 
 def test_a_plan_comes_back_with_the_contract_fields(arm_planner) -> None:
@@ -56,8 +57,10 @@ def test_a_plan_comes_back_with_the_contract_fields(arm_planner) -> None:
 def test_errors_say_what_was_wrong(arm_planner) -> None:
     with pytest.raises(RequestError, match="unknown planner 'rrt'; choose one of: p_rrt_star, p_rrt"):
         ask(arm_planner, scene="report_task", planner="rrt")
-    with pytest.raises(RequestError, match=r"unknown field.*colour"):
-        ask(arm_planner, scene="report_task", colour="red")
+    with pytest.raises(RequestError, match=r"give a scene name or a scene document, not both"):
+        arm_planner.request("arm_plan", m.ArmPlanRequest(scene="report_task", scene_json="{}"), timeout_s=20)
+    with pytest.raises(RequestError, match=r"bad scene: the scene document is not JSON"):
+        arm_planner.request("arm_plan", m.ArmPlanRequest(scene_json="{nope"), timeout_s=20)
     bad = {"name": "bad", "start": {"position": [0.3, -0.2, 0.55]}, "goal": {"position": [0.3, 0.2]}}
     with pytest.raises(RequestError, match=r"bad scene: .*goal\.position"):
         ask(arm_planner, scene=bad)

@@ -6,7 +6,6 @@ import itertools
 import subprocess
 import sys
 import threading
-import time
 
 import numpy as np
 import pytest
@@ -24,14 +23,13 @@ def half_known_room() -> np.ndarray:
 
 
 @pytest.mark.parametrize("mode", ["global", "local"])
-def test_detector_publishes_frontiers_on_the_known_unknown_border(bus_pair, mode: str) -> None:
+def test_detector_publishes_frontiers_on_the_known_unknown_border(bus_pair, mode: str, matching, wait_for) -> None:
     server_cfg, client_cfg = bus_pair
     points: list[np.ndarray] = []
     trees: list[m.TreeEdges] = []
     with Node("world", server_cfg, handle_signals=False) as node:
         ready = threading.Event()
-        node._keep.append(node.session.liveliness().declare_subscriber(
-            node.keys.alive(f"frontier_{mode}"), lambda s: ready.set(), history=True))
+        node.subscribe_liveliness(node.keys.alive(f"frontier_{mode}"), lambda _k, present: present and ready.set())
         node.subscribe(node.keys.of("frontiers", mode), m.Points, lambda msg: points.append(msg.points))
         node.subscribe(node.keys.of("trees", mode), m.TreeEdges, trees.append)
         proc = subprocess.Popen([sys.executable, "-m", "services.frontier_detector", "--mode", mode, "--robot",
@@ -40,11 +38,12 @@ def test_detector_publishes_frontiers_on_the_known_unknown_border(bus_pair, mode
         try:
             assert ready.wait(30)
             grid = half_known_room()
+            assert matching(node, "map") and matching(node, "odom")
             node.publish("map", m.OccupancyGrid(resolution=0.1, data=grid))
-            time.sleep(0.3)
-            for k in range(1, 40):
+            for k in range(1, 200):  # an odometry whenever the last one was answered (or after a while)
+                before = len(points) + len(trees)
                 node.publish("odom", m.Odometry(stamp_ns=k * 200_000_000, x=2.0, y=3.0))
-                time.sleep(0.05)
+                wait_for(lambda before=before: len(points) + len(trees) > before, timeout=0.2)
                 if len(points) >= 3 and trees:
                     break
             assert points, "no frontier points were published"
@@ -59,25 +58,25 @@ def test_detector_publishes_frontiers_on_the_known_unknown_border(bus_pair, mode
 
 
 @pytest.mark.slow
-def test_a_large_tree_goes_out_less_often(bus_pair, wait_for) -> None:
+def test_a_large_tree_goes_out_less_often(bus_pair, wait_for, matching) -> None:
     """A tree of n edges is published every max(1, n / --tree-edges) tree periods (sim time)."""
     server_cfg, client_cfg = bus_pair
     trees: list[m.TreeEdges] = []
     with Node("world", server_cfg, handle_signals=False) as node:
         ready = threading.Event()
-        node._keep.append(node.session.liveliness().declare_subscriber(
-            node.keys.alive("frontier_global"), lambda s: ready.set(), history=True))
+        node.subscribe_liveliness(node.keys.alive("frontier_global"), lambda _k, present: present and ready.set())
         node.subscribe(node.keys.of("trees", "global"), m.TreeEdges, trees.append)
         proc = subprocess.Popen([sys.executable, "-m", "services.frontier_detector", "--mode", "global", "--robot",
                                  client_cfg.robot, "--connect", client_cfg.connect[0], "--listen", "tcp/127.0.0.1:0",
                                  "--period", "0.1", "--tree-period", "0.1", "--tree-edges", "20", "--step", "0.5"])
         try:
             assert ready.wait(30)
+            assert matching(node, "map") and matching(node, "odom")
             node.publish("map", m.OccupancyGrid(resolution=0.1, data=half_known_room()))
-            time.sleep(0.3)
             for k in range(1, 200):  # 100 ms of sim time per odometry message
                 node.publish("odom", m.Odometry(stamp_ns=k * 100_000_000, x=2.0, y=3.0))
-                time.sleep(0.02)
+                if k % 20 == 0:
+                    wait_for(lambda k=k: bool(trees) and trees[-1].stamp_ns >= (k - 20) * 100_000_000, timeout=2.0)
             assert wait_for(lambda: len(trees) >= 3)
         finally:
             proc.terminate()

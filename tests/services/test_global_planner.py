@@ -14,6 +14,22 @@ from rrtcore.grid import OccupancyGridChecker
 from services.bus import Node, RequestError
 from services.bus import messages as m
 
+from .conftest import wait_matching
+
+
+def settle(node: Node, stamp_ns: int) -> None:
+    """Wait until the planner has applied the map message stamped ``stamp_ns``: a request that names it waits
+    for it there (PlanRequest.map_stamp_ns), and says so when it did not come."""
+    for _ in range(20):
+        try:
+            node.request("plan", m.PlanRequest(start_x=1.0, start_y=1.0, goal_x=1.2, goal_y=1.0, time_limit=0.05,
+                                               map_stamp_ns=stamp_ns), timeout_s=10)
+            return
+        except RequestError as exc:
+            if "older than the requester's" not in str(exc) and "no map yet" not in str(exc):
+                return
+    raise AssertionError(f"the planner never applied the map stamped {stamp_ns}")
+
 
 def room() -> np.ndarray:
     g = np.zeros((60, 100), dtype=np.int8)
@@ -28,13 +44,13 @@ def planner(bus_pair):
     server_cfg, client_cfg = bus_pair
     with Node("client", server_cfg, handle_signals=False) as node:
         ready = threading.Event()
-        node._keep.append(node.session.liveliness().declare_subscriber(
-            node.keys.alive("global_planner"), lambda s: ready.set(), history=True))
+        node.subscribe_liveliness(node.keys.alive("global_planner"), lambda _k, present: present and ready.set())
         proc = subprocess.Popen([sys.executable, "-m", "services.global_planner", "--robot", client_cfg.robot,
                                  "--connect", client_cfg.connect[0], "--listen", "tcp/127.0.0.1:0",
                                  "--time-limit", "0.5"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         try:
             assert ready.wait(30), "the global planner did not come up"
+            assert wait_matching(node.session, node.keys.map) and wait_matching(node.session, node.keys.map_update)
             yield node
         finally:
             proc.terminate()
@@ -45,33 +61,34 @@ def planner(bus_pair):
 def test_plans_and_refuses_with_reasons(planner: Node) -> None:
     req = m.PlanRequest(start_x=1.0, start_y=1.0, goal_x=8.0, goal_y=1.0)
     with pytest.raises(RequestError, match="no map yet"):
-        planner.request("plan", req, m.PlanReply, timeout_s=10)
+        planner.request("plan", req, timeout_s=10)
     grid = room()
-    planner.publish("map", m.OccupancyGrid(resolution=0.1, origin_x=0.0, origin_y=0.0, data=grid))
-    time.sleep(0.5)
-    reply = planner.request("plan", req, m.PlanReply, timeout_s=10)
+    planner.publish("map", m.OccupancyGrid(stamp_ns=1_000_000_000, resolution=0.1, origin_x=0.0, origin_y=0.0,
+                                           data=grid))
+    settle(planner, 1_000_000_000)
+    reply = planner.request("plan", req, timeout_s=10)
     assert reply.planner == "rrt_star" and reply.length <= reply.raw_length + 1e-9
     checker = OccupancyGridChecker(grid, 0.1, (0.0, 0.0), inflation_radius=0.35)
     assert checker.segments_free(reply.path[:-1], reply.path[1:]).all()
     np.testing.assert_allclose(reply.path[0], [1.0, 1.0])
     fast = planner.request("plan", m.PlanRequest(start_x=1.0, start_y=1.0, goal_x=8.0, goal_y=1.0,
-                                                  planner="rrt_connect"), m.PlanReply, timeout_s=10)
+                                                  planner="rrt_connect"), timeout_s=10)
     assert fast.planner == "rrt_connect" and fast.path.shape[0] >= 2
     with pytest.raises(RequestError, match=r"goal is inside an obstacle at \(5.02, 1.00\)"):
-        planner.request("plan", m.PlanRequest(start_x=1.0, start_y=1.0, goal_x=5.02, goal_y=1.0), m.PlanReply)
+        planner.request("plan", m.PlanRequest(start_x=1.0, start_y=1.0, goal_x=5.02, goal_y=1.0))
     with pytest.raises(RequestError, match="unknown planner 'dijkstra'"):
-        planner.request("plan", m.PlanRequest(goal_x=8.0, goal_y=1.0, start_x=1.0, start_y=1.0, planner="dijkstra"),
-                        m.PlanReply)
-    with pytest.raises(RequestError, match="bad request: expected PlanRequest, got Odometry"):
-        planner.request("plan", m.Odometry(), m.PlanReply)
+        planner.request("plan", m.PlanRequest(goal_x=8.0, goal_y=1.0, start_x=1.0, start_y=1.0, planner="dijkstra"))
+    with pytest.raises(RequestError, match=r"bad request: expected PlanRequest .*foxglove.Odometry"):
+        planner.request("plan", m.Odometry())
     # a region update closing the door makes the goal unreachable
     closed = grid.copy()
     closed[40:50, 50] = 100
-    planner.publish("map_update", m.GridUpdate(resolution=0.1, width=100, height=60, row0=0, col0=0, data=closed))
-    time.sleep(0.5)
+    planner.publish("map_update", m.GridUpdate(stamp_ns=2_000_000_000, resolution=0.1, width=100, height=60, row0=0,
+                                               col0=0, data=closed))
+    settle(planner, 2_000_000_000)
     with pytest.raises(RequestError, match=r"goal \(8.00, 1.00\) cannot be reached from the start \(1.00, 1.00\)"):
         planner.request("plan", m.PlanRequest(start_x=1.0, start_y=1.0, goal_x=8.0, goal_y=1.0, time_limit=0.3),
-                        m.PlanReply, timeout_s=10)
+                        timeout_s=10)
 
 
 @pytest.mark.slow
@@ -81,10 +98,10 @@ def test_a_request_waits_for_the_requesters_map(planner: Node) -> None:
     closed = grid.copy()
     closed[40:50, 50] = 100
     planner.publish("map", m.OccupancyGrid(stamp_ns=1_000_000_000, resolution=0.1, data=closed))
-    time.sleep(0.5)
+    settle(planner, 1_000_000_000)
     req = m.PlanRequest(start_x=1.0, start_y=1.0, goal_x=8.0, goal_y=1.0, time_limit=0.3)
     with pytest.raises(RequestError, match="cannot be reached"):
-        planner.request("plan", req, m.PlanReply, timeout_s=10)
+        planner.request("plan", req, timeout_s=10)
 
     def reopen() -> None:  # the update that opens the door arrives after the request
         time.sleep(0.4)
@@ -93,15 +110,15 @@ def test_a_request_waits_for_the_requesters_map(planner: Node) -> None:
 
     threading.Thread(target=reopen, daemon=True).start()
     req.map_stamp_ns = 2_000_000_000
-    reply = planner.request("plan", req, m.PlanReply, timeout_s=10)
+    reply = planner.request("plan", req, timeout_s=10)
     assert reply.path.shape[0] >= 2
     # a map that never catches up: judged on what the planner has, and the refusal says so
     planner.publish("map_update", m.GridUpdate(stamp_ns=3_000_000_000, resolution=0.1, width=100, height=60,
                                                data=closed))
-    time.sleep(0.5)
+    settle(planner, 3_000_000_000)
     req.map_stamp_ns = 9_000_000_000
     with pytest.raises(RequestError, match=r"cannot be reached.*older than the requester's"):
-        planner.request("plan", req, m.PlanReply, timeout_s=10)
+        planner.request("plan", req, timeout_s=10)
 
 
 @pytest.mark.slow
@@ -113,20 +130,20 @@ def test_a_request_is_judged_on_the_requesters_map(planner: Node) -> None:
     planner.publish("map", m.OccupancyGrid(stamp_ns=1_000_000_000, resolution=0.1, data=grid))
     # two keys, no order between them: had the update overtaken the whole map, the older map would have
     # replaced it on arrival and the planner would see the door open at every stamp
-    time.sleep(0.5)
+    settle(planner, 1_000_000_000)
     planner.publish("map_update", m.GridUpdate(stamp_ns=2_000_000_000, resolution=0.1, width=100, height=60,
                                                data=closed))
-    time.sleep(0.5)
+    settle(planner, 2_000_000_000)
     req = m.PlanRequest(start_x=1.0, start_y=1.0, goal_x=8.0, goal_y=1.0, time_limit=0.3,
                         map_stamp_ns=1_000_000_000)
-    reply = planner.request("plan", req, m.PlanReply, timeout_s=10)  # the requester saw the door open
+    reply = planner.request("plan", req, timeout_s=10)  # the requester saw the door open
     assert reply.path.shape[0] >= 2
     checker = OccupancyGridChecker(grid, 0.1, (0.0, 0.0), inflation_radius=0.35)
     assert checker.segments_free(reply.path[:-1], reply.path[1:]).all()
     for stamp in (2_000_000_000, 0):  # the requester saw it shut, or did not say: the newest map
         req.map_stamp_ns = stamp
         with pytest.raises(RequestError, match="cannot be reached"):
-            planner.request("plan", req, m.PlanReply, timeout_s=10)
+            planner.request("plan", req, timeout_s=10)
 
 
 @pytest.mark.slow
@@ -136,11 +153,11 @@ def test_a_request_may_plan_at_a_smaller_inflation(planner: Node) -> None:
     grid[40:50, 50] = 100
     grid[41:49, 50] = 0  # an 0.8 m door: 0.9 m between the jambs' cell centres, shut at 0.45 m, open at 0.30 m
     planner.publish("map", m.OccupancyGrid(stamp_ns=1_000_000_000, resolution=0.1, data=grid))
-    time.sleep(0.5)
+    settle(planner, 1_000_000_000)
     req = m.PlanRequest(start_x=1.0, start_y=4.5, goal_x=8.0, goal_y=4.5, time_limit=0.5)
     with pytest.raises(RequestError, match="cannot be reached"):
-        planner.request("plan", req, m.PlanReply, timeout_s=10)
+        planner.request("plan", req, timeout_s=10)
     req.inflation = 0.30
-    reply = planner.request("plan", req, m.PlanReply, timeout_s=10)
+    reply = planner.request("plan", req, timeout_s=10)
     checker = OccupancyGridChecker(grid, 0.1, (0.0, 0.0), inflation_radius=0.30)
     assert checker.segments_free(reply.path[:-1], reply.path[1:]).all()

@@ -10,14 +10,14 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 import pytest
 
-from services.bus import BusConfig, Node, free_tcp_endpoint
-from services.bus import messages as m
-from services.bus.keys import KEYS
+from services.bus import free_tcp_endpoint
+from services.recording.mcap_writer import segment_paths
 from services.recording.replay import list_channels
 from sim.mapping import load_map_server
+
+from .vandal import attack
 
 
 def up(run_dir: Path, endpoint: str, *args: str, speed: str = "max") -> subprocess.Popen[str]:
@@ -35,11 +35,11 @@ def status(endpoint: str) -> dict | None:
 
 def wait_all_ready(endpoint: str, timeout: float = 90.0) -> dict:
     end = time.monotonic() + timeout
-    while time.monotonic() < end:
+    s = None
+    while time.monotonic() < end:  # each status call is a round trip of a new process: the poll needs no sleep
         s = status(endpoint)
         if s and all(x["state"] == "ready" for x in s["services"]):
             return s
-        time.sleep(0.5)
     raise AssertionError(f"the run never got ready: {s}")
 
 
@@ -64,12 +64,12 @@ def test_tour_maps_the_default_world_and_leaves_a_recording(tmp_path: Path) -> N
     verify = subprocess.run(["rerun", "rrd", "verify", str(run / "run.rrd")], capture_output=True, text=True,
                             timeout=120, check=False)
     assert verify.returncode == 0, verify.stderr
-    channels = {c.topic: c for c in list_channels(run / "run.mcap")}
-    assert channels["/robot0/map"].schema_name == "foxglove.Grid"
-    assert channels["/robot0/scan"].schema_name == "foxglove.LaserScan"
-    raw = [c for c in channels.values() if c.encoding == "sapling"]
-    assert {"sapling/robot0/sim/scan", "sapling/robot0/sim/odom", "sapling/robot0/map/update"} <= {c.topic for c in raw}
-    assert all(c.count > 0 for c in raw)
+    assert segment_paths(run)
+    channels = {c.topic: c for c in list_channels(run)}
+    assert channels["sapling/robot0/map/full"].schema_name == "foxglove.Grid"
+    assert channels["sapling/robot0/sim/scan"].schema_name == "foxglove.LaserScan"
+    assert channels["sapling/robot0/map/update"].schema_name == "sapling.v1.GridUpdate"
+    assert all(c.encoding == "protobuf" and c.count > 0 for c in channels.values())
     for name in ("recorder", "sim", "mapper", "tour"):
         assert (run / "logs" / f"{name}.log").stat().st_size > 0
 
@@ -82,7 +82,6 @@ def test_a_service_killed_mid_run_is_restarted_and_the_run_completes(tmp_path: P
     try:
         s = wait_all_ready(endpoint)
         mapper = next(x for x in s["services"] if x["name"] == "mapper")
-        time.sleep(1.0)
         os.kill(mapper["pid"], signal.SIGKILL)
         out, _ = proc.communicate(timeout=300)
         assert proc.returncode == 0, out
@@ -97,29 +96,22 @@ def test_a_service_killed_mid_run_is_restarted_and_the_run_completes(tmp_path: P
 
 @pytest.mark.slow
 def test_garbage_on_every_key_crashes_nothing(tmp_path: Path) -> None:
+    """Random bytes, truncations and nan copies on every key, garbage queries and fake tokens: nothing restarts,
+    the rejections are counted, the run completes."""
     endpoint = free_tcp_endpoint()
     proc = up(tmp_path / "run", endpoint, "--world", "house_small", "--max-sim-time", "30", speed="3")
     try:
         before = wait_all_ready(endpoint)
-        rng = np.random.default_rng(0)
-        junk = [b"", b"\x00", rng.bytes(64), m.encode(m.Odometry())[:-2], b"SPL1" + rng.bytes(40),
-                m.encode(m.LogLine(text="wrong type on purpose"))]
-        with Node("vandal", BusConfig(robot="robot0", listen=(), connect=(endpoint,)), handle_signals=False) as node:
-            time.sleep(0.5)
-            keys = [getattr(node.keys, name) for name in KEYS] + [node.keys.query("status")]
-            for _ in range(3):
-                for key in keys:
-                    for payload in junk:
-                        node.session.put(key, payload)
-                time.sleep(0.2)
-        time.sleep(2.0)
+        sent = attack(endpoint, 5.0)
+        assert sent["random"] > 50 and sent["nan"] > 50 and sent["truncated"] > 50 and sent["token"] > 0
         after = status(endpoint)
         assert after is not None, "the supervisor stopped answering"
         pids = {s["name"]: s["pid"] for s in before["services"]}
         for s in after["services"]:
             assert s["state"] in ("ready", "exited"), s
             assert s["restarts"] == 0 and (s["pid"] == pids[s["name"]] or s["state"] == "exited"), s
-        assert sum(s["decode_errors"] for s in after["services"]) > 0
+        assert sum(s["rejected"] for s in after["services"]) > 100
+        assert after["foreign_tokens"] > 0
         out, _ = proc.communicate(timeout=200)
         assert proc.returncode == 0, out
     finally:

@@ -15,7 +15,7 @@ from services.sim_service import PACE_SILENCE_S
 
 
 @pytest.mark.slow
-def test_the_sim_waits_at_a_hold_and_lets_go_of_a_silent_one(wait_for) -> None:
+def test_the_sim_waits_at_a_hold_and_lets_go_of_a_silent_one(wait_for, matching) -> None:
     ep = free_tcp_endpoint()
     robot = "pace" + ep.rsplit(":", 1)[1]
     sim = subprocess.Popen([sys.executable, "-m", "services.sim_service", "--world", "default", "--speed", "max",
@@ -28,15 +28,17 @@ def test_the_sim_waits_at_a_hold_and_lets_go_of_a_silent_one(wait_for) -> None:
             watcher.subscribe("clock", m.Clock, lambda c: clock.append(c.stamp_ns))
             with Node("decider", cfg, handle_signals=False) as decider:
                 assert wait_for(lambda: bool(clock), timeout=60), "the sim never ticked"
-                time.sleep(0.5)  # the decider's publisher is matched with the sim by now
-                hold = max(clock) + 3_000_000_000  # ahead of where the sim is when it hears the hold
-                decider.hold_sim(hold, 0.5)
-                limit = hold + 500_000_000
-                time.sleep(5.0)  # at max speed (2-3x real time here) the sim would run past the limit unheld
-                waited = max(clock)
+                assert matching(decider, decider.keys.of("pace", "decider"))  # the sim hears the decider
+                hold = max(clock)  # as a decider does: the sim time it has caught up with, and a lead
+                decider.hold_sim(hold, 10.0)  # well ahead of where the sim is when it hears the hold
+                limit = hold + 10_000_000_000
+                assert wait_for(lambda: max(clock) >= limit, timeout=60)  # it runs up to the limit ...
+                settled = [max(clock)]
+                while wait_for(lambda: max(clock) != settled[0], timeout=0.5):  # a step past it may be on its way
+                    settled[0] = max(clock)
+                waited = settled[0]
                 assert limit <= waited <= limit + 200_000_000, (limit, waited)
-                time.sleep(2.0)
-                assert max(clock) == waited  # still held: the decider's heartbeat repeats the hold
+                assert not wait_for(lambda: max(clock) > waited, timeout=2.0)  # ... and waits there, held
             t_quiet = time.monotonic()  # the decider is closed: nothing repeats its hold
             assert wait_for(lambda: max(clock) > waited + 1_000_000_000, timeout=PACE_SILENCE_S + 20)
             assert time.monotonic() - t_quiet >= PACE_SILENCE_S - 1.0

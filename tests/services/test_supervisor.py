@@ -11,8 +11,9 @@ import time
 from pathlib import Path
 
 import pytest
+import zenoh
 
-from services.bus import free_tcp_endpoint
+from services.bus import BusConfig, free_tcp_endpoint
 from services.supervisor import LaunchError, load_launch, shipped_launch
 from services.supervisor.commands import _check_min_gain
 
@@ -319,3 +320,107 @@ def test_a_killed_supervisor_leaves_no_services_behind(tmp_path: Path) -> None:
     finally:
         if proc.poll() is None:
             proc.kill()
+
+
+@pytest.mark.slow
+def test_a_frozen_service_shows_as_stalled_within_seconds_and_recovers_or_is_restarted(tmp_path: Path) -> None:
+    """SIGSTOP: its heartbeat stops while its process lives; `sapling status` says stalled within 5 s; SIGCONT
+    brings it back; frozen for longer than stall_restart_s, it is killed and restarted."""
+    endpoint = free_tcp_endpoint()
+    launch = write_launch(tmp_path, [worker("frozen", stall_restart_s=12), worker("other")])
+    proc = start_up(launch, tmp_path / "run", endpoint)
+    try:
+        status = wait_status(endpoint, lambda s: all(x["state"] == "ready" for x in s["services"]))
+        pid = by_name(status)["frozen"]["pid"]
+        os.kill(pid, signal.SIGSTOP)
+        t0 = time.monotonic()
+        status = wait_status(endpoint, lambda s: by_name(s)["frozen"]["state"] == "stalled", timeout=10)
+        assert time.monotonic() - t0 < 5.0
+        row = by_name(status)["frozen"]
+        assert "no heartbeat for" in row["last_reason"] and f"process {pid} lives" in row["last_reason"]
+        assert by_name(status)["other"]["state"] == "ready"
+        table = sapling("status", "--endpoint", endpoint, timeout=5).stdout  # a frozen peer does not slow it
+        assert "stalled" in table and "no heartbeat for" in table
+        os.kill(pid, signal.SIGCONT)
+        status = wait_status(endpoint, lambda s: by_name(s)["frozen"]["state"] == "ready", timeout=10)
+        assert by_name(status)["frozen"]["restarts"] == 0 and by_name(status)["frozen"]["pid"] == pid
+        os.kill(pid, signal.SIGSTOP)  # now for good: killed and restarted (at the latest after 12 s)
+        status = wait_status(endpoint, lambda s: by_name(s)["frozen"]["restarts"] == 1
+                             and by_name(s)["frozen"]["state"] == "ready", timeout=40)
+        assert by_name(status)["frozen"]["pid"] != pid and not pid_alive(pid)
+        sapling("stop", "--endpoint", endpoint)
+        out, _ = proc.communicate(timeout=60)
+        assert "frozen is stalled: no heartbeat for" in out and "frozen is back" in out
+        assert ("frozen sent no heartbeat for" in out and "(stalled; process killed)" in out) or \
+            ("frozen was stalled (no heartbeat for" in out and "(process killed)" in out), out
+    finally:
+        proc.kill()
+
+
+@pytest.mark.slow
+def test_a_handler_that_raises_on_every_message_is_visible_in_status(tmp_path: Path) -> None:
+    endpoint = free_tcp_endpoint()
+    launch = write_launch(tmp_path, [worker("broken", "--fail-handler")])
+    proc = start_up(launch, tmp_path / "run", endpoint)
+    try:
+        t0 = time.monotonic()
+        status = wait_status(endpoint, lambda s: by_name(s)["broken"]["health"].startswith("failing"), timeout=20)
+        assert time.monotonic() - t0 < 10
+        row = by_name(status)["broken"]
+        assert "cannot handle odometry" in row["health"] and row["handler_errors"] > 0 and row["restarts"] == 0
+        assert "failing" in sapling("status", "--endpoint", endpoint).stdout
+        sapling("stop", "--endpoint", endpoint)
+        proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+
+
+@pytest.mark.slow
+def test_a_fake_liveliness_token_does_not_take_over_routing(tmp_path: Path) -> None:
+    """A stranger declares alive/planner/<ids> (guessable and not): requests still reach the real planner, the
+    tokens are ignored and counted, and nothing restarts."""
+    out_file = tmp_path / "client.json"
+    stop_file = tmp_path / "enough"
+    planner = worker("planner", "--serve", "plan", "--impl", "real", impl="real", routes=["plan"])
+    client = worker("client", "--client", "plan", "--until", str(stop_file), "--out", str(out_file), role="scenario")
+    launch = write_launch(tmp_path, [planner, client])
+    endpoint = free_tcp_endpoint()
+    proc = start_up(launch, tmp_path / "run", endpoint)
+    try:
+        status = wait_status(endpoint, lambda st: all(s["state"] == "ready" for s in st["services"]))
+        real_pid = by_name(status)["planner"]["pid"]
+        cfg = BusConfig(robot="robot0", listen=(), connect=(endpoint,))
+        with zenoh.open(cfg.zenoh_config()) as stranger:
+            fakes = [stranger.liveliness().declare_token(f"sapling/robot0/alive/planner/{fake}")
+                     for fake in (f"{real_pid}-abcdef", "planner-0000000000000000", "x")]
+            # a queryable behind one of the fake ids, that would answer if it were routed to
+            bait = stranger.declare_queryable("sapling/robot0/inst/x/rpc/plan", lambda q: None)
+            status = wait_status(endpoint, lambda st: st["foreign_tokens"] >= 3)
+            for f in fakes:
+                f.undeclare()
+            bait.undeclare()
+        status = wait_status(endpoint, lambda st: True)
+        assert by_name(status)["planner"]["restarts"] == 0 and by_name(status)["planner"]["pid"] == real_pid
+        stop_file.touch()
+        out, _ = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, out
+    result = json.loads(out_file.read_text())
+    assert result["failed"] == [] and set(result["ok"]) == {"real"} and len(result["ok"]) > 10
+    assert "ignored a liveliness token for planner from instance" in out
+
+
+def test_the_router_falls_back_to_another_live_instance_at_once(bus_pair) -> None:
+    from services.bus import Node
+    from services.supervisor.router import RpcRouter
+
+    cfg, _ = bus_pair
+    with Node("supervisor", cfg, handle_signals=False) as node:
+        router = RpcRouter(node)
+        router.set_current("planner", "a")
+        router.drop_instance("planner", "a", fallback="b")
+        assert router.current["planner"] == "b"
+        router.drop_instance("planner", "b", fallback="a")  # a is gone: no route until a new instance comes
+        assert "planner" not in router.current

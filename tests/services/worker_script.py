@@ -3,9 +3,10 @@
     python worker_script.py NAME [--exit-after S] [--code N] [--crash-at-start] [--drop-token-after S]
                                  [--serve RPC --impl IMPL --delay S] [--client RPC --count N --out FILE]
 
-``--serve`` answers ``rpc/RPC`` with ``{"impl": IMPL, "n": ...}`` after ``--delay`` seconds of "work";
-``--client`` sends ``--count`` requests back to back (or until the ``--until`` file exists), writes
-``{"ok": [...impls], "failed": [...reasons]}`` to ``--out`` and exits 0 (a scenario).
+``--serve plan`` answers ``rpc/plan`` with a PlanReply naming IMPL (``planner``) and the count so far (``length``)
+after ``--delay`` seconds of "work"; ``--client plan`` sends ``--count`` requests back to back (or until the
+``--until`` file exists), writes ``{"ok": [...impls], "failed": [...reasons]}`` to ``--out`` and exits 0 (a
+scenario). ``--freeze-heartbeat-after S`` stops the heartbeat thread's sending after S s (a wedged node).
 """
 
 from __future__ import annotations
@@ -16,6 +17,8 @@ import signal
 import sys
 import time
 from pathlib import Path
+
+import numpy as np
 
 from services.bus import BusConfig, Node, RequestError
 from services.bus import messages as m
@@ -36,6 +39,8 @@ def main() -> int:
     p.add_argument("--out", type=Path, default=None)
     p.add_argument("--until", type=Path, default=None, help="with --client: keep asking until this file exists")
     p.add_argument("--ignore-sigterm", action="store_true", help="a service that will not stop: needs SIGKILL")
+    p.add_argument("--fail-handler", action="store_true",
+                   help="publish odometry at 20 Hz and handle it with a handler that raises on every message")
     args = p.parse_args()
     if args.crash_at_start:
         print("crashing on purpose", file=sys.stderr)
@@ -44,12 +49,22 @@ def main() -> int:
         if args.serve:
             answered = [0]
 
-            def answer(_req: m.JsonText) -> m.JsonText:
-                time.sleep(args.delay)
+            def answer(_req: m.PlanRequest) -> m.PlanReply:
+                time.sleep(args.delay)  # the "work"
                 answered[0] += 1
-                return m.JsonText(text=json.dumps({"impl": args.impl, "n": answered[0]}))
+                return m.PlanReply(planner=args.impl, length=float(answered[0]), path=np.zeros((1, 2)))
 
-            node.serve(args.serve, m.JsonText, answer, workers=1)
+            node.serve(args.serve, answer, workers=1)
+        if args.fail_handler:
+            def broken(msg: m.Odometry) -> None:
+                raise ValueError(f"cannot handle odometry {msg.seq}")
+
+            def publish_odometry() -> None:
+                while not node.stopping.wait(0.05):
+                    node.publish("odom", m.Odometry())
+
+            node.subscribe("odom", m.Odometry, broken)
+            node.spawn("odom", publish_odometry)
         node.ready()
         if args.ignore_sigterm:
             signal.signal(signal.SIGTERM, signal.SIG_IGN)
@@ -61,7 +76,7 @@ def main() -> int:
             while (n < args.count) if args.until is None else not args.until.exists():
                 n += 1
                 try:
-                    ok.append(node.request(args.client, m.JsonText(text="{}"), m.JsonText, timeout_s=30).data()["impl"])
+                    ok.append(node.request(args.client, m.PlanRequest(), timeout_s=30).planner)
                 except RequestError as exc:
                     failed.append(str(exc))
             args.out.write_text(json.dumps({"ok": ok, "failed": failed}))
