@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import math
 import time
+import weakref
+from typing import Any
 
 import numpy as np
 from numba import njit
@@ -24,7 +26,7 @@ from .kdtree import kd_insert, kd_nearest
 from .rng import handle, next_double
 
 __all__ = ["CONNECT_DONE", "CONNECT_FULL", "CONNECT_OUT_OF_BUDGET", "TIME_CHUNK", "ConnectTrees", "connect_loop",
-           "run_connect"]
+           "connect_solve", "plan_connect", "problem_constants", "run_connect"]
 
 CONNECT_DONE = 0  # the trees met
 CONNECT_FULL = 1  # a tree needs more room: grow the arrays and call again
@@ -282,11 +284,6 @@ def run_connect(trees: ConnectTrees, rng: np.random.Generator, world: tuple[np.n
     # most nodes one iteration adds to a tree: the extension, the connect's whole steps, its last node
     per_iter = 3 + math.ceil(math.sqrt(float(span @ span)) / step)
     bitgen = handle(rng)
-    if time_limit is None:  # one call does it all
-        status, it, nodes, path = connect_solve(bitgen, trees.pts[0, 0], trees.pts[1, 0], lo, span, box_lo,
-                                                box_hi, centres, r2, params, max_iter, per_iter)
-        trees.n[:] = (nodes, 0)  # the caller reads the node count only
-        return (path if status == CONNECT_DONE else None), int(it)
     state = np.array([0, 0, SAMPLE_BLOCK, -1, -1], dtype=np.int64)
     buf = np.empty((SAMPLE_BLOCK, lo.shape[0]))
     status = CONNECT_FULL
@@ -302,3 +299,39 @@ def run_connect(trees: ConnectTrees, rng: np.random.Generator, world: tuple[np.n
     if status != CONNECT_DONE:
         return None, int(state[0])
     return join_path(trees.pts, trees.links, int(state[1]), int(state[3]), int(state[4])), int(state[0])
+
+
+#: Per-problem constants of the compiled call (start, goal, bounds' low corner and span, diagonal, the
+#: checker's arrays), so that a plan on a problem seen before costs one dictionary lookup to set up.
+_CONSTANTS: weakref.WeakKeyDictionary[Any, tuple[Any, ...]] = weakref.WeakKeyDictionary()
+
+
+def problem_constants(problem: Any) -> tuple[Any, ...]:
+    """(start, goal, lo, span, diagonal, world arrays) of a problem with an ObstacleChecker, cached."""
+    found = _CONSTANTS.get(problem)
+    if found is None:
+        from .checker import world_arrays
+
+        lo = np.ascontiguousarray(problem.bounds[:, 0], dtype=float)
+        span = np.ascontiguousarray(problem.bounds[:, 1], dtype=float) - lo
+        found = (np.ascontiguousarray(problem.start, dtype=float), np.ascontiguousarray(problem.goal, dtype=float),
+                 lo, span, math.sqrt(float(span @ span)), world_arrays(problem.checker))
+        _CONSTANTS[problem] = found
+    return found
+
+
+def plan_connect(problem: Any, rng: np.random.Generator, step: float, greedy: float, partial: float,
+                 partial_min: float, max_iter: int, t0: float,
+                 time_limit: float | None) -> tuple[np.ndarray | None, int, int]:
+    """A compiled RRT-Connect run on ``problem``: (path start -> goal or None, iterations, nodes)."""
+    start, goal, lo, span, diag, world = problem_constants(problem)
+    if time_limit is None:
+        _, _, box_lo, box_hi, centres, r2 = world
+        params = np.array([step, greedy, partial, partial_min * step])
+        status, it, nodes, path = connect_solve(handle(rng), start, goal, lo, span, box_lo, box_hi, centres, r2,
+                                                params, max_iter, 3 + math.ceil(diag / step))
+        return (path if status == CONNECT_DONE else None), int(it), int(nodes)
+    trees = ConnectTrees(start, goal)
+    path, it = run_connect(trees, rng, world, problem.bounds, step, greedy, partial, partial_min, max_iter, t0,
+                           time_limit)
+    return path, it, int(trees.n.sum())

@@ -30,7 +30,7 @@ from ..problem import Problem
 from ..result import PlanResult
 from ..sampling import make_sampler
 from ..tree import Tree
-from .base import Budget, as_rng, check_fraction, check_positive, resolve_step, steer
+from .base import STEP_FRACTION_OF_EXTENT, Budget, as_rng, check_fraction, check_positive, resolve_step, steer
 
 __all__ = ["PARTIAL", "PARTIAL_MIN", "RRTConnectOptions", "join_trees", "plan_rrt_connect"]
 
@@ -147,11 +147,10 @@ def plan_rrt_connect(problem: Problem, options: RRTConnectOptions | None = None,
     """Plan with RRT-Connect; stops at the first solution."""
     options = options or RRTConnectOptions()
     rng = as_rng(rng)
-    compiled = resolve_backend(options.backend, problem, on_event)
+    if resolve_backend(options.backend, problem, on_event):
+        return _plan_compiled(problem, options, rng)
     budget = Budget(options.max_iter, options.time_limit).start()
     step = resolve_step(options.step, problem)
-    if compiled:
-        return _plan_compiled(problem, options, rng, budget, step)
     ts = Tree(problem.start.astype(float), tree_id=0, on_event=on_event)
     tg = Tree(problem.goal.astype(float), tree_id=1, on_event=on_event)
     path, it = join_trees(ts, tg, problem, step, options.greedy, rng, budget, max_iter=options.max_iter,
@@ -163,17 +162,16 @@ def plan_rrt_connect(problem: Problem, options: RRTConnectOptions | None = None,
     return PlanResult("rrt_connect", True, "solved", path, elapsed, elapsed, it, ts.n + tg.n)
 
 
-def _plan_compiled(problem: Problem, options: RRTConnectOptions, rng: np.random.Generator, budget: Budget,
-                   step: float) -> PlanResult:
-    """:func:`join_trees` as one compiled loop (:mod:`rrtcore.kernels.rrt_connect`); same draws, same path."""
-    from ..kernels.checker import world_arrays
-    from ..kernels.rrt_connect import ConnectTrees, run_connect
+def _plan_compiled(problem: Problem, options: RRTConnectOptions, rng: np.random.Generator) -> PlanResult:
+    """:func:`join_trees` as one compiled loop (:mod:`rrtcore.kernels.rrt_connect`); same draws, same path.
+    Timed like the reference: from before the step is resolved to the path."""
+    from ..kernels.rrt_connect import plan_connect, problem_constants
 
-    trees = ConnectTrees(problem.start.astype(float), problem.goal.astype(float))
-    path, it = run_connect(trees, rng, world_arrays(problem.checker), problem.bounds, step, options.greedy,
-                           options.partial, options.partial_min, options.max_iter, budget.t0, options.time_limit)
+    budget = Budget(options.max_iter, options.time_limit).start()
+    step = options.step if options.step is not None else STEP_FRACTION_OF_EXTENT * problem_constants(problem)[4]
+    path, it, nodes = plan_connect(problem, rng, float(step), options.greedy, options.partial, options.partial_min,
+                                   options.max_iter, budget.t0, options.time_limit)
     elapsed = budget.elapsed()
-    nodes = int(trees.n.sum())
     if path is None:
         return PlanResult("rrt_connect", False, f"no solution: {budget.reason(it)}", np.empty((0, problem.dim)),
                           None, elapsed, it, nodes)
