@@ -15,7 +15,7 @@ from ..planners import PLANNERS, get_planner
 from ..planners.base import resolve_step
 from ..problem import Problem
 from ..scene import Scene, resolve_scene, shipped_scenes
-from .runner import exact_valid, run_trial, stage_shares, summarize, warm_up
+from .runner import exact_valid, run_seeds, stage_shares, summarize, warm_up
 
 __all__ = ["add_arguments", "build_options", "main", "run"]
 
@@ -96,12 +96,8 @@ class _Progress:
 def _run_ours(scene: Scene, planner: str, options: Any, trials: int, seed: int, label: str) -> list[dict[str, Any]]:
     problem = Problem.from_scene(scene)
     warm_up(problem, planner)
-    bar = _Progress(label, sys.stderr.isatty() or trials >= 10)
-    out = []
-    for i in range(trials):
-        out.append(run_trial(problem, planner, options, seed + i))
-        bar(i + 1, trials)
-    return out
+    return run_seeds(problem, planner, options, range(seed, seed + trials),
+                     progress=_Progress(label, sys.stderr.isatty() or trials >= 10))
 
 
 def _run_ompl(scene: Scene, planner: str, options: Any, trials: int, seed: int) -> list[dict[str, Any]]:

@@ -13,7 +13,8 @@ from ..result import REPAIR_STAGES, PlanResult, path_length
 from ..scene import Scene
 from ..smoothing import smooth_path
 
-__all__ = ["exact_valid", "run_trial", "run_trials", "stage_shares", "summarize", "trial_record", "warm_up"]
+__all__ = ["exact_valid", "run_seeds", "run_trial", "run_trials", "stage_shares", "summarize", "trial_record",
+           "warm_up"]
 
 #: Small budgets for :func:`warm_up` (the rest of a planner's options stay at their defaults).
 _WARM_UP = {"rrt_star": {"max_nodes": 100}, "informed_rrt_star": {"max_nodes": 100, "time_limit": None},
@@ -77,17 +78,32 @@ def run_trial(problem: Problem, planner: str, options: Any, seed: int, smooth: b
     return trial_record(seed, result, smoothed, problem)
 
 
+def run_seeds(problem: Problem, planner: str, options: Any, seeds: range | list[int], smooth: bool = True,
+              progress: Callable[[int, int], None] | None = None) -> list[dict[str, Any]]:
+    """Plan once per seed, back to back (as the OMPL peers run their trials), then smooth and check the
+    paths: the untimed work between two plans would otherwise leave the next one to start on cold
+    caches (it cost the compiled RRT-Connect about 2x on seed_2d, where a plan takes 40 us)."""
+    spec = get_planner(planner)
+    results = []
+    for k, seed in enumerate(seeds):
+        results.append(spec.plan(problem, options, np.random.default_rng(seed)))
+        if progress is not None:
+            progress(k + 1, len(seeds))
+    out = []
+    for seed, result in zip(seeds, results, strict=True):
+        smoothed = None
+        if smooth and result.success:
+            smoothed = smooth_path(result.path, problem.checker, np.random.default_rng(seed + 1_000_003))
+        out.append(trial_record(seed, result, smoothed, problem))
+    return out
+
+
 def run_trials(scene: Scene, planner: str, options: Any, trials: int, seed: int,
                progress: Callable[[int, int], None] | None = None) -> list[dict[str, Any]]:
-    """Trials i = 0 .. trials-1 with seed ``seed + i``."""
+    """Trials i = 0 .. trials-1 with seed ``seed + i`` (after an untimed warm-up plan)."""
     problem = Problem.from_scene(scene)
     warm_up(problem, planner)
-    out = []
-    for i in range(trials):
-        out.append(run_trial(problem, planner, options, seed + i))
-        if progress is not None:
-            progress(i + 1, trials)
-    return out
+    return run_seeds(problem, planner, options, range(seed, seed + trials), progress=progress)
 
 
 def _median(values: list[float]) -> float | None:

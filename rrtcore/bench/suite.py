@@ -29,7 +29,7 @@ from ..planners.base import resolve_step
 from ..problem import Problem
 from ..scene import resolve_scene
 from .optimum import visibility_optimum
-from .runner import run_trial, stage_shares, summarize, warm_up
+from .runner import run_seeds, stage_shares, summarize, warm_up
 
 __all__ = ["main"]
 
@@ -38,7 +38,7 @@ def _ours(scene: str, planner: str, trials: int, seeds: range | None = None, **o
     problem = Problem.from_scene(resolve_scene(scene))
     opts = get_planner(planner).make_options(**options)
     warm_up(problem, planner)
-    runs = [run_trial(problem, planner, opts, seed) for seed in (seeds or range(trials))]
+    runs = run_seeds(problem, planner, opts, seeds or range(trials))
     return summarize(runs) | {"final_lengths": [r["path_length"] for r in runs if r["success"]], "runs": runs}
 
 
