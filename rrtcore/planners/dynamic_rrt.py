@@ -70,8 +70,9 @@ class DynamicRRTOptions:
         check_positive("time_limit", self.time_limit)
 
     def rrt(self) -> RRTOptions:
+        # the repair runs the numpy planners, so the fresh plan it is compared with must run them too
         return RRTOptions(step=self.step, goal_bias=self.goal_bias, max_iter=self.max_iter,
-                          time_limit=self.time_limit)
+                          time_limit=self.time_limit, backend="reference")
 
 
 def _blocked_edges(tree: Tree, added) -> tuple[int, set[int]]:

@@ -17,6 +17,7 @@ from numpy.typing import NDArray
 
 from ..collision import CollisionChecker
 from ..events import OnTreeEvent
+from ..kernels.backend import check_backend, resolve_backend
 from ..problem import Problem
 from ..result import PlanResult
 from ..sampling import make_sampler
@@ -34,14 +35,18 @@ class RRTOptions:
     goal_bias: probability P in [0, 1] that a sample is the goal (0 = classic RRT).
     max_iter: iteration budget.
     time_limit: wall-time budget [s]; None = no limit.
+    backend: ``"auto"`` (the compiled loop where the problem allows it, unless ``RRTCORE_BACKEND=reference``),
+        ``"compiled"`` (an error where it cannot run) or ``"reference"`` (the numpy loop below).
     """
 
     step: float | None = None
     goal_bias: float = 0.05
     max_iter: int = 200_000
     time_limit: float | None = None
+    backend: str = "auto"
 
     def __post_init__(self) -> None:
+        check_backend(self.backend)
         check_positive("step", self.step)
         check_fraction("goal_bias", self.goal_bias)
         check_positive("max_iter", self.max_iter, allow_none=False)
@@ -107,6 +112,8 @@ def plan_rrt(problem: Problem, options: RRTOptions | None = None, rng: np.random
     """Plan with goal-biased RRT; stops at the first solution."""
     options = options or RRTOptions()
     rng = as_rng(rng)
+    if resolve_backend(options.backend, problem, on_event):
+        return _plan_compiled(problem, options, rng)
     budget = Budget(options.max_iter, options.time_limit).start()
     tree = Tree(problem.start.astype(float), on_event=on_event)
     node, leg, it = grow_rrt(tree, problem, options, rng, budget)
@@ -116,3 +123,18 @@ def plan_rrt(problem: Problem, options: RRTOptions | None = None, rng: np.random
                           None, elapsed, it, tree.n)
     path = finish_path(tree, node, leg, problem.goal)
     return PlanResult("rrt", True, "solved", path, elapsed, elapsed, it, tree.n)
+
+
+def _plan_compiled(problem: Problem, options: RRTOptions, rng: np.random.Generator) -> PlanResult:
+    """:func:`grow_rrt` as one compiled loop (:mod:`rrtcore.kernels.rrt`); same draws, same path."""
+    from ..kernels.rrt import plan_rrt_compiled
+
+    budget = Budget(options.max_iter, options.time_limit).start()
+    step = resolve_step(options.step, problem)
+    path, it, nodes = plan_rrt_compiled(problem, rng, step, options.goal_bias, options.max_iter, budget.t0,
+                                        options.time_limit)
+    elapsed = budget.elapsed()
+    if path is None:
+        return PlanResult("rrt", False, f"no solution: {budget.reason(it)}", np.empty((0, problem.dim)),
+                          None, elapsed, it, nodes)
+    return PlanResult("rrt", True, "solved", path, elapsed, elapsed, it, nodes)

@@ -155,3 +155,18 @@ def test_backend_errors_name_the_choices() -> None:
     with pytest.raises(PlannerError, match=r"need an ObstacleChecker .* not a OccupancyGridChecker"):
         plan(problem, "rrt_connect", rng=0, backend="compiled")
     assert plan(problem, "rrt_connect", rng=0).success  # auto falls back to the reference
+
+
+@pytest.mark.parametrize("scene", ["seed_2d", "maze_2d", "boxes_3d"])
+def test_rrt_compiled_equals_reference(scene: str) -> None:
+    problem = Problem.from_scene(resolve_scene(scene))
+    for seed, opts in ((0, {}), (1, {"goal_bias": 0.0, "step": 2.0}), (2, {"goal_bias": 0.3})):
+        _same(plan(problem, "rrt", rng=seed, backend="reference", **opts),
+              plan(problem, "rrt", rng=seed, backend="compiled", **opts))
+
+
+def test_dynamic_rrt_compares_its_repair_with_a_reference_fresh_plan() -> None:
+    """The repair runs the numpy planners, so the fresh plan of the repair/fresh ratio must too."""
+    from rrtcore.planners import DynamicRRTOptions
+
+    assert DynamicRRTOptions().rrt().backend == "reference"
