@@ -14,6 +14,7 @@ are found within the budget instead of by luck.
 
 from __future__ import annotations
 
+import contextlib
 from dataclasses import dataclass
 
 import numpy as np
@@ -23,7 +24,7 @@ from .assigner import travel_cost
 from .errors import OptionsError
 from .grid import OccupancyGridChecker
 from .planners import get_planner
-from .planners.base import as_rng
+from .planners.base import as_rng, cpu_time_budgets
 from .problem import Problem
 from .result import PlanResult, path_length
 from .smoothing import smooth_path
@@ -40,8 +41,11 @@ GRID_PLANNERS: dict[str, dict[str, object]] = {
 
 @dataclass(frozen=True)
 class GridPlanRequest:
-    """start, goal: (x, y) [m]; inflation: robot radius + margin [m]; time_limit: budget [s];
-    step: maximum edge length [m] (None: the planner's default); goal_tolerance [m]."""
+    """start, goal: (x, y) [m]; inflation: robot radius + margin [m]; time_limit: budget [s] (of wall time, or
+    with ``cpu_budget`` of the planning thread's CPU time, capped at ``wall_factor`` x that of wall time: a
+    loaded machine then buys the same work with the budget, instead of refusing plans it finds when quiet);
+    step: maximum edge length [m] (None: the planner's default); goal_tolerance [m]; ``retries``: how often a
+    search that ran out of budget is tried again (with a fresh random stream) before the request is refused."""
 
     start: tuple[float, float]
     goal: tuple[float, float]
@@ -56,6 +60,9 @@ class GridPlanRequest:
     # this close that it sees and (guided) the start reaches; 0: refuse such goals
     goal_snap: float = 0.0
     fallback: bool = False  # when the planner's budget runs out, try rrt_connect for another budget
+    cpu_budget: bool = False
+    wall_factor: float = 10.0
+    retries: int = 0
 
     def __post_init__(self) -> None:
         if self.planner not in GRID_PLANNERS:
@@ -64,6 +71,10 @@ class GridPlanRequest:
             raise OptionsError(f"time_limit must be > 0 [s], got {self.time_limit!r}")
         if not self.inflation >= 0:
             raise OptionsError(f"inflation must be >= 0 [m], got {self.inflation!r}")
+        if not self.wall_factor >= 1:
+            raise OptionsError(f"wall_factor must be >= 1, got {self.wall_factor!r}")
+        if not (isinstance(self.retries, int) and self.retries >= 0):
+            raise OptionsError(f"retries must be a whole number >= 0, got {self.retries!r}")
 
 
 @dataclass(frozen=True)
@@ -187,17 +198,24 @@ def plan_on_grid(grid: ArrayLike, resolution: float, origin: ArrayLike, request:
         options["step"] = request.step
     rng = as_rng(rng)
     used = request.planner
-    result = spec.plan(problem, spec.make_options(**options), rng)
-    if not result.success and request.fallback and request.planner != "rrt_connect":
-        # the budget ran out (a long way through many doors): RRT-Connect finds a first path far sooner;
-        # the reply still says which planner produced the path
-        fallback = get_planner("rrt_connect")
-        second = fallback.plan(problem, fallback.make_options(time_limit=request.time_limit,
-                                                              **({"step": request.step} if request.step else {})), rng)
-        if second.success:
-            result, used = second, "rrt_connect"
+    clock = cpu_time_budgets(request.wall_factor) if request.cpu_budget else contextlib.nullcontext()
+    with clock:
+        for _attempt in range(1 + request.retries):
+            result = spec.plan(problem, spec.make_options(**options), rng)
+            if not result.success and request.fallback and request.planner != "rrt_connect":
+                # the budget ran out (a long way through many doors): RRT-Connect finds a first path far sooner;
+                # the reply still says which planner produced the path
+                fallback = get_planner("rrt_connect")
+                second = fallback.plan(problem, fallback.make_options(
+                    time_limit=request.time_limit, **({"step": request.step} if request.step else {})), rng)
+                if second.success:
+                    result, used = second, "rrt_connect"
+            if result.success:
+                break
     if not result.success:
-        return GridPlan(False, f"{request.planner} found no path within {request.time_limit:g} s "
+        budget = f"{request.time_limit:g} s" + (" of CPU time" if request.cpu_budget else "")
+        tries = f", {1 + request.retries} tries" if request.retries else ""
+        return GridPlan(False, f"{request.planner} found no path within {budget}{tries} "
                         f"({result.message}; {result.nodes} nodes)", np.empty((0, 2)), np.empty((0, 2)),
                         float("inf"), float("inf"), result.elapsed_s, result)
     smooth = smooth_path(result.path, checker, rng)

@@ -27,6 +27,11 @@ MAP_WAIT_S = 3.0
 """[s] how long a request waits for the first grid of a planner that has just started (a restart or a swap)."""
 MAP_CATCHUP_S = 1.0
 """[s] how long a request waits for the map to catch up with the requester's (``PlanRequest.map_stamp_ns``)."""
+WALL_FACTOR = 4.0
+"""A search's budget is CPU time of the planning thread (a loaded machine buys the same work with it, instead of
+refusing plans it finds when quiet), capped at this many times as much wall time."""
+RETRIES = 1
+"""Searches that ran out of budget are tried this many times more (a fresh random stream) before a refusal."""
 MAP_HISTORY = 64
 """Map versions the planner keeps, to plan on exactly the one the requester judged (``PlanRequest.map_stamp_ns``):
 the requester checks reachability on its copy a few scans before the request arrives, and a scan in between
@@ -68,7 +73,8 @@ class GlobalPlanner:
         request = GridPlanRequest(start=(req.start_x, req.start_y), goal=(req.goal_x, req.goal_y), planner=planner,
                                   inflation=req.inflation or self.inflation,
                                   time_limit=req.time_limit or self.time_limit,
-                                  step=self.step, goal_snap=self.goal_snap, fallback=True)
+                                  step=self.step, goal_snap=self.goal_snap, fallback=True, cpu_budget=True,
+                                  wall_factor=WALL_FACTOR, retries=RETRIES)
         plan = plan_on_grid(grid, res, origin, request, self.rng)
         if not plan.success:
             self.failures += 1
@@ -90,7 +96,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--planner", default="rrt_star", choices=list(GRID_PLANNERS), help="default planner")
     p.add_argument("--inflation", type=float, default=BASE_INFLATION,
                    help=f"robot radius + margin [m] (default {BASE_INFLATION:g}, sim.world_constants.BASE_INFLATION)")
-    p.add_argument("--time-limit", type=float, default=0.5, help="planning budget per request [s] (default 0.5)")
+    p.add_argument("--time-limit", type=float, default=0.5,
+                   help="planning budget per search [s of CPU time, at most 4x that of wall time] (default 0.5)")
     p.add_argument("--step", type=float, default=1.0, help="maximum edge length [m] (default 1.0)")
     p.add_argument("--goal-snap", type=float, default=GOAL_SNAP,
                    help="a goal inside the inflation zone, or one the start cannot reach (the map changed since it was "

@@ -221,7 +221,7 @@ class RRTStarSearch:
                 stop = f"node budget of {opts.max_nodes} reached"
                 break
             if (it & 31) == 0 and budget.out_of_time():
-                stop = f"time limit of {opts.time_limit:g} s reached"
+                stop = budget.reason(it)
                 break
             it += 1
             tree.iteration = it

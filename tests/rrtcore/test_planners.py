@@ -203,3 +203,25 @@ def test_rrt_connect_partial_option_errors(seed_problem: Problem) -> None:
         plan(seed_problem, "rrt_connect", rng=1, partial=1.0)
     with pytest.raises(OptionsError, match=r"partial_min must be in \[0, 1\], got -0.1"):
         plan(seed_problem, "rrt_connect", rng=1, partial_min=-0.1)
+
+
+def test_cpu_time_budgets_measure_the_planning_threads_cpu_time_with_a_wall_cap() -> None:
+    """Waiting (a starved thread) spends no CPU budget, only the wall cap; working spends it."""
+    import time
+
+    from rrtcore.planners.base import Budget, cpu_time_budgets
+
+    with cpu_time_budgets(wall_factor=3.0):
+        budget = Budget(10**9, 0.2).start()
+        time.sleep(0.3)  # the subject: wall time passes, this thread's CPU time does not
+        assert not budget.out_of_time()
+        time.sleep(0.35)  # past 3 x 0.2 s of wall time: the cap
+        assert budget.out_of_time() and "CPU time" in budget.reason(0)
+        busy = Budget(10**9, 0.05).start()
+        end = time.thread_time() + 0.06
+        while time.thread_time() < end:
+            pass
+        assert busy.out_of_time()
+    wall = Budget(10**9, 0.2).start()  # outside the block: wall time, as before
+    time.sleep(0.25)
+    assert wall.out_of_time() and wall.reason(0) == "time limit of 0.2 s reached"

@@ -64,3 +64,18 @@ def wait_queryable(session, key: str, timeout: float = 10.0) -> bool:
 def serving() -> Callable[..., bool]:
     """``serving(node, rpc_name)``: wait until someone answers ``rpc/<rpc_name>`` within reach of ``node``."""
     return lambda node, name, timeout=10.0: wait_queryable(node.session, node.keys.query(name), timeout)
+
+
+@pytest.fixture
+def cpu_burners():
+    """Two processes that burn a CPU each for the length of the test (a loaded machine)."""
+    import subprocess
+    import sys
+
+    procs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(2)]
+    try:
+        yield procs
+    finally:
+        for p in procs:
+            p.kill()
+            p.wait(10)

@@ -24,15 +24,15 @@ def _sapling(*args: str, timeout: float = 60) -> subprocess.CompletedProcess[str
 
 
 @pytest.mark.slow
-def test_explore_the_default_world_swapping_the_planner_six_times(tmp_path: Path) -> None:
-    """The whole exploration stack; meanwhile the global planner is swapped back and forth six times and not
-    one plan request may fail."""
+def test_explore_the_default_world_swapping_the_planner_six_times(tmp_path: Path, cpu_burners) -> None:
+    """The whole exploration stack, with two CPU burners beside it (a loaded machine); meanwhile the global
+    planner is swapped back and forth six times and not one plan request may fail."""
     out = tmp_path / "explore.json"
     endpoint = free_tcp_endpoint()
-    # the default world at 1.5x real time: one and a half to two and a half minutes of exploring, time for six
+    # the default world in real time: two to three minutes of exploring, time for six
     # swaps of 4-13 s each (a loaded machine); at least five must happen while it explores
     proc = subprocess.Popen([sys.executable, "-m", "services.cli", "explore", "--world", "default",
-                             "--speed", "1.5", "--pace-lead", "2", "--max-sim-time", "400",
+                             "--speed", "1", "--pace-lead", "2", "--max-sim-time", "400",
                              "--record", str(tmp_path / "run"),
                              "--json", str(out),
                              "--endpoint", endpoint, "--max-wall-time", "400"],
@@ -43,8 +43,7 @@ def test_explore_the_default_world_swapping_the_planner_six_times(tmp_path: Path
         while time.monotonic() < end and len(swaps) < 6 and proc.poll() is None:
             st = _sapling("status", "--json", "--endpoint", endpoint, timeout=20)
             if st.returncode != 0 or json.loads(st.stdout)["services"][-1]["state"] != "ready":
-                time.sleep(0.5)
-                continue
+                continue  # each status call is a new process's round trip: the poll needs no sleep
             impl = ("rrt_connect", "rrt_star")[len(swaps) % 2]
             done = _sapling("swap", "global_planner", impl, "--endpoint", endpoint, timeout=120)
             ended = "not ready" in done.stderr or "no run is listening" in done.stderr
