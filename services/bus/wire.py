@@ -299,7 +299,12 @@ def _scan_to(msg: m.LaserScan) -> FoxLaserScan:
 
 def _scan_from(p: FoxLaserScan) -> dict[str, Any]:
     _require(p, "LaserScan", "pose")
-    ranges = np.fromiter(p.ranges, np.float64, len(p.ranges)).astype(np.float32)
+    wide = np.fromiter(p.ranges, np.float64, len(p.ranges))
+    finite = wide[np.isfinite(wide)]
+    if finite.size and float(np.abs(finite).max()) > m.POSITION_LIMIT_M:  # before float32 would make it inf
+        raise m.DecodeError("range", f"LaserScan.ranges holds {finite[np.abs(finite).argmax()]:g}, beyond "
+                                     f"{m.POSITION_LIMIT_M:g} m")
+    ranges = wide.astype(np.float32)
     n = ranges.size
     if n == 0:
         raise m.DecodeError("missing", "LaserScan: no ranges (a payload cut short?)")
@@ -386,6 +391,7 @@ _foxglove(m.Path, PosesInFrame)((_path_to, _path_from))
 
 _CLOUD_FIELDS = [PackedElementField(name=n, offset=8 * i, type=PackedElementField.FLOAT64)
                  for i, n in enumerate(("x", "y", "z", "value"))]
+"""x, y, z [m] and, when the points carry values, ``value``: float64 each (stride 24 or 32 bytes)."""
 
 
 def _points_to(msg: m.Points) -> PointCloud:
@@ -393,25 +399,24 @@ def _points_to(msg: m.Points) -> PointCloud:
     values = np.asarray(msg.values, np.float64)
     if values.size not in (0, len(xyz)):
         raise ValueError(f"{values.size} values for {len(xyz)} points")
-    packed = np.column_stack([xyz, values if values.size else np.full(len(xyz), np.nan)]).astype("<f8")
-    out = PointCloud(frame_id=WORLD_FRAME, point_stride=32, fields=_CLOUD_FIELDS, data=packed.tobytes())
+    columns = 4 if values.size else 3
+    packed = (np.column_stack([xyz, values]) if values.size else xyz).astype("<f8")
+    out = PointCloud(frame_id=WORLD_FRAME, point_stride=8 * columns, fields=_CLOUD_FIELDS[:columns],
+                     data=packed.tobytes())
     _put_stamp(out.timestamp, msg.stamp_ns)
     out.pose.orientation.w = 1.0
     return out
 
 
 def _points_from(p: PointCloud) -> dict[str, Any]:
-    if list(p.fields) != _CLOUD_FIELDS or p.point_stride != 32:
-        raise m.DecodeError("value", "Points: a bus point cloud has float64 fields x, y, z, value (stride 32)")
-    if len(p.data) % 32:
-        raise m.DecodeError("shape", f"Points: {len(p.data)} bytes are not whole points of 32 bytes")
-    rows = np.frombuffer(p.data, "<f8").reshape(-1, 4)
-    values = rows[:, 3]
-    nan_values = np.isnan(values)
-    if nan_values.any() and not nan_values.all():
-        raise m.DecodeError("nonfinite", "Points: some values are nan")
+    columns = len(p.fields)
+    if columns not in (3, 4) or list(p.fields) != _CLOUD_FIELDS[:columns] or p.point_stride != 8 * columns:
+        raise m.DecodeError("value", "Points: a bus point cloud has float64 fields x, y, z (and value), packed")
+    if len(p.data) % p.point_stride:
+        raise m.DecodeError("shape", f"Points: {len(p.data)} bytes are not whole points of {p.point_stride} bytes")
+    rows = np.frombuffer(p.data, "<f8").reshape(-1, columns)
     return {"stamp_ns": _stamp(p, "Points"), "points": rows[:, :3].copy(),
-            "values": np.zeros(0) if nan_values.all() else values.copy()}
+            "values": rows[:, 3].copy() if columns == 4 else np.zeros(0)}
 
 
 _foxglove(m.Points, PointCloud)((_points_to, _points_from))
@@ -533,6 +538,7 @@ def decode(payload: bytes, expected: type[T] | None = None, *, encoding: str | N
         proto.ParseFromString(payload)
     except (ProtobufDecodeError, RuntimeError, ValueError) as exc:
         raise m.DecodeError("parse", f"{cls.__name__}: not a valid {codec.proto.DESCRIPTOR.full_name}: {exc}") from None
+    _all_finite(proto, cls)
     values = codec.from_proto(proto)
     try:
         msg = cls(**values)
@@ -540,6 +546,40 @@ def decode(payload: bytes, expected: type[T] | None = None, *, encoding: str | N
         raise m.DecodeError("value", f"{cls.__name__}: {exc}") from None
     msg.seq = seq
     return m.check(msg)  # type: ignore[return-value]
+
+
+_FLOATS = (FieldDescriptor.TYPE_DOUBLE, FieldDescriptor.TYPE_FLOAT)
+_INF_ALLOWED = {("foxglove.LaserScan", "ranges")}
+"""(message type, field) pairs where +-inf is a value (REP 117: no return, too close); nan never is."""
+
+
+def _all_finite(proto: Proto, cls: type[m.Message]) -> None:
+    """Every float the payload carries is finite, those the dataclass ignores too (a nan in an odometry's
+    unused z is still a broken message)."""
+    for fd, value in proto.ListFields():
+        kind = fd.type
+        if kind in _FLOATS:
+            inf_ok = (fd.containing_type.full_name, fd.name) in _INF_ALLOWED
+            if not fd.is_repeated:
+                ok = math.isfinite(value)
+            elif len(value) > 16:
+                arr = np.fromiter(value, np.float64, len(value))
+                ok = not np.isnan(arr).any() if inf_ok else bool(np.isfinite(arr).all())
+            else:
+                ok = all((not math.isnan(v)) if inf_ok else math.isfinite(v) for v in value)
+            if not ok:
+                raise m.DecodeError("nonfinite", f"{cls.__name__}: {fd.containing_type.name}.{fd.name} holds a "
+                                                 "non-finite number")
+        elif kind == FieldDescriptor.TYPE_MESSAGE:
+            if fd.message_type.GetOptions().map_entry:
+                if fd.message_type.fields_by_name["value"].type in _FLOATS and not all(
+                        math.isfinite(v) for v in value.values()):
+                    raise m.DecodeError("nonfinite", f"{cls.__name__}: {fd.name} holds a non-finite value")
+            elif fd.is_repeated:
+                for item in value:
+                    _all_finite(item, cls)
+            else:
+                _all_finite(value, cls)
 
 
 def _field_types_agree() -> list[str]:
