@@ -19,6 +19,8 @@ import argparse
 from pathlib import Path
 
 from services.bus import BusConfig, Node, add_bus_arguments
+from services.bus.keys import spec_of
+from services.bus.messages import DecodeError
 from services.recording import RecordingSink
 from services.recording.mcap_writer import segment_paths
 from services.recording.recover import complete_mcap, mcap_state, recover_rrd
@@ -85,7 +87,15 @@ def main(argv: list[str] | None = None) -> int:
                              segment_bytes=int(args.segment_mb * 1e6),
                              disk_reserve_bytes=int(args.disk_reserve_kb * 1024),
                              report=report, on_reject=node.reject, on_state=publish_state).start(spawn=node.spawn)
-        node.subscribe_raw(node.keys.everything, sink.submit)
+        def submit(key: str, payload: bytes, encoding: str | None, attachment: bytes | None) -> None:
+            limit = node.limit_of(spec_of(key))
+            if len(payload) > limit:  # refused before it takes room in the queue
+                node.reject(key, DecodeError("too_large", f"a payload of {len(payload)} bytes is over this key's "
+                                                          f"limit of {limit}"))
+                return
+            sink.submit(key, payload, encoding, attachment)
+
+        node.subscribe_raw(node.keys.everything, submit)
         if previous_mcaps or previous_rrds:
             node.spawn("recover", lambda: _recover_previous(node, previous_mcaps, previous_rrds), restart=False)
         try:

@@ -95,7 +95,7 @@ class RecordingSink:
     """
 
     def __init__(self, out_dir: Path, gate: Gate, *, run_name: str | None = None, flush_every_s: float = 1.0,
-                 max_queue: int = 50_000, max_queue_bytes: int = 512 << 20, grid_period_s: float = 0.5,
+                 max_queue: int = 50_000, max_queue_bytes: int = 128 << 20, grid_period_s: float = 0.5,
                  batch: int = 256, segment_s: float = 60.0, segment_bytes: int = 256 << 20,
                  disk_reserve_bytes: int = DISK_RESERVE_BYTES,
                  report: Callable[[str, str], None] | None = None,

@@ -442,7 +442,7 @@ class Supervisor:
                         tail = f"; last lines of {child.log_path}:\n{child.tail()}" if child is not None else ""
                         self.say(f"{self.done_reason}{tail}")
                         self.exit_code = 1
-                        return 1
+                        return 1  # (the finally block still runs)
                     self.say(f"{spec.name} is up (pid {self.states[spec.name].pid})")
                 self.say("every service is up: the run starts")
                 last_status = 0.0
@@ -462,10 +462,10 @@ class Supervisor:
                 if not self.done_reason:
                     self.done_reason = "interrupted (SIGINT/SIGTERM)"
                     self.exit_code = 130
-                return self.exit_code
             finally:
                 self.stop_all()
                 self._finish()
+        return self.exit_code  # after _finish: a truncated recording sets it
 
     def _finish(self) -> None:
         """After every child stopped: the files and the last words (never raises on a write error)."""

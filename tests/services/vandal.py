@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import math
 import threading
-import time
 from collections import Counter
 
 import numpy as np
@@ -18,7 +17,7 @@ import zenoh
 from google.protobuf.descriptor import FieldDescriptor
 
 from services.bus import wire
-from services.bus.keys import QUERIES
+from services.bus.keys import KEYS, QUERIES
 from services.bus.session import BusConfig
 
 SERVICES = ("sim", "mapper", "global_planner", "frontier_global", "frontier_local", "controller", "explorer",
@@ -99,12 +98,14 @@ class Vandal:
             pass
 
     def _run(self) -> None:
-        queries = [f"sapling/{self.robot}/rpc/{name}" for name in QUERIES if name != "stop"]
-        queries.append(f"sapling/{self.robot}/rpc/stop")
+        queries = [f"sapling/{self.robot}/rpc/{name}" for name in QUERIES]
+        topics = [f"sapling/{self.robot}/{spec.path}" for spec in KEYS.values() if spec.kind == "topic"]
         while not self._stop.wait(self.period):
             with self._lock:
                 samples = list(self._latest.items())
-            if not samples:
+            if not samples or self.rng.random() < 0.1:  # also the keys nobody has published on yet
+                key = topics[int(self.rng.integers(len(topics)))]
+                self._put(key, self.rng.bytes(int(self.rng.integers(0, 200))), None, None, "random")
                 continue
             key, (payload, encoding, attachment) = samples[int(self.rng.integers(len(samples)))]
             kind = int(self.rng.integers(5))
@@ -131,6 +132,10 @@ class Vandal:
                 except zenoh.ZError:
                     pass
 
+    def wait(self, seconds: float) -> None:
+        """Let the attack go on for ``seconds`` of wall time (its duration, not a synchronisation)."""
+        self._stop.wait(seconds)
+
     def stop(self) -> Counter[str]:
         self._stop.set()
         self._thread.join(5)
@@ -150,5 +155,5 @@ class Vandal:
 def attack(endpoint: str, seconds: float, robot: str = "robot0") -> Counter[str]:
     """Attack for ``seconds`` of wall time; what was sent, by kind."""
     with Vandal(endpoint, robot) as v:
-        time.sleep(seconds)  # the attack's duration: not a synchronisation
+        v.wait(seconds)
     return v.sent
