@@ -211,7 +211,8 @@ def _plot(path: Path, planner: str, scene: str, ours: list[dict[str, Any]], ompl
                 if curve is not None and len(curve):
                     ax.step(curve[:, 0], curve[:, 1], where="post", color=colour, alpha=0.35,
                             label=label if k == 0 else None)
-        ax.set_xlabel("time [s]")
+        ax.set_xscale("log")  # anytime planners improve fastest early: a log axis shows both ends
+        ax.set_xlabel("time [s] (log)")
         ax.set_ylabel("best path length [m]")
         ax.set_title(f"{planner} on {scene}: best cost over time (one line per trial)")
     ax.grid(True, alpha=0.3)

@@ -255,7 +255,8 @@ def batch_loop(pts, links, g, gh, hh, alive, in_tree, in_old, expanded, qv_k, qv
                state, r, lo, cell, dims, cell_start, cell_items, box_lo, box_hi, centres, r2, near, stack,
                curve_pops, curve_c, chunk):  # pragma: no cover - compiled
     """Process the batch's queues until the batch ends (state[I_STOP] = BATCH_DONE), ``chunk`` edge pops
-    (CHUNK_END) or a full edge queue or curve (NEED_ROOM; the vertex on top of Q_V is not yet expanded)."""
+    and vertex expansions (CHUNK_END) or a full edge queue or curve (NEED_ROOM; the vertex on top of Q_V
+    is not yet expanded)."""
     goal = state[I_GOAL]
     batch = state[I_BATCH]
     nqv, nqe = state[I_QV], state[I_QE]
@@ -278,6 +279,7 @@ def batch_loop(pts, links, g, gh, hh, alive, in_tree, in_old, expanded, qv_k, qv
                 break
             nqv = _pop(qv_k, qv_a, qv_b, nqv)
             expanded[v] = batch
+            end -= 1  # an expansion counts as a pop toward the chunk (it costs about as much)
             cg = g[goal]
             for j in range(m):
                 x = near[j]

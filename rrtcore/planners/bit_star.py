@@ -29,8 +29,9 @@ from .base import Budget, as_rng, check_positive
 
 __all__ = ["BITStarOptions", "plan_bit_star"]
 
-#: Edge pops per kernel call: the clock is read between calls (time limit, cost-curve times).
-CHUNK = 2048
+#: Edge pops and vertex expansions per kernel call: the clock is read between calls (time limit,
+#: cost-curve times); at 2048 a 1 s run overshot by 6-18 ms, at 512 by about 1 ms.
+CHUNK = 512
 #: The grid of one batch has at most this many cells (its cell grows beyond r when r is tiny).
 MAX_CELLS = 1 << 21
 
