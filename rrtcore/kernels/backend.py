@@ -7,7 +7,7 @@ from typing import Any
 
 from ..errors import OptionsError, PlannerError
 
-__all__ = ["BACKENDS", "ENV_VAR", "compiled_reason", "default_backend", "resolve_backend"]
+__all__ = ["BACKENDS", "ENV_VAR", "check_backend", "compiled_reason", "default_backend", "resolve_backend"]
 
 #: A planner's ``backend`` option: ``auto`` follows :data:`ENV_VAR` (compiled where the problem allows it).
 BACKENDS = ("auto", "compiled", "reference")

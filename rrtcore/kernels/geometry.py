@@ -19,6 +19,7 @@ from numba import njit
 
 __all__ = [
     "clearance",
+    "clearances",
     "first_hit",
     "point_free",
     "points_free",

@@ -18,7 +18,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["kd_insert", "kd_k_nearest", "kd_nearest", "kd_within"]
+__all__ = ["kd_depth", "kd_insert", "kd_k_nearest", "kd_nearest", "kd_within"]
 
 
 @njit(cache=True, nogil=True)

@@ -349,6 +349,13 @@ def star_loop(bitgen, pts, links, cost, clear, alive, goal_nodes, goal_legs, cur
     state[S_N] = n
 
 
+def _doubled(a: np.ndarray, fill: float | bool) -> np.ndarray:
+    """``a`` with twice the rows, the new ones set to ``fill``."""
+    out = np.full((2 * a.shape[0], *a.shape[1:]), fill, dtype=a.dtype)
+    out[: a.shape[0]] = a
+    return out
+
+
 class StarArrays:
     """The tree and scratch arrays of a compiled RRT* run (grown by doubling)."""
 
@@ -376,32 +383,22 @@ class StarArrays:
         self.nb_d2 = np.empty(cap)
         self.mark = np.empty(cap, dtype=np.bool_)
 
-    @staticmethod
-    def _more(a: np.ndarray, axis_len: int, fill: float | int | bool = 0) -> np.ndarray:
-        shape = list(a.shape)
-        shape[-1 if a.ndim == 2 and a.shape[0] == 7 else 0] = 2 * axis_len
-        out = np.full(shape, fill, dtype=a.dtype)
-        if a.ndim == 2 and a.shape[0] == 7:
-            out[:, :axis_len] = a
-        else:
-            out[:axis_len] = a
-        return out
-
     def make_room(self, n: int, n_goal: int, n_curve: int) -> None:
-        """Double whatever is full."""
+        """Double whatever is full: the node arrays (and the scratch arrays sized like them), the goal
+        nodes, the cost curve."""
         cap = self.pts.shape[0]
         if n + 1 > cap:
-            self.pts = self._more(self.pts, cap)
-            self.links = self._more(self.links, cap, -1)
-            self.cost, self.clear = self._more(self.cost, cap), self._more(self.clear, cap)
-            self.alive = self._more(self.alive, cap, False)
+            self.pts = _doubled(self.pts, 0.0)
+            links = np.full((7, 2 * cap), -1, dtype=np.int64)
+            links[:, :cap] = self.links
+            self.links = links
+            self.cost, self.clear = _doubled(self.cost, 0.0), _doubled(self.clear, 0.0)
+            self.alive = _doubled(self.alive, False)
             self._scratch(2 * cap)
         if n_goal + 1 > self.goal_nodes.shape[0]:
-            g = self.goal_nodes.shape[0]
-            self.goal_nodes, self.goal_legs = self._more(self.goal_nodes, g), self._more(self.goal_legs, g)
+            self.goal_nodes, self.goal_legs = _doubled(self.goal_nodes, -1), _doubled(self.goal_legs, 0.0)
         if n_curve + 1 > self.curve_it.shape[0]:
-            c = self.curve_it.shape[0]
-            self.curve_it, self.curve_c = self._more(self.curve_it, c), self._more(self.curve_c, c)
+            self.curve_it, self.curve_c = _doubled(self.curve_it, 0), _doubled(self.curve_c, 0.0)
 
     @property
     def parent(self) -> np.ndarray:

@@ -93,6 +93,7 @@ def test_rrt_connect_compiled_equals_reference_classic_extend_and_small_step() -
     ("seed_2d", {"max_nodes": 1500}),
     ("seed_2d", {"max_nodes": 1200, "neighbours": "radius"}),
     ("seed_2d", {"max_nodes": 3000, "stop_at_first": True}),
+    ("seed_2d", {"max_nodes": None, "max_iter": 2500}),  # no node budget: the arrays grow past 1024
     ("boxes_3d", {"max_nodes": 800}),
 ])
 def test_rrt_star_compiled_equals_reference(scene: str, options: dict) -> None:
@@ -170,3 +171,18 @@ def test_dynamic_rrt_compares_its_repair_with_a_reference_fresh_plan() -> None:
     from rrtcore.planners import DynamicRRTOptions
 
     assert DynamicRRTOptions().rrt().backend == "reference"
+
+
+def test_every_public_name_imports() -> None:
+    import importlib
+
+    for name in ("backend", "bit_star", "checker", "geometry", "kdtree", "rng", "rrt", "rrt_connect", "rrt_star"):
+        module = importlib.import_module(f"rrtcore.kernels.{name}")
+        for public in module.__all__:
+            assert hasattr(module, public), f"rrtcore.kernels.{name}.__all__ names {public!r}, which it lacks"
+    import rrtcore.kernels as kernels
+    from rrtcore.bench import ompl_native
+
+    for module in (kernels, ompl_native):
+        for public in module.__all__:
+            assert hasattr(module, public), (module.__name__, public)
