@@ -79,9 +79,13 @@ class MapperService:
         with self._lock:
             grid = self.mapper.to_ros_grid()
             meta = self.mapper.metadata
-            yaml_path, _ = self.mapper.save_map_server(run_dir / "map")
+            try:
+                yaml_path, _ = self.mapper.save_map_server(run_dir / "map")
+            except OSError as exc:  # a full disk: the map is in the recording; say so, never fail the stop
+                self.node.error(f"cannot save the map to {run_dir / 'map.yaml'}: {exc.strerror or exc}")
+                yaml_path = None
         data = {"scans": self.mapper.scans, "resolution": meta.resolution, "width": meta.width,
-                "height": meta.height, "map_file": str(yaml_path),
+                "height": meta.height, "map_file": str(yaml_path) if yaml_path else None,
                 "integrate_ms_median": float(np.median(self.scan_times) * 1e3) if self.scan_times else None,
                 "observed_cells": int((grid >= 0).sum())}
         if world:
