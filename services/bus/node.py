@@ -297,8 +297,9 @@ class Node:
             self.log.error(f"{where} failed: {exc!r} ({total} handler errors so far){more}\n{trace}")
 
     def _guarded(self, where: str, stamp_ns: int, fn: Callable[[], Any]) -> tuple[bool, Any]:
-        """Run one handler call: (True, its result), or (False, the exception) when it raised (counted,
-        logged)."""
+        """Run one handler call: (True, its result), or (False, the exception's text) when it raised (counted,
+        logged). The exception itself is not kept: its traceback would hold the handler's frames (and a Zenoh
+        query in them, whose final reply then waited for the garbage collector)."""
         ident = threading.get_ident()
         with self._lock:
             self._busy[ident] = (where, time.monotonic())
@@ -306,7 +307,7 @@ class Node:
             result = fn()
         except Exception as exc:  # the guard: a service survives a failing handler
             self._count_handler_error(where, exc, traceback.format_exc())
-            return False, exc
+            return False, str(exc) or type(exc).__name__
         finally:
             with self._lock:
                 self._busy.pop(ident, None)
@@ -558,8 +559,15 @@ class Node:
                 with self._lock:
                     self.in_flight -= 1
 
+        def answer_and_close(query: zenoh.Query) -> None:
+            try:
+                answer(query)
+            finally:
+                query.drop()  # the final reply goes out now, not when the object is collected
+
         if workers <= 0:
-            self._keep.append(self.session.declare_queryable(listen, self._safe(f"queryable {listen}", answer)))
+            self._keep.append(self.session.declare_queryable(listen, self._safe(f"queryable {listen}",
+                                                                                answer_and_close)))
             return
         queryable = self.session.declare_queryable(listen)
         self._keep.append(queryable)
@@ -612,7 +620,7 @@ class Node:
             msg.stamp_ns = self.sim_time_ns
         payload, encoding = wire.encode(msg)
         replies = self.session.get(key, payload=payload, encoding=encoding, attachment=wire.header(0, payload),
-                                   timeout=timeout_s)
+                                   timeout=timeout_s, consolidation=zenoh.ConsolidationMode.NONE)
         for reply in replies:
             if reply.ok is None:
                 err = reply.err

@@ -136,7 +136,8 @@ class RpcRouter:
             try:
                 self.forwarded[rpc] += 1
                 replies = self.node.session.get(self.node.keys.instance_query(instance, rpc), payload=payload,
-                                                encoding=encoding, attachment=attachment, timeout=FORWARD_TIMEOUT_S)
+                                                encoding=encoding, attachment=attachment, timeout=FORWARD_TIMEOUT_S,
+                                                consolidation=zenoh.ConsolidationMode.NONE)
                 for reply in replies:
                     if reply.ok is not None:
                         ok = reply.ok
