@@ -180,7 +180,7 @@ def test_every_public_name_imports() -> None:
         module = importlib.import_module(f"rrtcore.kernels.{name}")
         for public in module.__all__:
             assert hasattr(module, public), f"rrtcore.kernels.{name}.__all__ names {public!r}, which it lacks"
-    import rrtcore.kernels as kernels
+    from rrtcore import kernels
     from rrtcore.bench import ompl_native
 
     for module in (kernels, ompl_native):
