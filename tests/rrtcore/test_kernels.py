@@ -158,7 +158,7 @@ def test_backend_errors_name_the_choices() -> None:
     assert plan(problem, "rrt_connect", rng=0).success  # auto falls back to the reference
 
 
-@pytest.mark.parametrize("scene", ["seed_2d", "maze_2d", "boxes_3d"])
+@pytest.mark.parametrize("scene", ["seed_2d", "cluttered_2d", "boxes_3d"])
 def test_rrt_compiled_equals_reference(scene: str) -> None:
     problem = Problem.from_scene(resolve_scene(scene))
     for seed, opts in ((0, {}), (1, {"goal_bias": 0.0, "step": 2.0}), (2, {"goal_bias": 0.3})):
