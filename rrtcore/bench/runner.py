@@ -24,7 +24,7 @@ _WARM_UP = {"rrt_star": {"max_nodes": 100}, "informed_rrt_star": {"max_nodes": 1
 def warm_up(problem: Problem, planner: str) -> None:
     """Run ``planner`` once on ``problem`` with a small budget, untimed, so that the first timed trial
     does not pay for loading the compiled kernels (about 0.5 s per process once cached; the first run on
-    a machine compiles them, about 20 s)."""
+    a machine compiles them, about 30 s)."""
     if problem.added_checker is not None and planner == "dynamic_rrt":
         get_planner(planner).plan(problem, None, np.random.default_rng(0))
         return
