@@ -24,6 +24,7 @@ from services.bus.messages import DecodeError
 from services.recording import RecordingSink
 from services.recording.mcap_writer import segment_paths
 from services.recording.recover import complete_mcap, mcap_state, recover_rrd
+from services.recording.rerun_writer import LiveStream
 
 __all__ = ["build_parser", "main"]
 
@@ -44,6 +45,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help="stop recording while the disk still has this much room, so the files close cleanly "
                              "(default 512)")
     parser.add_argument("--run-name", default=None, help="recording name and Rerun recording id (default: DIR's name)")
+    parser.add_argument("--live", default="", metavar="connect=URL|serve=HOST:PORT",
+                        help="also stream the Rerun recording live: to a viewer's gRPC server (connect=rerun+http://"
+                             "HOST:PORT/proxy), or host one that viewers connect to (serve=HOST:PORT); default off")
     add_bus_arguments(parser)
     return parser
 
@@ -71,6 +75,10 @@ def main(argv: list[str] | None = None) -> int:
             parser.error(f"--{name.replace('_', '-')} must be > 0, got {getattr(args, name)}")
     if not args.disk_reserve_kb >= 0:
         parser.error(f"--disk-reserve-kb must be >= 0, got {args.disk_reserve_kb}")
+    try:
+        live = LiveStream.parse(args.live)
+    except ValueError as exc:
+        parser.error(str(exc))
     args.out.mkdir(parents=True, exist_ok=True)
     previous_mcaps, previous_rrds = segment_paths(args.out), sorted(args.out.glob("*.rrd"))
     with Node("recorder", BusConfig.from_args(args)) as node:
@@ -85,7 +93,7 @@ def main(argv: list[str] | None = None) -> int:
         sink = RecordingSink(args.out, lambda k, p, e, a: node.check_payload(k, p, e, a, None),
                              run_name=args.run_name, flush_every_s=args.flush_every, segment_s=args.segment_s,
                              segment_bytes=int(args.segment_mb * 1e6),
-                             disk_reserve_bytes=int(args.disk_reserve_kb * 1024),
+                             disk_reserve_bytes=int(args.disk_reserve_kb * 1024), live=live,
                              report=report, on_reject=node.reject, on_state=publish_state).start(spawn=node.spawn)
         def submit(key: str, payload: bytes, encoding: str | None, attachment: bytes | None) -> None:
             limit = node.limit_of(spec_of(key))
@@ -100,7 +108,7 @@ def main(argv: list[str] | None = None) -> int:
             node.spawn("recover", lambda: _recover_previous(node, previous_mcaps, previous_rrds), restart=False)
         try:
             node.info(f"recording {node.keys.everything} to {args.out} ({sink.rrd_path.name} and run-NNN.mcap "
-                      "segments)")
+                      "segments)" + (f"; live at {live.viewer_url}" if live is not None else ""))
             node.ready()
             node.spin()
         finally:

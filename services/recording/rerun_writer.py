@@ -25,6 +25,7 @@ import math
 import time
 import zlib
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -38,8 +39,8 @@ from services.bus.keys import ROOT, relative, spec_of
 
 from ..grid_mirror import GridMirror
 
-__all__ = ["ARM_REDRAW_RAD", "MAP", "MAP_FRAME", "WORLD", "ArmRedraw", "RerunWriter", "RobotModel", "make_blueprint",
-           "relative_key"]
+__all__ = ["ARM_REDRAW_RAD", "MAP", "MAP_FRAME", "WORLD", "ArmRedraw", "LiveStream", "RerunWriter", "RobotModel",
+           "make_blueprint", "relative_key"]
 
 MAP = "map"
 """Origin of the 2D map view."""
@@ -248,6 +249,44 @@ def _arrow_columns(rows: NDArray[np.float64]) -> Any:  # rows: origin x, y, vect
     return rr.Arrows2D.columns(origins=rows[:, :2], vectors=rows[:, 2:4])
 
 
+@dataclass(frozen=True)
+class LiveStream:
+    """Where the recording also streams while it is written: ``connect`` to a viewer's gRPC server at ``url``
+    (``sapling up --view`` spawns the native viewer), or ``serve`` a gRPC server on ``host``:``port`` that
+    viewers connect to (``sapling up --serve-web``, whose web viewer connects to it). The text form is what the
+    recorder's ``--live`` option takes: ``connect=rerun+http://127.0.0.1:9876/proxy`` or
+    ``serve=0.0.0.0:9876``."""
+
+    kind: str
+    url: str = ""
+    host: str = "127.0.0.1"
+    port: int = 9876
+
+    @classmethod
+    def parse(cls, text: str) -> LiveStream | None:
+        """``""`` (none), ``connect=URL`` or ``serve=HOST:PORT``; raises ValueError naming what is wrong."""
+        if not text:
+            return None
+        kind, sep, rest = text.partition("=")
+        if kind == "connect" and sep and rest.startswith(("rerun://", "rerun+http://", "rerun+https://")):
+            return cls("connect", url=rest)
+        if kind == "serve" and sep:
+            host, _, port = rest.rpartition(":")
+            if host and port.isdigit() and 0 < int(port) < 65536:
+                return cls("serve", host=host, port=int(port))
+        raise ValueError(f"--live {text!r}: expected connect=rerun+http://HOST:PORT/proxy or serve=HOST:PORT")
+
+    def sink(self) -> Any:
+        if self.kind == "connect":
+            return rr.GrpcSink(self.url)
+        return rr.GrpcServerSink(bind_ip=self.host, port=self.port, server_memory_limit="1GiB")
+
+    @property
+    def viewer_url(self) -> str:
+        """The gRPC address a viewer connects to."""
+        return self.url if self.kind == "connect" else f"rerun+http://{self.host}:{self.port}/proxy"
+
+
 class RerunWriter:
     """Writes bus messages to a streamed ``.rrd`` file. One ``log_*`` method per message type, and
     :meth:`record` to dispatch by type and key.
@@ -258,7 +297,8 @@ class RerunWriter:
     """
 
     def __init__(self, path: Path, app_id: str = "sapling", run_name: str | None = None, *,
-                 grid_period_s: float = 0.5, trail_period_s: float = 1.0, robot: RobotModel | None = None) -> None:
+                 grid_period_s: float = 0.5, trail_period_s: float = 1.0, robot: RobotModel | None = None,
+                 live: LiveStream | None = None) -> None:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.run_name = run_name or self.path.parent.name
@@ -269,7 +309,11 @@ class RerunWriter:
         self.grid = GridMirror()
         self.counts: dict[str, int] = {}
         self._rec = rr.RecordingStream(app_id, recording_id=self.run_name)
-        self._rec.save(self.path, default_blueprint=make_blueprint())
+        self.live = live
+        sinks: list[Any] = [rr.FileSink(str(self.path))]
+        if live is not None:
+            sinks.append(live.sink())
+        self._rec.set_sinks(*sinks, default_blueprint=make_blueprint())  # the file and the live view: one blueprint
         self._rec.set_log_time_enabled(False)  # our own wall_time timeline replaces log_time / log_tick
         self._rec.set_log_tick_enabled(False)
         self._rec.send_recording_name(self.run_name)

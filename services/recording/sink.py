@@ -26,7 +26,7 @@ from services.bus import BoundedQueue
 from services.bus import messages as m
 
 from .mcap_writer import McapSegments
-from .rerun_writer import RerunWriter
+from .rerun_writer import LiveStream, RerunWriter
 
 __all__ = ["DISK_RESERVE_BYTES", "RecordingSink", "SinkCounts", "free_stem"]
 
@@ -97,7 +97,7 @@ class RecordingSink:
     def __init__(self, out_dir: Path, gate: Gate, *, run_name: str | None = None, flush_every_s: float = 1.0,
                  max_queue: int = 50_000, max_queue_bytes: int = 128 << 20, grid_period_s: float = 0.5,
                  batch: int = 256, segment_s: float = 60.0, segment_bytes: int = 256 << 20,
-                 disk_reserve_bytes: int = DISK_RESERVE_BYTES,
+                 disk_reserve_bytes: int = DISK_RESERVE_BYTES, live: LiveStream | None = None,
                  report: Callable[[str, str], None] | None = None,
                  on_reject: Callable[[str, m.DecodeError], None] | None = None,
                  on_state: Callable[[RecordingSink], None] | None = None) -> None:
@@ -122,7 +122,7 @@ class RecordingSink:
         self._limiter = _Limiter()
         self._queue: BoundedQueue[tuple[str, bytes, str | None, bytes | None, int]] = BoundedQueue(
             max_queue, max_queue_bytes)
-        self.rerun = RerunWriter(self.rrd_path, run_name=self.run_name, grid_period_s=grid_period_s)
+        self.rerun = RerunWriter(self.rrd_path, run_name=self.run_name, grid_period_s=grid_period_s, live=live)
         self.mcap = McapSegments(self.out_dir, segment_s=segment_s, segment_bytes=segment_bytes,
                                  metadata={"run_name": self.run_name, "started_unix_ns": str(time.time_ns())})
         self._thread: threading.Thread | None = None

@@ -18,6 +18,7 @@ from ..bus import messages as m
 from ..bus.node import DEFAULT_PACE_LEAD_S, PACE_CYCLE_S
 from ..bus.session import DEFAULT_ENDPOINT
 from .launch import LaunchError, load_launch, shipped_launch
+from .live_view import LiveViewError, add_live_arguments, live_view
 from .supervisor import Supervisor
 
 __all__ = ["add_explore_arguments", "add_status_arguments", "add_stop_arguments", "add_swap_arguments",
@@ -106,6 +107,7 @@ def add_up_arguments(p: argparse.ArgumentParser) -> None:
                    help="write the run here (default recordings/<date-time>-<scenario>)")
     p.add_argument("--seed", type=int, default=0, help="random seed of the run")
     p.add_argument("--max-wall-time", type=float, default=None, metavar="S", help="give up after S s of wall time")
+    add_live_arguments(p)
     _endpoint_args(p)
 
 
@@ -174,10 +176,19 @@ def _start_run(args: argparse.Namespace, launch_name: str, extra: dict[str, str]
     except (WorldError, OSError) as exc:
         raise CommandError(f"--world {args.world}: {exc}") from None
     values = {"world": args.world, "start": _check_start(args.start), "speed": _check_speed(args.speed),
-              "max_sim_time": f"{args.max_sim_time:g}", "seed": str(args.seed), "robot": args.robot, **extra}
+              "max_sim_time": f"{args.max_sim_time:g}", "seed": str(args.seed), "robot": args.robot, "live": "",
+              **extra}
     if _port_in_use(args.endpoint):
         raise CommandError(f"{args.endpoint} is in use: another run is going (stop it with 'sapling stop') or pass "
                            "--endpoint tcp/127.0.0.1:PORT")
+    try:
+        view = live_view(args)
+    except LiveViewError as exc:
+        raise CommandError(str(exc)) from None
+    if view is not None:
+        values["live"] = view.recorder_arg
+        if view.page_url:
+            print(f"[sapling] watch it live: {view.page_url}", flush=True)
     run_dir = (args.record or Path("recordings") / f"{time.strftime('%Y%m%d-%H%M%S')}-{label}").resolve()
     _check_writable(run_dir, "--record" if args.record else "the recording folder")
     values["run_dir"] = str(run_dir)
@@ -245,6 +256,7 @@ def add_explore_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--record", type=Path, default=None, metavar="DIR", help="write the run here")
     p.add_argument("--json", type=Path, default=None, metavar="OUT", help="write the exploration figures here")
     p.add_argument("--max-wall-time", type=float, default=None, metavar="S", help="give up after S s of wall time")
+    add_live_arguments(p)
     _endpoint_args(p)
 
 
