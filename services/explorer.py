@@ -344,6 +344,34 @@ def assigner_options(assigner: str, inflation: float, min_gain: float, done_cycl
                            **gain)
 
 
+def run_failure(reason: str, coverage: float, until_coverage: float, arm_outcome: str | None) -> str:
+    """Why the scenario failed ("" when it did not): the sim time ran out before exploration was done (and the
+    coverage target was not met), or the arm task failed."""
+    why = []
+    if reason.startswith("max sim time") and coverage < until_coverage:
+        why.append(f"{reason} before exploration was done (coverage {coverage:.3f})")
+    if arm_outcome is not None and not arm_outcome.startswith("done"):
+        why.append(f"the arm task {arm_outcome}" if arm_outcome.startswith("failed") else f"arm task: {arm_outcome}")
+    return "; ".join(why)
+
+
+def publish_progress(node: Node, ex: Explorer, reason: str | None, arm: ArmTaskPhase | None,
+                     arm_outcome: str | None) -> None:
+    """The scenario's progress (run/progress): phase, coverage, goals, plans, distance, and a line of detail."""
+    if reason is None:
+        phase, detail = "exploring", (f"goal ({ex.goal[0]:.2f}, {ex.goal[1]:.2f})" if ex.goal is not None else "")
+    elif arm is not None and arm_outcome is None:
+        phase = "returning" if arm.state in ("start", "driving") else "arm task"
+        detail = f"arm task {arm.state}"
+    else:
+        phase, detail = "done", reason if arm_outcome is None else f"{reason}; arm task {arm_outcome}"
+    st = ex.stats
+    node.publish("progress", m.Progress(phase=phase, coverage=min(max(ex.curve[-1][1] if ex.curve else 0.0, 0.0), 1.0),
+                                        goals_reached=st["goals_reached"], goals_assigned=st["goals_assigned"],
+                                        plan_requests=st["plan_requests"], plan_failures=st["plan_failures"],
+                                        distance_m=ex.distance, detail=detail[:4000]))
+
+
 def first_time_at(curve: list[list[float]], level: float) -> float | None:
     return next((t for t, c in curve if c >= level), None)
 
@@ -434,6 +462,7 @@ def main(argv: list[str] | None = None) -> int:
                 continue
             if now >= next_cycle and now > 0:
                 next_cycle = now + CYCLE_NS
+                publish_progress(node, ex, reason, arm, arm_outcome)
                 if reason is None:
                     reason = ex.cycle(now / 1e9)
                     cov = ex.curve[-1][1] if ex.curve else 0.0
@@ -451,13 +480,16 @@ def main(argv: list[str] | None = None) -> int:
         node.publish("cmd_base", m.BaseCommand())
         if arm is not None:
             node.info(f"arm task: {arm_outcome}")
+        publish_progress(node, ex, reason, arm, arm_outcome)
         curve = ex.curve
+        failure = run_failure(reason, curve[-1][1] if curve else 0.0, args.until_coverage, arm_outcome)
         write_service_metrics(args.run_dir, "explore", {
             "world": world.name, "assigner": args.assigner, "planner": args.planner, "seed": args.seed,
             "min_gain": args.min_gain, "done_reason": reason, "final_coverage": curve[-1][1] if curve else 0.0,
             "t90_s": first_time_at(curve, 0.90), "t95_s": first_time_at(curve, 0.95),
             "sim_time_s": (explore_end_ns or node.now_ns()) / 1e9, "wall_time_s": time.monotonic() - t_wall,
-            "distance_m": ex.distance, **ex.stats, "coverage_curve": curve,
+            "distance_m": ex.distance, **ex.stats, "outcome": "failed" if failure else "succeeded",
+            "failure": failure, "coverage_curve": curve,
             **({"arm_task": arm.report} if arm is not None else {})})
         node.info(json.dumps({k: v for k, v in ex.stats.items()}))
     return 0

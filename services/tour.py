@@ -49,6 +49,7 @@ def main(argv: list[str] | None = None) -> int:
     follower = WaypointFollower(world.tour)
     done = threading.Event()
     reason: list[str] = []
+    failure: list[str] = []
     with Node("tour", BusConfig.from_args(args), impl="waypoints") as node:
         last_cmd = [-(1 << 62)]
         tour_points = np.asarray(world.tour, dtype=float)
@@ -59,6 +60,7 @@ def main(argv: list[str] | None = None) -> int:
             if msg.stamp_ns / 1e9 >= args.max_sim_time:
                 reason.append(f"max sim time {args.max_sim_time:g} s reached at waypoint {follower.index + 1}/"
                               f"{len(world.tour)}")
+                failure.append(f"the sim time ran out at waypoint {follower.index + 1} of {len(world.tour)}")
                 done.set()
                 return
             if msg.stamp_ns - last_cmd[0] < COMMAND_PERIOD_NS:
@@ -70,6 +72,10 @@ def main(argv: list[str] | None = None) -> int:
             if follower.index != before and not follower.done:
                 node.info(f"waypoint {before + 1}/{len(world.tour)} reached at sim {msg.stamp_ns / 1e9:.1f} s; "
                           f"heading for {tuple(np.round(world.tour[follower.index], 2).tolist())}")
+                node.publish("progress", m.Progress(
+                    stamp_ns=msg.stamp_ns, phase="touring", goals_reached=follower.index,
+                    goals_assigned=len(world.tour), distance_m=follower.distance,
+                    detail=f"waypoint {follower.index + 1}/{len(world.tour)}"))
             if follower.done:
                 reason.append(f"tour complete: {len(world.tour)} waypoints in {msg.stamp_ns / 1e9:.1f} s of sim time")
                 done.set()
@@ -88,9 +94,13 @@ def main(argv: list[str] | None = None) -> int:
             return 0  # stopped from outside
         node.publish("cmd_base", m.BaseCommand(vx=0.0, vy=0.0, wz=0.0))
         node.info(reason[0])
+        node.publish("progress", m.Progress(phase="done", goals_reached=follower.index, goals_assigned=len(world.tour),
+                                            distance_m=follower.distance, detail=reason[0]))
         write_service_metrics(args.run_dir, "tour", {"done_reason": reason[0], "distance_m": follower.distance,
                                                      "waypoints_reached": follower.index,
-                                                     "waypoints": len(world.tour)})
+                                                     "waypoints": len(world.tour),
+                                                     "outcome": "failed" if failure else "succeeded",
+                                                     "failure": failure[0] if failure else ""})
     return 0
 
 

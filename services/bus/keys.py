@@ -78,6 +78,8 @@ KEYS: dict[str, KeySpec] = {
                             "followed)"),
         KeySpec("tour", "nav/tour", m.Path, "tour", max_bytes=8 * MIB, description="the tour scenario's waypoints"),
         KeySpec("goal", "nav/goal", m.Pose2D, "explorer", description="the current exploration goal"),
+        KeySpec("progress", "run/progress", m.Progress, "explorer", rate_hz=1,
+                description="how the scenario is doing: phase, coverage, goals, plans (the explorer or the tour)"),
         KeySpec("run_state", "run/state", m.RunState, "supervisor", rate_hz=1,
                 description="starting, running or stopping: the sim steps only while running"),
         KeySpec("frontiers", "explore/frontiers", m.Points, "frontier_detector", rate_hz=2, max_bytes=16 * MIB,

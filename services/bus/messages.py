@@ -54,6 +54,7 @@ __all__ = [
     "PlanRequest",
     "Points",
     "Pose2D",
+    "Progress",
     "RecordingStatus",
     "RunState",
     "ServiceStats",
@@ -406,6 +407,21 @@ class WorldInfo(Message):
 
 
 @dataclass
+class Progress(Message):
+    """How the scenario is doing, once per decision cycle: ``phase`` (exploring, returning, arm task, touring,
+    done), coverage [0, 1], goals, plan requests and failures, distance driven [m], a line of ``detail``."""
+
+    phase: str = string("exploring", ("exploring", "returning", "arm task", "touring", "done"))
+    coverage: float = num(0.0, 0.0, 1.0)
+    goals_reached: int = integer(0, 0, 1 << 31)
+    goals_assigned: int = integer(0, 0, 1 << 31)
+    plan_requests: int = integer(0, 0, 1 << 31)
+    plan_failures: int = integer(0, 0, 1 << 31)
+    distance_m: float = num(0.0, 0.0, 1e7, "m")
+    detail: str = string("", max_len=4096)
+
+
+@dataclass
 class RunState(Message):
     """The supervisor's run state: the sim steps only while ``running``."""
 
@@ -638,7 +654,7 @@ class SwapReply(Message):
 MESSAGE_TYPES: tuple[type[Message], ...] = (
     Clock, PaceHold, Odometry, Pose2D, LaserScan, JointState, BaseCommand, ArmTrajectory, ArmStatus, Collision,
     OccupancyGrid, GridUpdate, Path, Points, TreeEdges, NavStatus, LogLine, ServiceStats, Heartbeat, WorldInfo,
-    RunState, ErrorReply, PlanRequest, PlanReply, MapRequest, ArmPlanRequest, ArmPlanReply, RecordingStatus,
+    Progress, RunState, ErrorReply, PlanRequest, PlanReply, MapRequest, ArmPlanRequest, ArmPlanReply, RecordingStatus,
     StatusRequest,
     StatusReply, StopRequest, StopReply, SwapRequest, SwapReply)
 """Every message type of the bus."""

@@ -19,7 +19,8 @@ from ..bus.node import DEFAULT_PACE_LEAD_S, PACE_CYCLE_S
 from ..bus.session import DEFAULT_ENDPOINT
 from .launch import LaunchError, load_launch, shipped_launch
 from .live_view import LiveViewError, add_live_arguments, live_view
-from .supervisor import Supervisor
+from .progress import RunProgress, run_verdict, summary_lines
+from .supervisor import EXIT_RECORDING_TRUNCATED, Supervisor
 
 __all__ = ["add_explore_arguments", "add_status_arguments", "add_stop_arguments", "add_swap_arguments",
            "add_up_arguments", "run_explore", "run_status", "run_stop", "run_swap", "run_up"]
@@ -224,6 +225,8 @@ def _print_outputs(run_dir: Path) -> None:
         if (run_dir / name).exists():
             print(f"[sapling] {name}: {run_dir / name}")
     print(f"[sapling] logs: {run_dir / 'logs'}")
+    if (run_dir / "run.rrd").exists():
+        print(f"[sapling] open the recording: rerun {run_dir / 'run.rrd'}")
 
 
 def run_up(args: argparse.Namespace) -> int:
@@ -233,7 +236,26 @@ def run_up(args: argparse.Namespace) -> int:
              "until_coverage": "1", "pace_lead": _check_pace_lead(args.pace_lead),
              "min_gain": _check_min_gain(args.min_gain, args.assigner)}
     sup, run_dir, _ = _start_run(args, launch, extra, args.scenario)
-    code = sup.run(max_wall_s=args.max_wall_time)
+    return _watch(sup, run_dir, args, echo_log=False)
+
+
+def _watch(sup: Supervisor, run_dir: Path, args: argparse.Namespace, *, echo_log: bool) -> int:
+    """Run to the end with the progress line, then the summary; the exit code says whether the scenario did
+    what it was for (1: it failed, the summary says why; 3: it did, but the recording was truncated)."""
+    progress = RunProgress(args.robot, args.endpoint, echo_log=echo_log).start()
+    try:
+        code = sup.run(max_wall_s=args.max_wall_time)
+    finally:
+        progress.stop()
+    print("[sapling] summary:")
+    for line in summary_lines(run_dir):
+        print(line)
+    ok, why = run_verdict(run_dir)
+    if code in (0, EXIT_RECORDING_TRUNCATED) and not ok:
+        print(f"[sapling] the scenario failed: {why}")
+        code = 1
+    elif code == 0:
+        print("[sapling] the scenario succeeded")
     _print_outputs(run_dir)
     return code
 
@@ -267,13 +289,7 @@ def run_explore(args: argparse.Namespace) -> int:
     extra = {"assigner": args.assigner, "planner": args.planner, "until_coverage": f"{args.until_coverage:g}",
              "pace_lead": _check_pace_lead(args.pace_lead), "min_gain": _check_min_gain(args.min_gain, args.assigner)}
     sup, run_dir, _ = _start_run(args, "explore", extra, f"explore-{args.assigner}")
-    progress = _ExploreProgress(args)
-    progress.start()
-    try:
-        code = sup.run(max_wall_s=args.max_wall_time)
-    finally:
-        progress.stop()
-    _print_outputs(run_dir)
+    code = _watch(sup, run_dir, args, echo_log=True)
     piece = run_dir / "metrics" / "explore.json"
     if not piece.exists():
         print("[sapling] the explorer wrote no figures (see its log)", file=sys.stderr)
@@ -284,38 +300,14 @@ def run_explore(args: argparse.Namespace) -> int:
     print(f"[sapling] {doc['done_reason']}; coverage {doc['final_coverage']:.3f} at {doc['sim_time_s']:.0f} s of sim "
           f"time; goals {doc['goals_reached']}/{doc['goals_assigned']}, plan failures {doc['plan_failures']}")
     if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(doc, indent=1))
+        try:
+            args.json.parent.mkdir(parents=True, exist_ok=True)
+            args.json.write_text(json.dumps(doc, indent=1))
+        except OSError as exc:
+            print(f"[sapling] cannot write {args.json}: {exc.strerror or exc}", file=sys.stderr)
+            return code or 1
         print(f"[sapling] wrote {args.json}")
     return code
-
-
-class _ExploreProgress:
-    """Prints the explorer's decisions (with coverage and sim time) while the run goes."""
-
-    def __init__(self, args: argparse.Namespace) -> None:
-        self.args = args
-        self.node: Node | None = None
-
-    def start(self) -> None:
-        import threading
-
-        def attach() -> None:
-            time.sleep(1.0)
-            try:
-                self.node = Node("progress", BusConfig(robot=self.args.robot, listen=(), connect=(self.args.endpoint,),
-                                                       mode="client"),
-                                 handle_signals=False, stats_period_s=3600).__enter__()
-                self.node.subscribe(self.node.keys.of("log", "explorer"), m.LogLine,
-                                    lambda msg: print(f"[explore {msg.stamp_ns / 1e9:7.1f} s] {msg.text}", flush=True))
-            except Exception as exc:  # progress lines are a convenience; the run goes on without them
-                print(f"[sapling] no progress lines: {exc}", file=sys.stderr)
-
-        threading.Thread(target=attach, daemon=True).start()
-
-    def stop(self) -> None:
-        if self.node is not None:
-            self.node.__exit__(None, None, None)
 
 
 def _client(args: argparse.Namespace) -> Node:

@@ -160,7 +160,7 @@ def test_an_unwritable_record_directory_is_refused_before_anything_starts(tmp_pa
 def test_a_50_mb_payload_is_dropped_and_the_recorder_stays_small(tmp_path: Path) -> None:
     endpoint = free_tcp_endpoint()
     run = tmp_path / "run"
-    proc = up(run, endpoint, "--world", "house_small", "--max-sim-time", "40", speed="1")
+    proc = up(run, endpoint, "--world", "house_small", "--max-sim-time", "60", speed="2")
     try:
         s = wait_all_ready(endpoint)
         recorder = next(x for x in s["services"] if x["name"] == "recorder")

@@ -78,7 +78,7 @@ def test_tour_maps_the_default_world_and_leaves_a_recording(tmp_path: Path) -> N
 def test_a_service_killed_mid_run_is_restarted_and_the_run_completes(tmp_path: Path) -> None:
     endpoint = free_tcp_endpoint()
     run = tmp_path / "run"
-    proc = up(run, endpoint, "--world", "house_small", "--max-sim-time", "40", speed="4")  # ~10 s of wall time
+    proc = up(run, endpoint, "--world", "house_small", "--max-sim-time", "60", speed="4")  # the tour takes 40 s
     try:
         s = wait_all_ready(endpoint)
         mapper = next(x for x in s["services"] if x["name"] == "mapper")
@@ -99,7 +99,7 @@ def test_garbage_on_every_key_crashes_nothing(tmp_path: Path) -> None:
     """Random bytes, truncations and nan copies on every key, garbage queries and fake tokens: nothing restarts,
     the rejections are counted, the run completes."""
     endpoint = free_tcp_endpoint()
-    proc = up(tmp_path / "run", endpoint, "--world", "house_small", "--max-sim-time", "30", speed="3")
+    proc = up(tmp_path / "run", endpoint, "--world", "house_small", "--max-sim-time", "60", speed="3")
     try:
         before = wait_all_ready(endpoint)
         sent = attack(endpoint, 5.0)

@@ -287,6 +287,28 @@ class RunState(_message.Message):
     state: RunState.State
     def __init__(self, timestamp: _Optional[_Union[_timestamp_pb2.Timestamp, _Mapping]] = ..., state: _Optional[_Union[RunState.State, str]] = ...) -> None: ...
 
+class Progress(_message.Message):
+    __slots__ = ("timestamp", "phase", "coverage", "goals_reached", "goals_assigned", "plan_requests", "plan_failures", "distance_m", "detail")
+    TIMESTAMP_FIELD_NUMBER: _ClassVar[int]
+    PHASE_FIELD_NUMBER: _ClassVar[int]
+    COVERAGE_FIELD_NUMBER: _ClassVar[int]
+    GOALS_REACHED_FIELD_NUMBER: _ClassVar[int]
+    GOALS_ASSIGNED_FIELD_NUMBER: _ClassVar[int]
+    PLAN_REQUESTS_FIELD_NUMBER: _ClassVar[int]
+    PLAN_FAILURES_FIELD_NUMBER: _ClassVar[int]
+    DISTANCE_M_FIELD_NUMBER: _ClassVar[int]
+    DETAIL_FIELD_NUMBER: _ClassVar[int]
+    timestamp: _timestamp_pb2.Timestamp
+    phase: str
+    coverage: float
+    goals_reached: int
+    goals_assigned: int
+    plan_requests: int
+    plan_failures: int
+    distance_m: float
+    detail: str
+    def __init__(self, timestamp: _Optional[_Union[_timestamp_pb2.Timestamp, _Mapping]] = ..., phase: _Optional[str] = ..., coverage: _Optional[float] = ..., goals_reached: _Optional[int] = ..., goals_assigned: _Optional[int] = ..., plan_requests: _Optional[int] = ..., plan_failures: _Optional[int] = ..., distance_m: _Optional[float] = ..., detail: _Optional[str] = ...) -> None: ...
+
 class ErrorReply(_message.Message):
     __slots__ = ("timestamp", "reason")
     TIMESTAMP_FIELD_NUMBER: _ClassVar[int]
