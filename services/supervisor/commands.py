@@ -18,7 +18,9 @@ from ..bus import messages as m
 from ..bus.node import DEFAULT_PACE_LEAD_S, PACE_CYCLE_S
 from ..bus.session import DEFAULT_ENDPOINT
 from .launch import LaunchError, load_launch, shipped_launch
-from .supervisor import Supervisor
+from .live_view import LiveViewError, add_live_arguments, live_view
+from .progress import RunProgress, run_verdict, summary_lines
+from .supervisor import EXIT_RECORDING_TRUNCATED, Supervisor
 
 __all__ = ["add_explore_arguments", "add_status_arguments", "add_stop_arguments", "add_swap_arguments",
            "add_up_arguments", "run_explore", "run_status", "run_stop", "run_swap", "run_up"]
@@ -106,6 +108,7 @@ def add_up_arguments(p: argparse.ArgumentParser) -> None:
                    help="write the run here (default recordings/<date-time>-<scenario>)")
     p.add_argument("--seed", type=int, default=0, help="random seed of the run")
     p.add_argument("--max-wall-time", type=float, default=None, metavar="S", help="give up after S s of wall time")
+    add_live_arguments(p)
     _endpoint_args(p)
 
 
@@ -174,10 +177,19 @@ def _start_run(args: argparse.Namespace, launch_name: str, extra: dict[str, str]
     except (WorldError, OSError) as exc:
         raise CommandError(f"--world {args.world}: {exc}") from None
     values = {"world": args.world, "start": _check_start(args.start), "speed": _check_speed(args.speed),
-              "max_sim_time": f"{args.max_sim_time:g}", "seed": str(args.seed), "robot": args.robot, **extra}
+              "max_sim_time": f"{args.max_sim_time:g}", "seed": str(args.seed), "robot": args.robot, "live": "",
+              **extra}
     if _port_in_use(args.endpoint):
         raise CommandError(f"{args.endpoint} is in use: another run is going (stop it with 'sapling stop') or pass "
                            "--endpoint tcp/127.0.0.1:PORT")
+    try:
+        view = live_view(args)
+    except LiveViewError as exc:
+        raise CommandError(str(exc)) from None
+    if view is not None:
+        values["live"] = view.recorder_arg
+        if view.page_url:
+            print(f"[sapling] watch it live: {view.page_url}", flush=True)
     run_dir = (args.record or Path("recordings") / f"{time.strftime('%Y%m%d-%H%M%S')}-{label}").resolve()
     _check_writable(run_dir, "--record" if args.record else "the recording folder")
     values["run_dir"] = str(run_dir)
@@ -213,6 +225,8 @@ def _print_outputs(run_dir: Path) -> None:
         if (run_dir / name).exists():
             print(f"[sapling] {name}: {run_dir / name}")
     print(f"[sapling] logs: {run_dir / 'logs'}")
+    if (run_dir / "run.rrd").exists():
+        print(f"[sapling] open the recording: rerun {run_dir / 'run.rrd'}")
 
 
 def run_up(args: argparse.Namespace) -> int:
@@ -222,7 +236,26 @@ def run_up(args: argparse.Namespace) -> int:
              "until_coverage": "1", "pace_lead": _check_pace_lead(args.pace_lead),
              "min_gain": _check_min_gain(args.min_gain, args.assigner)}
     sup, run_dir, _ = _start_run(args, launch, extra, args.scenario)
-    code = sup.run(max_wall_s=args.max_wall_time)
+    return _watch(sup, run_dir, args, echo_log=False)
+
+
+def _watch(sup: Supervisor, run_dir: Path, args: argparse.Namespace, *, echo_log: bool) -> int:
+    """Run to the end with the progress line, then the summary; the exit code says whether the scenario did
+    what it was for (1: it failed, the summary says why; 3: it did, but the recording was truncated)."""
+    progress = RunProgress(args.robot, args.endpoint, echo_log=echo_log).start()
+    try:
+        code = sup.run(max_wall_s=args.max_wall_time)
+    finally:
+        progress.stop()
+    print("[sapling] summary:")
+    for line in summary_lines(run_dir):
+        print(line)
+    ok, why = run_verdict(run_dir)
+    if code in (0, EXIT_RECORDING_TRUNCATED) and not ok:
+        print(f"[sapling] the scenario failed: {why}")
+        code = 1
+    elif code == 0:
+        print("[sapling] the scenario succeeded")
     _print_outputs(run_dir)
     return code
 
@@ -245,6 +278,7 @@ def add_explore_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--record", type=Path, default=None, metavar="DIR", help="write the run here")
     p.add_argument("--json", type=Path, default=None, metavar="OUT", help="write the exploration figures here")
     p.add_argument("--max-wall-time", type=float, default=None, metavar="S", help="give up after S s of wall time")
+    add_live_arguments(p)
     _endpoint_args(p)
 
 
@@ -255,13 +289,7 @@ def run_explore(args: argparse.Namespace) -> int:
     extra = {"assigner": args.assigner, "planner": args.planner, "until_coverage": f"{args.until_coverage:g}",
              "pace_lead": _check_pace_lead(args.pace_lead), "min_gain": _check_min_gain(args.min_gain, args.assigner)}
     sup, run_dir, _ = _start_run(args, "explore", extra, f"explore-{args.assigner}")
-    progress = _ExploreProgress(args)
-    progress.start()
-    try:
-        code = sup.run(max_wall_s=args.max_wall_time)
-    finally:
-        progress.stop()
-    _print_outputs(run_dir)
+    code = _watch(sup, run_dir, args, echo_log=True)
     piece = run_dir / "metrics" / "explore.json"
     if not piece.exists():
         print("[sapling] the explorer wrote no figures (see its log)", file=sys.stderr)
@@ -272,38 +300,14 @@ def run_explore(args: argparse.Namespace) -> int:
     print(f"[sapling] {doc['done_reason']}; coverage {doc['final_coverage']:.3f} at {doc['sim_time_s']:.0f} s of sim "
           f"time; goals {doc['goals_reached']}/{doc['goals_assigned']}, plan failures {doc['plan_failures']}")
     if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(doc, indent=1))
+        try:
+            args.json.parent.mkdir(parents=True, exist_ok=True)
+            args.json.write_text(json.dumps(doc, indent=1))
+        except OSError as exc:
+            print(f"[sapling] cannot write {args.json}: {exc.strerror or exc}", file=sys.stderr)
+            return code or 1
         print(f"[sapling] wrote {args.json}")
     return code
-
-
-class _ExploreProgress:
-    """Prints the explorer's decisions (with coverage and sim time) while the run goes."""
-
-    def __init__(self, args: argparse.Namespace) -> None:
-        self.args = args
-        self.node: Node | None = None
-
-    def start(self) -> None:
-        import threading
-
-        def attach() -> None:
-            time.sleep(1.0)
-            try:
-                self.node = Node("progress", BusConfig(robot=self.args.robot, listen=(), connect=(self.args.endpoint,),
-                                                       mode="client"),
-                                 handle_signals=False, stats_period_s=3600).__enter__()
-                self.node.subscribe(self.node.keys.of("log", "explorer"), m.LogLine,
-                                    lambda msg: print(f"[explore {msg.stamp_ns / 1e9:7.1f} s] {msg.text}", flush=True))
-            except Exception as exc:  # progress lines are a convenience; the run goes on without them
-                print(f"[sapling] no progress lines: {exc}", file=sys.stderr)
-
-        threading.Thread(target=attach, daemon=True).start()
-
-    def stop(self) -> None:
-        if self.node is not None:
-            self.node.__exit__(None, None, None)
 
 
 def _client(args: argparse.Namespace) -> Node:
