@@ -1,4 +1,5 @@
-"""rrtcore: the RRT family as a fast, exact planning library (numpy + scipy; no processes, no I/O but files).
+"""rrtcore: the RRT family as a fast, exact planning library (numpy + scipy, a numba-compiled core; no
+processes, no I/O but files).
 
 Quick start::
 
