@@ -1,86 +1,100 @@
 """The `sapling` command: one entry point, one subcommand per job.
 
 ``bench`` (rrtcore benchmarks beside OMPL), ``up`` / ``status`` / ``stop`` (the runtime through the
-supervisor), ``explore`` (autonomous exploration), ``swap`` (a service's implementation at runtime) and
-``replay`` (a recording back onto the bus).
+supervisor), ``explore`` (autonomous exploration), ``swap`` (a service's implementation at runtime),
+``replay`` (a recording back onto the bus), ``recover`` (a crashed run's recording), ``arm-plan``.
+
+Each command's module is imported only when that command runs (or shows its help), so that ``sapling status``
+does not pay for MuJoCo, Pinocchio, SciPy and Rerun (seconds on a loaded machine).
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import os
 import sys
+from dataclasses import dataclass
 
-from rrtcore.bench import cli as bench_cli
-from rrtcore.errors import RRTCoreError
-from sim.arm import cli as arm_cli
-
-from .recording import recover as recover_cli
-from .recording import replay as replay_cli
-from .supervisor import commands
-
-__all__ = ["build_parser", "entry", "main"]
+__all__ = ["COMMANDS", "build_parser", "entry", "main"]
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of `sapling` with every subcommand."""
+@dataclass(frozen=True)
+class Command:
+    """One subcommand: where its options and its run function live, and what it is for."""
+
+    module: str
+    add: str
+    run: str
+    help: str
+    description: str
+    cli_errors: bool = False  # its run function raises CommandError for user mistakes (printed, exit 2)
+
+
+COMMANDS: dict[str, Command] = {
+    "bench": Command("rrtcore.bench.cli", "add_arguments", "run",
+                     "benchmark an rrtcore planner on a scene (optionally side by side with OMPL)",
+                     "Run a planner over trials with seeds SEED, SEED+1, ... on a scene; print a table of success, "
+                     "time to first solution, path length (raw and smoothed); optionally write JSON, a plot, a "
+                     "parameter sweep, or OMPL's figures beside ours."),
+    "up": Command("services.supervisor.commands", "add_up_arguments", "run_up",
+                  "start a run: every service of a launch file as its own process",
+                  "Start the services of a launch file, watch and restart them, record the run, and stop everything "
+                  "when the scenario ends (or on Ctrl-C).", cli_errors=True),
+    "explore": Command("services.supervisor.commands", "add_explore_arguments", "run_explore",
+                       "explore a world autonomously (the whole stack, headless)",
+                       "Run the exploration stack through the supervisor until exploration is done, the coverage "
+                       "target is reached or the sim time is up; print progress and write the figures as JSON.",
+                       cli_errors=True),
+    "status": Command("services.supervisor.commands", "add_status_arguments", "run_status",
+                      "show the services of the running run",
+                      "Ask the running run's supervisor for each service: state, health, pid, restarts, uptime, "
+                      "implementation, message rate, rejected payloads. Example: sapling status --json",
+                      cli_errors=True),
+    "replay": Command("services.recording.replay", "add_arguments", "run",
+                      "put a recording back onto the bus (or --list its channels)",
+                      "Replay the bus messages of a recording (a run directory or an MCAP file) onto the bus with "
+                      "their original timing (scaled by --speed), to test a service against them. Example: sapling "
+                      "replay recordings/RUN --key scan"),
+    "swap": Command("services.supervisor.commands", "add_swap_arguments", "run_swap",
+                    "replace a running service's implementation without dropping a request",
+                    "Start the service again with another implementation, wait until it is ready, route new requests "
+                    "to it, let the old instance answer what it has, then stop it. Example: sapling swap "
+                    "global_planner rrt_connect", cli_errors=True),
+    "arm-plan": Command("sim.arm.cli", "add_arguments", "run",
+                        "plan a timed arm trajectory on an arm scene (p-RRT, p-RRT*, ...)",
+                        "Plan the arm from start to goal around the scene's obstacles (IK, search, shortcut, "
+                        "retiming, sample-by-sample check); print a summary; optionally write JSON and a plot of q, "
+                        "q-dot, q-ddot."),
+    "stop": Command("services.supervisor.commands", "add_stop_arguments", "run_stop",
+                    "stop the running run", "Ask the running run's supervisor to stop every service and end the run. "
+                    "Example: sapling stop", cli_errors=True),
+    "recover": Command("services.recording.recover", "add_arguments", "run",
+                       "make a crashed run's recording readable (MCAP segments, .rrd)",
+                       "Close the MCAP segments a killed recorder or a full disk left without their footer, and "
+                       "rewrite .rrd files that 'rerun rrd verify' refuses, keeping every message that reached the "
+                       "disk. Example: sapling recover recordings/RUN"),
+}
+
+
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The argument parser of `sapling`; with ``command``, that command's options too (its module imported),
+    otherwise every command's (every module imported)."""
     parser = argparse.ArgumentParser(
         prog="sapling",
         description="Sapling: RRT-family planning for a MuJoCo mobile manipulator.",
         epilog="Run 'sapling COMMAND --help' for a command's options.",
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    bench = sub.add_parser(
-        "bench", help="benchmark an rrtcore planner on a scene (optionally side by side with OMPL)",
-        description="Run a planner over trials with seeds SEED, SEED+1, ... on a scene; print a table of "
-                    "success, time to first solution, path length (raw and smoothed); optionally write "
-                    "JSON, a plot, a parameter sweep, or OMPL's figures beside ours.",
-    )
-    bench_cli.add_arguments(bench)
-    bench.set_defaults(handler=bench_cli.run)
-
-    up = sub.add_parser("up", help="start a run: every service of a launch file as its own process",
-                        description="Start the services of a launch file, watch and restart them, record the run, "
-                                    "and stop everything when the scenario ends (or on Ctrl-C).")
-    commands.add_up_arguments(up)
-    up.set_defaults(handler=commands.handle(commands.run_up))
-    explore = sub.add_parser("explore", help="explore a world autonomously (the whole stack, headless)",
-                             description="Run the exploration stack through the supervisor until exploration is "
-                                         "done, the coverage target is reached or the sim time is up; print "
-                                         "progress and write the figures as JSON.")
-    commands.add_explore_arguments(explore)
-    explore.set_defaults(handler=commands.handle(commands.run_explore))
-    status = sub.add_parser("status", help="show the services of the running run")
-    commands.add_status_arguments(status)
-    status.set_defaults(handler=commands.handle(commands.run_status))
-    replay = sub.add_parser("replay", help="put a recording back onto the bus (or --list its channels)",
-                            description="Replay the bus messages of a recording (a run directory or an MCAP file) "
-                                        "onto the bus with their original timing (scaled by --speed), to test a "
-                                        "service against them. Example: sapling replay recordings/RUN --key scan")
-    replay_cli.add_arguments(replay)
-    replay.set_defaults(handler=replay_cli.run)
-    swap = sub.add_parser("swap", help="replace a running service's implementation without dropping a request",
-                          description="Start the service again with another implementation, wait until it is ready, "
-                                      "route new requests to it, let the old instance answer what it has, then stop "
-                                      "it. Example: sapling swap global_planner rrt_connect")
-    commands.add_swap_arguments(swap)
-    swap.set_defaults(handler=commands.handle(commands.run_swap))
-    arm_plan = sub.add_parser("arm-plan", help="plan a timed arm trajectory on an arm scene (p-RRT, p-RRT*, ...)",
-                              description="Plan the arm from start to goal around the scene's obstacles (IK, search, "
-                                          "shortcut, retiming, sample-by-sample check); print a summary; optionally "
-                                          "write JSON and a plot of q, q-dot, q-ddot.")
-    arm_cli.add_arguments(arm_plan)
-    arm_plan.set_defaults(handler=arm_cli.run)
-    stop = sub.add_parser("stop", help="stop the running run")
-    commands.add_stop_arguments(stop)
-    stop.set_defaults(handler=commands.handle(commands.run_stop))
-    recover = sub.add_parser("recover", help="make a crashed run's recording readable (MCAP segments, .rrd)",
-                             description="Close the MCAP segments a killed recorder or a full disk left without "
-                                         "their footer, and rewrite .rrd files that 'rerun rrd verify' refuses, "
-                                         "keeping every message that reached the disk. "
-                                         "Example: sapling recover recordings/RUN")
-    recover_cli.add_arguments(recover)
-    recover.set_defaults(handler=recover_cli.run)
+    for name, cmd in COMMANDS.items():
+        p = sub.add_parser(name, help=cmd.help, description=cmd.description)
+        if command is None or command == name:
+            module = importlib.import_module(cmd.module)
+            getattr(module, cmd.add)(p)
+            run = getattr(module, cmd.run)
+            if cmd.cli_errors:
+                run = module.handle(run)
+            p.set_defaults(handler=run)
     return parser
 
 
@@ -95,21 +109,31 @@ def main(argv: list[str] | None = None) -> int:
     return _run(argv)[0]
 
 
+def _chosen(argv: list[str]) -> str | None:
+    """The subcommand ``argv`` names (the first argument that is one), if any."""
+    return next((a for a in argv if a in COMMANDS), None)
+
+
 def _run(argv: list[str] | None) -> tuple[int, str | None]:
     """(exit code, the command run)."""
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(_chosen(argv) or "")
     args = parser.parse_args(argv)
     if getattr(args, "handler", None) is None:
         parser.print_help()
         return 2, None
     try:
         return int(args.handler(args)), args.command
-    except RRTCoreError as exc:
-        print(f"sapling {args.command}: error: {exc}", file=sys.stderr)
-        return 2, args.command
     except KeyboardInterrupt:
         print(f"sapling {args.command}: interrupted", file=sys.stderr)
         return 130, args.command
+    except Exception as exc:
+        from rrtcore.errors import RRTCoreError  # only now: importing rrtcore costs SciPy
+
+        if isinstance(exc, RRTCoreError):
+            print(f"sapling {args.command}: error: {exc}", file=sys.stderr)
+            return 2, args.command
+        raise
 
 
 def entry() -> None:

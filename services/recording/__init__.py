@@ -3,17 +3,19 @@ and replay of a recording onto the bus.
 
 ``McapSegments`` and ``RerunWriter`` are plain objects; ``RecordingSink`` queues samples, checks them and
 writes both from one thread (the core of ``services.recorder``); :mod:`.recover` closes what a crash or a full
-disk left. Reading back lives in :mod:`services.recording.replay` (``replay``, ``list_channels``,
-``iter_messages``); it is not imported here so that ``python -m services.recording.replay`` runs cleanly.
+disk left; :mod:`.live` says where a recording also streams. Reading back lives in :mod:`.replay`. The names
+below are imported on first use, so that importing a light module of this package (``.live``, ``.recover``)
+does not import Rerun.
 """
 
-from ..grid_mirror import GridMirror, occupancy_to_grey
-from .mcap_writer import McapSegments, segment_paths
-from .rerun_writer import RerunWriter, RobotModel, make_blueprint
-from .sink import RecordingSink, SinkCounts
+from __future__ import annotations
+
+import importlib
+from typing import Any
 
 __all__ = [
     "GridMirror",
+    "LiveStream",
     "McapSegments",
     "RecordingSink",
     "RerunWriter",
@@ -23,3 +25,14 @@ __all__ = [
     "occupancy_to_grey",
     "segment_paths",
 ]
+
+_WHERE = {"GridMirror": "..grid_mirror", "occupancy_to_grey": "..grid_mirror", "LiveStream": ".live",
+          "McapSegments": ".mcap_writer", "segment_paths": ".mcap_writer", "RerunWriter": ".rerun_writer",
+          "RobotModel": ".rerun_writer", "make_blueprint": ".rerun_writer", "RecordingSink": ".sink",
+          "SinkCounts": ".sink"}
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _WHERE:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return getattr(importlib.import_module(_WHERE[name], __name__), name)

@@ -11,8 +11,6 @@ import sys
 import time
 from pathlib import Path
 
-from rrtcore.assigner import AssignerOptions
-
 from ..bus import BusConfig, Node, RequestError
 from ..bus import messages as m
 from ..bus.node import DEFAULT_PACE_LEAD_S, PACE_CYCLE_S
@@ -44,6 +42,8 @@ def _pace_lead_arg(p: argparse.ArgumentParser) -> None:
 
 
 def _min_gain_arg(p: argparse.ArgumentParser) -> None:
+    from rrtcore.assigner import AssignerOptions
+
     p.add_argument("--min-gain", type=float, default=AssignerOptions.min_gain, metavar="M2",
                    help="a frontier that opens less unknown area [m^2] is not worth a trip; when none is left for "
                         f"{AssignerOptions.done_cycles} decision cycles, exploration is done (default "
@@ -63,6 +63,8 @@ def _check_min_gain(value: float, assigner: str) -> str:
     ``MIN_GAIN_WARN`` of that reach."""
     if not value >= 0.0:
         raise CommandError(f"--min-gain must be a number >= 0 (m^2 of unknown area), got {value:g}")
+    from rrtcore.assigner import AssignerOptions
+
     from ..explorer import assigner_options
 
     opts = assigner_options(assigner, AssignerOptions.robot_radius, value, AssignerOptions.done_cycles)

@@ -16,7 +16,7 @@ import sys
 from dataclasses import dataclass
 from urllib.parse import quote
 
-from ..recording.rerun_writer import LiveStream, make_blueprint
+from ..recording.live import LiveStream
 
 __all__ = ["DEFAULT_WEB_PORT", "LiveView", "add_live_arguments", "live_view"]
 
@@ -88,6 +88,8 @@ def live_view(args: argparse.Namespace) -> LiveView | None:
             raise LiveViewError("--view needs a display (neither DISPLAY nor WAYLAND_DISPLAY is set); use "
                                 "--serve-web to watch in a browser instead")
         import rerun as rr
+
+        from ..recording.rerun_writer import make_blueprint
 
         port = _a_free_port("127.0.0.1", DEFAULT_GRPC_PORT)
         try:
