@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -82,7 +83,7 @@ def test_bench_errors_are_clear(argv: list[str], message: str, capsys: pytest.Ca
     assert main(["bench", *argv]) == 2
     err = capsys.readouterr().err
     assert err.startswith("sapling bench: error:")
-    assert pytest.importorskip("re").search(message, err), err
+    assert re.search(message, err), err
 
 
 def test_bad_scene_file_error_names_the_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

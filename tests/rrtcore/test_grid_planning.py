@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -49,7 +51,7 @@ def test_plans_through_the_door_exactly(planner: str) -> None:
 def test_refusals_say_why(goal: tuple[float, float], message: str) -> None:
     plan = plan_on_grid(room_with_wall(), RES, (0.0, 0.0), GridPlanRequest(start=(1.0, 1.0), goal=goal, inflation=0.3))
     assert not plan.success
-    assert pytest.importorskip("re").search(message, plan.error), plan.error
+    assert re.search(message, plan.error), plan.error
 
 
 def test_a_goal_just_inside_the_inflation_moves_out_when_allowed() -> None:

@@ -20,6 +20,7 @@ from services.bus import BusConfig, free_tcp_endpoint
 from services.recording.mcap_writer import segment_paths
 from services.recording.recover import mcap_state
 
+from .conftest import _wait_for
 from .test_runtime import status, up, wait_all_ready
 from .vandal import Vandal
 
@@ -88,10 +89,8 @@ def test_a_killed_recorder_loses_at_most_a_second_and_every_segment_is_readable(
     try:
         s = wait_all_ready(endpoint)
         recorder = next(x for x in s["services"] if x["name"] == "recorder")
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline and not segment_paths(run):
-            time.sleep(0.2)  # waiting for a file to appear, then let it record a few seconds of the run
-        time.sleep(3.0)
+        # let it record a while: a segment of 300 kB (a few seconds of the run)
+        assert _wait_for(lambda: bool(segment_paths(run)) and segment_paths(run)[0].stat().st_size > 300_000, 60)
         killed_at = time.time_ns()
         os.kill(recorder["pid"], signal.SIGKILL)
         stdout, _ = proc.communicate(timeout=300)

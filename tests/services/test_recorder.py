@@ -29,6 +29,8 @@ from services.recording import recover as rec_tools
 from services.recording.mcap_writer import segment_paths
 from services.recording.replay import ReadReport, ReplayError, iter_messages, list_channels, replay
 
+from .conftest import _wait_for
+
 ROOT = Path(__file__).resolve().parents[2]
 RERUN = shutil.which("rerun") or str(Path(sys.executable).with_name("rerun"))
 
@@ -434,9 +436,7 @@ def test_a_nearly_full_disk_stops_the_recording_cleanly(tmp_path) -> None:
     with RecordingSink(tmp_path, _gate, flush_every_s=0.05, disk_reserve_bytes=free + (1 << 30),
                        on_state=lambda s: states.append(s.state)) as sink:
         sink.submit("sapling/r/sim/odom", *_sample(m.Odometry(stamp_ns=7_000_000_000, x=1.0)))
-        deadline = time.monotonic() + 10
-        while sink.state == "recording" and time.monotonic() < deadline:
-            time.sleep(0.02)
+        assert _wait_for(lambda: sink.state != "recording", 10)
         sink.submit("sapling/r/sim/odom", *_sample(m.Odometry(stamp_ns=8_000_000_000, x=2.0), seq=2))
     assert "truncated" in states and sink.state == "truncated"
     assert "the disk is nearly full" in sink.reason and sink.last_written_stamp_ns == 7_000_000_000

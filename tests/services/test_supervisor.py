@@ -18,6 +18,8 @@ from services.bus import BusConfig, free_tcp_endpoint
 from services.supervisor import LaunchError, load_launch, shipped_launch
 from services.supervisor.commands import _check_min_gain
 
+from .conftest import _wait_for
+
 WORKER = Path(__file__).with_name("worker_script.py")
 
 
@@ -258,8 +260,7 @@ def test_sigterm_to_sapling_up_stops_every_child(tmp_path: Path) -> None:
         out, _ = proc.communicate(timeout=60)
         assert proc.returncode == 130, out
         assert "interrupted (SIGINT/SIGTERM)" in out
-        time.sleep(0.2)
-        assert not any(pid_alive(p) for p in pids)
+        assert _wait_for(lambda: not any(pid_alive(p) for p in pids), 10)
     finally:
         proc.kill()
 
@@ -314,10 +315,7 @@ def test_a_killed_supervisor_leaves_no_services_behind(tmp_path: Path) -> None:
         pids = [s["pid"] for s in status["services"]]
         proc.send_signal(signal.SIGKILL)  # no chance to stop anything itself
         proc.wait(10)
-        end = time.monotonic() + 15
-        while time.monotonic() < end and any(pid_alive(p) for p in pids):
-            time.sleep(0.1)
-        assert not any(pid_alive(p) for p in pids), "services outlived their supervisor"
+        assert _wait_for(lambda: not any(pid_alive(p) for p in pids), 15), "services outlived their supervisor"
     finally:
         if proc.poll() is None:
             proc.kill()

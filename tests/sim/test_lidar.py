@@ -162,7 +162,7 @@ def test_one_multiray_call_per_scan(monkeypatch: pytest.MonkeyPatch) -> None:
 
 
 def test_robot_does_not_see_itself() -> None:
-    robot_model = pytest.importorskip("sim.robot_model")
+    from sim import robot_model  # our own module: a failure to import is a failure, never a skip
     from sim.worlds import resolve_world
 
     world = resolve_world("default")

@@ -414,7 +414,8 @@ def test_world_mjcf_with_a_robot_fragment() -> None:
 
 
 def test_world_mjcf_with_the_robot_model() -> None:
-    robot_model = pytest.importorskip("sim.robot_model")
+    from sim import robot_model  # our own module: a failure to import is a failure, never a skip
+
     world = resolve_world("default")
     xml = world_mjcf(world, robot_model.robot_body_xml(), robot_model.robot_actuators_xml())
     model = mujoco.MjModel.from_xml_string(xml)
