@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import shutil
 import socket
@@ -132,11 +133,24 @@ def add_swap_arguments(p: argparse.ArgumentParser) -> None:
     _endpoint_args(p)
 
 
+def check_endpoint(text: str, option: str = "--endpoint") -> tuple[str, int]:
+    """(host, port) of a ``tcp/HOST:PORT`` endpoint; a CommandError naming the option and value otherwise."""
+    proto, sep, rest = text.partition("/")
+    host, _, port = rest.rpartition(":")
+    if not sep or proto != "tcp" or not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise CommandError(f"{option} must be tcp/HOST:PORT with a port 1-65535, e.g. tcp/127.0.0.1:7447; "
+                           f"got {text!r}")
+    return host.strip("[]"), int(port)
+
+
 def _port_in_use(endpoint: str) -> bool:
-    host, _, port = endpoint.removeprefix("tcp/").rpartition(":")
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+    host, port = check_endpoint(endpoint)
+    with socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET, socket.SOCK_STREAM) as s:
         s.settimeout(0.3)
-        return s.connect_ex((host.strip("[]") or "127.0.0.1", int(port))) == 0
+        try:
+            return s.connect_ex((host, port)) == 0
+        except OSError as exc:  # a host name that does not resolve
+            raise CommandError(f"--endpoint {endpoint!r}: {exc.strerror or exc}") from None
 
 
 def _check_speed(text: str) -> str:
@@ -146,21 +160,32 @@ def _check_speed(text: str) -> str:
         value = float(text)
     except ValueError:
         raise CommandError(f"--speed must be a positive number or 'max', got {text!r}") from None
-    if value <= 0:
+    if not (math.isfinite(value) and value > 0):
         raise CommandError(f"--speed must be a positive number or 'max', got {text!r}")
     return text
 
 
-def _check_start(text: str | None) -> str:
+def _check_start(text: str | None, world) -> str:
+    """The ``--start`` pose for the launch file, checked like a world file's own start: three finite numbers,
+    on the map, at least START_CLEARANCE from every obstacle."""
     if text is None:
         return ""
     parts = text.split(",")
     try:
         if len(parts) != 3:
             raise ValueError
-        [float(p) for p in parts]
+        x, y, yaw = (float(p) for p in parts)
+        if not all(math.isfinite(v) for v in (x, y, yaw)):
+            raise ValueError
     except ValueError:
-        raise CommandError(f"--start must be X,Y,YAW (three numbers), got {text!r}") from None
+        raise CommandError(f"--start must be X,Y,YAW (three finite numbers), got {text!r}") from None
+    from sim.world import tour_violations
+    from sim.world_constants import START_CLEARANCE
+
+    if tour_violations(world, [(x, y)], START_CLEARANCE):
+        raise CommandError(f"--start {text}: ({x:g}, {y:g}) is off the map of {world.name} or within "
+                           f"{START_CLEARANCE:g} m of an obstacle (the world's own start is "
+                           f"{world.start[0]:g},{world.start[1]:g},{world.start[2]:g})")
     return text
 
 
@@ -175,10 +200,16 @@ def _start_run(args: argparse.Namespace, launch_name: str, extra: dict[str, str]
     from sim.worlds import WorldError, resolve_world
 
     try:
-        resolve_world(args.world)  # a bad world is the user's mistake: say so before starting anything
+        world = resolve_world(args.world)  # a bad world is the user's mistake: say so before starting anything
     except (WorldError, OSError) as exc:
         raise CommandError(f"--world {args.world}: {exc}") from None
-    values = {"world": args.world, "start": _check_start(args.start), "speed": _check_speed(args.speed),
+    if not (math.isfinite(args.max_sim_time) and args.max_sim_time > 0):
+        raise CommandError(f"--max-sim-time must be a positive number of seconds, got {args.max_sim_time:g}")
+    if args.seed < 0:
+        raise CommandError(f"--seed must be >= 0, got {args.seed}")
+    if args.max_wall_time is not None and not (math.isfinite(args.max_wall_time) and args.max_wall_time > 0):
+        raise CommandError(f"--max-wall-time must be a positive number of seconds, got {args.max_wall_time:g}")
+    values = {"world": args.world, "start": _check_start(args.start, world), "speed": _check_speed(args.speed),
               "max_sim_time": f"{args.max_sim_time:g}", "seed": str(args.seed), "robot": args.robot, "live": "",
               **extra}
     if _port_in_use(args.endpoint):
