@@ -69,6 +69,20 @@ COMMANDS: dict[str, Command] = {
     "stop": Command("services.supervisor.commands", "add_stop_arguments", "run_stop",
                     "stop the running run", "Ask the running run's supervisor to stop every service and end the run. "
                     "Example: sapling stop", cli_errors=True),
+    "keys": Command("services.bus.trust", "add_arguments", "run",
+                    "make a run's keys for several hosts: a CA, certificates, access control",
+                    "Make the trust material of a run across hosts: TLS with mutual authentication and Zenoh access "
+                    "control that denies by default. Example: sapling keys init run-keys --hosts robot,workstation"),
+    "agent": Command("services.supervisor.agent", "add_arguments", "run",
+                     "run the services a supervisor places on this host (a run across hosts)",
+                     "Join a run's bus and start, watch and stop the services its supervisor places on this host "
+                     "(sapling up --place ROLE=HOST). Example: sapling agent --name ws --endpoint "
+                     "tls/192.168.1.10:7447 --keys run-keys", cli_errors=True),
+    "router": Command("services.supervisor.zenoh_router", "add_arguments", "run",
+                      "run a Zenoh router for hosts that cannot reach each other directly",
+                      "A Zenoh router (TLS and the run's access control with --keys) that the run's processes "
+                      "connect through. Example: sapling router --listen tls/0.0.0.0:7448 --keys run-keys",
+                      cli_errors=True),
     "recover": Command("services.recording.recover", "add_arguments", "run",
                        "make a crashed run's recording readable (MCAP segments, .rrd)",
                        "Close the MCAP segments a killed recorder or a full disk left without their footer, and "

@@ -40,7 +40,13 @@ class Controller:
         self.refused = 0  # commands not sent because they were not finite
 
     def on_path(self, msg: m.Path) -> None:
+        """Follow a new path; an empty one means stop here (the explorer's end of run: only the controller
+        and the tour may command the base)."""
         if msg.points.shape[0] < 1:
+            self.follower = None
+            self.path_seq = msg.seq
+            self.node.publish("cmd_base", m.BaseCommand(stamp_ns=msg.stamp_ns))
+            self._report("idle", "told to stop (an empty path)")
             return
         self.follower = PathFollower(msg.points[:, :2], self.options)
         self.path_seq = msg.seq
@@ -57,7 +63,7 @@ class Controller:
             return
         self._last_cmd = msg.stamp_ns
         if self.follower is None or self.state in ("reached", "blocked"):
-            if self.state in ("reached", "blocked"):
+            if self.state in ("reached", "blocked") or (self.follower is None and self.path_seq):
                 self.node.publish("cmd_base", m.BaseCommand(stamp_ns=msg.stamp_ns))
             return
         out = self.follower.step(msg.x, msg.y, msg.yaw, self.scan_points)

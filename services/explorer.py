@@ -477,7 +477,7 @@ def main(argv: list[str] | None = None) -> int:
             node.stopping.wait(0.01)
         if reason is None:
             return 0
-        node.publish("cmd_base", m.BaseCommand())
+        node.publish("path", m.Path(points=np.zeros((0, 3))))  # the controller stops the base
         if arm is not None:
             node.info(f"arm task: {arm_outcome}")
         publish_progress(node, ex, reason, arm, arm_outcome)

@@ -117,6 +117,15 @@ KEYS: dict[str, KeySpec] = {
                 description="end the run"),
         KeySpec("swap", "rpc/swap", m.SwapRequest, "supervisor", kind="query", reply=m.SwapReply,
                 description="replace a service by another implementation without a dropped request"),
+        # the process managers on other hosts (sapling agent), driven by the supervisor: <host>/<agent instance> last
+        KeySpec("agent_start", "rpc/agent/start", m.AgentStart, "agent", kind="query", reply=m.AgentStarted,
+                description="rpc/agent/start/<host>/<instance>: start a service process on that host"),
+        KeySpec("agent_stop", "rpc/agent/stop", m.AgentStop, "agent", kind="query", reply=m.AgentStopped,
+                description="rpc/agent/stop/<host>/<instance>: stop or kill one of its processes, or all of them"),
+        KeySpec("agent_files", "rpc/agent/files", m.AgentFilesRequest, "agent", kind="query", reply=m.AgentFiles,
+                max_bytes=32 * MIB, description="rpc/agent/files/<host>/<instance>: its run folder's metrics and logs"),
+        KeySpec("agent_status", "agent/procs", m.AgentStatus, "agent", rate_hz=2,
+                description="agent/procs/<host>: the agent's process table"),
     )
 }
 QUERIES = {spec.path.removeprefix("rpc/"): spec for spec in KEYS.values() if spec.kind == "query"}
@@ -159,7 +168,8 @@ class Keys:
         return f"{self.prefix}/alive/{service}/{instance or '*'}"
 
     def query(self, name: str) -> str:
-        """Key of a registered request/reply endpoint (plan, arm_plan, map, swap, status, stop)."""
+        """Key of a registered request/reply endpoint (plan, arm_plan, map, swap, status, stop, agent/start,
+        ...)."""
         if name not in QUERIES:
             raise AttributeError(f"no query endpoint {name!r}; registered: {', '.join(QUERIES)}")
         return f"{self.prefix}/rpc/{name}"

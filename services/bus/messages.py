@@ -651,12 +651,117 @@ class SwapReply(Message):
     swap_s: float = num(0.0, 0.0, DURATION_LIMIT_S, "s")
 
 
+MAX_ARGS = 256
+"""The most command-line arguments (and environment variables) an agent is asked to start a process with."""
+MAX_FILE_BYTES = 4 << 20
+"""[bytes] the largest file an agent sends back at the end of a run (a log's end beyond it is cut)."""
+
+
+@dataclass
+class AgentStart(Message):
+    """Ask an agent to start one service process (see bus.proto: the agent puts its own Python and run folder
+    where ``python`` and ``run_dir`` appear in ``argv``, and its own bus settings in ``env``)."""
+
+    run_id: str = string("", max_len=256)
+    handle: str = string("", max_len=256)
+    service: str = string("", max_len=256)
+    argv: list[str] = field(default_factory=list)
+    env: dict[str, str] = field(default_factory=dict)
+    python: str = string("", max_len=4096)
+    run_dir: str = string("", max_len=4096)
+    grace_s: float = num(5.0, 0.0, 3600.0, "s")
+
+    def rules(self) -> None:
+        if not self.argv:
+            raise DecodeError("value", "AgentStart.argv is empty: nothing to run")
+        if len(self.argv) > MAX_ARGS or len(self.env) > MAX_ARGS:
+            raise DecodeError("range", f"AgentStart: {len(self.argv)} arguments and {len(self.env)} environment "
+                                       f"variables; at most {MAX_ARGS} of each")
+        if any(len(a) > 65536 for a in (*self.argv, *self.env, *self.env.values())):
+            raise DecodeError("range", "AgentStart: an argument or environment entry is longer than 65536 characters")
+
+
+@dataclass
+class AgentStarted(Message):
+    """The process an agent started: its pid on the agent's host."""
+
+    handle: str = string("", max_len=256)
+    pid: int = integer(0, 0, 1 << 31)
+    host: str = string("", max_len=256)
+
+
+@dataclass
+class AgentStop(Message):
+    """Stop (``kill``: SIGKILL at once) one process of an agent, or all of the run's when ``handle`` is ""."""
+
+    handle: str = string("", max_len=256)
+    kill: bool = False
+
+
+@dataclass
+class AgentStopped(Message):
+    """How the stopped process ended (``known`` False: the agent did not know it)."""
+
+    handle: str = string("", max_len=256)
+    exit_code: int = integer(0, -(1 << 31), (1 << 31) - 1)
+    known: bool = False
+    killed: bool = False
+
+
+@dataclass
+class AgentFilesRequest(Message):
+    """Ask an agent for the end of one process's log (``handle``) or, with ``handle`` "", the run folder's
+    metrics and logs."""
+
+    handle: str = string("", max_len=256)
+    tail_lines: int = integer(15, 0, 100_000)
+
+
+@dataclass
+class AgentFiles(Message):
+    """Files of an agent's run folder by their path in it (``map.yaml``, ``metrics/explore.json``,
+    ``logs/explorer.log``), or the ``tail`` of one log."""
+
+    files: dict[str, bytes] = field(default_factory=dict)
+    tail: str = string("", max_len=1 << 20)
+
+    def rules(self) -> None:
+        for name, data in self.files.items():
+            parts = name.split("/")
+            if (any(p in ("", ".", "..") or p.startswith(".") for p in parts) or len(parts) > 2
+                    or (len(parts) == 2 and parts[0] not in ("metrics", "logs"))):
+                raise DecodeError("value", f"AgentFiles: {name!r} is not NAME, metrics/NAME or logs/NAME")
+            if len(data) > MAX_FILE_BYTES:
+                raise DecodeError("range", f"AgentFiles: {name} is {len(data)} bytes, more than {MAX_FILE_BYTES}")
+
+
+@dataclass
+class AgentProcess:
+    """One row of an agent's process table (``exit_code`` None while it runs)."""
+
+    handle: str = ""
+    service: str = ""
+    pid: int = 0
+    exit_code: int | None = None
+
+
+@dataclass
+class AgentStatus(Message):
+    """An agent's process table, twice a second and whenever a process ends."""
+
+    host: str = string("", max_len=256)
+    run_id: str = string("", max_len=256)
+    processes: list[AgentProcess] = field(default_factory=list)
+    instance: str = string("", max_len=256)
+
+
 MESSAGE_TYPES: tuple[type[Message], ...] = (
     Clock, PaceHold, Odometry, Pose2D, LaserScan, JointState, BaseCommand, ArmTrajectory, ArmStatus, Collision,
     OccupancyGrid, GridUpdate, Path, Points, TreeEdges, NavStatus, LogLine, ServiceStats, Heartbeat, WorldInfo,
     Progress, RunState, ErrorReply, PlanRequest, PlanReply, MapRequest, ArmPlanRequest, ArmPlanReply, RecordingStatus,
     StatusRequest,
-    StatusReply, StopRequest, StopReply, SwapRequest, SwapReply)
+    StatusReply, StopRequest, StopReply, SwapRequest, SwapReply, AgentStart, AgentStarted, AgentStop, AgentStopped,
+    AgentFilesRequest, AgentFiles, AgentStatus)
 """Every message type of the bus."""
 
 

@@ -43,6 +43,7 @@ import time
 import traceback
 from collections import Counter, deque
 from collections.abc import Callable
+from dataclasses import replace
 from typing import Any, TypeVar
 
 import zenoh
@@ -139,6 +140,8 @@ class Node:
                  heartbeat_period_s: float = HEARTBEAT_PERIOD_S) -> None:
         self.service = service
         self.bus = bus or BusConfig.from_env()
+        if self.bus.keys is not None and not self.bus.identity:
+            self.bus = replace(self.bus, identity=service)  # a service shows its own certificate
         self.keys = Keys(self.bus.robot)
         self.impl = impl
         self.instance = instance or os.environ.get(INSTANCE_ENV) or new_instance_id()
@@ -525,7 +528,7 @@ class Node:
             key, self._safe(f"liveliness subscriber of {key}", on_sample), history=True))
 
     # -- requests ---------------------------------------------------------------------------------
-    def serve(self, name: str, handler: Callable[[Any], m.Message], *, workers: int = 0) -> None:
+    def serve(self, name: str, handler: Callable[[Any], m.Message], *, workers: int = 0, at: str = "") -> None:
         """Answer requests on ``rpc/<name>``: ``handler(request)`` gets the checked request (of the endpoint's
         registered type) and returns the reply; an exception (or a rejected request) becomes an
         :class:`ErrorReply` with its reason, never silence.
@@ -534,11 +537,12 @@ class Node:
         hands each query to one of that many guarded threads of this node (for handlers that block or wait on
         the bus themselves). When the supervisor routes ``name`` to this service (it lists it in
         ``SAPLING_ROUTED_RPC``), the node answers on its instance key instead and the supervisor forwards.
+        ``at``: one more key chunk, for an endpoint per host (``rpc/agent/start/<host>``).
         """
         spec = QUERIES.get(name)
         if spec is None:
             raise AttributeError(f"no query endpoint {name!r}; registered: {', '.join(QUERIES)}")
-        key = self.keys.query(name)
+        key = self.keys.query(name) + (f"/{at}" if at else "")
         listen = self.keys.instance_query(self.instance, name) if name in routed_rpc_names() else key
 
         def answer(query: zenoh.Query) -> None:
@@ -608,14 +612,14 @@ class Node:
                                        f"not a {spec.reply.__name__}")  # type: ignore[union-attr]
         return reply
 
-    def request(self, name: str, msg: m.Message, timeout_s: float = 5.0) -> Any:
-        """Send a request to ``rpc/<name>`` and return the checked reply (of the endpoint's registered reply
-        type); raises :class:`RequestError` with the server's reason, when the reply is rejected, or when
-        nobody answers within ``timeout_s``."""
+    def request(self, name: str, msg: m.Message, timeout_s: float = 5.0, *, at: str = "") -> Any:
+        """Send a request to ``rpc/<name>`` (``at``: one more key chunk, as in :meth:`serve`) and return the
+        checked reply (of the endpoint's registered reply type); raises :class:`RequestError` with the
+        server's reason, when the reply is rejected, or when nobody answers within ``timeout_s``."""
         if name not in QUERIES:
             raise AttributeError(f"no query endpoint {name!r}; registered: {', '.join(QUERIES)}")
         spec = QUERIES[name]
-        key = self.keys.query(name)
+        key = self.keys.query(name) + (f"/{at}" if at else "")
         if msg.stamp_ns == 0:
             msg.stamp_ns = self.sim_time_ns
         payload, encoding = wire.encode(msg)

@@ -69,7 +69,11 @@ class BusConfig:
     config_file: Path | None = None
     extra: dict[str, str] = field(default_factory=dict)  # JSON5 key -> value, for anything else
     payload_limits: dict[str, int] = field(default_factory=dict)  # key name -> bytes (overrides the registry)
-    mode: str = "peer"  # "client" for a short-lived tool (status, stop, replay): one link, to the endpoint
+    mode: str = "peer"  # "client" for a short-lived tool (status, stop, replay): one link, to the endpoint;
+    #                     "router" for `sapling router`
+    keys: Path | None = None  # a run's keys (sapling keys init): TLS with mutual authentication, access control
+    identity: str = ""  # whose certificate this process shows (a service's name; Node fills it in)
+
     @property
     def max_message_bytes(self) -> int:
         """Zenoh's limit: the largest payload any key accepts, plus :data:`MESSAGE_SLACK_BYTES`."""
@@ -92,6 +96,10 @@ class BusConfig:
             cfg = replace(cfg, config_file=Path(env["SAPLING_ZENOH_CONFIG"]))
         if env.get("SAPLING_MAX_PAYLOAD"):
             cfg = replace(cfg, payload_limits=parse_payload_limits(env["SAPLING_MAX_PAYLOAD"]))
+        if env.get("SAPLING_KEYS"):
+            cfg = replace(cfg, keys=Path(env["SAPLING_KEYS"]))
+        if env.get("SAPLING_IDENTITY"):
+            cfg = replace(cfg, identity=env["SAPLING_IDENTITY"])
         return cfg
 
     @classmethod
@@ -106,6 +114,8 @@ class BusConfig:
             cfg = replace(cfg, connect=_split(args.connect))
         if getattr(args, "zenoh_config", None):
             cfg = replace(cfg, config_file=Path(args.zenoh_config))
+        if getattr(args, "keys", None):
+            cfg = replace(cfg, keys=Path(args.keys))
         return cfg
 
     def env(self) -> dict[str, str]:
@@ -116,6 +126,8 @@ class BusConfig:
             out["SAPLING_ZENOH_CONFIG"] = str(self.config_file)
         if self.payload_limits:
             out["SAPLING_MAX_PAYLOAD"] = ",".join(f"{k}={v}" for k, v in self.payload_limits.items())
+        if self.keys is not None:
+            out["SAPLING_KEYS"] = str(self.keys)
         return out
 
     def zenoh_config(self) -> zenoh.Config:
@@ -126,19 +138,44 @@ class BusConfig:
             conf = zenoh.Config.from_file(str(self.config_file))
         else:
             conf = zenoh.Config()
-        if self.mode not in ("peer", "client"):
-            raise ValueError(f"bus mode must be 'peer' or 'client', got {self.mode!r}")
+        if self.mode not in ("peer", "client", "router"):
+            raise ValueError(f"bus mode must be 'peer', 'client' or 'router', got {self.mode!r}")
         conf.insert_json5("mode", json.dumps(self.mode))
         conf.insert_json5("scouting/multicast/enabled", "false")
         conf.insert_json5("scouting/gossip/enabled", "true")
         # a client has one link, to the endpoint, whose peer routes for it: it never dials the other peers
         # (a frozen peer then cannot stall a `sapling status`: its handshake would have taken the lease, 10 s)
-        conf.insert_json5("listen/endpoints", json.dumps(list(self.listen) if self.mode == "peer" else []))
+        conf.insert_json5("listen/endpoints", json.dumps(list(self.listen) if self.mode != "client" else []))
         conf.insert_json5("connect/endpoints", json.dumps(list(self.connect)))
         conf.insert_json5("transport/link/rx/max_message_size", str(self.max_message_bytes))
+        if self.keys is not None:
+            self._secure(conf)
         for key, value in self.extra.items():
             conf.insert_json5(key, value)
         return conf
+
+
+    def _secure(self, conf: zenoh.Config) -> None:
+        """TLS links only, mutual authentication with the run's CA, this identity's certificate, the run's access
+        control (services/bus/trust.py)."""
+        from .trust import KeysError, TrustDir
+
+        if not self.identity:
+            raise KeysError("a secured bus session needs an identity (whose certificate it shows)")
+        plain = [e for e in (*self.listen, *self.connect) if not e.startswith("tls/")]
+        if plain:
+            raise KeysError(f"with run keys every endpoint is tls/HOST:PORT; got {', '.join(plain)}")
+        trust = TrustDir(self.keys)  # type: ignore[arg-type]
+        pem, key = trust.cert(self.identity)
+        conf.insert_json5("transport/link/protocols", '["tls"]')
+        conf.insert_json5("transport/link/tls", json.dumps({
+            "root_ca_certificate": str(trust.ca), "enable_mtls": True, "verify_name_on_connect": False,
+            "listen_certificate": str(pem), "listen_private_key": str(key),
+            "connect_certificate": str(pem), "connect_private_key": str(key)}))
+        if self.mode != "client":
+            # a client's one link is to a peer of the run that routes for it and has judged each sender on its
+            # own ingress; what it relays arrives under its identity, which the rules would refuse
+            conf.insert_json5("access_control", trust.acl.read_text())
 
 
 def add_bus_arguments(parser: argparse.ArgumentParser) -> None:
@@ -150,6 +187,8 @@ def add_bus_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--listen", default=None, metavar="ENDPOINTS",
                    help="comma-separated endpoints to listen on (default a free loopback port)")
     g.add_argument("--zenoh-config", default=None, metavar="FILE", help="a Zenoh JSON5 config file to start from")
+    g.add_argument("--keys", default=None, metavar="DIR",
+                   help="the run's keys (sapling keys init): TLS links with mutual authentication and access control")
 
 
 def open_session(cfg: BusConfig) -> zenoh.Session:

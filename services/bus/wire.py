@@ -143,6 +143,16 @@ _DIMS: dict[type[m.Message], dict[str, tuple[str, ...]]] = {
 }
 
 
+def _is_repeated(f: FieldDescriptor) -> bool:
+    """Whether a field is repeated (``is_repeated`` in protobuf >= 6, ``label`` before)."""
+    flag = getattr(f, "is_repeated", None)
+    return bool(flag) if flag is not None else f.label == FieldDescriptor.LABEL_REPEATED
+
+
+_ROWS: dict[str, type] = {"services": m.ServiceStatus, "processes": m.AgentProcess}
+"""Repeated sub-message fields and their row types (an optional ``exit_code`` in a row is None when unset)."""
+
+
 def _own(cls: type[m.Message], proto: type[Proto]) -> None:
     desc = proto.DESCRIPTOR
     fields = {f.name: f for f in dataclasses.fields(cls) if f.name not in ("stamp_ns", "seq")}
@@ -151,6 +161,7 @@ def _own(cls: type[m.Message], proto: type[Proto]) -> None:
                 and f.name not in {d for ds in dims.values() for d in ds}]
     enums = {f.name: f.enum_type for f in desc.fields if f.enum_type is not None}
     maps = {f.name for f in desc.fields if f.message_type is not None and f.message_type.GetOptions().map_entry}
+    repeated = {f.name for f in desc.fields if _is_repeated(f) and f.message_type is None}
     missing = set(fields) - set(desc.fields_by_name)
     if missing:
         raise TypeError(f"{cls.__name__}: fields {sorted(missing)} are not in {desc.full_name}")
@@ -174,9 +185,11 @@ def _own(cls: type[m.Message], proto: type[Proto]) -> None:
                     getattr(out, name).extend(np.asarray(arr, np.float64).ravel().tolist())
             elif name in maps:
                 getattr(out, name).update(value)
-            elif name == "services":
+            elif name in _ROWS:
                 for row in value:
-                    out.services.add(**{k: v for k, v in dataclasses.asdict(row).items() if v is not None})
+                    getattr(out, name).add(**{k: v for k, v in dataclasses.asdict(row).items() if v is not None})
+            elif name in repeated:
+                getattr(out, name).extend(value)
             else:
                 setattr(out, name, value)
         return out
@@ -196,11 +209,13 @@ def _own(cls: type[m.Message], proto: type[Proto]) -> None:
                 out[name] = _array_from(proto_msg, name_, name, f.metadata, dims.get(name, ()))
             elif name in maps:
                 out[name] = dict(value)
-            elif name == "services":
-                out[name] = [m.ServiceStatus(**{fd.name: getattr(row, fd.name) for fd in row.DESCRIPTOR.fields
-                                                if fd.name != "exit_code"},
-                                             exit_code=row.exit_code if row.HasField("exit_code") else None)
+            elif name in _ROWS:
+                out[name] = [_ROWS[name](**{fd.name: getattr(row, fd.name) for fd in row.DESCRIPTOR.fields
+                                            if fd.name != "exit_code"},
+                                         exit_code=row.exit_code if row.HasField("exit_code") else None)
                              for row in value]
+            elif name in repeated:
+                out[name] = list(value)
             else:
                 out[name] = value
         return out
@@ -241,7 +256,10 @@ for _cls, _proto in ((m.Clock, pb.Clock), (m.PaceHold, pb.PaceHold), (m.BaseComm
                      (m.Heartbeat, pb.Heartbeat), (m.RecordingStatus, pb.RecordingStatus),
                      (m.StatusRequest, pb.StatusRequest),
                      (m.StatusReply, pb.StatusReply), (m.StopRequest, pb.StopRequest), (m.StopReply, pb.StopReply),
-                     (m.SwapRequest, pb.SwapRequest), (m.SwapReply, pb.SwapReply)):
+                     (m.SwapRequest, pb.SwapRequest), (m.SwapReply, pb.SwapReply),
+                     (m.AgentStart, pb.AgentStart), (m.AgentStarted, pb.AgentStarted), (m.AgentStop, pb.AgentStop),
+                     (m.AgentStopped, pb.AgentStopped), (m.AgentFilesRequest, pb.AgentFilesRequest),
+                     (m.AgentFiles, pb.AgentFiles), (m.AgentStatus, pb.AgentStatus)):
     _own(_cls, _proto)
 
 

@@ -31,8 +31,48 @@ class CommandError(RuntimeError):
 
 def _endpoint_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--endpoint", default=DEFAULT_ENDPOINT,
-                   help=f"the run's rendezvous endpoint, where the supervisor listens (default {DEFAULT_ENDPOINT})")
+                   help=f"the run's rendezvous endpoint, where the supervisor listens (default {DEFAULT_ENDPOINT}); "
+                        "an address other than loopback needs --keys and a tls/HOST:PORT endpoint")
+    p.add_argument("--keys", default=None, metavar="DIR",
+                   help="the run's keys (sapling keys init DIR): TLS with mutual authentication and access control")
     p.add_argument("--robot", default="robot0", help="robot namespace (default robot0)")
+
+
+def _hosts_args(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("several hosts")
+    g.add_argument("--place", default="", metavar="ROLE=HOST,...",
+                   help="run these services on other hosts, each through that host's agent (sapling agent --name "
+                        "HOST); overrides the launch file's host fields. E.g. --place explorer=ws,global_planner=ws")
+    g.add_argument("--router", default=None, metavar="ENDPOINT",
+                   help="also connect through this Zenoh router (sapling router), for hosts that cannot reach each "
+                        "other directly")
+
+
+def parse_place(text: str, keys: Path | None) -> dict[str, str]:
+    """``"explorer=ws,global_planner=ws"`` -> {service: host}; with keys, every host must have its agent's
+    identity in them. CommandError naming the item otherwise."""
+    from ..bus.keys import valid_robot_name
+
+    out: dict[str, str] = {}
+    for item in (i.strip() for i in text.split(",") if i.strip()):
+        role, sep, host = (x.strip() for x in item.partition("="))
+        if not sep or not valid_robot_name(role) or not valid_robot_name(host):
+            raise CommandError(f"--place {item!r}: expected ROLE=HOST (letters, digits, '_' or '-'), e.g. "
+                               "--place explorer=ws")
+        if role in out:
+            raise CommandError(f"--place names {role} twice")
+        out[role] = host
+    if keys is not None and out:
+        from ..bus.trust import KeysError, TrustDir
+
+        for host in sorted(set(out.values())):
+            try:
+                TrustDir(keys).cert(f"agent-{host}")
+            except KeysError:
+                raise CommandError(f"--place: the keys in {keys} have no agent for host {host!r} (hosts: "
+                                   f"{', '.join(TrustDir(keys).hosts()) or 'none'}); make them with sapling keys "
+                                   f"init DIR --hosts {host},... --force") from None
+    return out
 
 
 def _pace_lead_arg(p: argparse.ArgumentParser) -> None:
@@ -113,6 +153,7 @@ def add_up_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--max-wall-time", type=float, default=None, metavar="S", help="give up after S s of wall time")
     add_live_arguments(p)
     _endpoint_args(p)
+    _hosts_args(p)
 
 
 def add_status_arguments(p: argparse.ArgumentParser) -> None:
@@ -134,13 +175,44 @@ def add_swap_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def check_endpoint(text: str, option: str = "--endpoint") -> tuple[str, int]:
-    """(host, port) of a ``tcp/HOST:PORT`` endpoint; a CommandError naming the option and value otherwise."""
+    """(host, port) of a ``tcp/HOST:PORT`` or ``tls/HOST:PORT`` endpoint; a CommandError naming the option and
+    value otherwise."""
     proto, sep, rest = text.partition("/")
     host, _, port = rest.rpartition(":")
-    if not sep or proto != "tcp" or not host or not port.isdigit() or not 0 < int(port) < 65536:
-        raise CommandError(f"{option} must be tcp/HOST:PORT with a port 1-65535, e.g. tcp/127.0.0.1:7447; "
-                           f"got {text!r}")
+    if not sep or proto not in ("tcp", "tls") or not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise CommandError(f"{option} must be tcp/HOST:PORT (or tls/HOST:PORT with --keys) with a port 1-65535, "
+                           f"e.g. tcp/127.0.0.1:7447; got {text!r}")
     return host.strip("[]"), int(port)
+
+
+def check_trust(args: argparse.Namespace) -> Path | None:
+    """The run's keys directory for ``args.endpoint`` and ``args.keys`` (see :func:`trust_for`)."""
+    return trust_for(args.endpoint, getattr(args, "keys", None))
+
+
+def trust_for(endpoint: str, keys: str | Path | None, option: str = "--endpoint") -> Path | None:
+    """The run's keys directory for ``endpoint``: none needed on loopback; anything else needs keys (and a
+    tls/ endpoint with them). CommandError when that does not hold, with how to make keys."""
+    from ..bus.trust import KeysError, TrustDir
+
+    host, _ = check_endpoint(endpoint, option)
+    proto = endpoint.split("/", 1)[0]
+    loopback = host in ("localhost", "::1") or host.startswith("127.")
+    if keys is None:
+        if not loopback:
+            raise CommandError(f"{option} {endpoint} is not on loopback: a run across hosts needs the run's "
+                               "keys (TLS with mutual authentication and access control). Make them with 'sapling "
+                               "keys init DIR --hosts NAME,...', then pass --keys DIR and "
+                               f"{option} tls/{host}:PORT")
+        if proto == "tls":
+            raise CommandError(f"{option} {endpoint} is TLS: pass the run's keys with --keys DIR")
+        return None
+    if proto != "tls":
+        raise CommandError(f"with --keys the endpoint is TLS: {option} tls/{host}:PORT, got {endpoint!r}")
+    try:
+        return TrustDir(Path(keys)).path.resolve()
+    except KeysError as exc:
+        raise CommandError(f"--keys {keys}: {exc}") from None
 
 
 def _port_in_use(endpoint: str) -> bool:
@@ -226,10 +298,16 @@ def _start_run(args: argparse.Namespace, launch_name: str, extra: dict[str, str]
     run_dir = (args.record or Path("recordings") / f"{time.strftime('%Y%m%d-%H%M%S')}-{label}").resolve()
     _check_writable(run_dir, "--record" if args.record else "the recording folder")
     values["run_dir"] = str(run_dir)
-    bus = BusConfig(robot=args.robot, listen=(args.endpoint,), connect=())
+    keys = check_trust(args)
+    placement = parse_place(args.place, keys)
+    connect: tuple[str, ...] = ()
+    if args.router:
+        trust_for(args.router, keys, "--router")
+        connect = (args.router,)
+    bus = BusConfig(robot=args.robot, listen=(args.endpoint,), connect=connect, keys=keys)
     print(f"[sapling] run {launch.name} ({launch_path}) -> {run_dir}", flush=True)
     try:
-        sup = Supervisor(launch, run_dir, bus, values)
+        sup = Supervisor(launch, run_dir, bus, values, placement=placement)
     except LaunchError as exc:
         raise CommandError(str(exc)) from None
     return sup, run_dir, launch_path
@@ -275,7 +353,7 @@ def run_up(args: argparse.Namespace) -> int:
 def _watch(sup: Supervisor, run_dir: Path, args: argparse.Namespace, *, echo_log: bool) -> int:
     """Run to the end with the progress line, then the summary; the exit code says whether the scenario did
     what it was for (1: it failed, the summary says why; 3: it did, but the recording was truncated)."""
-    progress = RunProgress(args.robot, args.endpoint, echo_log=echo_log).start()
+    progress = RunProgress(args.robot, args.endpoint, echo_log=echo_log, keys=sup.bus.keys).start()
     try:
         code = sup.run(max_wall_s=args.max_wall_time)
     finally:
@@ -313,6 +391,7 @@ def add_explore_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--max-wall-time", type=float, default=None, metavar="S", help="give up after S s of wall time")
     add_live_arguments(p)
     _endpoint_args(p)
+    _hosts_args(p)
 
 
 def run_explore(args: argparse.Namespace) -> int:
@@ -344,7 +423,8 @@ def run_explore(args: argparse.Namespace) -> int:
 
 
 def _client(args: argparse.Namespace) -> Node:
-    return Node("cli", BusConfig(robot=args.robot, listen=(), connect=(args.endpoint,), mode="client"),
+    return Node("cli", BusConfig(robot=args.robot, listen=(), connect=(args.endpoint,), mode="client",
+                                 keys=check_trust(args), identity="operator"),
                 handle_signals=False, stats_period_s=3600)
 
 
@@ -376,14 +456,15 @@ def run_status(args: argparse.Namespace) -> int:
         print(f"recording: {status.recording}")
     if status.foreign_tokens:
         print(f"ignored {status.foreign_tokens} liveliness tokens or heartbeats from instances this run did not start")
-    print(f"{'service':<16}{'state':<9}{'pid':>8}{'restarts':>9}{'swaps':>6}{'uptime':>8}  {'impl':<18}"
+    print(f"{'service':<16}{'host':<8}{'state':<9}{'pid':>8}{'restarts':>9}{'swaps':>6}{'uptime':>8}  {'impl':<18}"
           f"{'out msg/s':>9}{'rejected':>9}{'errors':>7}  health")
     for s in status.services:
         health = s.health or "-"
         if s.state == "stalled":
             health = s.last_reason
-        print(f"{s.name:<16}{s.state:<9}{s.pid or '-':>8}{s.restarts:>9}{s.swaps:>6}{s.uptime_s:>7.0f}s  "
-              f"{s.impl or '-':<18}{s.rate_out_hz:>9.1f}{s.rejected:>9}{s.handler_errors:>7}  {health}")
+        print(f"{s.name:<16}{s.host or '-':<8}{s.state:<9}{s.pid or '-':>8}{s.restarts:>9}{s.swaps:>6}"
+              f"{s.uptime_s:>7.0f}s  {s.impl or '-':<18}{s.rate_out_hz:>9.1f}{s.rejected:>9}{s.handler_errors:>7}  "
+              f"{health}")
     return 0
 
 

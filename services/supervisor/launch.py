@@ -19,6 +19,8 @@
     heartbeat = true                   # it is a bus node that sends heartbeats (false for other programs)
     stall_restart_s = 20               # no heartbeat for this long while the process lives: killed, restarted
                                        #   (it shows as "stalled" after STALL_AFTER_S, 3 s)
+    host = "ws"                        # optional: run it on the host whose agent is `sapling agent --name ws`
+                                       #   (default: the supervisor's own; `--place ROLE=HOST` overrides)
 """
 
 from __future__ import annotations
@@ -36,7 +38,7 @@ RESTART_POLICIES = ("always", "on-failure", "never")
 ROLES = ("", "scenario")
 _PLACEHOLDER = re.compile(r"\{([a-z_]+)\}")
 _SERVICE_KEYS = {"name", "module", "command", "args", "restart", "ready_timeout_s", "env", "impl", "role",
-                 "grace_s", "wait_ready", "routes", "impls", "heartbeat", "stall_restart_s"}
+                 "grace_s", "wait_ready", "routes", "impls", "heartbeat", "stall_restart_s", "host"}
 STALL_AFTER_S = 3.0
 """[s of wall time] a ready service whose heartbeat is this late shows as ``stalled`` (it beats every 0.5 s)."""
 
@@ -62,6 +64,7 @@ class ServiceSpec:
     impls: tuple[str, ...] = ()
     heartbeat: bool = True
     stall_restart_s: float = 20.0
+    host: str = ""  # "" the supervisor's host, else the name of the agent that runs it
 
     def fill(self, text: str, values: dict[str, str]) -> str:
         """``text`` with its ``{placeholders}`` filled from ``values``."""
@@ -175,9 +178,12 @@ def parse_launch(data: dict[str, Any], source: str = "<memory>") -> LaunchFile:
         if not isinstance(stall, int | float) or isinstance(stall, bool) or not stall > STALL_AFTER_S:
             raise _err(source, f"{where}.stall_restart_s", f"must be a number of seconds > {STALL_AFTER_S:g} (a "
                                                            f"service shows as stalled after that), got {stall!r}")
+        host = item.get("host", "")
+        if not isinstance(host, str) or (host and not re.fullmatch(r"[A-Za-z0-9_\-]+", host)):
+            raise _err(source, f"{where}.host", f"must be a host name (letters, digits, '_' or '-'), got {host!r}")
         services.append(ServiceSpec(name, command, restart, float(timeout), {k: str(v) for k, v in env.items()},
                                     str(item.get("impl", "")), role, float(grace), bool(item.get("wait_ready", True)),
-                                    routes, impls, heartbeat, float(stall)))
+                                    routes, impls, heartbeat, float(stall), host))
     return LaunchFile(str(run.get("name", Path(source).stem)), tuple(services), source)
 
 

@@ -9,6 +9,7 @@ command that opens the recording.
 from __future__ import annotations
 
 import json
+import math
 import socket
 import sys
 import threading
@@ -29,9 +30,11 @@ class RunProgress:
     """Follows a run from a bus client: ``run/progress``, the clock and ``sim/collisions``; prints the line.
     ``echo_log``: also print the explorer's decisions (``log/explorer``) as they come."""
 
-    def __init__(self, robot: str, endpoint: str, out: TextIO | None = None, *, echo_log: bool = False) -> None:
+    def __init__(self, robot: str, endpoint: str, out: TextIO | None = None, *, echo_log: bool = False,
+                 keys: Path | None = None) -> None:
         self.robot = robot
         self.endpoint = endpoint
+        self.keys = keys
         self.out = out or sys.stdout
         self.tty = bool(getattr(self.out, "isatty", lambda: False)())
         self.echo_log = echo_log
@@ -57,7 +60,8 @@ class RunProgress:
             return s.connect_ex((host.strip("[]") or "127.0.0.1", int(port))) == 0
 
     def _run(self) -> None:
-        cfg = BusConfig(robot=self.robot, listen=(), connect=(self.endpoint,), mode="client")
+        cfg = BusConfig(robot=self.robot, listen=(), connect=(self.endpoint,), mode="client", keys=self.keys,
+                        identity="viewer")
         while not self._endpoint_up():  # the supervisor opens the endpoint as the run starts
             if self._stop.wait(0.2):
                 return
@@ -178,8 +182,9 @@ def summary_lines(run_dir: Path) -> list[str]:
     if "collisions" in metrics:
         rows.append(("collisions", str(metrics["collisions"])))
     if "sim_time_s" in metrics:
-        rows.append(("sim time", f"{metrics['sim_time_s']:.0f} s ({metrics.get('real_time_factor', 0.0):.1f}x real "
-                                 "time)"))
+        rtf = metrics.get("real_time_factor")
+        pace = f" ({rtf:.1f}x real time)" if isinstance(rtf, int | float) and math.isfinite(rtf) else ""
+        rows.append(("sim time", f"{metrics['sim_time_s']:.0f} s{pace}"))
     restarted = {k: v["restarts"] for k, v in metrics.get("services", {}).items() if v.get("restarts")}
     rows.append(("restarts", ", ".join(f"{k} {v}" for k, v in restarted.items()) or "none"))
     rec = metrics.get("recording")

@@ -42,6 +42,7 @@ from ..runinfo import merge_metrics, write_json
 from .instances import InstanceRegistry
 from .launch import STALL_AFTER_S, LaunchError, LaunchFile, ServiceSpec
 from .process import ChildProcess, ProcessState
+from .remote import AgentLink, AgentUnavailable, RemoteProcess
 from .router import RpcRouter
 
 __all__ = ["EXIT_RECORDING_TRUNCATED", "Supervisor"]
@@ -53,27 +54,54 @@ SWAP_DRAIN_TIMEOUT_S = 120.0
 EXIT_RECORDING_TRUNCATED = 3
 """Exit code of a run that completed but whose recording had to stop early (a full or failing disk)."""
 FOREIGN_LOG_PERIOD_S = 5.0
+AGENT_WAIT_S = 120.0
+"""[s] how long a run waits at its start for the agents of the hosts it places services on."""
+AGENT_TIMEOUT_S = 60.0
+"""[s] an agent gone this long (its host down, the agent killed and not restarted) ends the run."""
+MAIN_HOST = "main"
+"""The host column of a service the supervisor runs itself."""
+
+
+def free_listen(endpoint: str) -> str:
+    """Where a child listens: the same protocol and interface as the supervisor's endpoint, any free port."""
+    proto, _, rest = endpoint.partition("/")
+    host = rest.rpartition(":")[0] or "127.0.0.1"
+    return f"{proto}/{host}:0"
 
 
 class Supervisor:
     """Runs one launch file to completion (or until told to stop)."""
 
     def __init__(self, launch: LaunchFile, run_dir: Path, bus: BusConfig, values: dict[str, str], *,
-                 child_bus: BusConfig | None = None, liveliness_grace_s: float = 3.0, echo: bool = True) -> None:
+                 child_bus: BusConfig | None = None, liveliness_grace_s: float = 3.0, echo: bool = True,
+                 placement: dict[str, str] | None = None, agent_wait_s: float = AGENT_WAIT_S,
+                 agent_timeout_s: float = AGENT_TIMEOUT_S) -> None:
         """``bus``: the supervisor's own session (it listens on the rendezvous endpoint); ``child_bus``: the
-        config the services get through their environment (default: connect to ``bus.listen``)."""
+        config the services get through their environment (default: connect to ``bus.listen``);
+        ``placement``: service -> host whose agent runs it (over the launch file's ``host`` fields)."""
         self.launch = launch
         self.run_dir = run_dir
         self.bus = bus
-        self.child_bus = child_bus or BusConfig(robot=bus.robot, listen=("tcp/127.0.0.1:0",), connect=bus.listen,
-                                                config_file=bus.config_file, payload_limits=bus.payload_limits)
+        self.child_bus = child_bus or BusConfig(robot=bus.robot, listen=(free_listen(bus.listen[0]),),
+                                                connect=bus.listen, config_file=bus.config_file,
+                                                payload_limits=bus.payload_limits, keys=bus.keys)
         self.values = {"python": sys.executable, "run_dir": str(run_dir), **values}
         self.liveliness_grace_s = liveliness_grace_s
         self.echo = echo
-        self.states = {s.name: ProcessState(s.name, impl=self._initial_impl(s)) for s in launch.services}
+        placement = dict(placement or {})
+        unknown = sorted(set(placement) - {s.name for s in launch.services})
+        if unknown:
+            raise LaunchError(f"--place names {', '.join(unknown)}, not a service of {launch.source}; services: "
+                              f"{', '.join(s.name for s in launch.services)}")
+        self.hosts = {s.name: placement.get(s.name, s.host) for s in launch.services}
+        self.agent_wait_s = agent_wait_s
+        self.agent_timeout_s = agent_timeout_s
+        self.agents: AgentLink | None = None
+        self.states = {s.name: ProcessState(s.name, impl=self._initial_impl(s), host=self.hosts[s.name] or MAIN_HOST)
+                       for s in launch.services}
         for spec in launch.services:
             spec.argv(self._values_for(spec))  # every placeholder has a value: fail before anything starts
-        self.children: dict[str, ChildProcess] = {}
+        self.children: dict[str, ChildProcess | RemoteProcess] = {}
         self.instances = InstanceRegistry()
         self.foreign_tokens = 0
         self._foreign_logged: dict[str, float] = {}
@@ -122,6 +150,9 @@ class Supervisor:
         if len(parts) < 5 or parts[-3] != "alive":
             return
         service, instance = parts[-2], parts[-1]
+        if service.startswith("agent-") and self.agents is not None:
+            self.agents.on_alive(service.removeprefix("agent-"), instance, present)
+            return
         with self._lock:
             if service not in self.states:
                 return
@@ -183,25 +214,44 @@ class Supervisor:
                      "the run goes on")
 
     # -- processes --------------------------------------------------------------------------------
-    def _spawn(self, spec: ServiceSpec, impl: str | None = None) -> tuple[ChildProcess, str]:
+    def _spawn(self, spec: ServiceSpec, impl: str | None = None) -> tuple[ChildProcess | RemoteProcess, str]:
+        """Start a process of ``spec`` (here, or through the agent of its host); raises AgentUnavailable when
+        that agent is not on the bus, RuntimeError when the process cannot start."""
         instance = self.instances.issue(spec.name)
         env = {**self.child_bus.env(), **spec.env, INSTANCE_ENV: instance}
         if spec.routes:
             env[ROUTED_RPC_ENV] = ",".join(spec.routes)
-        child = ChildProcess(spec.name, spec.argv(self._values_for(spec, impl)), env,
-                             self.run_dir / "logs" / f"{spec.name}.log", spec.grace_s)
+        argv, log = spec.argv(self._values_for(spec, impl)), self.run_dir / "logs" / f"{spec.name}.log"
+        host = self.hosts[spec.name]
+        child: ChildProcess | RemoteProcess
+        if host:
+            assert self.agents is not None
+            child = RemoteProcess(self.agents, host, spec.name, argv, env, log, spec.grace_s)
+        else:
+            child = ChildProcess(spec.name, argv, env, log, spec.grace_s)
         try:
             child.start()
-        except OSError as exc:
+        except AgentUnavailable:
+            self.instances.retire(instance)
+            raise
+        except (OSError, RuntimeError) as exc:
             self.instances.retire(instance)
             raise RuntimeError(f"could not start {spec.name}: {exc}") from exc
         return child, instance
 
-    def _start(self, spec: ServiceSpec) -> None:
+    def _start(self, spec: ServiceSpec, *, first: bool = False) -> None:
         old = self.states[spec.name].instance
         self.instances.retire(old)
         try:
             child, instance = self._spawn(spec)
+        except AgentUnavailable as exc:
+            if first:
+                with self._lock:
+                    self.states[spec.name].state = "failed"
+                    self.states[spec.name].last_reason = str(exc)
+                return
+            self._restart_later(spec, f"cannot start: {exc}")
+            return
         except RuntimeError as exc:
             with self._lock:
                 self.states[spec.name].state = "failed"
@@ -263,12 +313,13 @@ class Supervisor:
                 self.done_reason = f"scenario {spec.name} finished"
                 st.state = "exited"
                 return
+            why = getattr(child, "lost_reason", "") or f"exited with code {code}"
             if spec.restart == "always" or (spec.restart == "on-failure" and code != 0):
-                self._restart_later(spec, f"exited with code {code}")
+                self._restart_later(spec, why)
             else:
                 st.state = "exited" if code == 0 else "failed"
                 if spec.role == "scenario":
-                    self.done_reason = f"scenario {spec.name} failed with code {code}"
+                    self.done_reason = f"scenario {spec.name} failed: it {why}"
                     self.exit_code = 1
             return
         lost = self._lost_since.get(spec.name)
@@ -420,6 +471,9 @@ class Supervisor:
         self.run_dir.mkdir(parents=True, exist_ok=True)
         with Node("supervisor", self.bus, impl="supervisor") as node:
             self._stop_event = node.stopping
+            if self._placed_hosts():
+                self.agents = AgentLink(node, node.instance, sys.executable, self.run_dir, self.bus.listen[0],
+                                        self.say)
             node.subscribe_liveliness(f"{node.keys.prefix}/alive/**", self._on_alive)
             node.subscribe(node.keys.of("health", "**"), m.Heartbeat, self._on_heartbeat, count=False)
             node.subscribe(node.keys.of("stats", "**"), m.ServiceStats, self._on_stats, count=False)
@@ -433,9 +487,12 @@ class Supervisor:
                     self.router.add(rpc, spec.name)
             node.ready()
             try:
+                if not self._meet_agents(node):
+                    return 1  # (the finally block still runs)
                 for spec in self.launch.services:
-                    self.say(f"starting {spec.name}: {' '.join(spec.argv(self._values_for(spec))[1:])}")
-                    self._start(spec)
+                    where = f" on host {self.hosts[spec.name]}" if self.hosts[spec.name] else ""
+                    self.say(f"starting {spec.name}{where}: {' '.join(spec.argv(self._values_for(spec))[1:])}")
+                    self._start(spec, first=True)
                     if spec.wait_ready and not self._wait_ready(spec):
                         child = self.children.get(spec.name)
                         self.done_reason = f"{spec.name} did not start: {self.states[spec.name].last_reason}"
@@ -443,13 +500,14 @@ class Supervisor:
                         self.say(f"{self.done_reason}{tail}")
                         self.exit_code = 1
                         return 1  # (the finally block still runs)
-                    self.say(f"{spec.name} is up (pid {self.states[spec.name].pid})")
+                    self.say(f"{spec.name} is up (pid {self.states[spec.name].pid}{where})")
                 self.say("every service is up: the run starts")
                 last_status = 0.0
                 while not node.stopping.is_set() and not self.done_reason:
                     with self._lock:
                         for spec in self.launch.services:
                             self._check(spec)
+                    self._check_agents()
                     if time.monotonic() - last_status > 1.0:
                         self._write_status()
                         # repeated, so a restarted service hears it too
@@ -464,8 +522,57 @@ class Supervisor:
                     self.exit_code = 130
             finally:
                 self.stop_all()
+                self._collect()
                 self._finish()
         return self.exit_code  # after _finish: a truncated recording sets it
+
+    # -- agents -----------------------------------------------------------------------------------
+    def _placed_hosts(self) -> set[str]:
+        return {h for h in self.hosts.values() if h}
+
+    def _meet_agents(self, node: Node) -> bool:
+        """Follow the agents of the hosts services are placed on, and wait for them all; False (the run
+        ends) when one does not come within ``agent_wait_s``."""
+        hosts = self._placed_hosts()
+        if self.agents is None:
+            return True
+        missing = self.agents.wait_for(hosts, self.agent_wait_s, node.stopping)
+        if node.stopping.is_set():
+            self.done_reason = "interrupted (SIGINT/SIGTERM) while waiting for the agents"
+            self.exit_code = 130
+            return False
+        if missing:
+            placed = {h: [n for n, host in self.hosts.items() if host == h] for h in sorted(missing)}
+            self.done_reason = (f"no agent came within {self.agent_wait_s:g} s for "
+                                + "; ".join(f"host {h} (services {', '.join(s)}): start it there with "
+                                            f"{self.agents.hint(h)}" for h, s in placed.items()))
+            self.say(self.done_reason)
+            self.exit_code = 1
+            return False
+        self.say(f"every agent is here: {', '.join(sorted(hosts))}")
+        return True
+
+    def _check_agents(self) -> None:
+        """End the run when an agent has been gone for ``agent_timeout_s``."""
+        if self.agents is None:
+            return
+        for host in sorted(self._placed_hosts()):
+            gone = self.agents.absent_for(host)
+            if gone > self.agent_timeout_s and not self.done_reason:
+                lost = [n for n, h in self.hosts.items() if h == host]
+                self.done_reason = (f"the agent on host {host} has been gone for {gone:.0f} s, so "
+                                    f"{', '.join(lost)} cannot run (restart it there: {self.agents.hint(host)})")
+                self.exit_code = 1
+
+    def _collect(self) -> None:
+        """After the run: every agent stops what is left of it, and sends its metrics and logs here."""
+        if self.agents is None:
+            return
+        for host in sorted(self._placed_hosts()):
+            self.agents.stop(host, "", kill=False, timeout_s=30.0)
+            got = self.agents.collect(host)
+            if got:
+                self.say(f"fetched {len(got)} file(s) from host {host}: {', '.join(sorted(got))}")
 
     def _finish(self) -> None:
         """After every child stopped: the files and the last words (never raises on a write error)."""
@@ -480,7 +587,7 @@ class Supervisor:
                      f"({rec.reason}); what it wrote before is readable (exit code {EXIT_RECORDING_TRUNCATED})")
 
     def _write_metrics(self) -> None:
-        services = {st.name: {"restarts": st.restarts, "swaps": st.swaps, "impl": st.impl,
+        services = {st.name: {"host": st.host, "restarts": st.restarts, "swaps": st.swaps, "impl": st.impl,
                               "rejected": st.rejected, "handler_errors": st.handler_errors, "cpu_s": st.cpu_s,
                               "exit_code": st.exit_code, "state": st.state} for st in self.states.values()}
         doc: dict[str, Any] = {"run": self.launch.name, "done_reason": self.done_reason,

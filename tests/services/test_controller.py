@@ -62,6 +62,15 @@ def test_follow_then_blocked_then_reached(bus_pair, wait_for, matching) -> None:
             node.publish("path", m.Path(points=np.array([[0.0, 0.0], [0.0, 3.0]])))
             assert wait_for(lambda: states[-1].state == "following" and states[-1].path_seq == 2)
             assert drive_until("reached", 0.0, 2.95), states
+            # a path again, then an empty one: the controller stops the base and stays stopped
+            node.publish("path", m.Path(points=np.array([[0.0, 0.0], [5.0, 0.0]])))
+            assert wait_for(lambda: states[-1].state == "following" and states[-1].path_seq == 3)
+            odom(0.0)
+            assert cmds[-1].vx > 0.1
+            node.publish("path", m.Path(points=np.zeros((0, 3))))
+            assert wait_for(lambda: states[-1].state == "idle" and states[-1].path_seq == 4)
+            odom(0.0)
+            assert cmds[-1].vx == 0.0 and cmds[-1].vy == 0.0 and cmds[-1].wz == 0.0
         finally:
             proc.terminate()
             proc.wait(10)

@@ -552,3 +552,121 @@ class SwapReply(_message.Message):
     drained: bool
     swap_s: float
     def __init__(self, timestamp: _Optional[_Union[_timestamp_pb2.Timestamp, _Mapping]] = ..., service: _Optional[str] = ..., impl: _Optional[str] = ..., previous: _Optional[str] = ..., changed: bool = ..., pid: _Optional[int] = ..., drained: bool = ..., swap_s: _Optional[float] = ...) -> None: ...
+
+class AgentStart(_message.Message):
+    __slots__ = ("timestamp", "run_id", "handle", "service", "argv", "env", "python", "run_dir", "grace_s")
+    class EnvEntry(_message.Message):
+        __slots__ = ("key", "value")
+        KEY_FIELD_NUMBER: _ClassVar[int]
+        VALUE_FIELD_NUMBER: _ClassVar[int]
+        key: str
+        value: str
+        def __init__(self, key: _Optional[str] = ..., value: _Optional[str] = ...) -> None: ...
+    TIMESTAMP_FIELD_NUMBER: _ClassVar[int]
+    RUN_ID_FIELD_NUMBER: _ClassVar[int]
+    HANDLE_FIELD_NUMBER: _ClassVar[int]
+    SERVICE_FIELD_NUMBER: _ClassVar[int]
+    ARGV_FIELD_NUMBER: _ClassVar[int]
+    ENV_FIELD_NUMBER: _ClassVar[int]
+    PYTHON_FIELD_NUMBER: _ClassVar[int]
+    RUN_DIR_FIELD_NUMBER: _ClassVar[int]
+    GRACE_S_FIELD_NUMBER: _ClassVar[int]
+    timestamp: _timestamp_pb2.Timestamp
+    run_id: str
+    handle: str
+    service: str
+    argv: _containers.RepeatedScalarFieldContainer[str]
+    env: _containers.ScalarMap[str, str]
+    python: str
+    run_dir: str
+    grace_s: float
+    def __init__(self, timestamp: _Optional[_Union[_timestamp_pb2.Timestamp, _Mapping]] = ..., run_id: _Optional[str] = ..., handle: _Optional[str] = ..., service: _Optional[str] = ..., argv: _Optional[_Iterable[str]] = ..., env: _Optional[_Mapping[str, str]] = ..., python: _Optional[str] = ..., run_dir: _Optional[str] = ..., grace_s: _Optional[float] = ...) -> None: ...
+
+class AgentStarted(_message.Message):
+    __slots__ = ("timestamp", "handle", "pid", "host")
+    TIMESTAMP_FIELD_NUMBER: _ClassVar[int]
+    HANDLE_FIELD_NUMBER: _ClassVar[int]
+    PID_FIELD_NUMBER: _ClassVar[int]
+    HOST_FIELD_NUMBER: _ClassVar[int]
+    timestamp: _timestamp_pb2.Timestamp
+    handle: str
+    pid: int
+    host: str
+    def __init__(self, timestamp: _Optional[_Union[_timestamp_pb2.Timestamp, _Mapping]] = ..., handle: _Optional[str] = ..., pid: _Optional[int] = ..., host: _Optional[str] = ...) -> None: ...
+
+class AgentStop(_message.Message):
+    __slots__ = ("timestamp", "handle", "kill")
+    TIMESTAMP_FIELD_NUMBER: _ClassVar[int]
+    HANDLE_FIELD_NUMBER: _ClassVar[int]
+    KILL_FIELD_NUMBER: _ClassVar[int]
+    timestamp: _timestamp_pb2.Timestamp
+    handle: str
+    kill: bool
+    def __init__(self, timestamp: _Optional[_Union[_timestamp_pb2.Timestamp, _Mapping]] = ..., handle: _Optional[str] = ..., kill: bool = ...) -> None: ...
+
+class AgentStopped(_message.Message):
+    __slots__ = ("timestamp", "handle", "exit_code", "known", "killed")
+    TIMESTAMP_FIELD_NUMBER: _ClassVar[int]
+    HANDLE_FIELD_NUMBER: _ClassVar[int]
+    EXIT_CODE_FIELD_NUMBER: _ClassVar[int]
+    KNOWN_FIELD_NUMBER: _ClassVar[int]
+    KILLED_FIELD_NUMBER: _ClassVar[int]
+    timestamp: _timestamp_pb2.Timestamp
+    handle: str
+    exit_code: int
+    known: bool
+    killed: bool
+    def __init__(self, timestamp: _Optional[_Union[_timestamp_pb2.Timestamp, _Mapping]] = ..., handle: _Optional[str] = ..., exit_code: _Optional[int] = ..., known: bool = ..., killed: bool = ...) -> None: ...
+
+class AgentFilesRequest(_message.Message):
+    __slots__ = ("timestamp", "handle", "tail_lines")
+    TIMESTAMP_FIELD_NUMBER: _ClassVar[int]
+    HANDLE_FIELD_NUMBER: _ClassVar[int]
+    TAIL_LINES_FIELD_NUMBER: _ClassVar[int]
+    timestamp: _timestamp_pb2.Timestamp
+    handle: str
+    tail_lines: int
+    def __init__(self, timestamp: _Optional[_Union[_timestamp_pb2.Timestamp, _Mapping]] = ..., handle: _Optional[str] = ..., tail_lines: _Optional[int] = ...) -> None: ...
+
+class AgentFiles(_message.Message):
+    __slots__ = ("timestamp", "files", "tail")
+    class FilesEntry(_message.Message):
+        __slots__ = ("key", "value")
+        KEY_FIELD_NUMBER: _ClassVar[int]
+        VALUE_FIELD_NUMBER: _ClassVar[int]
+        key: str
+        value: bytes
+        def __init__(self, key: _Optional[str] = ..., value: _Optional[bytes] = ...) -> None: ...
+    TIMESTAMP_FIELD_NUMBER: _ClassVar[int]
+    FILES_FIELD_NUMBER: _ClassVar[int]
+    TAIL_FIELD_NUMBER: _ClassVar[int]
+    timestamp: _timestamp_pb2.Timestamp
+    files: _containers.ScalarMap[str, bytes]
+    tail: str
+    def __init__(self, timestamp: _Optional[_Union[_timestamp_pb2.Timestamp, _Mapping]] = ..., files: _Optional[_Mapping[str, bytes]] = ..., tail: _Optional[str] = ...) -> None: ...
+
+class AgentProcess(_message.Message):
+    __slots__ = ("handle", "service", "pid", "exit_code")
+    HANDLE_FIELD_NUMBER: _ClassVar[int]
+    SERVICE_FIELD_NUMBER: _ClassVar[int]
+    PID_FIELD_NUMBER: _ClassVar[int]
+    EXIT_CODE_FIELD_NUMBER: _ClassVar[int]
+    handle: str
+    service: str
+    pid: int
+    exit_code: int
+    def __init__(self, handle: _Optional[str] = ..., service: _Optional[str] = ..., pid: _Optional[int] = ..., exit_code: _Optional[int] = ...) -> None: ...
+
+class AgentStatus(_message.Message):
+    __slots__ = ("timestamp", "host", "run_id", "processes", "instance")
+    TIMESTAMP_FIELD_NUMBER: _ClassVar[int]
+    HOST_FIELD_NUMBER: _ClassVar[int]
+    RUN_ID_FIELD_NUMBER: _ClassVar[int]
+    PROCESSES_FIELD_NUMBER: _ClassVar[int]
+    INSTANCE_FIELD_NUMBER: _ClassVar[int]
+    timestamp: _timestamp_pb2.Timestamp
+    host: str
+    run_id: str
+    processes: _containers.RepeatedCompositeFieldContainer[AgentProcess]
+    instance: str
+    def __init__(self, timestamp: _Optional[_Union[_timestamp_pb2.Timestamp, _Mapping]] = ..., host: _Optional[str] = ..., run_id: _Optional[str] = ..., processes: _Optional[_Iterable[_Union[AgentProcess, _Mapping]]] = ..., instance: _Optional[str] = ...) -> None: ...
