@@ -12,6 +12,8 @@ from .collision import CollisionChecker, ObstacleChecker
 from .errors import OptionsError, PlannerError, RRTCoreError, SceneError
 from .events import EventRecorder, TreeEvent
 from .grid import OccupancyGridChecker
+from .moved import MOVED as _MOVED
+from .moved import install as _install_moved
 from .planners import PLANNERS, get_planner, plan
 from .problem import Problem
 from .result import PlanResult, path_length
@@ -43,3 +45,5 @@ __all__ = [
     "shipped_scenes",
     "smooth_path",
 ]
+
+_install_moved(_MOVED)

@@ -11,7 +11,7 @@ A request is JSON (:class:`~services.bus.messages.JsonText`)::
 first plans a joint-space approach (``rrt_connect_joint``) from ``from_q`` to that pose, then the task from the
 approach's last configuration, and executes both as one trajectory (the reply's ``approach`` says how long).
 
-It plans with :func:`sim.arm.pipeline.plan_arm` (IK, task-space search with whole-arm FCL checks, shortcut,
+It plans with :func:`rrtcore.arm.pipeline.plan_arm` (IK, task-space search with whole-arm FCL checks, shortcut,
 retiming, re-check of the timed trajectory) and replies with the plan's JSON (the ``sapling arm-plan`` output),
 or an :class:`ErrorReply` whose reason says what was wrong (a bad scene field, goal unreachable, goal or
 start in collision, budget exceeded). With ``execute`` it sends the trajectory to the sim (``cmd/arm``),
@@ -53,7 +53,7 @@ def arm_to_world(points: np.ndarray, base_pose: tuple[float, float, float]) -> n
 
 
 class ArmPlannerService:
-    """Wires :func:`sim.arm.pipeline.plan_arm` to the bus."""
+    """Wires :func:`rrtcore.arm.pipeline.plan_arm` to the bus."""
 
     def __init__(self, node: Node, planner: str, retime: str) -> None:
         self.node = node
@@ -67,8 +67,8 @@ class ArmPlannerService:
     def warm_up(self) -> None:
         """Plan the default scene once in the background: the first plan of a process imports toppra and
         builds the collision lookups (1-9 s here), which the main job's arm task should not wait for."""
-        from sim.arm.pipeline import plan_arm
-        from sim.arm.scene import resolve_arm_scene
+        from rrtcore.arm.pipeline import plan_arm
+        from rrtcore.arm.scene import resolve_arm_scene
 
         with self.lock:
             t0 = time.perf_counter()
@@ -87,9 +87,9 @@ class ArmPlannerService:
             return self._answer(req)
 
     def _answer(self, req: m.JsonText) -> m.Message:
-        from sim.arm.errors import ArmError
-        from sim.arm.pipeline import plan_arm
-        from sim.arm.scene import arm_scene_from_dict, resolve_arm_scene
+        from rrtcore.arm.errors import ArmError
+        from rrtcore.arm.pipeline import plan_arm
+        from rrtcore.arm.scene import arm_scene_from_dict, resolve_arm_scene
 
         self.requests += 1
         try:
@@ -154,7 +154,7 @@ class ArmPlannerService:
         return m.JsonText(text=json.dumps(doc))
 
     def _publish_for_recording(self, result) -> None:
-        """The task tree and the tool path of an :class:`~sim.arm.pipeline.ArmPlanResult`, in the world frame."""
+        """The task tree and the tool path of an :class:`~rrtcore.arm.pipeline.ArmPlanResult`, in the world frame."""
         if len(result.tree_edges):
             self.node.publish("arm_tree", m.TreeEdges(kind="arm", segments=arm_to_world(result.tree_edges,
                                                                                         self.base_pose)))

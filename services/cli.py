@@ -11,9 +11,9 @@ import argparse
 import os
 import sys
 
+from rrtcore.arm import cli as arm_cli
 from rrtcore.bench import cli as bench_cli
 from rrtcore.errors import RRTCoreError
-from sim.arm import cli as arm_cli
 
 from .recording import replay as replay_cli
 from .supervisor import commands

@@ -12,8 +12,11 @@ Quick start::
 Importing ``sim`` needs neither a GL context nor Pinocchio (``build_pinocchio_model`` imports it on use).
 """
 
+from rrtcore.arm.mdh import MDHKinematics, fk_mdh, fk_mdh_batch, joint_placements, mdh_transform
+from rrtcore.moved import install as _install_moved
+
 from . import robot_constants
-from .mdh import MDHKinematics, fk_mdh, fk_mdh_batch, joint_placements, mdh_transform
+from .moved import MOVED as _MOVED
 from .robot_constants import MDH_TABLE, NAMES, MDHRow, RobotNames
 from .robot_model import (
     BaseGains,
@@ -56,3 +59,5 @@ __all__ = [
     "robot_mjcf",
     "robot_urdf",
 ]
+
+_install_moved(_MOVED)

@@ -127,7 +127,7 @@ class ArmRedraw:
 class RobotModel:
     """What the recorder draws of the robot: base box, lidar height, and the arm's forward kinematics.
 
-    Reads ``sim.robot_constants`` and ``sim.mdh.fk_mdh`` when they import; otherwise it keeps default base
+    Reads ``sim.robot_constants`` and ``rrtcore.arm.mdh.fk_mdh`` when they import; otherwise it keeps default base
     sizes and ``arm_points`` returns None (the arm is then not drawn), with one warning saying why.
     """
 
@@ -153,11 +153,11 @@ class RobotModel:
         except Exception as exc:  # another engineer's module, maybe mid-edit: draw default sizes, say so
             _log.warning(f"sim.robot_constants is not usable ({exc!r}); drawing a default-sized base")
         try:
-            from sim.mdh import fk_mdh
+            from rrtcore.arm.mdh import fk_mdh
 
             self.fk = fk_mdh
         except Exception as exc:  # same: the arm is skipped, not the recording
-            self.unavailable = f"sim.mdh.fk_mdh is not importable ({exc!r})"
+            self.unavailable = f"rrtcore.arm.mdh.fk_mdh is not importable ({exc!r})"
             _log.warning(f"{self.unavailable}; the arm will not be drawn")
 
     def arm_points(self, q: NDArray[np.float64]) -> NDArray[np.float64] | None:
@@ -473,7 +473,7 @@ class RerunWriter:
         self._grid_last_log_ns = self._grid_wall_ns
 
     def log_joint_state(self, msg: m.JointState, wall_ns: int | None = None) -> None:
-        """Joint angles as time series; the arm as a line strip through its joint frames (needs sim.mdh)."""
+        """Joint angles as time series; the arm as a line strip through its joint frames (needs rrtcore.arm.mdh)."""
         wall = self._wall(wall_ns)
         t = msg.stamp_ns
         q = np.asarray(msg.position, np.float64)

@@ -12,8 +12,9 @@ import pytest
 from numpy.typing import NDArray
 
 import sim
-from sim import mdh, robot_constants, robot_model
-from sim.mdh import fk_mdh, fk_mdh_batch, mdh_transform
+from rrtcore.arm import mdh
+from rrtcore.arm.mdh import fk_mdh, fk_mdh_batch, mdh_transform
+from sim import robot_constants, robot_model
 from sim.robot_constants import (
     ARM_EFFORT_LIMITS,
     ARM_LOWER_LIMITS,

@@ -62,7 +62,7 @@ def test_driving_into_a_wall_is_reported_as_a_contact(world_xml: str) -> None:
 
 
 def test_velocity_feedforward_removes_the_servo_lag(world_xml: str) -> None:
-    from sim.arm.retime import toppra_retime
+    from rrtcore.arm.retime import toppra_retime
 
     goal = np.array([0.8, 0.4, 1.0, 0.6, 0.8, 1.0])
     traj = toppra_retime(np.vstack([ARM_STOW, goal]))  # at the velocity and acceleration limits

@@ -31,9 +31,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..mdh import mdh_transform
-from ..robot_constants import ARM_DOF, ARM_LOWER_LIMITS, ARM_UPPER_LIMITS, MDH_TABLE, TOOL_TRANSFORM, MDHRow
+from .constants import ARM_DOF, ARM_LOWER_LIMITS, ARM_UPPER_LIMITS, MDH_TABLE, TOOL_TRANSFORM, MDHRow
 from .errors import ArmError, IKError
+from .mdh import mdh_transform
 
 __all__ = [
     "ARM_GEOMETRY",

@@ -8,17 +8,17 @@ import dataclasses
 import numpy as np
 import pytest
 
-import sim.arm.pipeline as pipeline_module
-from sim.arm.collision import ArmCollisionModel
-from sim.arm.errors import ArmError
-from sim.arm.kinematics import ArmKinematics, pose_error
-from sim.arm.obstacles import BoxObstacle, SphereObstacle
-from sim.arm.pieper import ik_all
-from sim.arm.pipeline import ArmPlanOptions, ArmPlanResult, dense_joint_waypoints, plan_arm, trajectory_violation
-from sim.arm.scene import ArmScene, resolve_arm_scene
-from sim.arm.task_planner import TaskPlannerOptions
-from sim.arm.task_space import FixedOrientationIK, TaskSpace, tool_poses
-from sim.arm.trajectory import JointTrajectory
+import rrtcore.arm.pipeline as pipeline_module
+from rrtcore.arm.collision import ArmCollisionModel
+from rrtcore.arm.errors import ArmError
+from rrtcore.arm.kinematics import ArmKinematics, pose_error
+from rrtcore.arm.obstacles import BoxObstacle, SphereObstacle
+from rrtcore.arm.pieper import ik_all
+from rrtcore.arm.pipeline import ArmPlanOptions, ArmPlanResult, dense_joint_waypoints, plan_arm, trajectory_violation
+from rrtcore.arm.scene import ArmScene, resolve_arm_scene
+from rrtcore.arm.task_planner import TaskPlannerOptions
+from rrtcore.arm.task_space import FixedOrientationIK, TaskSpace, tool_poses
+from rrtcore.arm.trajectory import JointTrajectory
 
 CONTRACT = {"success", "error", "planner", "retime", "plan_time_s", "timings", "task_waypoints_raw",
             "task_waypoints", "joint_waypoints", "trajectory", "duration_s", "min_clearance_m"}

@@ -13,7 +13,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .robot_constants import MDH_TABLE, TOOL_TRANSFORM, MDHRow
+from .constants import MDH_TABLE, TOOL_TRANSFORM, MDHRow
 
 __all__ = [
     "MDHKinematics",

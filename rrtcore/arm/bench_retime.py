@@ -1,6 +1,6 @@
-"""Benchmark of :mod:`sim.arm.retime`: LSPB against TOPPRA on random joint paths, on the same geometric path.
+"""Benchmark of :mod:`rrtcore.arm.retime`: LSPB against TOPPRA on random joint paths, on the same geometric path.
 
-Run ``python -m sim.arm.bench_retime`` (``--help`` for options). Each of ``--paths`` random paths has 6-15
+Run ``python -m rrtcore.arm.bench_retime`` (``--help`` for options). Each of ``--paths`` random paths has 6-15
 waypoints drawn uniformly within ``ARM_LOWER_LIMITS``/``ARM_UPPER_LIMITS`` (seeded), retimed with the default
 limits at dt = 10 ms by both methods, for LSPB's natural blends, for each ``--caps`` value of ``max_deviation``
 [rad] and with ``stop_at_vias``. Reported per setting: median wall time per call [ms], median and range of the
@@ -17,7 +17,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..robot_constants import ARM_ACCEL_LIMITS, ARM_LOWER_LIMITS, ARM_UPPER_LIMITS, ARM_VELOCITY_LIMITS
+from .constants import ARM_ACCEL_LIMITS, ARM_LOWER_LIMITS, ARM_UPPER_LIMITS, ARM_VELOCITY_LIMITS
 from .retime import lspb, toppra_retime
 from .trajectory import JointTrajectory
 
@@ -71,7 +71,7 @@ def run(n_paths: int = 50, seed: int = 0, caps: Sequence[float] = (0.1, 0.05)) -
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Command line: print the figures (a table, or JSON lines with ``--json``)."""
-    parser = argparse.ArgumentParser(prog="python -m sim.arm.bench_retime", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m rrtcore.arm.bench_retime", description=__doc__.splitlines()[0])
     parser.add_argument("--paths", type=int, default=50)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--caps", type=float, nargs="*", default=[0.1, 0.05], help="max_deviation values [rad]")

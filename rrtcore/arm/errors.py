@@ -1,4 +1,4 @@
-"""The exception tree of :mod:`sim.arm`: every error a user can cause while planning arm motions.
+"""The exception tree of :mod:`rrtcore.arm`: every error a user can cause while planning arm motions.
 
 ::
 

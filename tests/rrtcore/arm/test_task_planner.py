@@ -7,15 +7,17 @@ import numpy as np
 import pytest
 from numpy.typing import NDArray
 
-import sim.arm.task_planner as planner_module
-import sim.arm.task_space as space_module
-from sim.arm.collision import ArmCollisionModel
-from sim.arm.errors import ArmError, IKError
-from sim.arm.kinematics import ArmKinematics, pose_error
-from sim.arm.obstacles import BoxObstacle
-from sim.arm.pieper import ik_all, ik_nearest
-from sim.arm.scene import REPORT_ROTATION, ArmLimits, ArmScene, resolve_arm_scene
-from sim.arm.task_planner import (
+import rrtcore.arm.task_planner as planner_module
+import rrtcore.arm.task_space as space_module
+from rrtcore.arm.collision import ArmCollisionModel
+from rrtcore.arm.constants import ARM_HOME
+from rrtcore.arm.errors import ArmError, IKError
+from rrtcore.arm.kinematics import ArmKinematics, pose_error
+from rrtcore.arm.mdh import fk_mdh_batch
+from rrtcore.arm.obstacles import BoxObstacle
+from rrtcore.arm.pieper import ik_all, ik_nearest
+from rrtcore.arm.scene import REPORT_ROTATION, ArmLimits, ArmScene, resolve_arm_scene
+from rrtcore.arm.task_planner import (
     SAME_BRANCH_TOL,
     PathPlanResult,
     TaskPlannerOptions,
@@ -26,9 +28,7 @@ from sim.arm.task_planner import (
     shortcut_joint_path,
     shortcut_task_path,
 )
-from sim.arm.task_space import FixedOrientationIK, TaskSpace, orientation_errors, tool_poses
-from sim.mdh import fk_mdh_batch
-from sim.robot_constants import ARM_HOME
+from rrtcore.arm.task_space import FixedOrientationIK, TaskSpace, orientation_errors, tool_poses
 
 R = np.array(REPORT_ROTATION)
 

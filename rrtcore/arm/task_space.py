@@ -1,11 +1,11 @@
 """Straight tool-position segments at a fixed tool orientation, checked for an IK that follows them continuously.
 
-The task-space planners (:mod:`sim.arm.task_planner`) move the tool position p (3,) [m] in frame {0} while the
+The task-space planners (:mod:`rrtcore.arm.task_planner`) move the tool position p (3,) [m] in frame {0} while the
 tool orientation stays ``rotation`` (3, 3). A segment p0 -> p1 leaving the configuration q0 (6,) [rad] (the
 configuration stored at p0) is **valid** when, cut into ``n = ceil(|p1 - p0| / ik_step)`` equal steps (<= 1 cm):
 
 * every step point has a closed-form IK solution within the arm's limits, taken as the one nearest the previous
-  configuration (exactly :func:`sim.arm.pieper.ik_nearest` with ``q_ref`` = the previous q: one branch);
+  configuration (exactly :func:`rrtcore.arm.pieper.ik_nearest` with ``q_ref`` = the previous q: one branch);
 * no joint moves more than ``max_joint_rate * |step|`` between consecutive points (default 20 rad/m = 0.2 rad
   per cm: see :data:`MAX_JOINT_RATE` for why), which rejects branch switches and near-singular stretches;
 * every configuration lies within the scene's position limits;
@@ -31,10 +31,10 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..mdh import joint_placements
-from ..robot_constants import ARM_DOF, TOOL_TRANSFORM
 from .collision import MIN_EDGE_STEP, ArmCollisionModel
+from .constants import ARM_DOF, TOOL_TRANSFORM
 from .errors import ArmError, IKError
+from .mdh import joint_placements
 from .pieper import ARM_GEOMETRY, ik_nearest, wrap_into_limits
 from .scene import ArmLimits
 
@@ -65,7 +65,7 @@ small continuous motion, and the collision check of the joint line between the p
 """
 FAILURE_KINDS: tuple[str, ...] = ("ik", "jump", "limits", "collision")
 """Why a segment is invalid: no IK point, a joint jump over the bound, outside the scene's limits, collision."""
-_SINGULAR = 1e-10  # as in sim.arm.pieper: |sin t5| or |w_xy| [m] below this is exactly singular
+_SINGULAR = 1e-10  # as in rrtcore.arm.pieper: |sin t5| or |w_xy| [m] below this is exactly singular
 _VERIFY = 1e-9  # [m] / rotation entries: a chosen solution must reproduce the target this closely
 _TOOL = np.asarray(TOOL_TRANSFORM, dtype=np.float64)
 _TOOL_INV = np.linalg.inv(_TOOL)
@@ -77,7 +77,7 @@ _TWO_PI = 2.0 * math.pi
 
 def tool_poses(qs: ArrayLike) -> NDArray[np.float64]:
     """(k, 4, 4) the tool poses in frame {0} of configurations qs (k, 6) [rad] (vectorised MDH FK:
-    ``T = P1 RotZ(q1) ... P6 RotZ(q6) TOOL`` with the placements of :func:`sim.mdh.joint_placements`)."""
+    ``T = P1 RotZ(q1) ... P6 RotZ(q6) TOOL`` with the placements of :func:`rrtcore.arm.mdh.joint_placements`)."""
     q = np.asarray(qs, dtype=np.float64).reshape(-1, ARM_DOF)
     c, s = np.cos(q), np.sin(q)
     acc = np.broadcast_to(_PLACEMENTS[0], (q.shape[0], 4, 4)).copy()
@@ -102,7 +102,7 @@ def orientation_errors(qs: ArrayLike, rotation: ArrayLike) -> NDArray[np.float64
 
 
 class FixedOrientationIK:
-    """The closed-form (Pieper) IK of :mod:`sim.arm.pieper` for many tool positions at one orientation.
+    """The closed-form (Pieper) IK of :mod:`rrtcore.arm.pieper` for many tool positions at one orientation.
 
     rotation (3, 3): the tool orientation in frame {0} (orthonormal). :meth:`branches` evaluates every branch for
     (k, 3) positions at once; :meth:`track` follows positions from a configuration, nearest branch first, as

@@ -2,7 +2,7 @@
 
 Input is the planner's polyline ``waypoints`` (n, 6) [rad], n >= 2, with joint limits ``velocity`` (6,) [rad/s]
 and ``acceleration`` (6,) [rad/s^2]. Both methods start and end exactly at the first and last waypoint at rest
-and return a :class:`~sim.arm.trajectory.JointTrajectory` sampled every <= ``dt``; every result is checked
+and return a :class:`~rrtcore.arm.trajectory.JointTrajectory` sampled every <= ``dt``; every result is checked
 against the limits sample by sample and by finite differences of ``q`` before it is returned.
 
 **Geometry: the blends cut corners.** A 6-joint arm cannot turn a polyline corner at speed, so both methods
@@ -34,7 +34,7 @@ LSPB's timing is one feasible timing of that path, so TOPPRA is never slower (up
 ~1e-4 relative). How much faster depends on how far LSPB is from saturating a limit: on long segments LSPB
 cruises at a velocity limit and turns at an acceleration limit, and TOPPRA gains almost nothing; it gains where
 LSPB slows a whole segment, i.e. short segments and, above all, a ``max_deviation`` tighter than LSPB's natural
-blends (TOPPRA then slows only near the corner). ``python -m sim.arm.bench_retime`` measures both.
+blends (TOPPRA then slows only near the corner). ``python -m rrtcore.arm.bench_retime`` measures both.
 
 Consecutive waypoints closer than 1e-4 rad are rejected as repeated: such a segment makes a near-kink of the
 blend geometry that TOPPRA reports as uncontrollable.
@@ -51,7 +51,7 @@ from typing import Literal, Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..robot_constants import ARM_ACCEL_LIMITS, ARM_DOF, ARM_VELOCITY_LIMITS
+from .constants import ARM_ACCEL_LIMITS, ARM_DOF, ARM_VELOCITY_LIMITS
 from .errors import ArmPlanningError
 from .trajectory import JointState, JointTrajectory, sample_times
 

@@ -1,12 +1,12 @@
 """Benchmark of the arm's inverse kinematics: numeric DLS (warm and cold) and the closed form.
 
-Run ``python -m sim.arm.bench_ik`` (``--help`` for options). Targets are the FK poses of uniform random
+Run ``python -m rrtcore.arm.bench_ik`` (``--help`` for options). Targets are the FK poses of uniform random
 configurations within the joint limits, so every target is reachable. Timed per call:
 
 * numeric warm: :meth:`ArmKinematics.ik` seeded with the true configuration perturbed by up to ``--near`` rad
   per joint (as from the previous waypoint of a path);
 * numeric cold: no seed (starts at ``ARM_HOME``), random restarts as needed;
-* closed form: :func:`sim.arm.pieper.ik_all` (every branch, FK-verified) and :func:`~sim.arm.pieper.ik_nearest`
+* closed form: :func:`rrtcore.arm.pieper.ik_all` (every branch, FK-verified) and :func:`~rrtcore.arm.pieper.ik_nearest`
   to the warm seed (it misses the sampled branch only near full stretch, q3 ~ 90 deg, where the other elbow
   branch is as close to the perturbed seed).
 """
@@ -20,8 +20,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..mdh import fk_mdh_batch
 from .kinematics import ArmKinematics
+from .mdh import fk_mdh_batch
 from .pieper import ik_all, ik_nearest
 
 __all__ = ["main", "run"]
@@ -78,7 +78,7 @@ def run(n_targets: int = 1000, seed: int = 0, near: float = 0.05) -> dict[str, f
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Command line: print the figures (text, or JSON with ``--json``)."""
-    parser = argparse.ArgumentParser(prog="python -m sim.arm.bench_ik", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m rrtcore.arm.bench_ik", description=__doc__.splitlines()[0])
     parser.add_argument("--targets", type=int, default=1000)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--near", type=float, default=0.05, help="warm seed perturbation per joint [rad]")

@@ -4,19 +4,19 @@ retiming -> a checked, timed joint trajectory (:func:`plan_arm`).
 Stages (each timed, :class:`ArmPlanTimings`):
 
 1. **IK** (``ik_s``): the collision model of the scene; the goal's closed-form solutions within the scene's
-   limits (none: *goal unreachable*, with :func:`sim.arm.pieper.unreachable_reason` or the limit report) and
+   limits (none: *goal unreachable*, with :func:`rrtcore.arm.pieper.unreachable_reason` or the limit report) and
    the collision-free ones (none: *goal in collision*, naming the link/obstacle pairs); the start likewise (a
    given ``start.q`` is checked for collision). The task-space planners hold the goal's orientation: the start's
    must be the same, and they stay on one closed-form branch, so the start branch is one the goal has too (the
    one nearest ``ARM_HOME``); the joint planner takes the collision-free goal branch nearest the start.
-2. **Search** (``search_s``): :mod:`sim.arm.task_planner` (``p_rrt``, ``p_rrt_star`` or ``rrt_connect_joint``),
+2. **Search** (``search_s``): :mod:`rrtcore.arm.task_planner` (``p_rrt``, ``p_rrt_star`` or ``rrt_connect_joint``),
    seeded by ``seed``; no path within the budget: *search budget exceeded*.
 3. **Smoothing** (``smooth_s``): greedy shortcutting (task-space edges, or joint lines), then, for the task-space
    planners, dense joint waypoints: along each task segment, IK points (from the segment's 1 cm IK chain,
    bisected further where needed) are added until the joint-space line between consecutive points keeps the tool
    within ``position_tolerance`` (2 mm) of the task segment and ``orientation_tolerance`` (0.01 rad) of the held
    orientation, and is collision-free.
-4. **Retiming** (``retime_s``): :func:`sim.arm.retime.retime` (TOPPRA or LSPB) with the scene's velocity and
+4. **Retiming** (``retime_s``): :func:`rrtcore.arm.retime.retime` (TOPPRA or LSPB) with the scene's velocity and
    acceleration limits and ``max_deviation`` (blends leave the joint polyline by <= 0.005 rad), sampled every
    ``dt`` <= 10 ms; then every sample is re-checked: position limits, velocity/acceleration within 1 %, the
    tool orientation within ``check_orientation_tolerance`` (0.02 rad, task-space planners only) and collision
@@ -34,7 +34,7 @@ orientations get the same checks without this luck.
 
 User-caused problems never raise out of :func:`plan_arm`: the result has ``success=False`` and ``error`` says
 what went wrong. Invalid arguments (an unknown planner or retiming name, bad options) raise
-:class:`~sim.arm.errors.ArmError`; a bad scene file raises :class:`~sim.arm.errors.ArmSceneError` when loaded.
+:class:`~rrtcore.arm.errors.ArmError`; a bad scene file raises :class:`~rrtcore.arm.errors.ArmSceneError` when loaded.
 """
 
 from __future__ import annotations
@@ -47,8 +47,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..robot_constants import ARM_DOF, ARM_HOME
 from .collision import ArmCollisionModel
+from .constants import ARM_DOF, ARM_HOME
 from .errors import ArmCollisionError, ArmError, ArmPlanningError, IKError
 from .pieper import ik_all, ik_nearest
 from .retime import RETIME_METHODS, retime
@@ -74,7 +74,7 @@ __all__ = ["ArmPlanOptions", "ArmPlanResult", "ArmPlanTimings", "dense_joint_way
 class ArmPlanOptions:
     """Options of :func:`plan_arm` beyond the planner's (``search``, default :class:`TaskPlannerOptions()`).
 
-    ik_step [m], max_joint_rate [rad/m]: the task-edge check (:mod:`sim.arm.task_space`). position_tolerance
+    ik_step [m], max_joint_rate [rad/m]: the task-edge check (:mod:`rrtcore.arm.task_space`). position_tolerance
     [m], orientation_tolerance [rad]: the dense joint waypoints. max_deviation [rad]: the retiming's bound on the
     blends' distance from the joint polyline. dt [s]: the trajectory's sample spacing (at most). limit_tolerance:
     the fraction a sample may exceed a velocity/acceleration limit by. check_orientation_tolerance [rad]: the
@@ -475,7 +475,7 @@ def plan_arm(scene: ArmScene, planner: str = "p_rrt_star", retime: str = "toppra
              options: ArmPlanOptions | None = None) -> ArmPlanResult:
     """Plan a collision-free, timed joint trajectory for ``scene`` (module docstring).
 
-    planner: one of :data:`sim.arm.task_planner.PLANNERS`; retime: one of :data:`sim.arm.retime.RETIME_METHODS`;
+    planner: one of :data:`rrtcore.arm.task_planner.PLANNERS`; retime: one of :data:`rrtcore.arm.retime.RETIME_METHODS`;
     seed: the search's random seed (``np.random.default_rng(seed)``). Never raises for an infeasible scene:
     see ``success`` / ``error`` on the result.
     """

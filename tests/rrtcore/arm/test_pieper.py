@@ -8,9 +8,11 @@ import inspect
 import numpy as np
 import pytest
 
-from sim.arm import pieper
-from sim.arm.errors import ArmError, IKError
-from sim.arm.pieper import (
+from rrtcore.arm import pieper
+from rrtcore.arm.constants import ARM_LOWER_LIMITS, ARM_UPPER_LIMITS
+from rrtcore.arm.errors import ArmError, IKError
+from rrtcore.arm.mdh import fk_mdh, fk_mdh_batch
+from rrtcore.arm.pieper import (
     ARM_GEOMETRY,
     as_pose,
     branch_candidates,
@@ -19,8 +21,6 @@ from sim.arm.pieper import (
     unreachable_reason,
     wrap_into_limits,
 )
-from sim.mdh import fk_mdh, fk_mdh_batch
-from sim.robot_constants import ARM_LOWER_LIMITS, ARM_UPPER_LIMITS
 
 LO, HI = np.asarray(ARM_LOWER_LIMITS), np.asarray(ARM_UPPER_LIMITS)
 R_REPORT = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 from numpy.typing import NDArray
 
-import sim.arm.collision as collision_module
-from sim.arm.collision import (
+import rrtcore.arm.collision as collision_module
+from rrtcore.arm.collision import (
     TOOL_LENGTH,
     TOOL_OFFSET,
     TOOL_RADIUS,
@@ -20,11 +20,11 @@ from sim.arm.collision import (
     ToolGeometry,
     base_box,
 )
-from sim.arm.errors import ArmCollisionError, ArmError, ArmSceneError
-from sim.arm.obstacles import BoxObstacle, CylinderObstacle, Obstacle, SphereObstacle
-from sim.mdh import fk_mdh_batch
-from sim.robot_constants import ARM_LOWER_LIMITS, ARM_STOW, ARM_UPPER_LIMITS, BASE
-from sim.robot_model import link_shapes
+from rrtcore.arm.constants import ARM_LOWER_LIMITS, ARM_STOW, ARM_UPPER_LIMITS, BASE
+from rrtcore.arm.description import link_shapes
+from rrtcore.arm.errors import ArmCollisionError, ArmError, ArmSceneError
+from rrtcore.arm.mdh import fk_mdh_batch
+from rrtcore.arm.obstacles import BoxObstacle, CylinderObstacle, Obstacle, SphereObstacle
 
 Q0 = np.zeros(6)
 FOREARM_Z = 0.509  # [m] height of the horizontal forearm at q = 0 (d1 + a2)
@@ -388,7 +388,7 @@ def test_edge_free_agrees_with_dense_checks(rng: np.random.Generator) -> None:
 
 
 def test_the_benchmark_runs(capsys: pytest.CaptureFixture[str]) -> None:
-    from sim.arm.bench_collision import main
+    from rrtcore.arm.bench_collision import main
 
     main(["--n", "20"])
     out = capsys.readouterr().out

@@ -1,4 +1,4 @@
-"""Benchmark of :class:`sim.arm.collision.ArmCollisionModel`: ``python -m sim.arm.bench_collision``.
+"""Benchmark of :class:`rrtcore.arm.collision.ArmCollisionModel`: ``python -m rrtcore.arm.bench_collision``.
 
 Prints the median time [us] per call of ``in_collision``, ``min_distance`` and ``edge_free`` on seeded random
 in-limit configurations (edges: from each configuration to a random one within ``--edge-rad`` per joint),
@@ -14,8 +14,8 @@ from collections.abc import Callable, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from ..robot_constants import ARM_LOWER_LIMITS, ARM_UPPER_LIMITS
 from .collision import ArmCollisionModel
+from .constants import ARM_LOWER_LIMITS, ARM_UPPER_LIMITS
 from .obstacles import BoxObstacle, CylinderObstacle, Obstacle, SphereObstacle
 
 __all__ = ["bench_scene", "main", "median_us"]
@@ -50,7 +50,7 @@ def _random_configs(rng: np.random.Generator, n: int) -> NDArray[np.float64]:
 
 def main(argv: Sequence[str] | None = None) -> None:
     """Run the benchmark and print one line per query."""
-    parser = argparse.ArgumentParser(prog="python -m sim.arm.bench_collision", description=__doc__)
+    parser = argparse.ArgumentParser(prog="python -m rrtcore.arm.bench_collision", description=__doc__)
     parser.add_argument("--n", type=int, default=2000, help="configurations per query (default 2000)")
     parser.add_argument("--edge-rad", type=float, default=0.3, help="edge length per joint [rad] (default 0.3)")
     parser.add_argument("--clearance", type=float, default=0.01, help="clearance [m] (default 0.01)")

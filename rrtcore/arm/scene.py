@@ -15,13 +15,13 @@ Everything is in the arm's MDH frame {0} (z up, metres, radians). The file contr
     }
 
 A missing ``rotation`` is :data:`REPORT_ROTATION`, the course report's fixed tool orientation (tool z up).
-Missing limits are the arm's (``ARM_LOWER_LIMITS`` .. ``ARM_ACCEL_LIMITS`` of :mod:`sim.robot_constants`);
+Missing limits are the arm's (``ARM_LOWER_LIMITS`` .. ``ARM_ACCEL_LIMITS`` of :mod:`rrtcore.arm.constants`);
 given ones must lie within them (the position limits inside the arm's range, velocity and acceleration in
 ``(0, ARM_*]``). ``clearance`` [m] is the margin to the obstacles, the base and a table, default
-:data:`DEFAULT_CLEARANCE` (1 cm). Every bad value raises :class:`~sim.arm.errors.ArmSceneError` naming the
+:data:`DEFAULT_CLEARANCE` (1 cm). Every bad value raises :class:`~rrtcore.arm.errors.ArmSceneError` naming the
 file, the field (``goal.position``, ``limits.velocity[2]``, ``obstacles[1].radius``) and the value.
 
-Shipped scenes live in ``sim/arm/scenes/*.json``; :func:`resolve_arm_scene` takes one's name or a path.
+Shipped scenes live in ``rrtcore/arm/scenes/*.json``; :func:`resolve_arm_scene` takes one's name or a path.
 """
 
 from __future__ import annotations
@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..robot_constants import ARM_ACCEL_LIMITS, ARM_DOF, ARM_LOWER_LIMITS, ARM_UPPER_LIMITS, ARM_VELOCITY_LIMITS
+from .constants import ARM_ACCEL_LIMITS, ARM_DOF, ARM_LOWER_LIMITS, ARM_UPPER_LIMITS, ARM_VELOCITY_LIMITS
 from .errors import ArmSceneError
 from .obstacles import Obstacle, obstacles_from_list
 
@@ -288,8 +288,8 @@ def load_arm_scene(path: str | Path) -> ArmScene:
 
 
 def shipped_arm_scenes() -> tuple[str, ...]:
-    """The names of the scenes shipped in ``sim/arm/scenes`` (file stems), sorted."""
-    folder = resources.files("sim.arm") / "scenes"
+    """The names of the scenes shipped in ``rrtcore/arm/scenes`` (file stems), sorted."""
+    folder = resources.files("rrtcore.arm") / "scenes"
     return tuple(sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".json")))
 
 
@@ -300,7 +300,7 @@ def resolve_arm_scene(name_or_path: str | Path) -> ArmScene:
         return load_arm_scene(path)
     name = str(name_or_path)
     if name in shipped_arm_scenes():
-        with resources.as_file(resources.files("sim.arm") / "scenes" / f"{name}.json") as p:
+        with resources.as_file(resources.files("rrtcore.arm") / "scenes" / f"{name}.json") as p:
             return load_arm_scene(p)
     raise ArmSceneError(f"no scene file {name!r} and no shipped arm scene of that name; shipped scenes: "
                         + ", ".join(shipped_arm_scenes()))

@@ -4,7 +4,7 @@
                      [--seed S] [--json OUT] [--plot PNG]
 
 ``--scene`` takes a scene file or the name of a shipped scene (default ``report_task``). Prints a short summary;
-``--json`` writes :meth:`sim.arm.pipeline.ArmPlanResult.to_dict` (also on a planning failure), ``--plot`` a PNG of
+``--json`` writes :meth:`rrtcore.arm.pipeline.ArmPlanResult.to_dict` (also on a planning failure), ``--plot`` a PNG of
 q, q-dot and q-ddot over time (the report's Fig. 4.13) beside the tool path. Exit status: 0 planned, 1 planning
 failed (the error is printed), 2 a bad scene or argument (one line naming the field).
 """
@@ -48,7 +48,7 @@ def _ms(seconds: float) -> str:
 
 
 def summary_lines(scene: ArmScene, result: Any, seed: int) -> list[str]:
-    """The printed summary of a plan (an :class:`~sim.arm.pipeline.ArmPlanResult`)."""
+    """The printed summary of a plan (an :class:`~rrtcore.arm.pipeline.ArmPlanResult`)."""
     t = result.timings
     head = f"arm-plan {scene.name}: {result.planner} + {result.retime}, seed {seed}: "
     lines = [head + ("planned" if result.success else f"FAILED: {result.error}")]

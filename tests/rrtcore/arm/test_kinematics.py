@@ -9,13 +9,13 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from sim.arm import kinematics
-from sim.arm.errors import ArmError, IKError
-from sim.arm.kinematics import ArmKinematics, IKOptions, IKResult, pose_error
-from sim.arm.pieper import ik_all
-from sim.mdh import fk_mdh
-from sim.robot_constants import ARM_LOWER_LIMITS, ARM_UPPER_LIMITS
-from sim.robot_model import build_pinocchio_model
+from rrtcore.arm import kinematics
+from rrtcore.arm.constants import ARM_LOWER_LIMITS, ARM_UPPER_LIMITS
+from rrtcore.arm.description import build_pinocchio_model
+from rrtcore.arm.errors import ArmError, IKError
+from rrtcore.arm.kinematics import ArmKinematics, IKOptions, IKResult, pose_error
+from rrtcore.arm.mdh import fk_mdh
+from rrtcore.arm.pieper import ik_all
 
 LO, HI = np.asarray(ARM_LOWER_LIMITS), np.asarray(ARM_UPPER_LIMITS)
 R_REPORT = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])

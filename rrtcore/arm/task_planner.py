@@ -4,7 +4,7 @@ The course report (section 4.2) plans the tool *position* in 3D with goal-biased
 choose-parent and rewire ("p-RRT*"), the orientation held at R at every waypoint, and solves IK per waypoint.
 Here every tree node stores the configuration (6,) [rad] it was reached with, and a tree edge is valid only if
 the IK follows it continuously on one branch, within the limits and collision-free
-(:meth:`sim.arm.task_space.TaskSpace.check_segment`). Hence:
+(:meth:`rrtcore.arm.task_space.TaskSpace.check_segment`). Hence:
 
 * :func:`p_rrt`: sample the goal with probability ``goal_bias``, else uniformly in the sampling box; steer from
   the nearest node by at most ``step_size`` [m]; add the node if the segment is valid; the goal is reached
@@ -35,7 +35,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..robot_constants import ARM_DOF
+from .constants import ARM_DOF
 from .errors import ArmError
 from .pieper import ARM_GEOMETRY
 from .task_space import EdgeStats, TaskSpace, tool_poses
@@ -54,7 +54,7 @@ __all__ = [
 ]
 
 PLANNERS: tuple[str, ...] = ("p_rrt", "p_rrt_star", "rrt_connect_joint")
-"""The planner names :func:`sim.arm.pipeline.plan_arm` accepts."""
+"""The planner names :func:`rrtcore.arm.pipeline.plan_arm` accepts."""
 SAME_BRANCH_TOL = 1e-6
 """[rad] an edge that should end on a stored configuration must end within this of it (max abs per joint)."""
 

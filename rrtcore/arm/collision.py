@@ -1,11 +1,11 @@
 """The arm's collision model: FCL capsules and cylinders for the links and tool, the base and scene as static boxes.
 
-Geometry (all in MDH frame {0}, metres). Each link i = 0..6 of :func:`sim.robot_model.link_shapes` is its
+Geometry (all in MDH frame {0}, metres). Each link i = 0..6 of :func:`rrtcore.arm.description.link_shapes` is its
 housing, an FCL cylinder along frame {i}'s z axis centred at its origin, plus (where it has one) its segment, an
 FCL capsule of the link radius from frame {i}'s origin to the next frame's origin: the MuJoCo model's shapes. The
 tool is a cylinder along z6 from the flange face (:class:`ToolGeometry`; default a ``TOOL_RADIUS`` x
 ``TOOL_LENGTH`` gripper stub). The mobile base is a static box below frame {0} (:func:`base_box`); an optional
-``table`` box and the scene's obstacles (:mod:`sim.arm.obstacles`) are static too.
+``table`` box and the scene's obstacles (:mod:`rrtcore.arm.obstacles`) are static too.
 
 Allowed-collision convention. Self-collision is checked between the *parts* (housing, segment, tool) of
 non-adjacent bodies; the bodies are link0..link6 and the tool, adjacent means (link i, link i+1) or (link6, tool).
@@ -19,7 +19,7 @@ the elbow folds below q3 = -70 deg (the wrist meets the shoulder). Against the b
 
 Clearance convention. ``clearance`` [m] is a margin to the *environment* (obstacles, table, base): a
 configuration is valid only if every part is farther than ``clearance`` from each of them. It is implemented by
-inflation (:meth:`~sim.arm.obstacles.BoxObstacle.inflated`: boxes grow by ``clearance`` per face, spheres'
+inflation (:meth:`~rrtcore.arm.obstacles.BoxObstacle.inflated`: boxes grow by ``clearance`` per face, spheres'
 radii by ``clearance``, cylinders' radii by ``clearance`` and heights by ``2 clearance``): exact for spheres,
 conservative by at most ``(sqrt(3) - 1) clearance`` at box corners and cylinder rims. Self-collision has no
 margin (contact at distance 0): with the wrist parts structurally 12-17 mm apart, a larger self margin would
@@ -32,7 +32,7 @@ joints' axes: the wrist pairs on q5, link4's housing against link2 on q3, link3'
 are not sent to FCL: their colliding intervals of that joint angle are computed once per tool by FCL on a
 ``_LOOKUP_GRID``-point circle (6 mrad apart) refined by bisection, and looked up (a colliding interval narrower
 than the grid, a contact of micrometres, would be missed). An :class:`ArmCollisionModel` owns mutable FCL
-objects: it is not thread-safe; build one per thread. Timings: ``python -m sim.arm.bench_collision``.
+objects: it is not thread-safe; build one per thread. Timings: ``python -m rrtcore.arm.bench_collision``.
 """
 
 from __future__ import annotations
@@ -48,8 +48,7 @@ import fcl
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..mdh import joint_placements
-from ..robot_constants import (
+from .constants import (
     ARM_DOF,
     ARM_LOWER_LIMITS,
     ARM_MOUNT_POS,
@@ -59,8 +58,9 @@ from ..robot_constants import (
     HOUSING_HALF_LENGTHS,
     NAMES,
 )
-from ..robot_model import link_shapes
+from .description import link_shapes
 from .errors import ArmCollisionError, ArmError, ArmSceneError
+from .mdh import joint_placements
 from .obstacles import BoxObstacle, CylinderObstacle, Obstacle, SphereObstacle, obstacle_from_dict
 
 __all__ = [
@@ -528,7 +528,7 @@ def _check_q(q: ArrayLike, name: str = "q") -> NDArray[np.float64]:
 class ArmCollisionModel:
     """Collision checks of arm configurations q (6,) [rad] against itself, the base, a table and obstacles.
 
-    obstacles: :data:`~sim.arm.obstacles.Obstacle` instances (or scene dicts) in frame {0}, nominal size;
+    obstacles: :data:`~rrtcore.arm.obstacles.Obstacle` instances (or scene dicts) in frame {0}, nominal size;
     clearance [m] >= 0: the margin to the environment (module docstring); include_base: check the base box;
     tool: the tool cylinder (None: the default gripper stub; ``ToolGeometry(length=0)``: no tool); table: an
     optional static box. Joint limits are not checked here. Bad arguments raise ArmSceneError naming the field.

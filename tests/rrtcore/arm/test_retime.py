@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from sim.arm import retime as retime_module
-from sim.arm.errors import ArmPlanningError
-from sim.arm.retime import RETIME_METHODS, lspb, polyline_deviation, retime, toppra_retime
-from sim.arm.trajectory import JointTrajectory, sample_times
-from sim.robot_constants import ARM_ACCEL_LIMITS, ARM_LOWER_LIMITS, ARM_UPPER_LIMITS, ARM_VELOCITY_LIMITS
+from rrtcore.arm import retime as retime_module
+from rrtcore.arm.constants import ARM_ACCEL_LIMITS, ARM_LOWER_LIMITS, ARM_UPPER_LIMITS, ARM_VELOCITY_LIMITS
+from rrtcore.arm.errors import ArmPlanningError
+from rrtcore.arm.retime import RETIME_METHODS, lspb, polyline_deviation, retime, toppra_retime
+from rrtcore.arm.trajectory import JointTrajectory, sample_times
 
 V, A = ARM_VELOCITY_LIMITS, ARM_ACCEL_LIMITS
 DT = 0.01
@@ -279,7 +279,7 @@ def test_a_toppra_failure_is_an_arm_planning_error(monkeypatch: pytest.MonkeyPat
 def test_all_lists_exactly_the_public_names() -> None:
     import inspect
 
-    from sim.arm import bench_retime, trajectory
+    from rrtcore.arm import bench_retime, trajectory
 
     for module in (retime_module, trajectory, bench_retime):
         assert all(hasattr(module, name) for name in module.__all__)
@@ -289,7 +289,7 @@ def test_all_lists_exactly_the_public_names() -> None:
 
 
 def test_the_benchmark_runs() -> None:
-    from sim.arm.bench_retime import run
+    from rrtcore.arm.bench_retime import run
 
     rows = run(n_paths=2, seed=3, caps=(0.05,))
     assert [r["setting"] for r in rows] == ["natural blends", "max_deviation=0.05", "stop_at_vias"]

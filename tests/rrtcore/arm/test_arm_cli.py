@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-import sim.arm.cli as cli_module
+import rrtcore.arm.cli as cli_module
 from services.cli import main
 
 CONTRACT = {"success", "error", "planner", "retime", "plan_time_s", "timings", "task_waypoints_raw",

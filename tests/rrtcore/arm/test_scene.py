@@ -10,10 +10,11 @@ from typing import Any
 import numpy as np
 import pytest
 
-import sim.arm.scene as scene_module
-from sim.arm.errors import ArmSceneError
-from sim.arm.obstacles import BoxObstacle, CylinderObstacle, SphereObstacle
-from sim.arm.scene import (
+import rrtcore.arm.scene as scene_module
+from rrtcore.arm.constants import ARM_ACCEL_LIMITS, ARM_LOWER_LIMITS, ARM_UPPER_LIMITS, ARM_VELOCITY_LIMITS
+from rrtcore.arm.errors import ArmSceneError
+from rrtcore.arm.obstacles import BoxObstacle, CylinderObstacle, SphereObstacle
+from rrtcore.arm.scene import (
     DEFAULT_CLEARANCE,
     REPORT_ROTATION,
     SCENE_KEYS,
@@ -24,7 +25,6 @@ from sim.arm.scene import (
     resolve_arm_scene,
     shipped_arm_scenes,
 )
-from sim.robot_constants import ARM_ACCEL_LIMITS, ARM_LOWER_LIMITS, ARM_UPPER_LIMITS, ARM_VELOCITY_LIMITS
 
 GOOD: dict[str, Any] = {
     "name": "t",

@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-import sim.arm.obstacles as obstacles_module
-from sim.arm.errors import ArmSceneError
-from sim.arm.obstacles import (
+import rrtcore.arm.obstacles as obstacles_module
+from rrtcore.arm.errors import ArmSceneError
+from rrtcore.arm.obstacles import (
     BoxObstacle,
     CylinderObstacle,
     SphereObstacle,

@@ -13,7 +13,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..robot_constants import ARM_ACCEL_LIMITS, ARM_DOF, ARM_VELOCITY_LIMITS
+from .constants import ARM_ACCEL_LIMITS, ARM_DOF, ARM_VELOCITY_LIMITS
 from .errors import ArmPlanningError
 
 __all__ = ["JointState", "JointTrajectory", "sample_times"]

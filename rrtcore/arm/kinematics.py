@@ -12,12 +12,12 @@ push further out is dropped from that step's solve, so the others make up for it
 errors are within tolerance, after ``max_iterations`` or when it stalls; the next attempt starts from a uniform
 random configuration within the limits (``rng``), up to ``max_restarts`` times.
 
-For a full pose along a path, :func:`sim.arm.pieper.ik_nearest` (closed form, exact, branch-continuous) is the
+For a full pose along a path, :func:`rrtcore.arm.pieper.ik_nearest` (closed form, exact, branch-continuous) is the
 first choice; this solver covers position-only targets and serves as an independent check.
 
 Failure policy: :meth:`ArmKinematics.ik` never raises for an unsolvable target; it returns ``success=False``
 and a ``message`` naming the reason (out of reach, or not converged). :meth:`ArmKinematics.solve_or_raise`
-raises :class:`~sim.arm.errors.IKError` with that message. Malformed inputs raise ArmError (a ValueError).
+raises :class:`~rrtcore.arm.errors.IKError` with that message. Malformed inputs raise ArmError (a ValueError).
 
 An ArmKinematics holds one ``pin.Data`` and is not thread-safe; build one per thread.
 """
@@ -33,8 +33,8 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg.lapack import dposv
 
-from ..robot_constants import ARM_DOF, ARM_HOME
-from ..robot_model import build_pinocchio_model
+from .constants import ARM_DOF, ARM_HOME
+from .description import build_pinocchio_model
 from .errors import ArmError, IKError
 from .pieper import as_pose, ik_all, unreachable_reason
 
@@ -239,7 +239,7 @@ class ArmKinematics:
         options: IKOptions | None = None,
     ) -> IKResult:
         """:meth:`ik`, raising IKError when it fails. For a full pose the message says whether the closed
-        form (:mod:`sim.arm.pieper`) finds any solution within the limits (then only the search failed)."""
+        form (:mod:`rrtcore.arm.pieper`) finds any solution within the limits (then only the search failed)."""
         result = self.ik(target, q_seed, rng=rng, options=options)
         if result.success:
             return result
@@ -247,7 +247,7 @@ class ArmKinematics:
         if not math.isinf(result.position_error) and not (options is not None and options.position_only):
             n = len(ik_all(target))
             message += (
-                f"; the closed form finds {n} solution(s) within the limits (use sim.arm.pieper.ik_nearest)"
+                f"; the closed form finds {n} solution(s) within the limits (use rrtcore.arm.pieper.ik_nearest)"
                 if n
                 else "; no configuration within the joint limits reaches this pose (the closed form finds none)"
             )

@@ -1,4 +1,4 @@
-"""Benchmark of the arm planning pipeline: ``python -m sim.arm.bench_arm [--seeds 50] [--tasks 50]``.
+"""Benchmark of the arm planning pipeline: ``python -m rrtcore.arm.bench_arm [--seeds 50] [--tasks 50]``.
 
 On ``report_task`` with seeds 0..seeds-1, for each planner (p_rrt, p_rrt_star, rrt_connect_joint) with TOPPRA:
 
@@ -191,7 +191,7 @@ def _print_rows(title: str, rows: Sequence[Row]) -> None:
 
 def main(argv: Sequence[str] | None = None) -> None:
     """Run the benchmark and print its tables."""
-    parser = argparse.ArgumentParser(prog="python -m sim.arm.bench_arm", description=__doc__,
+    parser = argparse.ArgumentParser(prog="python -m rrtcore.arm.bench_arm", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--seeds", type=int, default=50, help="seeds on report_task per planner (default 50)")
     parser.add_argument("--tasks", type=int, default=50, help="random reachable tasks (default 50)")
