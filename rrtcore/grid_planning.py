@@ -6,7 +6,7 @@ in an occupied or inflated cell, in unknown space), then plans with an rrtcore p
 path (never longer, never colliding).
 
 Before sampling it runs one Dijkstra wavefront from the goal over the inflated grid
-(:func:`rrtcore.assigner.travel_cost`): a goal the start cannot reach is refused at once with that reason,
+(:func:`rrtcore.exploration.travel.travel_cost`): a goal the start cannot reach is refused at once with that reason,
 and the wavefront's descent from the start becomes the planner's sampling guide
 (:class:`~rrtcore.sampling.GuidedSampler`), so doors and corridors only a few cells wider than the robot
 are found within the budget instead of by luck.
@@ -19,8 +19,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .assigner import travel_cost
 from .errors import OptionsError
+from .exploration.travel import travel_cost
 from .grid import OccupancyGridChecker
 from .planners import get_planner
 from .planners.base import as_rng
@@ -220,7 +220,7 @@ def wavefront_guide(grid: ArrayLike, resolution: float, origin: ArrayLike, start
                     ) -> NDArray[np.float64] | None:
     """(k, 2) a coarse start -> goal path [m]: steepest descent of the Dijkstra distance to ``goal`` over
     the inflated grid, every ``every``-th cell centre; None when ``start`` cannot reach ``goal`` there.
-    ``cost``: that distance field when the caller already has it (:func:`rrtcore.assigner.travel_cost`)."""
+    ``cost``: that distance field when the caller already has it (:func:`rrtcore.exploration.travel.travel_cost`)."""
     if inflation < 0:
         raise OptionsError(f"inflation must be >= 0 [m], got {inflation!r}")
     if cost is None:  # (rows, cols) [m] to the goal; callers that already ran the Dijkstra pass it in

@@ -20,7 +20,11 @@ from typing import Any
 
 __all__ = ["MOVED", "MovedModuleFinder", "install"]
 
-MOVED: dict[str, str] = {}
+MOVED: dict[str, str] = {
+    # one module per concept of exploration
+    "rrtcore.assigner": "rrtcore.exploration",
+    "rrtcore.frontier": "rrtcore.exploration",
+}
 """What moved within rrtcore, {old module path: new module path} (README's "What moved" lists the same)."""
 
 

@@ -4,7 +4,7 @@
 
 RUN is a run directory (``sapling explore --record DIR``, a ``bench_explore`` run) or its ``run.mcap``. The
 recorded maps (``map/full``, every 2 s of sim time), frontier points, goals and true poses are fed to a fresh
-:class:`~rrtcore.assigner.Assigner` in recorded order, and each map is one cycle as the explorer runs it: with
+:class:`~rrtcore.exploration.Assigner` in recorded order, and each map is one cycle as the explorer runs it: with
 no goal, ``decide``; while a goal is being followed, ``gain_at`` (the seen-on-the-way check) and
 ``reconsider``. It prints the CPU time per cycle (median, p90, mean) of each kind, so a change to the
 assigner can be measured on real maps without running the stack (CPU time, not wall time: the machine is
@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rrtcore.assigner import Assigner, AssignerOptions
+from rrtcore.exploration import Assigner, AssignerOptions
 from sim.world_constants import BASE_INFLATION
 
 from .bus import messages as m

@@ -4,12 +4,12 @@
         [--until-coverage F] [--max-sim-time S] [--pace-lead S] [--run-dir DIR]
 
 Every cycle (1 s of sim time) it takes the frontier points both detectors found, lets
-:class:`rrtcore.assigner.Assigner` choose a goal (and logs why), asks the global planner for a path
+:class:`rrtcore.exploration.Assigner` choose a goal (and logs why), asks the global planner for a path
 (``rpc/plan``), hands the path to the base controller (``nav/path``, kind "plan") and watches the
 controller's ``nav/status``: a reached goal frees it for the next decision, a blocked one is re-planned
 once and then blacklisted. A robot left with no candidate because it is trapped in a pocket of the
 inflated map (it drove in through a gap the map now shows too narrow) plans its way out at the smaller
-``ESCAPE_INFLATION`` (:func:`rrtcore.assigner.escape_target`) and explores on from there.
+``ESCAPE_INFLATION`` (:func:`rrtcore.exploration.escape_target`) and explores on from there.
 It paces the sim (``--pace-lead``): by default the sim runs to the next cycle and waits there for the
 decision, so a slow decision costs no sim time and the figures do not depend on the machine.
 It ends the run (exit 0) when the assigner says exploration is done, the
@@ -32,8 +32,8 @@ import numpy as np
 from scipy import ndimage
 
 from rrtcore import OccupancyGridChecker
-from rrtcore.assigner import DROP_UNREACHABLE, Assigner, AssignerOptions, Decision, escape_target, reachable_within
 from rrtcore.errors import OptionsError
+from rrtcore.exploration import DROP_UNREACHABLE, Assigner, AssignerOptions, Decision, escape_target, reachable_within
 from rrtcore.rejoin import REJOIN_TOLERANCE, rejoin_path
 from sim.world_constants import BASE_INFLATION, ESCAPE_INFLATION, GOAL_SNAP
 from sim.worlds import resolve_world

@@ -16,7 +16,7 @@ import argparse
 
 import numpy as np
 
-from rrtcore.frontier import FRONTIER_MODES, FrontierDetector, FrontierDetectorOptions
+from rrtcore.exploration import FRONTIER_MODES, FrontierDetector, FrontierDetectorOptions
 
 from .bus import BusConfig, Node, add_bus_arguments
 from .bus import messages as m

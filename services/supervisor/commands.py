@@ -9,7 +9,7 @@ import sys
 import time
 from pathlib import Path
 
-from rrtcore.assigner import AssignerOptions
+from rrtcore.exploration import AssignerOptions
 
 from ..bus import BusConfig, Node, RequestError
 from ..bus import messages as m

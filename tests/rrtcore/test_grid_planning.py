@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from rrtcore import Problem
-from rrtcore.assigner import reachable_within
 from rrtcore.errors import OptionsError
+from rrtcore.exploration import reachable_within
 from rrtcore.grid import OccupancyGridChecker
 from rrtcore.grid_planning import GridPlanRequest, plan_on_grid, wavefront_guide
 from rrtcore.planners import get_planner

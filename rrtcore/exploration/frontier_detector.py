@@ -51,75 +51,17 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .errors import OptionsError
-from .grid import OccupancyGridChecker
-from .planners.base import as_rng, steer
-from .tree import Tree
+from ..errors import OptionsError
+from ..grid import OccupancyGridChecker
+from ..planners.base import as_rng, steer
+from ..tree import Tree
+from .frontier_options import FrontierDetectorOptions
 
-__all__ = [
-    "FRONTIER_MODES",
-    "FRONTIER_POINTS",
-    "FrontierDetector",
-    "FrontierDetectorOptions",
-    "FrontierUpdate",
-]
-
-#: Detector modes: one tree for the run, or a tree re-rooted at the robot after each detection.
-FRONTIER_MODES = ("global", "local")
-#: Which point of the first unknown cell is reported.
-FRONTIER_POINTS = ("cell_center", "boundary")
+__all__ = ["FrontierDetector", "FrontierUpdate"]
 
 # cell classes of the traversal
 _FREE, _UNKNOWN, _OCCUPIED = 0, 1, 2
 _ZERO_ONE = np.array([0.0, 1.0])
-
-
-def _choice(name: str, value: object, choices: tuple[str, ...]) -> None:
-    if not isinstance(value, str) or value not in choices:
-        raise OptionsError(f"FrontierDetectorOptions: unknown {name} {value!r}; choose one of: {', '.join(choices)}")
-
-
-@dataclass(frozen=True)
-class FrontierDetectorOptions:
-    """Options of :class:`FrontierDetector`; validated on construction.
-
-    Attributes:
-        mode: ``"global"`` (one tree for the run, never reset) or ``"local"`` (re-rooted at the robot after
-            each detection).
-        step: eta, the longest tree edge [m], > 0. Umari uses a large eta for the global tree and a small
-            one for the local tree.
-        iterations: RRT iterations (samples) per :meth:`FrontierDetector.update` call, >= 1.
-        frontier_point: ``"cell_center"`` (centre of the first unknown cell reached) or ``"boundary"`` (the
-            point where the edge enters that cell).
-        occupied_threshold: grid values >= this (1..100) are occupied; 0 <= value < threshold is free.
-        dedupe: report each frontier cell at most once per update call.
-
-    Raises:
-        OptionsError: a field is invalid; the message names it, its value and the valid range.
-    """
-
-    mode: str = "global"
-    step: float = 1.0
-    iterations: int = 200
-    frontier_point: str = "cell_center"
-    occupied_threshold: int = 50
-    dedupe: bool = True
-
-    def __post_init__(self) -> None:
-        _choice("mode", self.mode, FRONTIER_MODES)
-        _choice("frontier_point", self.frontier_point, FRONTIER_POINTS)
-        s = self.step
-        if isinstance(s, bool) or not isinstance(s, int | float) or not math.isfinite(s) or s <= 0:
-            raise OptionsError(f"FrontierDetectorOptions: step must be a finite number > 0 [m], got {s!r}")
-        n = self.iterations
-        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-            raise OptionsError(f"FrontierDetectorOptions: iterations must be an integer >= 1, got {n!r}")
-        th = self.occupied_threshold
-        if isinstance(th, bool) or not isinstance(th, int) or not 1 <= th <= 100:
-            raise OptionsError(f"FrontierDetectorOptions: occupied_threshold must be an integer in 1..100, got {th!r}")
-        if not isinstance(self.dedupe, bool):
-            raise OptionsError(f"FrontierDetectorOptions: dedupe must be a bool, got {self.dedupe!r}")
-
 
 @dataclass(frozen=True, eq=False)
 class FrontierUpdate:

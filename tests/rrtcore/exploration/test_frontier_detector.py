@@ -13,9 +13,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-import rrtcore.frontier as frontier_module
+import rrtcore.exploration.frontier_detector as frontier_module
 from rrtcore.errors import OptionsError
-from rrtcore.frontier import FrontierDetector, FrontierDetectorOptions, FrontierUpdate
+from rrtcore.exploration import FrontierDetector, FrontierDetectorOptions, FrontierUpdate
 from rrtcore.grid import OccupancyGridChecker
 
 RES = 0.1  # [m/cell]
@@ -380,8 +380,3 @@ def test_update_returns_the_points_array() -> None:
     det = FrontierDetector(FrontierDetectorOptions(step=0.5, iterations=1000), rng=3)
     pts = det.update(room_grid(), RES, ORIGIN, ROBOT)
     assert isinstance(pts, np.ndarray) and pts.dtype == np.float64 and pts.ndim == 2 and pts.shape[1] == 2
-
-
-def test_all_names_exist() -> None:
-    for name in frontier_module.__all__:
-        assert hasattr(frontier_module, name), name
