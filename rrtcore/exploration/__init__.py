@@ -4,8 +4,9 @@ One concept per module: :mod:`~.frontier_detector` (the multi-tree RRT frontier 
 Mukhopadhyay 2017) and its :mod:`~.frontier_options`; the assigner (:mod:`~.assigner`) with its
 :mod:`~.options`, the frontier :mod:`~.pool`, :mod:`~.clustering`, information :mod:`~.gain` (and
 :mod:`~.visibility`), :mod:`~.travel` cost, :mod:`~.snapping`, :mod:`~.tour` costs, :mod:`~.scoring`, the
-:mod:`~.blacklist`, :mod:`~.escape` from a pocket of the map, and what it :mod:`~.decision` returns. Grid
-conventions: :mod:`~.cells`.
+:mod:`~.blacklist`, :mod:`~.escape` from a pocket of the map, and what it :mod:`~.decision` returns; the
+goal lifecycle around them (:mod:`~.explorer`: plan, follow, replan, give up, escape) behind a small interface
+(:mod:`~.explorer_io`), and :mod:`~.coverage`. Grid conventions: :mod:`~.cells`.
 
 Quick start::
 
@@ -19,6 +20,7 @@ Quick start::
 
 from .assigner import Assigner
 from .clustering import cluster_points
+from .coverage import CoverageMeter
 from .decision import (
     DROP_BLACKLISTED,
     DROP_EXPLORED,
@@ -32,6 +34,8 @@ from .decision import (
     Dropped,
 )
 from .escape import escape_target
+from .explorer import Explorer, ExplorerOptions
+from .explorer_io import ExplorerPort, PlanReply, PlanRequest
 from .frontier_detector import FrontierDetector, FrontierUpdate
 from .frontier_options import FRONTIER_MODES, FRONTIER_POINTS, FrontierDetectorOptions
 from .gain import REGION_GAP_RADIUS, information_gain, region_gain, visible_gain
@@ -58,11 +62,17 @@ __all__ = [
     "Assigner",
     "AssignerOptions",
     "Candidate",
+    "CoverageMeter",
     "Decision",
     "Dropped",
+    "Explorer",
+    "ExplorerOptions",
+    "ExplorerPort",
     "FrontierDetector",
     "FrontierDetectorOptions",
     "FrontierUpdate",
+    "PlanReply",
+    "PlanRequest",
     "cluster_points",
     "escape_target",
     "information_gain",
