@@ -30,7 +30,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from sim.robot_constants import ARM_MOUNT_POS, ARM_MOUNT_YAW
+from sim.robot.constants import ARM_MOUNT_POS, ARM_MOUNT_YAW
 
 from .bus import BusConfig, Node, add_bus_arguments
 from .bus import messages as m

@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from rrtcore.exploration import Assigner, AssignerOptions
-from sim.world_constants import BASE_INFLATION
+from sim.worlds.constants import BASE_INFLATION
 
 from .bus import messages as m
 from .bus.keys import Keys

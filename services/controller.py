@@ -2,7 +2,7 @@
 
     python -m services.controller [--speed 0.45] [--clearance 0.25] [--lookahead 2.0]
 
-It follows the latest ``nav/path`` of kind "plan" with :class:`sim.path_follower.PathFollower`, sends
+It follows the latest ``nav/path`` of kind "plan" with :class:`sim.control.path_follower.PathFollower`, sends
 body-frame commands on ``cmd/base`` at 20 Hz of sim time (stamped with the odometry they answer), and
 reports its state on ``nav/status`` whenever it changes: following, reached, or blocked (with the
 obstacle's position), so the explorer can ask for a new plan.
@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from sim.path_follower import PathFollower, PathFollowerOptions
+from sim.control.path_follower import PathFollower, PathFollowerOptions
 
 from .bus import BusConfig, Node, add_bus_arguments
 from .bus import messages as m

@@ -33,8 +33,8 @@ from rrtcore.exploration import Assigner, AssignerOptions
 from rrtcore.exploration.coverage import CoverageMeter, first_time_at
 from rrtcore.exploration.explorer import Explorer, ExplorerOptions
 from rrtcore.exploration.explorer_io import PlanReply, PlanRequest, StampedMap
-from sim.world_constants import BASE_INFLATION, ESCAPE_INFLATION, GOAL_SNAP
 from sim.worlds import resolve_world
+from sim.worlds.constants import BASE_INFLATION, ESCAPE_INFLATION, GOAL_SNAP
 
 from .arm_task import ArmTaskPhase
 from .bus import BusConfig, Node, RequestError, add_bus_arguments

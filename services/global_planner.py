@@ -15,7 +15,7 @@ import argparse
 import numpy as np
 
 from rrtcore.grid_planning import GRID_PLANNERS, GridPlanRequest, plan_on_grid
-from sim.world_constants import BASE_INFLATION, GOAL_SNAP
+from sim.worlds.constants import BASE_INFLATION, GOAL_SNAP
 
 from .bus import BusConfig, Node, add_bus_arguments
 from .bus import messages as m
@@ -89,13 +89,13 @@ def main(argv: list[str] | None = None) -> int:
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--planner", default="rrt_star", choices=list(GRID_PLANNERS), help="default planner")
     p.add_argument("--inflation", type=float, default=BASE_INFLATION,
-                   help=f"robot radius + margin [m] (default {BASE_INFLATION:g}, sim.world_constants.BASE_INFLATION)")
+                   help=f"robot radius + margin [m] (default {BASE_INFLATION:g}, sim.worlds.constants.BASE_INFLATION)")
     p.add_argument("--time-limit", type=float, default=0.5, help="planning budget per request [s] (default 0.5)")
     p.add_argument("--step", type=float, default=1.0, help="maximum edge length [m] (default 1.0)")
     p.add_argument("--goal-snap", type=float, default=GOAL_SNAP,
                    help="a goal inside the inflation zone, or one the start cannot reach (the map changed since it was "
                         "chosen), moves to the nearest cell within this distance [m] that sees it and that the start "
-                        f"reaches (default {GOAL_SNAP:g}, sim.world_constants.GOAL_SNAP; 0 refuses such goals)")
+                        f"reaches (default {GOAL_SNAP:g}, sim.worlds.constants.GOAL_SNAP; 0 refuses such goals)")
     p.add_argument("--seed", type=int, default=0, help="seed of the planner's random stream")
     add_bus_arguments(p)
     args = p.parse_args(argv)

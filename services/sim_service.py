@@ -19,8 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from sim.lidar import Lidar
-from sim.robot_model import robot_actuators_xml, robot_body_xml
+from sim.robot.lidar import Lidar
+from sim.robot.model import robot_actuators_xml, robot_body_xml
 from sim.simulation import Simulation
 from sim.worlds import resolve_world, world_mjcf
 

@@ -15,10 +15,10 @@ Importing ``sim`` needs neither a GL context nor Pinocchio (``build_pinocchio_mo
 from rrtcore.arm.mdh import MDHKinematics, fk_mdh, fk_mdh_batch, joint_placements, mdh_transform
 from rrtcore.moved import install as _install_moved
 
-from . import robot_constants
 from .moved import MOVED as _MOVED
-from .robot_constants import MDH_TABLE, NAMES, MDHRow, RobotNames
-from .robot_model import (
+from .robot import constants as robot_constants
+from .robot.constants import MDH_TABLE, NAMES, MDHRow, RobotNames
+from .robot.model import (
     BaseGains,
     LinkShape,
     RobotIndices,

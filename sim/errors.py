@@ -4,8 +4,8 @@
 
     ValueError
     ├── MappingError              an invalid mapper option, scan or map argument (sim.mapping)
-    │   └── MapFileError          a ROS map_server file that cannot be used (sim.map_files)
-    │       └── WorldFileError    ... when read as a World (sim.world_files); also a WorldError
+    │   └── MapFileError          a ROS map_server file that cannot be used (sim.mapping.files)
+    │       └── WorldFileError    ... when read as a World (sim.worlds.files); also a WorldError
     └── WorldError                a world that cannot be built, loaded or found (sim.worlds)
 
 Every message names the bad value (and the file and field, for map files).

@@ -15,7 +15,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from .robot_constants import (
+from .robot.constants import (
     ARM_KP,
     ARM_KV,
     ARM_LOWER_LIMITS,
@@ -25,7 +25,7 @@ from .robot_constants import (
     BASE_VELOCITY_LIMITS,
     ROBOT_GEOM_GROUP,
 )
-from .robot_model import RobotIndices, base_twist_to_ctrl
+from .robot.model import RobotIndices, base_twist_to_ctrl
 
 __all__ = ["CMD_TIMEOUT_S", "Contact", "Scanner", "Simulation"]
 

@@ -28,7 +28,8 @@ FORBIDDEN = {"rrtcore": ("sim", "services", "zenoh", "mujoco", "rerun", "mcap"),
 
 def _modules(package: str) -> list[str]:
     pkg = PACKAGES[package]
-    return sorted([package] + [m.name for m in pkgutil.walk_packages(pkg.__path__, prefix=f"{package}.")])
+    found = [m.name for m in pkgutil.walk_packages(pkg.__path__, prefix=f"{package}.")]
+    return sorted([package] + [name for name in found if not name.endswith(".__main__")])  # __main__ runs
 
 
 def _imports(path: Path) -> list[tuple[int, str]]:

@@ -4,7 +4,7 @@ Each arm body ``link{i}`` *is* MDH frame {i}: its joint turns about that frame's
 parent is the MDH transform at ``q = 0`` (:func:`rrtcore.arm.mdh.joint_placements`), so ``q`` adds to the theta
 offsets exactly as in the table. A link is its joint housing (a cylinder along z at the origin) plus its
 segment (a capsule, in MuJoCo and FCL, from the origin to the next frame's origin). The MuJoCo model in
-:mod:`sim.robot_model` and the collision model (:mod:`rrtcore.arm.collision`) use these shapes.
+:mod:`sim.robot.model` and the collision model (:mod:`rrtcore.arm.collision`) use these shapes.
 """
 
 from __future__ import annotations

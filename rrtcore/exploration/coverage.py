@@ -13,7 +13,7 @@ __all__ = ["CoverageMeter", "GroundTruth", "first_time_at"]
 
 
 class GroundTruth(Protocol):
-    """What the meter reads of a world (``sim.world.World`` is one): boolean (rows, cols) rasters and their grid."""
+    """What the meter reads of a world (``sim.worlds.World`` is one): boolean (rows, cols) rasters and their grid."""
 
     occupied: NDArray[np.bool_]  # (rows, cols)
     unknown: NDArray[np.bool_]  # (rows, cols), or empty: no cell is unknown

@@ -127,7 +127,7 @@ class ArmRedraw:
 class RobotModel:
     """What the recorder draws of the robot: base box, lidar height, and the arm's forward kinematics.
 
-    Reads ``sim.robot_constants`` and ``rrtcore.arm.mdh.fk_mdh`` when they import; otherwise it keeps default base
+    Reads ``sim.robot.constants`` and ``rrtcore.arm.mdh.fk_mdh`` when they import; otherwise it keeps default base
     sizes and ``arm_points`` returns None (the arm is then not drawn), with one warning saying why.
     """
 
@@ -142,7 +142,7 @@ class RobotModel:
         self.unavailable = ""
         self._last: tuple[bytes, NDArray[np.float64]] | None = None
         try:
-            from sim import robot_constants as rc
+            from sim.robot import constants as rc
 
             self.base_size = np.array([rc.BASE.length, rc.BASE.width, rc.BASE.height], float)
             self.base_clearance = float(rc.BASE.clearance)
@@ -151,7 +151,7 @@ class RobotModel:
             self.mount_yaw = float(rc.ARM_MOUNT_YAW)
             self.arm_dof = int(rc.ARM_DOF)
         except Exception as exc:  # another engineer's module, maybe mid-edit: draw default sizes, say so
-            _log.warning(f"sim.robot_constants is not usable ({exc!r}); drawing a default-sized base")
+            _log.warning(f"sim.robot.constants is not usable ({exc!r}); drawing a default-sized base")
         try:
             from rrtcore.arm.mdh import fk_mdh
 

@@ -1,6 +1,7 @@
-"""The public API of sim: every module's ``__all__`` is importable and complete, the front doors
-(``sim.worlds``, ``sim.mapping``) still export everything they did before they were split, and no module
-reaches into another's private names."""
+"""The public API of sim: sub-packages by kind, every module's ``__all__`` complete, the front doors
+(``sim.worlds``, ``sim.mapping``, ``sim.control``) still export everything they did before they were split, and
+no module reaches into another's private names. (``tests/test_layout.py`` checks that every ``__all__``
+imports.)"""
 
 from __future__ import annotations
 
@@ -14,7 +15,8 @@ import pytest
 
 import sim
 
-MODULES = sorted(f"sim.{m.name}" for m in pkgutil.iter_modules(sim.__path__))
+MODULES = sorted(m.name for m in pkgutil.walk_packages(sim.__path__, prefix="sim.")
+                 if not m.name.endswith("__main__"))
 SIM_DIR = Path(sim.__file__).parent
 
 # sim.worlds and sim.mapping before the split into one module per concept; these names must stay importable
@@ -32,12 +34,17 @@ MAPPING_OTHER_PUBLIC = [
     "EMPTY_BOX", "FREE", "MAP_SERVER_FREE_THRESH", "MAP_SERVER_OCCUPIED_THRESH", "OCCUPIED", "PGM_FREE",
     "PGM_OCCUPIED", "PGM_UNKNOWN", "UNKNOWN",
 ]
+SUBPACKAGES = ("control", "mapping", "robot", "worlds")
 
 
-def test_the_new_modules_are_found() -> None:
-    for name in ("building", "building_layout", "cell_boxes", "errors", "furniture", "map_accuracy", "map_files",
-                 "map_images", "mapper_types", "occupancy_grid", "ray_traversal", "world", "world_constants",
-                 "world_files", "world_mjcf"):
+def test_sim_is_sub_packages_by_kind() -> None:
+    top = sorted(m.name for m in pkgutil.iter_modules(sim.__path__))
+    assert top == sorted(["errors", "moved", "simulation", *SUBPACKAGES])
+    for name in ("worlds.building", "worlds.layout", "worlds.cell_boxes", "worlds.furniture", "worlds.world",
+                 "worlds.constants", "worlds.files", "worlds.mjcf", "worlds.registry", "mapping.accuracy",
+                 "mapping.files", "mapping.images", "mapping.options", "mapping.grid", "mapping.mapper",
+                 "robot.constants", "robot.model", "robot.lidar", "control.path_follower",
+                 "control.waypoint_follower"):
         assert f"sim.{name}" in MODULES
 
 
@@ -64,23 +71,22 @@ def test_all_lists_every_public_class_and_function(module_name: str) -> None:
 def test_worlds_still_exports_what_it_did() -> None:
     worlds = importlib.import_module("sim.worlds")
     assert sorted(worlds.__all__) == sorted(WORLDS_ALL)
-    homes = {"World": "sim.world", "Room": "sim.world", "tour_violations": "sim.world",
-             "unreachable_rooms": "sim.world", "load_map_server": "sim.world_files",
-             "save_map_server": "sim.world_files", "generate_building": "sim.building",
-             "generate_default": "sim.building", "world_mjcf": "sim.world_mjcf", "merge_cells": "sim.cell_boxes",
-             "boxes_from_cells": "sim.cell_boxes", "rasterize_boxes": "sim.cell_boxes",
-             "WorldError": "sim.errors", "WorldFileError": "sim.errors", "TOUR_CLEARANCE": "sim.world_constants",
-             "DEFAULT_WORLD_YAML": "sim.world_constants"}
+    homes = {"World": "sim.worlds.world", "Room": "sim.worlds.world", "tour_violations": "sim.worlds.world",
+             "unreachable_rooms": "sim.worlds.world", "load_map_server": "sim.worlds.files",
+             "save_map_server": "sim.worlds.files", "generate_building": "sim.worlds.building",
+             "generate_default": "sim.worlds.building", "world_mjcf": "sim.worlds.mjcf",
+             "merge_cells": "sim.worlds.cell_boxes", "boxes_from_cells": "sim.worlds.cell_boxes",
+             "rasterize_boxes": "sim.worlds.cell_boxes", "resolve_world": "sim.worlds.registry",
+             "WorldError": "sim.errors", "WorldFileError": "sim.errors", "TOUR_CLEARANCE": "sim.worlds.constants",
+             "DEFAULT_WORLD_YAML": "sim.worlds.constants"}
     for name, home in homes.items():
         assert getattr(worlds, name) is getattr(importlib.import_module(home), name), name
 
 
 def test_mapping_still_exports_what_it_did() -> None:
     mapping = importlib.import_module("sim.mapping")
-    assert sorted(mapping.__all__) == sorted(MAPPING_ALL)
-    for name in MAPPING_OTHER_PUBLIC:
-        assert hasattr(mapping, name), name
-    from sim import map_files
+    assert sorted(mapping.__all__) == sorted(MAPPING_ALL + MAPPING_OTHER_PUBLIC)
+    from sim.mapping import files as map_files
 
     assert mapping.load_map_server is map_files.load_map_server
     assert mapping.save_map_server is map_files.save_map_server
@@ -119,4 +125,4 @@ def _private_uses(path: Path) -> list[str]:
 
 
 def test_no_module_uses_another_modules_private_names() -> None:
-    assert [use for path in sorted(SIM_DIR.glob("*.py")) for use in _private_uses(path)] == []
+    assert [use for path in sorted(SIM_DIR.rglob("*.py")) for use in _private_uses(path)] == []

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sim.lidar import Lidar
-from sim.robot_constants import ARM_STOW
-from sim.robot_model import robot_actuators_xml, robot_body_xml
+from sim.robot.constants import ARM_STOW
+from sim.robot.lidar import Lidar
+from sim.robot.model import robot_actuators_xml, robot_body_xml
 from sim.simulation import CMD_TIMEOUT_S, Simulation
 from sim.worlds import resolve_world, world_mjcf
 

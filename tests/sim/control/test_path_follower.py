@@ -8,9 +8,9 @@ import math
 import numpy as np
 import pytest
 
-from sim.lidar import Lidar
-from sim.path_follower import PathFollower, PathFollowerOptions, points_near_path
-from sim.robot_model import robot_actuators_xml, robot_body_xml
+from sim.control.path_follower import PathFollower, PathFollowerOptions, points_near_path
+from sim.robot.lidar import Lidar
+from sim.robot.model import robot_actuators_xml, robot_body_xml
 from sim.simulation import Simulation
 from sim.worlds import resolve_world, world_mjcf
 

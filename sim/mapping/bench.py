@@ -1,6 +1,6 @@
 """Benchmark of :meth:`sim.mapping.OccupancyMapper.integrate`: median time per scan.
 
-Run ``python -m sim.bench_mapping`` (``--help`` for the options). A 30 m x 30 m grid at 0.05 m holds a
+Run ``python -m sim.mapping.bench`` (``--help`` for the options). A 30 m x 30 m grid at 0.05 m holds a
 synthetic world of random axis-aligned boxes; scans of 360 beams (8 m range) are cast exactly from random
 free poses that keep the scan inside the grid (so the timing excludes growth), precomputed, then fed to
 ``integrate`` one by one. It prints the median, mean and 10th/90th percentiles over the scans, and the
@@ -108,7 +108,7 @@ def run(scans: int = 200, beams: int = 360, max_range: float = 8.0, resolution: 
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m sim.bench_mapping", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m sim.mapping.bench", description=__doc__.splitlines()[0])
     parser.add_argument("--scans", type=int, default=200, help="timed scans per world (default 200)")
     parser.add_argument("--beams", type=int, default=360, help="beams per scan (default 360)")
     parser.add_argument("--max-range", type=float, default=8.0, help="sensor range [m] (default 8)")

@@ -31,7 +31,7 @@ from numpy.typing import ArrayLike, NDArray
 from rrtcore.arm.description import LinkShape, build_pinocchio_model, link_inertia, link_shapes
 from rrtcore.arm.mdh import fk_mdh_batch, joint_placements
 
-from .robot_constants import (
+from .constants import (
     ACTUATOR_ACCEL_FACTOR,
     ARM_ARMATURE,
     ARM_DAMPING,

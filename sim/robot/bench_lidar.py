@@ -1,6 +1,6 @@
-"""Benchmark of :class:`sim.lidar.Lidar`: time per scan in a registered world.
+"""Benchmark of :class:`sim.robot.lidar.Lidar`: time per scan in a registered world.
 
-Run ``python -m sim.bench_lidar`` (``--help`` for options). The lidar visits the world's tour waypoints in
+Run ``python -m sim.robot.bench_lidar`` (``--help`` for options). The lidar visits the world's tour waypoints in
 turn (kinematics are updated between scans, outside the timing); each scan is timed on its own and the
 median, 10th and 90th percentiles are reported, for ``Lidar.scan`` (ray cast + post-processing) and for
 the bare ``mujoco.mj_multiRay`` call (``Lidar.cast``).
@@ -16,9 +16,9 @@ from collections.abc import Sequence
 import mujoco
 import numpy as np
 
+from ..worlds import resolve_world, world_mjcf
+from .constants import LIDAR_MOUNT_POS, NAMES
 from .lidar import Lidar
-from .robot_constants import LIDAR_MOUNT_POS, NAMES
-from .worlds import resolve_world, world_mjcf
 
 __all__ = ["main", "run"]
 
@@ -30,7 +30,7 @@ def run(world_name: str = "default", n_scans: int = 2000, n_beams: int = 360, ro
     """Time ``n_scans`` scans; returns a dict of the figures (times in microseconds)."""
     world = resolve_world(world_name)
     if robot:
-        from .robot_model import robot_actuators_xml, robot_body_xml
+        from .model import robot_actuators_xml, robot_body_xml
 
         model = mujoco.MjModel.from_xml_string(world_mjcf(world, robot_body_xml(), robot_actuators_xml()))
         frame = NAMES.lidar_site
@@ -85,7 +85,7 @@ def run(world_name: str = "default", n_scans: int = 2000, n_beams: int = 360, ro
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Command line: print the figures (text, or JSON with ``--json``)."""
-    parser = argparse.ArgumentParser(prog="python -m sim.bench_lidar", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m sim.robot.bench_lidar", description=__doc__.splitlines()[0])
     parser.add_argument("--world", default="default", help="a registered world name or a map_server .yaml")
     parser.add_argument("--scans", type=int, default=2000)
     parser.add_argument("--beams", type=int, default=360)

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import MapFileError
+from ..errors import MapFileError
 
 __all__ = [
     "read_map_image",

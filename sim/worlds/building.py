@@ -1,8 +1,8 @@
 """The procedural building generator: :func:`generate_building` (a seeded house or office with rooms, doors,
 furniture, a start pose and a tour) and :func:`generate_default` (the building of the default world).
 
-The generator works in whole cells (:mod:`sim.building_layout`), so its boxes cover exactly its raster.
-Every furniture box (:mod:`sim.furniture`) is taller than the lidar plane (0.33 m above the floor), so the 2D
+The generator works in whole cells (:mod:`sim.worlds.layout`), so its boxes cover exactly its raster.
+Every furniture box (:mod:`sim.worlds.furniture`) is taller than the lidar plane (0.33 m above the floor), so the 2D
 raster is what the lidar sees.
 """
 
@@ -12,12 +12,12 @@ import math
 
 import numpy as np
 
-from .building_layout import LayoutParams, house_layout, office_layout
+from ..errors import WorldError
 from .cell_boxes import boxes_from_cells, merge_cells
-from .errors import WorldError
+from .constants import BUILDING_KINDS, DEFAULT_RESOLUTION, DEFAULT_WALL_HEIGHT, WALL_LABEL
 from .furniture import place_furniture
+from .layout import LayoutParams, house_layout, office_layout
 from .world import Room, World, tour_violations, unreachable_rooms
-from .world_constants import BUILDING_KINDS, DEFAULT_RESOLUTION, DEFAULT_WALL_HEIGHT, WALL_LABEL
 
 __all__ = [
     "generate_building",

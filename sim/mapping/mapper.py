@@ -1,13 +1,13 @@
 """Log-odds occupancy mapping from 2D laser scans: the mapper service's core, as a plain object.
 
 :class:`OccupancyMapper` keeps a growing grid of log-odds and integrates scans into it; it exports the
-ROS ``nav_msgs/OccupancyGrid`` int8 convention (:mod:`sim.occupancy_grid`: ``grid[row, col]``, row 0 the
+ROS ``nav_msgs/OccupancyGrid`` int8 convention (:mod:`sim.mapping.grid`: ``grid[row, col]``, row 0 the
 lowest y, -1 unknown, 0 free, 100 occupied) and writes ROS ``map_server`` files. Nothing here imports
 Zenoh or MuJoCo.
 
 Scan integration (:meth:`OccupancyMapper.integrate`):
 
-* Every beam is traversed exactly (:mod:`sim.ray_traversal`): the cells taken are those the segment from
+* Every beam is traversed exactly (:mod:`sim.mapping.ray_traversal`): the cells taken are those the segment from
   the sensor to the end point passes through, up to float rounding (~1e-13 of a cell). No point sampling.
 * A beam with a return (``min_range <= range < max_range``) marks the cells before its end free and the
   end cell occupied; a no-return beam (``range >= max_range``, ``inf`` or ``nan``) marks every cell up
@@ -22,12 +22,9 @@ Scan integration (:meth:`OccupancyMapper.integrate`):
 
 Storage and speed: log-odds are float32 (a 30 m x 30 m grid at 5 cm is 1.4 MB); a scan's crossings are
 computed in float64 into reused buffers, and the update touches only the scan's box of cells (one dense
-add and clamp over it). ``python -m sim.bench_mapping`` measures it: about 1 ms per 360-beam, 8 m scan on
+add and clamp over it). ``python -m sim.mapping.bench`` measures it: about 1 ms per 360-beam, 8 m scan on
 a 5 cm grid on a 2-core machine.
 
-This module is also the package's mapping front door: it re-exports the option and result types
-(:mod:`sim.mapper_types`, :mod:`sim.occupancy_grid`), :func:`ray_cells`, :func:`map_accuracy`, the map file
-functions (:mod:`sim.map_files`) and the errors (:mod:`sim.errors`).
 """
 
 from __future__ import annotations
@@ -38,34 +35,13 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .errors import MapFileError, MappingError, check_number
-from .map_accuracy import map_accuracy
-from .map_files import (
-    MAP_SERVER_FREE_THRESH,  # noqa: F401 (the constants are still importable from here, as before the split)
-    MAP_SERVER_OCCUPIED_THRESH,  # noqa: F401
-    PGM_FREE,  # noqa: F401
-    PGM_OCCUPIED,  # noqa: F401
-    PGM_UNKNOWN,  # noqa: F401
-    load_map_server,
-    save_map_server,
-)
-from .mapper_types import MapperOptions, UpdateInfo
-from .occupancy_grid import EMPTY_BOX, FREE, OCCUPIED, UNKNOWN, CellBox, MapMetadata
-from .ray_traversal import Workspace, ray_cells, traverse
+from ..errors import MappingError, check_number
+from .files import save_map_server
+from .grid import EMPTY_BOX, FREE, OCCUPIED, UNKNOWN, CellBox, MapMetadata
+from .options import MapperOptions, UpdateInfo
+from .ray_traversal import Workspace, traverse
 
-__all__ = [
-    "CellBox",
-    "MapFileError",
-    "MapMetadata",
-    "MapperOptions",
-    "MappingError",
-    "OccupancyMapper",
-    "UpdateInfo",
-    "load_map_server",
-    "map_accuracy",
-    "ray_cells",
-    "save_map_server",
-]
+__all__ = ["OccupancyMapper"]
 
 
 def _logit(p: float) -> float:

@@ -1,4 +1,4 @@
-"""sim.lidar: ranges against analytic distances in a box room, no returns, robot geoms, noise, frames, errors."""
+"""sim.robot.lidar: ranges against analytic distances in a box room, no returns, robot geoms, noise, frames, errors."""
 
 from __future__ import annotations
 
@@ -8,9 +8,9 @@ import mujoco
 import numpy as np
 import pytest
 
-import sim.lidar as lidar_module
-from sim.lidar import Lidar, LidarError
-from sim.robot_constants import NAMES, ROBOT_GEOM_GROUP
+import sim.robot.lidar as lidar_module
+from sim.robot.constants import NAMES, ROBOT_GEOM_GROUP
+from sim.robot.lidar import Lidar, LidarError
 from sim.worlds import World, rasterize_boxes, world_mjcf
 
 # The room's inner faces [m]: x in [X0, X1], y in [Y0, Y1]; walls 0.2 m thick, 1 m tall.
@@ -162,7 +162,7 @@ def test_one_multiray_call_per_scan(monkeypatch: pytest.MonkeyPatch) -> None:
 
 
 def test_robot_does_not_see_itself() -> None:
-    robot_model = pytest.importorskip("sim.robot_model")
+    robot_model = pytest.importorskip("sim.robot.model")
     from sim.worlds import resolve_world
 
     world = resolve_world("default")

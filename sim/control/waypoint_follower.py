@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .robot_constants import BASE_VELOCITY_LIMITS
+from ..robot.constants import BASE_VELOCITY_LIMITS
 
 __all__ = ["FollowerOptions", "WaypointFollower"]
 

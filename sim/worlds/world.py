@@ -3,7 +3,7 @@
 
 A :class:`World` is axis-aligned boxes (walls and furniture) for MuJoCo, the occupancy raster they cover, a
 suggested start pose and a fixed tour through the rooms. Conventions (the ROS ones, as in
-:mod:`rrtcore.grid` and :mod:`sim.occupancy_grid`):
+:mod:`rrtcore.grid` and :mod:`sim.mapping.grid`):
 
 * ``occupied[row, col]``: ``row`` indexes y, ``col`` indexes x; ``origin`` is the world position [m] of the
   lower-left corner of cell (0, 0); cell (row, col) covers
@@ -29,9 +29,9 @@ from scipy.ndimage import distance_transform_edt, label
 
 from rrtcore.grid import OccupancyGridChecker
 
-from .errors import WorldError
-from .occupancy_grid import OCCUPIED
-from .world_constants import DEFAULT_WALL_HEIGHT, ROBOT_RADIUS, TOUR_CLEARANCE, WALL_LABEL
+from ..errors import WorldError
+from ..mapping.grid import OCCUPIED
+from .constants import DEFAULT_WALL_HEIGHT, ROBOT_RADIUS, TOUR_CLEARANCE, WALL_LABEL
 
 __all__ = [
     "Room",

@@ -8,8 +8,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import MappingError, check_number
-from .occupancy_grid import CellBox
+from ..errors import MappingError, check_number
+from .grid import CellBox
 
 __all__ = [
     "MapperOptions",

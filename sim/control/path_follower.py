@@ -18,7 +18,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from rrtcore.polyline import arc_lengths, point_at
 
-from .robot_constants import BASE, BASE_VELOCITY_LIMITS
+from ..robot.constants import BASE, BASE_VELOCITY_LIMITS
 
 __all__ = ["FollowState", "PathFollower", "PathFollowerOptions", "points_near_path"]
 

@@ -21,7 +21,7 @@ from scipy.spatial import cKDTree
 
 import sim.worlds as worlds_module
 from sim.mapping import MapFileError
-from sim.robot_constants import LIDAR_MOUNT_POS, ROBOT_GEOM_GROUP, WORLD_GEOM_GROUP
+from sim.robot.constants import LIDAR_MOUNT_POS, ROBOT_GEOM_GROUP, WORLD_GEOM_GROUP
 from sim.worlds import (
     DEFAULT_WORLD_YAML,
     ROBOT_RADIUS,
@@ -414,7 +414,7 @@ def test_world_mjcf_with_a_robot_fragment() -> None:
 
 
 def test_world_mjcf_with_the_robot_model() -> None:
-    robot_model = pytest.importorskip("sim.robot_model")
+    robot_model = pytest.importorskip("sim.robot.model")
     world = resolve_world("default")
     xml = world_mjcf(world, robot_model.robot_body_xml(), robot_model.robot_actuators_xml())
     model = mujoco.MjModel.from_xml_string(xml)

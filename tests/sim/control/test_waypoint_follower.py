@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from sim.control import FollowerOptions, WaypointFollower
-from sim.robot_model import robot_mjcf
+from sim.robot.model import robot_mjcf
 from sim.simulation import Simulation
 
 

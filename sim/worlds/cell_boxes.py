@@ -1,8 +1,8 @@
 """Axis-aligned boxes <-> raster cells: cover occupied cells with few boxes (:func:`merge_cells`,
 :func:`boxes_from_cells`) and rasterise boxes back (:func:`rasterize_boxes`).
 
-Rasters follow :mod:`sim.occupancy_grid` (``[row, col]``, row indexes y); boxes are (n, 6) centre x, y, z and
-full size sx, sy, sz [m], standing on the floor, as in :class:`sim.world.World`.
+Rasters follow :mod:`sim.mapping.grid` (``[row, col]``, row indexes y); boxes are (n, 6) centre x, y, z and
+full size sx, sy, sz [m], standing on the floor, as in :class:`sim.worlds.world.World`.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .errors import WorldError
+from ..errors import WorldError
 
 __all__ = [
     "boxes_from_cells",
@@ -71,7 +71,7 @@ def rasterize_boxes(boxes: ArrayLike, shape: tuple[int, int], resolution: float,
                     origin: Sequence[float]) -> NDArray[np.bool_]:
     """(rows, cols) bool: the cells whose centre lies inside (or on the edge of) some box's x-y footprint.
 
-    ``boxes`` (n, 6) as in :class:`sim.world.World`; a box aligned to the cell edges covers exactly its cells.
+    ``boxes`` (n, 6) as in :class:`sim.worlds.world.World`; a box aligned to the cell edges covers exactly its cells.
     """
     b = np.asarray(boxes, dtype=np.float64).reshape(-1, 6)
     out = np.zeros(shape, dtype=bool)

@@ -14,8 +14,9 @@ from numpy.typing import NDArray
 import sim
 from rrtcore.arm import mdh
 from rrtcore.arm.mdh import fk_mdh, fk_mdh_batch, mdh_transform
-from sim import robot_constants, robot_model
-from sim.robot_constants import (
+from sim.robot import constants as robot_constants
+from sim.robot import model as robot_model
+from sim.robot.constants import (
     ARM_EFFORT_LIMITS,
     ARM_LOWER_LIMITS,
     ARM_MOUNT_POS,
@@ -26,7 +27,7 @@ from sim.robot_constants import (
     ROBOT_GEOM_GROUP,
     WORLD_GEOM_GROUP,
 )
-from sim.robot_model import (
+from sim.robot.model import (
     RobotIndices,
     base_twist_to_ctrl,
     build_pinocchio_model,

@@ -43,8 +43,8 @@ GOAL_SNAP = 1.0
 """[m] how far the global planner may move a goal that the latest map puts inside the inflation or walls off
 (to the nearest cell the robot can reach); the explorer asks for no plan it sees no such cell for."""
 BUILDING_KINDS = ("house", "office")
-"""The kinds :func:`sim.building.generate_building` makes."""
-DEFAULT_WORLD_YAML = Path(__file__).with_name("worlds") / "default.yaml"
+"""The kinds :func:`sim.worlds.building.generate_building` makes."""
+DEFAULT_WORLD_YAML = Path(__file__).with_name("default.yaml")
 """The shipped default world (map_server YAML + PGM), written by ``python -m sim.worlds --write-default``."""
 WALL_LABEL = "wall"
-"""The label of wall boxes (:attr:`sim.world.World.labels`); every other label is furniture."""
+"""The label of wall boxes (:attr:`sim.worlds.world.World.labels`); every other label is furniture."""

@@ -23,7 +23,7 @@ import mujoco
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .robot_constants import NAMES, ROBOT_GEOM_GROUP
+from .constants import NAMES, ROBOT_GEOM_GROUP
 
 __all__ = ["N_GEOM_GROUPS", "Lidar", "LidarError"]
 

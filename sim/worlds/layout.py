@@ -3,7 +3,7 @@
 :func:`house_layout` splits the interior recursively (binary space partition) into rooms, one door per
 split wall; :func:`office_layout` puts a corridor along x with rows of offices on one or both sides, one
 door each. Dimensions in cells come from metres at a resolution (:class:`LayoutParams`). Used by
-:func:`sim.building.generate_building`.
+:func:`sim.worlds.building.generate_building`.
 """
 
 from __future__ import annotations

@@ -2,10 +2,10 @@
 
 :func:`save_map_server` writes a P5 PGM (254 free, 0 occupied, 205 unknown; image row 0 is the top, i.e.
 the largest y) and a YAML; :func:`load_map_server` reads PGM (P5, P2) without extra dependencies and PNG
-and other formats through Pillow (:mod:`sim.map_images`), honouring ``negate``, ``occupied_thresh``,
+and other formats through Pillow (:mod:`sim.mapping.images`), honouring ``negate``, ``occupied_thresh``,
 ``free_thresh``, ``mode`` and ``origin``, like ``map_server`` does. :func:`parse_flat_yaml` reads the flat
-``key: value`` YAML of these files (it also carries the ``sapling_*`` keys of :mod:`sim.world_files`).
-Grids follow :mod:`sim.occupancy_grid` (row 0 is the lowest y; -1 unknown, 0 free, 100 occupied).
+``key: value`` YAML of these files (it also carries the ``sapling_*`` keys of :mod:`sim.worlds.files`).
+Grids follow :mod:`sim.mapping.grid` (row 0 is the lowest y; -1 unknown, 0 free, 100 occupied).
 """
 
 from __future__ import annotations
@@ -19,9 +19,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .errors import MapFileError, MappingError, check_number
-from .map_images import read_map_image
-from .occupancy_grid import FREE, OCCUPIED, UNKNOWN
+from ..errors import MapFileError, MappingError, check_number
+from .grid import FREE, OCCUPIED, UNKNOWN
+from .images import read_map_image
 
 __all__ = [
     "MAP_SERVER_FREE_THRESH",

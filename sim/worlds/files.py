@@ -1,9 +1,9 @@
-"""Worlds as ROS ``map_server`` files: :func:`load_map_server` reads a :class:`sim.world.World` from a YAML +
+"""Worlds as ROS ``map_server`` files: :func:`load_map_server` reads a :class:`sim.worlds.world.World` from a YAML +
 image, :func:`save_map_server` writes one.
 
-The YAML + image are read with :func:`sim.map_files.load_map_server` (one reader for the whole package) and
+The YAML + image are read with :func:`sim.mapping.files.load_map_server` (one reader for the whole package) and
 every *occupied* cell is extruded into a wall ``wall_height`` tall; cells are merged into few boxes
-(:func:`sim.cell_boxes.merge_cells`), whose union is exactly the occupied cells. Unknown cells (between the
+(:func:`sim.worlds.cell_boxes.merge_cells`), whose union is exactly the occupied cells. Unknown cells (between the
 thresholds in ``trinary`` mode, transparent in ``scale`` mode) are free space in MuJoCo (no geometry) and
 are kept apart in :attr:`World.unknown`, so that metrics can leave them out. Optional ``sapling_*`` keys
 (ignored by ROS) carry the name, start pose, tour and rooms; :func:`save_map_server` writes them.
@@ -19,12 +19,12 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.ndimage import distance_transform_edt
 
-from . import map_files
+from ..errors import MapFileError, WorldFileError
+from ..mapping import files as map_files
+from ..mapping.grid import OCCUPIED
 from .cell_boxes import boxes_from_cells, merge_cells
-from .errors import MapFileError, WorldFileError
-from .occupancy_grid import OCCUPIED
+from .constants import DEFAULT_WALL_HEIGHT, START_CLEARANCE
 from .world import Room, World, tour_violations
-from .world_constants import DEFAULT_WALL_HEIGHT, START_CLEARANCE
 
 __all__ = [
     "WorldFileError",
@@ -54,7 +54,7 @@ def _pairs(values: list[Any], n: int, source: Path, key: str) -> list[tuple[floa
 def load_map_server(yaml_path: str | Path) -> World:
     """Read a ROS ``map_server`` map (YAML + PGM/PNG) into a :class:`World` with walls extruded from it.
 
-    The file is read by :func:`sim.map_files.load_map_server` (fields ``image``, ``resolution``, ``origin``,
+    The file is read by :func:`sim.mapping.files.load_map_server` (fields ``image``, ``resolution``, ``origin``,
     ``negate``, ``occupied_thresh``, ``free_thresh`` and ``mode``, default ``trinary``, as ROS does). A cell
     is an obstacle when the map says occupied (value 100); unknown (-1, and raw values above 100) goes to
     :attr:`World.unknown` and, like every other value, is free space. Occupied cells become boxes
@@ -127,7 +127,7 @@ def _num(v: float) -> str:
 
 
 def save_map_server(world: World, path_stem: str | Path) -> tuple[Path, Path]:
-    """Write ``world`` as ``<path_stem>.yaml`` + ``<path_stem>.pgm`` (:func:`sim.map_files.save_map_server`), with
+    """Write ``world`` as ``<path_stem>.yaml`` + ``<path_stem>.pgm`` (:func:`sim.mapping.files.save_map_server`), with
     the ``sapling_*`` keys for its name, wall height, start, tour and rooms appended to the YAML.
 
     :func:`load_map_server` reads back the same raster, start, tour and rooms; the boxes come back as walls

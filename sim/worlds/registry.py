@@ -1,16 +1,8 @@
-"""Worlds for the simulation: the registry of named worlds (:data:`WORLDS`, :func:`resolve_world`), and the
-package's front door for everything about worlds.
+"""The registry of named worlds (:data:`WORLDS`, :func:`resolve_world`): a name, a ROS map_server YAML path or
+a :class:`~sim.worlds.world.World`.
 
-``python -m sim.worlds`` describes the registered worlds (``--write-default`` regenerates the shipped
-default world). The pieces live in their own modules and are re-exported here:
-
-* :mod:`sim.world`: :class:`World`, :class:`Room`, :func:`tour_violations`, :func:`unreachable_rooms`;
-* :mod:`sim.world_files`: :func:`load_map_server`, :func:`save_map_server` (worlds as ROS map_server files);
-* :mod:`sim.building`: :func:`generate_building`, :func:`generate_default` (the procedural generator);
-* :mod:`sim.world_mjcf`: :func:`world_mjcf`;
-* :mod:`sim.cell_boxes`: :func:`merge_cells`, :func:`boxes_from_cells`, :func:`rasterize_boxes`;
-* :mod:`sim.world_constants`: the clearances, heights, kinds and the default world's file;
-* :mod:`sim.errors`: :class:`WorldError`, :class:`WorldFileError`.
+``python -m sim.worlds`` describes the registered worlds (``--write-default`` regenerates the shipped default
+world).
 """
 
 from __future__ import annotations
@@ -21,48 +13,15 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import NamedTuple
 
+from ..errors import WorldError
 from .building import generate_building, generate_default
-from .cell_boxes import boxes_from_cells, merge_cells, rasterize_boxes
-from .errors import WorldError, WorldFileError
-from .world import Room, World, tour_violations, unreachable_rooms
-from .world_constants import (
-    BUILDING_KINDS,
-    DEFAULT_RESOLUTION,
-    DEFAULT_WALL_HEIGHT,
+from .constants import (
     DEFAULT_WORLD_YAML,
-    ROBOT_RADIUS,
-    START_CLEARANCE,
-    TOUR_CLEARANCE,
 )
-from .world_files import load_map_server, save_map_server
-from .world_mjcf import world_mjcf
+from .files import load_map_server, save_map_server
+from .world import World
 
-__all__ = [
-    "BUILDING_KINDS",
-    "DEFAULT_RESOLUTION",
-    "DEFAULT_WALL_HEIGHT",
-    "DEFAULT_WORLD_YAML",
-    "ROBOT_RADIUS",
-    "START_CLEARANCE",
-    "TOUR_CLEARANCE",
-    "WORLDS",
-    "Room",
-    "World",
-    "WorldEntry",
-    "WorldError",
-    "WorldFileError",
-    "boxes_from_cells",
-    "generate_building",
-    "generate_default",
-    "load_map_server",
-    "merge_cells",
-    "rasterize_boxes",
-    "resolve_world",
-    "save_map_server",
-    "tour_violations",
-    "unreachable_rooms",
-    "world_mjcf",
-]
+__all__ = ["WORLDS", "WorldEntry", "main", "resolve_world"]
 
 
 class WorldEntry(NamedTuple):
@@ -113,7 +72,8 @@ def resolve_world(name_or_path: str | Path | World) -> World:
                      f"map_server .yaml file")
 
 
-def _main(argv: Sequence[str] | None = None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m sim.worlds``: describe the registered worlds; ``--write-default`` regenerates the default."""
     parser = argparse.ArgumentParser(prog="python -m sim.worlds", description="Describe the registered worlds.")
     parser.add_argument("--write-default", action="store_true",
                         help=f"regenerate {DEFAULT_WORLD_YAML} (+ .pgm) with generate_default()")
@@ -125,6 +85,3 @@ def _main(argv: Sequence[str] | None = None) -> int:
         print(f"{name:12s} {resolve_world(name).describe()}\n{'':12s} {entry.description}")
     return 0
 
-
-if __name__ == "__main__":
-    raise SystemExit(_main())

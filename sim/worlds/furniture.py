@@ -8,7 +8,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from .building_layout import Layout, LayoutParams
+from .layout import Layout, LayoutParams
 
 __all__ = [
     "place_furniture",

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .errors import MappingError
+from ..errors import MappingError
 
 __all__ = [
     "Workspace",

@@ -7,8 +7,8 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .errors import MappingError, check_number
-from .occupancy_grid import UNKNOWN
+from ..errors import MappingError, check_number
+from .grid import UNKNOWN
 
 __all__ = [
     "map_accuracy",

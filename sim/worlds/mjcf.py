@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import math
 
-from .robot_constants import TUNED_INTEGRATOR, TUNED_TIMESTEP, WORLD_GEOM_GROUP
+from ..robot.constants import TUNED_INTEGRATOR, TUNED_TIMESTEP, WORLD_GEOM_GROUP
+from .constants import WALL_LABEL
 from .world import World
-from .world_constants import WALL_LABEL
 
 __all__ = [
     "world_mjcf",
@@ -40,9 +40,9 @@ def world_mjcf(world: World, robot_xml: str | None = None, robot_actuators: str 
 
     Args:
         world: the world.
-        robot_xml: a ``<worldbody>`` fragment (e.g. :func:`sim.robot_model.robot_body_xml`), inserted as is.
+        robot_xml: a ``<worldbody>`` fragment (e.g. :func:`sim.robot.model.robot_body_xml`), inserted as is.
         robot_actuators: the contents of an ``<actuator>`` element (e.g.
-            :func:`sim.robot_model.robot_actuators_xml`); a fragment that already starts with
+            :func:`sim.robot.model.robot_actuators_xml`); a fragment that already starts with
             ``<actuator`` (or holds other top-level elements) is inserted unwrapped.
         timestep: [s] the simulation timestep.
         integrator: a MuJoCo integrator name.

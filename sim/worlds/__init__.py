@@ -1,0 +1,56 @@
+"""Worlds for the simulation, and the front door for everything about them.
+
+* :mod:`~.registry`: :data:`WORLDS`, :func:`resolve_world` (``python -m sim.worlds`` describes them);
+* :mod:`~.world`: :class:`World`, :class:`Room`, :func:`tour_violations`, :func:`unreachable_rooms`;
+* :mod:`~.files`: :func:`load_map_server`, :func:`save_map_server` (worlds as ROS map_server files);
+* :mod:`~.building` (with :mod:`~.layout` and :mod:`~.furniture`): :func:`generate_building`,
+  :func:`generate_default` (the procedural generator);
+* :mod:`~.mjcf`: :func:`world_mjcf`;
+* :mod:`~.cell_boxes`: :func:`merge_cells`, :func:`boxes_from_cells`, :func:`rasterize_boxes`;
+* :mod:`~.constants`: the clearances, heights, kinds and the default world's file (``default.yaml`` here);
+* :mod:`sim.errors`: :class:`WorldError`, :class:`WorldFileError`.
+"""
+
+from ..errors import WorldError, WorldFileError
+from .building import generate_building, generate_default
+from .cell_boxes import boxes_from_cells, merge_cells, rasterize_boxes
+from .constants import (
+    BUILDING_KINDS,
+    DEFAULT_RESOLUTION,
+    DEFAULT_WALL_HEIGHT,
+    DEFAULT_WORLD_YAML,
+    ROBOT_RADIUS,
+    START_CLEARANCE,
+    TOUR_CLEARANCE,
+)
+from .files import load_map_server, save_map_server
+from .mjcf import world_mjcf
+from .registry import WORLDS, WorldEntry, resolve_world
+from .world import Room, World, tour_violations, unreachable_rooms
+
+__all__ = [
+    "BUILDING_KINDS",
+    "DEFAULT_RESOLUTION",
+    "DEFAULT_WALL_HEIGHT",
+    "DEFAULT_WORLD_YAML",
+    "ROBOT_RADIUS",
+    "START_CLEARANCE",
+    "TOUR_CLEARANCE",
+    "WORLDS",
+    "Room",
+    "World",
+    "WorldEntry",
+    "WorldError",
+    "WorldFileError",
+    "boxes_from_cells",
+    "generate_building",
+    "generate_default",
+    "load_map_server",
+    "merge_cells",
+    "rasterize_boxes",
+    "resolve_world",
+    "save_map_server",
+    "tour_violations",
+    "unreachable_rooms",
+    "world_mjcf",
+]
