@@ -60,7 +60,7 @@ from .constants import (
 )
 from .description import link_shapes
 from .errors import ArmCollisionError, ArmError, ArmSceneError
-from .mdh import joint_placements
+from .mdh import fk_mdh_batch, joint_placements
 from .obstacles import BoxObstacle, CylinderObstacle, Obstacle, SphereObstacle, obstacle_from_dict
 
 __all__ = [
@@ -240,35 +240,12 @@ def _aabb_extent(axis: NDArray[np.float64], half_length: NDArray[np.float64], r_
 
 
 # ------------------------------------------------------------------------------------------- kinematics
-def _fk_terms() -> NDArray[np.float64]:
-    """(3, 6, 16) K with T(i-1, i)(q_i) = K[0, i] + cos(q_i) K[1, i] + sin(q_i) K[2, i] (rows flattened)."""
-    placements = joint_placements()  # (6, 4, 4) T(i-1, i) at q = 0; joint i then turns about its z
-    z0, zc, zs = np.diag([0.0, 0.0, 1.0, 1.0]), np.diag([1.0, 1.0, 0.0, 0.0]), np.zeros((4, 4))
-    zs[0, 1], zs[1, 0] = -1.0, 1.0
-    return np.stack([(placements @ z).reshape(ARM_DOF, 16) for z in (z0, zc, zs)])
-
-
-_K = _fk_terms()
-
-
 def _chain(q: NDArray[np.float64]) -> NDArray[np.float64]:
     """q (6,) or (B, 6) [rad] -> (..., 4, 24): the frames {0} -> {1..6} side by side, [F1 | F2 | ... | F6]."""
-    c, s = np.cos(q), np.sin(q)
-    links = (_K[0] + c[..., None] * _K[1] + s[..., None] * _K[2]).reshape(*q.shape, 4, 4)
-    out = np.empty((*q.shape[:-1], 4, 4 * ARM_DOF))
+    frames = fk_mdh_batch(q)  # (..., 7, 4, 4): frames {1..6} and the tool
     if q.ndim == 1:
-        acc = links[0]
-        out[:, 0:4] = acc
-        for i in range(1, ARM_DOF):
-            acc = acc.dot(links[i])
-            out[:, 4 * i:4 * i + 4] = acc
-    else:
-        acc = links[:, 0]
-        out[:, :, 0:4] = acc
-        for i in range(1, ARM_DOF):
-            acc = acc @ links[:, i]
-            out[:, :, 4 * i:4 * i + 4] = acc
-    return out
+        return frames[:ARM_DOF].transpose(1, 0, 2).reshape(4, 4 * ARM_DOF)
+    return frames[:, :ARM_DOF].transpose(0, 2, 1, 3).reshape(q.shape[0], 4, 4 * ARM_DOF)
 
 
 # -------------------------------------------------------------------------------------- robot geometry

@@ -1,12 +1,19 @@
-"""Modified DH (Craig) kinematics in plain numpy: one link transform, the forward kinematics of the arm.
+"""Modified DH (Craig) kinematics in plain numpy: one link transform, and *the* forward kinematics of the arm.
 
 Convention: ``T(i-1, i) = RotX(alpha_i) TransX(a_i) RotZ(theta_i) TransZ(d_i)`` with
 ``theta_i = q_i + theta_offset_i``. All transforms are (4, 4) homogeneous matrices (metres, radians);
 "base" here means the arm's MDH frame {0}, not the mobile base.
+
+:func:`fk_mdh_batch` is the one forward kinematics of the package: the collision model, the task-space IK
+checks, the closed-form IK's verification and the recording all call it. It writes each link as
+``T(i-1, i)(q_i) = P_i RotZ(q_i) = K0_i + cos(q_i) K1_i + sin(q_i) K2_i`` (``P_i``: the placement at q = 0,
+:func:`joint_placements`; the K terms are worked out once per table) and multiplies the chain out, vectorised
+over any leading batch shape.
 """
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from typing import NamedTuple
 
@@ -65,11 +72,25 @@ def joint_placements(table: Sequence[MDHRow] = MDH_TABLE) -> NDArray[np.float64]
     return mdh_transform(alpha, a, offset, d)
 
 
+_EYE4 = np.eye(4)
+
+
 def _check_q(q: ArrayLike, n: int) -> NDArray[np.float64]:
-    q = np.asarray(q, dtype=np.float64)
+    q = q if isinstance(q, np.ndarray) and q.dtype == np.float64 else np.asarray(q, dtype=np.float64)
     if q.shape[-1:] != (n,):
         raise ValueError(f"joint vector must have shape (..., {n}); got shape {q.shape}")
     return q
+
+
+@functools.lru_cache(maxsize=8)
+def _link_terms(table: tuple[MDHRow, ...]) -> NDArray[np.float64]:
+    """(3, n, 4, 4) K with ``T(i-1, i)(q_i) = K[0, i] + cos(q_i) K[1, i] + sin(q_i) K[2, i]``, read-only."""
+    placements = joint_placements(table)  # T(i-1, i) at q = 0; joint i then turns about its z
+    z0, zc, zs = np.diag([0.0, 0.0, 1.0, 1.0]), np.diag([1.0, 1.0, 0.0, 0.0]), np.zeros((4, 4))
+    zs[0, 1], zs[1, 0] = -1.0, 1.0
+    terms = np.stack([placements @ z for z in (z0, zc, zs)])
+    terms.setflags(write=False)
+    return terms
 
 
 def fk_mdh_batch(
@@ -79,17 +100,34 @@ def fk_mdh_batch(
 
     Entry i (0-based, i < n) is frame {0} -> frame {i+1}; the last entry is frame {0} -> tool frame.
     """
-    alpha, a, offset, d = mdh_arrays(table)
-    n = alpha.shape[0]
+    terms = _TERMS if table is MDH_TABLE else _link_terms(tuple(table))
+    n = terms.shape[1]
     q = _check_q(q, n)
-    links = mdh_transform(alpha, a, q + offset, d)  # (..., n, 4, 4)
+    c, s = np.cos(q)[..., None, None], np.sin(q)[..., None, None]
+    links = terms[0] + c * terms[1] + s * terms[2]  # (..., n, 4, 4)
     out = np.empty((*q.shape[:-1], n + 1, 4, 4))
-    acc = np.broadcast_to(np.eye(4), (*q.shape[:-1], 4, 4))
-    for i in range(n):
-        acc = acc @ links[..., i, :, :]
-        out[..., i, :, :] = acc
-    out[..., n, :, :] = acc @ np.asarray(tool, dtype=np.float64)
+    if q.ndim == 1:  # one configuration: 4 x 4 dot products, about 3x cheaper than batched matmul
+        acc = links[0]
+        out[0] = acc
+        for i in range(1, n):
+            acc = acc.dot(links[i])
+            out[i] = acc
+    else:
+        acc = links[..., 0, :, :]
+        out[..., 0, :, :] = acc
+        for i in range(1, n):
+            acc = acc @ links[..., i, :, :]
+            out[..., i, :, :] = acc
+    if tool is TOOL_TRANSFORM and _TOOL_IS_IDENTITY:
+        out[..., n, :, :] = acc
+    else:
+        tool = np.asarray(tool, dtype=np.float64)
+        out[..., n, :, :] = acc if np.array_equal(tool, _EYE4) else acc @ tool
     return out
+
+
+_TERMS = _link_terms(MDH_TABLE)
+_TOOL_IS_IDENTITY = bool(np.array_equal(TOOL_TRANSFORM, _EYE4))
 
 
 class MDHKinematics(NamedTuple):

@@ -33,7 +33,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .constants import ARM_DOF, ARM_LOWER_LIMITS, ARM_UPPER_LIMITS, MDH_TABLE, TOOL_TRANSFORM, MDHRow
 from .errors import ArmError, IKError
-from .mdh import mdh_transform
+from .mdh import fk_mdh_batch
 
 __all__ = [
     "ARM_GEOMETRY",
@@ -264,32 +264,9 @@ def _branches(pose: NDArray[np.float64], q_ref: ArrayLike | None) -> NDArray[np.
     return np.mod(q + math.pi, _TWO_PI) - math.pi
 
 
-def _link_parts() -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """T(i-1, i)(theta) = fixed_i @ Z(theta): fixed_i = RotX(alpha_i) TransX(a_i) (6, 4, 4) and the template
-    Z(0) with TransZ(d_i) (6, 4, 4) whose rotation block :func:`_verified` fills in."""
-    fixed = mdh_transform([r.alpha for r in MDH_TABLE], [r.a for r in MDH_TABLE], 0.0, 0.0)
-    template = mdh_transform(0.0, 0.0, np.zeros(ARM_DOF), [r.d for r in MDH_TABLE])
-    return fixed, template
-
-
-_FIXED, _TEMPLATE = _link_parts()
-
-
 def _verified(q: NDArray[np.float64], pose: NDArray[np.float64]) -> NDArray[np.bool_]:
     """(k,) mask of rows of q (k, 6) whose FK reproduces ``pose`` to ``_VERIFY``."""
-    theta = q + _OFFSETS  # (k, 6)
-    c, s = np.cos(theta), np.sin(theta)
-    z = np.repeat(_TEMPLATE[None], len(q), axis=0)  # (k, 6, 4, 4)
-    z[..., 0, 0] = c
-    z[..., 0, 1] = -s
-    z[..., 1, 0] = s
-    z[..., 1, 1] = c
-    links = _FIXED @ z
-    ee = links[:, 0]
-    for i in range(1, ARM_DOF):
-        ee = ee @ links[:, i]
-    if not _TOOL_IS_IDENTITY:
-        ee = ee @ _TOOL
+    ee = fk_mdh_batch(q)[:, -1]
     return np.abs(ee[:, :3, :] - pose[:3, :]).reshape(len(q), -1).max(axis=1) <= _VERIFY
 
 

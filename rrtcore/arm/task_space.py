@@ -34,7 +34,7 @@ from numpy.typing import ArrayLike, NDArray
 from .collision import MIN_EDGE_STEP, ArmCollisionModel
 from .constants import ARM_DOF, TOOL_TRANSFORM
 from .errors import ArmError, IKError
-from .mdh import joint_placements
+from .mdh import fk_mdh_batch
 from .pieper import ARM_GEOMETRY, ik_nearest, wrap_into_limits
 from .scene import ArmLimits
 
@@ -69,26 +69,14 @@ _SINGULAR = 1e-10  # as in rrtcore.arm.pieper: |sin t5| or |w_xy| [m] below this
 _VERIFY = 1e-9  # [m] / rotation entries: a chosen solution must reproduce the target this closely
 _TOOL = np.asarray(TOOL_TRANSFORM, dtype=np.float64)
 _TOOL_INV = np.linalg.inv(_TOOL)
-_TOOL_IS_IDENTITY = bool(np.array_equal(_TOOL, np.eye(4)))
-_PLACEMENTS = joint_placements()  # (6, 4, 4) T(i-1, i) at q = 0
 _OFFSETS = np.array(ARM_GEOMETRY.theta_offsets)  # (6,)
 _TWO_PI = 2.0 * math.pi
 
 
 def tool_poses(qs: ArrayLike) -> NDArray[np.float64]:
-    """(k, 4, 4) the tool poses in frame {0} of configurations qs (k, 6) [rad] (vectorised MDH FK:
-    ``T = P1 RotZ(q1) ... P6 RotZ(q6) TOOL`` with the placements of :func:`rrtcore.arm.mdh.joint_placements`)."""
-    q = np.asarray(qs, dtype=np.float64).reshape(-1, ARM_DOF)
-    c, s = np.cos(q), np.sin(q)
-    acc = np.broadcast_to(_PLACEMENTS[0], (q.shape[0], 4, 4)).copy()
-    for i in range(ARM_DOF):
-        if i:
-            acc = acc @ _PLACEMENTS[i]
-        x, y = acc[:, :, 0].copy(), acc[:, :, 1]
-        ci, si = c[:, i, None], s[:, i, None]
-        acc[:, :, 0] = ci * x + si * y
-        acc[:, :, 1] = ci * y - si * x
-    return acc if _TOOL_IS_IDENTITY else acc @ _TOOL
+    """(k, 4, 4) the tool poses in frame {0} of configurations qs (k, 6) [rad]
+    (:func:`rrtcore.arm.mdh.fk_mdh_batch`)."""
+    return fk_mdh_batch(np.asarray(qs, dtype=np.float64).reshape(-1, ARM_DOF))[:, -1]
 
 
 def orientation_errors(qs: ArrayLike, rotation: ArrayLike) -> NDArray[np.float64]:
