@@ -35,6 +35,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..smoothing import farthest_first, greedy_shortcut_indices
 from .constants import ARM_DOF
 from .errors import ArmError
 from .pieper import ARM_GEOMETRY
@@ -368,20 +369,12 @@ def shortcut_task_path(space: TaskSpace, positions: ArrayLike, q: ArrayLike,
     (m, 6), m <= n, start and goal kept. ``deadline`` (a ``time.perf_counter`` value): stop shortening then."""
     pos = np.asarray(positions, dtype=np.float64)
     qs = np.asarray(q, dtype=np.float64)
-    keep = [0]
-    i = 0
-    n = pos.shape[0]
-    while i < n - 1:
-        nxt = i + 1
-        for j in range(n - 1, i + 1, -1):
-            if deadline is not None and time.perf_counter() > deadline:
-                break
-            res = space.check_segment(pos[i], qs[i], pos[j])
-            if res.ok and float(np.abs(res.q_end - qs[j]).max()) <= SAME_BRANCH_TOL:
-                nxt = j
-                break
-        keep.append(nxt)
-        i = nxt
+
+    def joins(i: int, j: int) -> bool:
+        res = space.check_segment(pos[i], qs[i], pos[j])
+        return res.ok and float(np.abs(res.q_end - qs[j]).max()) <= SAME_BRANCH_TOL
+
+    keep = greedy_shortcut_indices(pos.shape[0], farthest_first(joins, deadline))
     return pos[keep].copy(), qs[keep].copy()
 
 
@@ -390,19 +383,7 @@ def shortcut_joint_path(space: TaskSpace, q: ArrayLike,
     """Greedy shortcut of a joint path (n, 6) [rad]: from each kept point, the farthest later one joined by a
     collision-free line (``edge_free`` sampling). Returns the kept (m, 6), m <= n."""
     qs = np.asarray(q, dtype=np.float64)
-    keep = [0]
-    i = 0
-    n = qs.shape[0]
-    while i < n - 1:
-        nxt = i + 1
-        for j in range(n - 1, i + 1, -1):
-            if deadline is not None and time.perf_counter() > deadline:
-                break
-            if space.polyline_free(qs[[i, j]]):
-                nxt = j
-                break
-        keep.append(nxt)
-        i = nxt
+    keep = greedy_shortcut_indices(qs.shape[0], farthest_first(lambda i, j: space.polyline_free(qs[[i, j]]), deadline))
     return qs[keep].copy()
 
 
