@@ -20,7 +20,6 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -29,8 +28,9 @@ from numpy.typing import NDArray
 
 from .collision import ObstacleChecker
 from .errors import SceneError
+from .scene_files import SceneFiles
 
-__all__ = ["Scene", "load_scene", "parse_scene", "resolve_scene", "shipped_scenes"]
+__all__ = ["SCENE_FILES", "Scene", "load_scene", "parse_scene", "resolve_scene", "shipped_scenes"]
 
 _BOX_KEY = {2: "rectangles", 3: "boxes"}
 _BALL_KEY = {2: "circles", 3: "spheres"}
@@ -101,41 +101,17 @@ class Scene:
 # -- loading --------------------------------------------------------------------------------------
 def shipped_scenes() -> list[str]:
     """Names of the scenes shipped with rrtcore (usable as ``--scene NAME``)."""
-    folder = resources.files("rrtcore") / "scenes"
-    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".json"))
+    return SCENE_FILES.names()
 
 
 def resolve_scene(name_or_path: str | Path) -> Scene:
     """Load a scene from a file path, or by the name of a shipped scene (``seed_2d``)."""
-    path = Path(name_or_path)
-    if path.is_file():
-        return load_scene(path)
-    name = str(name_or_path)
-    if name in shipped_scenes():
-        with resources.as_file(resources.files("rrtcore") / "scenes" / f"{name}.json") as p:
-            return load_scene(p)
-    raise SceneError(
-        f"no scene file '{name}' and no shipped scene of that name; shipped scenes: "
-        + ", ".join(shipped_scenes())
-    )
+    return SCENE_FILES.resolve(name_or_path)
 
 
 def load_scene(path: str | Path) -> Scene:
     """Read and validate a scene JSON file; errors name the file, field and value."""
-    path = Path(path)
-    src = str(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise SceneError(f"cannot read the file: {exc.strerror or exc}", source=src) from None
-    except UnicodeDecodeError as exc:
-        bad = f"byte {exc.object[exc.start]:#04x} at offset {exc.start}"
-        raise SceneError(f"the file is not UTF-8 text: {bad}", source=src) from None
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise SceneError(f"bad JSON at line {exc.lineno} column {exc.colno}: {exc.msg}", source=src) from None
-    return parse_scene(data, source=src)
+    return SCENE_FILES.load(path)
 
 
 def _fmt(value: Any) -> str:
@@ -277,3 +253,8 @@ def parse_scene(data: Any, *, source: str = "<memory>") -> Scene:
         if blocker:
             raise SceneError(f"{_fmt(p)} is inside an obstacle: {blocker}", source=src, field=key)
     return scene
+
+
+SCENE_FILES: SceneFiles[Scene] = SceneFiles("rrtcore", "scenes", "scene",
+                                            lambda data, src: parse_scene(data, source=src))
+"""The shipped scenes (``rrtcore/scenes/*.json``) and the reader of scene files."""

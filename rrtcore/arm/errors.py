@@ -1,10 +1,11 @@
-"""The exception tree of :mod:`rrtcore.arm`: every error a user can cause while planning arm motions.
+"""The arm's branch of rrtcore's exception tree: every error a user can cause while planning arm motions.
 
 ::
 
-    ValueError
+    RRTCoreError, ValueError
     └── ArmError                  base class
-        ├── ArmSceneError         a scene file/field that cannot be used (names the file, field and value)
+        ├── ArmSceneError         a scene file/field that cannot be used (names the file, field and value);
+        │                         also a :class:`rrtcore.errors.SceneError`
         ├── IKError               no inverse-kinematics solution (target unreachable or outside the limits)
         ├── ArmCollisionError     a start or goal configuration in collision (names the links/obstacle)
         └── ArmPlanningError      the search, smoothing or retiming failed (budget exceeded, limits, ...)
@@ -12,21 +13,17 @@
 
 from __future__ import annotations
 
+from ..errors import RRTCoreError, SceneError
+
 __all__ = ["ArmCollisionError", "ArmError", "ArmPlanningError", "ArmSceneError", "IKError"]
 
 
-class ArmError(ValueError):
+class ArmError(RRTCoreError, ValueError):
     """Base class of every arm-planning error."""
 
 
-class ArmSceneError(ArmError):
-    """An arm scene is invalid; the message names the file, field and value."""
-
-    def __init__(self, message: str, *, source: str | None = None, field: str | None = None) -> None:
-        self.source = source
-        self.field = field
-        where = ": ".join(part for part in (source, field) if part)
-        super().__init__(f"{where}: {message}" if where else message)
+class ArmSceneError(ArmError, SceneError):
+    """An arm scene is invalid; the message names the file, field and value (``source``, ``field``)."""
 
 
 class IKError(ArmError):

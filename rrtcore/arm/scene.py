@@ -26,22 +26,22 @@ Shipped scenes live in ``rrtcore/arm/scenes/*.json``; :func:`resolve_arm_scene` 
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from ..scene_files import SceneFiles
 from .constants import ARM_ACCEL_LIMITS, ARM_DOF, ARM_LOWER_LIMITS, ARM_UPPER_LIMITS, ARM_VELOCITY_LIMITS
 from .errors import ArmSceneError
 from .obstacles import Obstacle, obstacles_from_list
 
 __all__ = [
+    "ARM_SCENE_FILES",
     "DEFAULT_ARM_SCENE",
     "DEFAULT_CLEARANCE",
     "REPORT_ROTATION",
@@ -270,37 +270,22 @@ def arm_scene_from_dict(d: object, *, source: str | None = None) -> ArmScene:
     )
 
 
+ARM_SCENE_FILES: SceneFiles[ArmScene] = SceneFiles("rrtcore.arm", "scenes", "arm scene",
+                                                   lambda data, src: arm_scene_from_dict(data, source=src),
+                                                   ArmSceneError)
+"""The shipped arm scenes (``rrtcore/arm/scenes/*.json``) and the reader of arm scene files."""
+
+
 def load_arm_scene(path: str | Path) -> ArmScene:
     """Read and validate a scene JSON file; errors name the file, field and value."""
-    path = Path(path)
-    src = str(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ArmSceneError(f"cannot read the file: {exc.strerror or exc}", source=src) from None
-    except UnicodeDecodeError as exc:
-        raise ArmSceneError(f"the file is not UTF-8 text (byte offset {exc.start})", source=src) from None
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise ArmSceneError(f"bad JSON at line {exc.lineno} column {exc.colno}: {exc.msg}", source=src) from None
-    return arm_scene_from_dict(data, source=src)
+    return ARM_SCENE_FILES.load(path)
 
 
 def shipped_arm_scenes() -> tuple[str, ...]:
     """The names of the scenes shipped in ``rrtcore/arm/scenes`` (file stems), sorted."""
-    folder = resources.files("rrtcore.arm") / "scenes"
-    return tuple(sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".json")))
+    return tuple(ARM_SCENE_FILES.names())
 
 
 def resolve_arm_scene(name_or_path: str | Path) -> ArmScene:
     """A scene from a file path, or by the name of a shipped scene (:func:`shipped_arm_scenes`)."""
-    path = Path(name_or_path)
-    if path.is_file():
-        return load_arm_scene(path)
-    name = str(name_or_path)
-    if name in shipped_arm_scenes():
-        with resources.as_file(resources.files("rrtcore.arm") / "scenes" / f"{name}.json") as p:
-            return load_arm_scene(p)
-    raise ArmSceneError(f"no scene file {name!r} and no shipped arm scene of that name; shipped scenes: "
-                        + ", ".join(shipped_arm_scenes()))
+    return ARM_SCENE_FILES.resolve(name_or_path)

@@ -25,6 +25,7 @@ from rrtcore.arm.scene import (
     resolve_arm_scene,
     shipped_arm_scenes,
 )
+from rrtcore.errors import SceneError
 
 GOOD: dict[str, Any] = {
     "name": "t",
@@ -166,6 +167,10 @@ def test_files(tmp_path: Path) -> None:
         load_arm_scene(bad)
     with pytest.raises(ArmSceneError, match="cannot read the file"):
         load_arm_scene(tmp_path / "missing.json")
+    latin = tmp_path / "latin.json"
+    latin.write_bytes(b'\xff{"name": "t"}')
+    with pytest.raises(SceneError, match=r"latin\.json: the file is not UTF-8 text: byte 0xff at offset 0$"):
+        load_arm_scene(latin)  # the same reader as the base planners' scenes: an ArmSceneError is a SceneError
 
 
 def test_shipped_scenes_and_the_registry_error() -> None:
@@ -176,7 +181,8 @@ def test_shipped_scenes_and_the_registry_error() -> None:
         assert isinstance(scene, ArmScene) and scene.name == name and scene.obstacles
     with pytest.raises(ArmSceneError) as info:
         resolve_arm_scene("no_such_scene")
-    assert "no_such_scene" in str(info.value) and ", ".join(names) in str(info.value)
+    assert str(info.value) == ("no scene file 'no_such_scene' and no shipped arm scene of that name; shipped scenes: "
+                               + ", ".join(names))
 
 
 def test_report_task_is_the_reports_kind_of_task() -> None:
