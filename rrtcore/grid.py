@@ -48,6 +48,7 @@ from scipy.ndimage import distance_transform_edt
 
 from .collision import ObstacleChecker
 from .errors import OptionsError
+from .validate import check_integer, check_number
 
 __all__ = ["OccupancyGridChecker", "rasterize"]
 
@@ -63,15 +64,6 @@ _BATCH_ELEMENTS = 1 << 20
 # Relative tolerance of the inflation test: a cell centre exactly inflation_radius away is inflated even
 # when the distance transform's square root rounds up by an ulp.
 _INFLATION_RTOL = 1e-9
-
-
-def _finite_number(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
-        raise OptionsError(f"OccupancyGridChecker: {name} must be a number, got {value!r}")
-    v = float(value)
-    if not math.isfinite(v):
-        raise OptionsError(f"OccupancyGridChecker: {name} must be finite, got {value!r}")
-    return v
 
 
 class OccupancyGridChecker:
@@ -120,22 +112,15 @@ class OccupancyGridChecker:
             r, c = (int(i) for i in np.argwhere(bad)[0])
             raise OptionsError(f"OccupancyGridChecker: grid values must be -1 (unknown) or 0..100, got {g[r, c]} "
                                f"at grid[{r}, {c}] ({int(bad.sum())} bad cell(s))")
-        res = _finite_number("resolution", resolution)
-        if res <= 0.0:
-            raise OptionsError(f"OccupancyGridChecker: resolution must be > 0 [m/cell], got {resolution!r}")
+        res = check_number(resolution, "OccupancyGridChecker: resolution", low=0.0, strict=True, unit=" [m/cell]")
         o = np.asarray(origin, dtype=object).reshape(-1) if np.ndim(origin) else None
         if o is None or o.shape[0] != 2:
             raise OptionsError(f"OccupancyGridChecker: origin must be (x, y) [m], got {origin!r}")
-        ox, oy = (_finite_number(f"origin[{i}]", v) for i, v in enumerate(o))
-        infl = _finite_number("inflation_radius", inflation_radius)
-        if infl < 0.0:
-            raise OptionsError(f"OccupancyGridChecker: inflation_radius must be >= 0 [m], got {inflation_radius!r}")
+        ox, oy = (check_number(v, f"OccupancyGridChecker: origin[{i}]", unit=" [m]") for i, v in enumerate(o))
+        infl = check_number(inflation_radius, "OccupancyGridChecker: inflation_radius", low=0.0, unit=" [m]")
         if not isinstance(unknown_is_free, bool | np.bool_):
             raise OptionsError(f"OccupancyGridChecker: unknown_is_free must be a bool, got {unknown_is_free!r}")
-        if (isinstance(occupied_threshold, bool) or not isinstance(occupied_threshold, int | np.integer)
-                or not 1 <= occupied_threshold <= OCCUPIED):
-            raise OptionsError(f"OccupancyGridChecker: occupied_threshold must be an integer in 1..100, got "
-                               f"{occupied_threshold!r}")
+        check_integer(occupied_threshold, "OccupancyGridChecker: occupied_threshold", low=1, high=OCCUPIED)
 
         g.flags.writeable = False
         self.grid: NDArray[np.integer] = g
@@ -453,9 +438,7 @@ def rasterize(checker: ObstacleChecker, resolution: float) -> tuple[NDArray[np.i
     """
     if getattr(checker, "dim", None) != 2:
         raise OptionsError(f"rasterize: checker must be 2D, got dim {getattr(checker, 'dim', None)!r}")
-    res = float(resolution) if isinstance(resolution, int | float) and not isinstance(resolution, bool) else math.nan
-    if not (math.isfinite(res) and res > 0.0):
-        raise OptionsError(f"rasterize: resolution must be a finite number > 0 [m/cell], got {resolution!r}")
+    res = check_number(resolution, "rasterize: resolution", low=0.0, strict=True, unit=" [m/cell]")
     lo, hi = checker.bounds[:, 0], checker.bounds[:, 1]
     # a tiny slack so that an extent that is a multiple of resolution up to rounding gets no extra cell
     cols, rows = (max(1, math.ceil((hi[i] - lo[i]) / res - 1e-9)) for i in (0, 1))

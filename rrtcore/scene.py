@@ -18,7 +18,6 @@ Dynamic obstacles appear after the first solution (for ``dynamic_rrt``).
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -29,6 +28,7 @@ from numpy.typing import NDArray
 from .collision import ObstacleChecker
 from .errors import SceneError
 from .scene_files import SceneFiles
+from .validate import check_number
 
 __all__ = ["SCENE_FILES", "Scene", "load_scene", "parse_scene", "resolve_scene", "shipped_scenes"]
 
@@ -119,14 +119,7 @@ def _fmt(value: Any) -> str:
 
 
 def _number(value: Any, src: str, fld: str) -> float:
-    ok = isinstance(value, int | float) and not isinstance(value, bool)
-    try:
-        ok = ok and math.isfinite(value)
-    except OverflowError:  # an integer too large for a float
-        ok = False
-    if not ok:
-        raise SceneError(f"must be a finite number, got {_fmt(value)}", source=src, field=fld)
-    return float(value)
+    return check_number(value, error=lambda message: SceneError(message, source=src, field=fld), show=_fmt)
 
 
 def _vector(value: Any, n: int, src: str, fld: str, what: str = "") -> NDArray[np.float64]:

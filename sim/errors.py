@@ -13,11 +13,10 @@ Every message names the bad value (and the file and field, for map files).
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Any
 
-import numpy as np
+from rrtcore.validate import check_number as _check
 
 __all__ = [
     "MapFileError",
@@ -58,12 +57,6 @@ class WorldFileError(WorldError, MapFileError):
 
 def check_number(owner: str, name: str, value: Any, *, positive: bool = False) -> float:
     """``value`` as a finite float (``> 0`` when ``positive``), else :class:`MappingError` naming ``owner``
-    (the function or class) and the argument ``name``."""
-    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
-        raise MappingError(f"{owner}: {name} must be a number, got {value!r}")
-    v = float(value)
-    if not math.isfinite(v):
-        raise MappingError(f"{owner}: {name} must be finite, got {value!r}")
-    if positive and v <= 0.0:
-        raise MappingError(f"{owner}: {name} must be > 0, got {value!r}")
-    return v
+    (the function or class) and the argument ``name``: rrtcore's rule and wording
+    (:func:`rrtcore.validate.check_number`), ``map_accuracy: resolution must be a finite number > 0, got 0``."""
+    return _check(value, f"{owner}: {name}", low=0.0 if positive else None, strict=True, error=MappingError)

@@ -48,6 +48,7 @@ import fcl
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..validate import check_number
 from .constants import (
     ARM_DOF,
     ARM_LOWER_LIMITS,
@@ -112,11 +113,8 @@ class ToolGeometry:
 
     def __post_init__(self) -> None:
         for name, positive in (("radius", True), ("length", False), ("offset", False)):
-            value = getattr(self, name)
-            ok = isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
-            if not ok or value < 0.0 or (positive and value == 0.0):
-                sign = "> 0" if positive else ">= 0"
-                raise ArmSceneError(f"must be a finite number {sign} [m]; got {value!r}", field=f"tool.{name}")
+            check_number(getattr(self, name), low=0.0, strict=positive, unit=" [m]", got="; got",
+                         error=lambda message, name=name: ArmSceneError(message, field=f"tool.{name}"))
 
 
 def base_box() -> BoxObstacle:
@@ -520,9 +518,8 @@ class ArmCollisionModel:
         tool: ToolGeometry | None = None,
         table: BoxObstacle | None = None,
     ) -> None:
-        ok = isinstance(clearance, int | float) and not isinstance(clearance, bool) and math.isfinite(clearance)
-        if not ok or clearance < 0.0:
-            raise ArmSceneError(f"must be a finite number >= 0 [m]; got {clearance!r}", field="clearance")
+        check_number(clearance, low=0.0, unit=" [m]", got="; got",
+                     error=lambda message: ArmSceneError(message, field="clearance"))
         if tool is not None and not isinstance(tool, ToolGeometry):
             raise ArmSceneError(f"must be a ToolGeometry or None; got {tool!r}", field="tool")
         if table is not None and not isinstance(table, BoxObstacle):
@@ -826,10 +823,7 @@ class ArmCollisionModel:
     def _resolution(self, resolution: float | None) -> float:
         if resolution is None:
             return max(self._clearance, MIN_EDGE_STEP)
-        ok = isinstance(resolution, int | float) and not isinstance(resolution, bool) and math.isfinite(resolution)
-        if not ok or resolution <= 0.0:
-            raise ArmError(f"resolution must be a finite number > 0 [m]; got {resolution!r}")
-        return float(resolution)
+        return check_number(resolution, "resolution", low=0.0, strict=True, unit=" [m]", got="; got", error=ArmError)
 
     def edge_free(self, q0: ArrayLike, q1: ArrayLike, *, resolution: float | None = None) -> bool:
         """Whether the straight joint-space segment q0 -> q1 (6,) [rad] is collision-free, both ends included.

@@ -33,6 +33,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg.lapack import dposv
 
+from ..validate import check_integer, check_number
 from .constants import ARM_DOF, ARM_HOME
 from .description import build_pinocchio_model
 from .errors import ArmError, IKError
@@ -56,15 +57,9 @@ class IKOptions:
 
     def __post_init__(self) -> None:
         for name in ("position_tolerance", "orientation_tolerance", "damping", "max_step"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-                raise ArmError(f"IKOptions: {name} must be a finite number, got {value!r}")
-            if value < 0.0 or (value == 0.0 and name != "damping"):
-                raise ArmError(f"IKOptions: {name} must be {'>= 0' if name == 'damping' else '> 0'}, got {value!r}")
+            check_number(getattr(self, name), f"IKOptions: {name}", low=0.0, strict=name != "damping", error=ArmError)
         for name, low in (("max_iterations", 1), ("max_restarts", 0), ("stall_iterations", 1)):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < low:
-                raise ArmError(f"IKOptions: {name} must be an integer >= {low}, got {value!r}")
+            check_integer(getattr(self, name), f"IKOptions: {name}", low=low, error=ArmError)
         if not isinstance(self.position_only, bool):
             raise ArmError(f"IKOptions: position_only must be a bool, got {self.position_only!r}")
 

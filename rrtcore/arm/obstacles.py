@@ -15,7 +15,6 @@ boxes and cylinders.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar
@@ -23,6 +22,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
+from ..validate import check_number
 from .errors import ArmSceneError
 
 __all__ = [
@@ -40,13 +40,8 @@ Vec3 = tuple[float, float, float]
 
 def _number(value: object, *, field: str, source: str | None, positive: bool) -> float:
     """``value`` as a finite float (> 0 when ``positive``), or ArmSceneError naming field and value."""
-    what = "a positive finite number [m]" if positive else "a finite number [m]"
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ArmSceneError(f"must be {what}; got {value!r}", source=source, field=field)
-    out = float(value)
-    if not math.isfinite(out) or (positive and out <= 0.0):
-        raise ArmSceneError(f"must be {what}; got {value!r}", source=source, field=field)
-    return out
+    return check_number(value, low=0.0 if positive else None, strict=True, unit=" [m]", got="; got",
+                        error=lambda message: ArmSceneError(message, source=source, field=field))
 
 
 def _vec3(value: object, *, field: str, source: str | None, positive: bool = False) -> Vec3:

@@ -39,7 +39,6 @@ what went wrong. Invalid arguments (an unknown planner or retiming name, bad opt
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -47,6 +46,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ..validate import check_number
 from .collision import ArmCollisionModel
 from .constants import ARM_DOF, ARM_HOME
 from .errors import ArmCollisionError, ArmError, ArmPlanningError, IKError
@@ -102,16 +102,10 @@ class ArmPlanOptions:
             raise ArmError(f"ArmPlanOptions: search must be a TaskPlannerOptions or None; got {self.search!r}")
         for name in ("ik_step", "max_joint_rate", "position_tolerance", "orientation_tolerance", "dt",
                      "check_orientation_tolerance", "smooth_time_s", "max_deviation", "limit_tolerance"):
-            value = getattr(self, name)
-            ok = isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
-            if not ok or value < 0 or (value == 0 and name not in ("max_deviation", "limit_tolerance")):
-                raise ArmError(f"ArmPlanOptions: {name} must be a finite number > 0; got {value!r}")
-        if self.blend_margin is not None:
-            ok = (isinstance(self.blend_margin, int | float) and not isinstance(self.blend_margin, bool)
-                  and math.isfinite(self.blend_margin) and self.blend_margin >= 0)
-            if not ok:
-                raise ArmError(f"ArmPlanOptions: blend_margin must be None or a finite number >= 0 [m]; got "
-                               f"{self.blend_margin!r}")
+            check_number(getattr(self, name), f"ArmPlanOptions: {name}", low=0.0,
+                         strict=name not in ("max_deviation", "limit_tolerance"), got="; got", error=ArmError)
+        check_number(self.blend_margin, "ArmPlanOptions: blend_margin", low=0.0, unit=" [m]", none_ok=True,
+                     got="; got", error=ArmError)
         if self.ik_step > IK_STEP:
             raise ArmError(f"ArmPlanOptions: ik_step must be <= {IK_STEP} m (1 cm); got {self.ik_step!r}")
         if self.dt > 0.01:

@@ -26,7 +26,6 @@ Shipped scenes live in ``rrtcore/arm/scenes/*.json``; :func:`resolve_arm_scene` 
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -36,6 +35,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..scene_files import SceneFiles
+from ..validate import check_number
 from .constants import ARM_ACCEL_LIMITS, ARM_DOF, ARM_LOWER_LIMITS, ARM_UPPER_LIMITS, ARM_VELOCITY_LIMITS
 from .errors import ArmSceneError
 from .obstacles import Obstacle, obstacles_from_list
@@ -75,16 +75,15 @@ def _err(message: str, source: str | None, where: str) -> ArmSceneError:
     return ArmSceneError(message, source=source, field=where)
 
 
-def _number(value: object, source: str | None, where: str, what: str = "a finite number") -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(float(value)):
-        raise _err(f"must be {what}; got {value!r}", source, where)
-    return float(value)
+def _number(value: object, source: str | None, where: str, unit: str = "", low: float | None = None) -> float:
+    return check_number(value, low=low, unit=unit, got="; got",
+                        error=lambda message: ArmSceneError(message, source=source, field=where))
 
 
 def _vector(value: object, n: int, source: str | None, where: str, unit: str) -> tuple[float, ...]:
     if isinstance(value, (str, bytes, Mapping)) or not isinstance(value, Sequence) or len(value) != n:
         raise _err(f"must be a list of {n} finite numbers [{unit}]; got {value!r}", source, where)
-    return tuple(_number(v, source, f"{where}[{i}]", f"a finite number [{unit}]") for i, v in enumerate(value))
+    return tuple(_number(v, source, f"{where}[{i}]", f" [{unit}]") for i, v in enumerate(value))
 
 
 def _object(value: object, source: str | None, where: str, keys: Sequence[str]) -> Mapping[str, Any]:
@@ -199,9 +198,7 @@ class ArmScene:
         object.__setattr__(self, "goal_position", _vector(self.goal_position, 3, src, "goal.position", "m"))
         object.__setattr__(self, "start_rotation", _rotation(self.start_rotation, src, "start.rotation"))
         object.__setattr__(self, "goal_rotation", _rotation(self.goal_rotation, src, "goal.rotation"))
-        object.__setattr__(self, "clearance", _number(self.clearance, src, "clearance", "a finite number >= 0 [m]"))
-        if self.clearance < 0.0:
-            raise _err(f"must be a finite number >= 0 [m]; got {self.clearance!r}", src, "clearance")
+        object.__setattr__(self, "clearance", _number(self.clearance, src, "clearance", " [m]", low=0.0))
         object.__setattr__(self, "obstacles", tuple(self.obstacles))
 
     @property

@@ -36,6 +36,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..smoothing import farthest_first, greedy_shortcut_indices
+from ..validate import check_integer, check_number
 from .constants import ARM_DOF
 from .errors import ArmError
 from .pieper import ARM_GEOMETRY
@@ -83,29 +84,22 @@ class TaskPlannerOptions:
     max_time_s: float = 5.0
 
     def __post_init__(self) -> None:
+        def number(name: str, **rule: object) -> None:
+            check_number(getattr(self, name), f"TaskPlannerOptions: {name}", got="; got", error=ArmError,
+                         **rule)  # type: ignore[arg-type]
+
         for name in ("step_size", "rewire_radius", "joint_step", "max_time_s"):
-            _positive(name, getattr(self, name))
-        _positive("sample_margin", self.sample_margin, allow_zero=True)
-        if isinstance(self.goal_bias, bool) or not isinstance(self.goal_bias, int | float) or not (
-                0.0 <= self.goal_bias < 1.0):
-            raise ArmError(f"TaskPlannerOptions: goal_bias must be a probability in [0, 1); got {self.goal_bias!r}")
+            number(name, low=0.0, strict=True)
+        number("sample_margin", low=0.0)
+        number("goal_bias", low=0.0, high=1.0, strict_high=True)
         for name, low in (("refine_iterations", 0), ("max_iterations", 1)):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < low:
-                raise ArmError(f"TaskPlannerOptions: {name} must be an integer >= {low}; got {value!r}")
+            check_integer(getattr(self, name), f"TaskPlannerOptions: {name}", low=low, got="; got", error=ArmError)
         if self.bounds is not None:
             lo, hi = (np.asarray(b, dtype=np.float64) for b in self.bounds)
             if lo.shape != (3,) or hi.shape != (3,) or not np.all(np.isfinite(lo) & np.isfinite(hi)) or not np.all(
                     lo < hi):
                 raise ArmError(f"TaskPlannerOptions: bounds must be ((3,), (3,)) finite with lo < hi; got "
                                f"{self.bounds!r}")
-
-
-def _positive(name: str, value: object, allow_zero: bool = False) -> None:
-    ok = isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
-    if not ok or value < 0 or (value == 0 and not allow_zero):  # type: ignore[operator]
-        raise ArmError(f"TaskPlannerOptions: {name} must be a finite number {'>=' if allow_zero else '>'} 0; "
-                       f"got {value!r}")
 
 
 @dataclass(frozen=True, eq=False)

@@ -31,6 +31,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..validate import check_number
 from .collision import MIN_EDGE_STEP, ArmCollisionModel
 from .constants import ARM_DOF, TOOL_TRANSFORM
 from .errors import ArmError, IKError
@@ -264,9 +265,7 @@ class TaskSpace:
     def __init__(self, model: ArmCollisionModel, limits: ArmLimits, rotation: ArrayLike, *,
                  ik_step: float = IK_STEP, max_joint_rate: float = MAX_JOINT_RATE) -> None:
         for name, value in (("ik_step", ik_step), ("max_joint_rate", max_joint_rate)):
-            if isinstance(value, bool) or not isinstance(value, int | float) or not (math.isfinite(value)
-                                                                                       and value > 0):
-                raise ArmError(f"{name} must be a finite number > 0; got {value!r}")
+            check_number(value, name, low=0.0, strict=True, got="; got", error=ArmError)
         self.model = model
         self.limits = limits
         self.ik = FixedOrientationIK(rotation)

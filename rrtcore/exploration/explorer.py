@@ -33,9 +33,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..errors import OptionsError
 from ..grid import OccupancyGridChecker
 from ..rejoin import REJOIN_TOLERANCE, rejoin_path
+from ..validate import check_integer, check_number
 from .assigner import Assigner
 from .coverage import CoverageMeter
 from .decision import DROP_UNREACHABLE, Decision
@@ -71,15 +71,8 @@ class ExplorerOptions:
     def __post_init__(self) -> None:
         for name, strict in (("inflation", True), ("goal_snap", False), ("escape_inflation", True),
                              ("goal_budget_min_s", True), ("goal_budget_per_m", False)):
-            v = getattr(self, name)
-            ok = isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) and (
-                v > 0 if strict else v >= 0)
-            if not ok:
-                raise OptionsError(f"ExplorerOptions: {name} must be a finite number {'>' if strict else '>='} 0, "
-                                   f"got {v!r}")
-        n = self.escape_attempts
-        if isinstance(n, bool) or not isinstance(n, int) or n < 0:
-            raise OptionsError(f"ExplorerOptions: escape_attempts must be an integer >= 0, got {n!r}")
+            check_number(getattr(self, name), f"ExplorerOptions: {name}", low=0.0, strict=strict)
+        check_integer(self.escape_attempts, "ExplorerOptions: escape_attempts", low=0)
 
 
 def _xy(p: ArrayLike) -> str:

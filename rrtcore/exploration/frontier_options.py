@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 from ..errors import OptionsError
+from ..validate import check_integer, check_number
 
 __all__ = ["FRONTIER_MODES", "FRONTIER_POINTS", "FrontierDetectorOptions"]
 
@@ -49,14 +49,8 @@ class FrontierDetectorOptions:
     def __post_init__(self) -> None:
         _choice("mode", self.mode, FRONTIER_MODES)
         _choice("frontier_point", self.frontier_point, FRONTIER_POINTS)
-        s = self.step
-        if isinstance(s, bool) or not isinstance(s, int | float) or not math.isfinite(s) or s <= 0:
-            raise OptionsError(f"FrontierDetectorOptions: step must be a finite number > 0 [m], got {s!r}")
-        n = self.iterations
-        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-            raise OptionsError(f"FrontierDetectorOptions: iterations must be an integer >= 1, got {n!r}")
-        th = self.occupied_threshold
-        if isinstance(th, bool) or not isinstance(th, int) or not 1 <= th <= 100:
-            raise OptionsError(f"FrontierDetectorOptions: occupied_threshold must be an integer in 1..100, got {th!r}")
+        check_number(self.step, "FrontierDetectorOptions: step", low=0.0, strict=True, unit=" [m]")
+        check_integer(self.iterations, "FrontierDetectorOptions: iterations", low=1)
+        check_integer(self.occupied_threshold, "FrontierDetectorOptions: occupied_threshold", low=1, high=100)
         if not isinstance(self.dedupe, bool):
             raise OptionsError(f"FrontierDetectorOptions: dedupe must be a bool, got {self.dedupe!r}")

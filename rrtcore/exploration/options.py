@@ -6,9 +6,8 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
-
 from ..errors import OptionsError
+from ..validate import check_integer, check_number
 
 __all__ = [
     "COST_MODES",
@@ -27,16 +26,6 @@ GAIN_MODES = ("area", "visible", "region")
 
 #: The travel costs :class:`AssignerOptions` accepts for the revenue strategy.
 COST_MODES = ("path", "tour")
-
-
-def _number(name: str, value: Any, *, low: float = 0.0, strict: bool = False, unit: str = "") -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
-        raise OptionsError(f"AssignerOptions: {name} must be a number{unit}, got {value!r}")
-    v = float(value)
-    if not math.isfinite(v) or (v <= low if strict else v < low):
-        raise OptionsError(f"AssignerOptions: {name} must be a finite number {'>' if strict else '>='} {low:g}"
-                           f"{unit}, got {value!r}")
-    return v
 
 
 @dataclass(frozen=True)
@@ -139,27 +128,22 @@ class AssignerOptions:
         if self.cost_mode == "tour" and self.strategy != "revenue":
             raise OptionsError(f"AssignerOptions: cost_mode 'tour' is revenue's; strategy {self.strategy!r} "
                                "scores by its own cost")
-        _number("gain_weight", self.gain_weight, strict=True, unit=" [m/m^2]")
-        _number("hysteresis_gain", self.hysteresis_gain, low=1.0)
+        def number(name: str, **rule: Any) -> None:
+            check_number(getattr(self, name), f"AssignerOptions: {name}", **rule)
+
+        number("gain_weight", low=0.0, strict=True, unit=" [m/m^2]")
+        number("hysteresis_gain", low=1.0)
         for name in ("hysteresis_radius", "robot_radius", "frontier_radius", "snap_margin"):
-            _number(name, getattr(self, name), unit=" [m]")
+            number(name, low=0.0, unit=" [m]")
         for name in ("info_radius", "region_radius", "cluster_radius", "snap_radius", "blacklist_radius",
                      "blacklist_window"):
-            _number(name, getattr(self, name), strict=True, unit=" [m]")
-        _number("min_gain", self.min_gain, unit=" [m^2]")
+            number(name, low=0.0, strict=True, unit=" [m]")
+        number("min_gain", low=0.0, unit=" [m^2]")
         for name in ("blacklist_timeout_s", "goal_timeout_s"):
-            if getattr(self, name) is not None:
-                _number(name, getattr(self, name), strict=True, unit=" [s] (or None)")
-        if self.switch_margin is not None:
-            _number("switch_margin", self.switch_margin, unit=" [m] (or None)")
+            number(name, low=0.0, strict=True, unit=" [s]", none_ok=True)
+        number("switch_margin", low=0.0, unit=" [m]", none_ok=True)
         for name, low in (("visible_rays", 8), ("blacklist_min_change", 1), ("done_cycles", 1),
                           ("max_pool_points", 1)):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < low:
-                raise OptionsError(f"AssignerOptions: {name} must be an integer >= {low}, got {v!r}")
-        v = self.max_visits
-        if v is not None and (isinstance(v, bool) or not isinstance(v, int | np.integer) or v < 1):
-            raise OptionsError(f"AssignerOptions: max_visits must be an integer >= 1 or None, got {v!r}")
-        t = self.occupied_threshold
-        if isinstance(t, bool) or not isinstance(t, int | np.integer) or not 1 <= t <= 100:
-            raise OptionsError(f"AssignerOptions: occupied_threshold must be an integer in 1..100, got {t!r}")
+            check_integer(getattr(self, name), f"AssignerOptions: {name}", low=low)
+        check_integer(self.max_visits, "AssignerOptions: max_visits", low=1, none_ok=True)
+        check_integer(self.occupied_threshold, "AssignerOptions: occupied_threshold", low=1, high=100)

@@ -12,6 +12,7 @@ from numpy.typing import NDArray
 from ..collision import CollisionChecker
 from ..errors import OptionsError
 from ..problem import Problem
+from ..validate import check_number
 
 __all__ = ["Budget", "as_rng", "check_fraction", "check_positive", "resolve_step", "steer"]
 
@@ -20,19 +21,15 @@ STEP_FRACTION_OF_EXTENT = 0.2
 
 
 def check_fraction(name: str, value: float) -> None:
-    """Options check: value in [0, 1]."""
-    if not 0.0 <= value <= 1.0:
-        raise OptionsError(f"{name} must be in [0, 1], got {value!r}")
+    """Options check: value in [0, 1] (:func:`rrtcore.validate.check_number`)."""
+    check_number(value, name, low=0.0, high=1.0)
 
 
 def check_positive(name: str, value: float | None, *, allow_none: bool = True) -> None:
-    """Options check: value > 0 (or None when allowed)."""
-    if value is None:
-        if not allow_none:
-            raise OptionsError(f"{name} is required")
-        return
-    if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-        raise OptionsError(f"{name} must be a positive number, got {value!r}")
+    """Options check: value > 0 (or None when allowed) (:func:`rrtcore.validate.check_number`)."""
+    if value is None and not allow_none:
+        raise OptionsError(f"{name} is required")
+    check_number(value, name, low=0.0, strict=True, none_ok=allow_none)
 
 
 def resolve_step(step: float | None, problem: Problem) -> float:

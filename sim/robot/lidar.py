@@ -23,6 +23,8 @@ import mujoco
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from rrtcore.validate import check_integer, check_number
+
 from .constants import NAMES, ROBOT_GEOM_GROUP
 
 __all__ = ["N_GEOM_GROUPS", "Lidar", "LidarError"]
@@ -80,18 +82,12 @@ class Lidar:
         exclude_body: str | int | None = None,
         rng: int | np.random.Generator | None = None,
     ) -> None:
-        if isinstance(n_beams, bool) or not isinstance(n_beams, int | np.integer) or n_beams < 1:
-            raise LidarError(f"Lidar: n_beams must be an integer >= 1, got {n_beams!r}")
-        for name, value in (("max_range", max_range), ("min_range", min_range), ("noise_std", noise_std)):
-            if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating) \
-                    or not math.isfinite(value):
-                raise LidarError(f"Lidar: {name} must be a finite number [m], got {value!r}")
-        if max_range <= 0.0:
-            raise LidarError(f"Lidar: max_range must be > 0 [m], got {max_range!r}")
+        check_integer(n_beams, "Lidar: n_beams", low=1, error=LidarError)
+        check_number(max_range, "Lidar: max_range", low=0.0, strict=True, unit=" [m]", error=LidarError)
+        check_number(min_range, "Lidar: min_range", unit=" [m]", error=LidarError)
+        check_number(noise_std, "Lidar: noise_std", low=0.0, unit=" [m]", error=LidarError)
         if not 0.0 <= min_range < max_range:
             raise LidarError(f"Lidar: min_range must be in [0, max_range={max_range!r}) [m], got {min_range!r}")
-        if noise_std < 0.0:
-            raise LidarError(f"Lidar: noise_std must be >= 0 [m], got {noise_std!r}")
 
         self.model = model
         self.n_beams = int(n_beams)

@@ -72,7 +72,7 @@ def test_bench_sweep_goal_bias(tmp_path: Path) -> None:
     [
         (["--scene", "nope", "--planner", "rrt"], "no shipped scene of that name; shipped scenes: boxes_3d"),
         (["--scene", "seed_2d", "--planner", "rrt", "--max-nodes", "5"], "--max-nodes applies to rrt_star"),
-        (["--scene", "seed_2d", "--planner", "rrt", "--goal-bias", "2"], r"goal_bias must be in \[0, 1\]"),
+        (["--scene", "seed_2d", "--planner", "rrt", "--goal-bias", "2"], r"goal_bias must be a finite number in"),
         (["--scene", "seed_2d", "--planner", "dynamic_rrt"], "needs a scene with a 'dynamic' section"),
         (["--scene", "seed_2d", "--planner", "rrt", "--sweep", "speed=1,2"], "--sweep must look like"),
         (["--scene", "seed_2d", "--planner", "rrt", "--trials", "0"], "--trials must be at least 1"),

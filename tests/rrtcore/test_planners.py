@@ -156,9 +156,9 @@ def test_unknown_planner_and_option_errors(seed_problem: Problem) -> None:
         get_planner("rrtstar")
     with pytest.raises(OptionsError, match=r"rrt has no option.*max_nodes"):
         plan(seed_problem, "rrt", rng=1, max_nodes=5)
-    with pytest.raises(OptionsError, match=r"goal_bias must be in \[0, 1\], got 1.5"):
+    with pytest.raises(OptionsError, match=r"goal_bias must be a finite number in \[0, 1\], got 1.5"):
         plan(seed_problem, "rrt", rng=1, goal_bias=1.5)
-    with pytest.raises(OptionsError, match="step must be a positive number"):
+    with pytest.raises(OptionsError, match=r"step must be a finite number > 0 or None, got -1\.0"):
         plan(seed_problem, "rrt_connect", rng=1, step=-1.0)
     with pytest.raises(OptionsError, match="unknown neighbours rule"):
         plan(seed_problem, "rrt_star", rng=1, neighbours="all")
@@ -201,5 +201,5 @@ def test_rrt_connect_partial_extension_keeps_blocked_progress() -> None:
 def test_rrt_connect_partial_option_errors(seed_problem: Problem) -> None:
     with pytest.raises(OptionsError, match=r"partial must be in \[0, 1\), got 1.0"):
         plan(seed_problem, "rrt_connect", rng=1, partial=1.0)
-    with pytest.raises(OptionsError, match=r"partial_min must be in \[0, 1\], got -0.1"):
+    with pytest.raises(OptionsError, match=r"partial_min must be a finite number in \[0, 1\], got -0.1"):
         plan(seed_problem, "rrt_connect", rng=1, partial_min=-0.1)

@@ -163,11 +163,11 @@ def test_the_report_orientation_solves_in_front_of_the_arm(kin: ArmKinematics, p
 
 
 def test_options_are_validated_with_the_value() -> None:
-    with pytest.raises(ArmError, match=r"IKOptions: position_tolerance must be > 0, got -1\.0"):
+    with pytest.raises(ArmError, match=r"IKOptions: position_tolerance must be a finite number > 0, got -1\.0"):
         IKOptions(position_tolerance=-1.0)
     with pytest.raises(ArmError, match=r"IKOptions: max_iterations must be an integer >= 1, got 0"):
         IKOptions(max_iterations=0)
-    with pytest.raises(ArmError, match=r"IKOptions: damping must be a finite number, got nan"):
+    with pytest.raises(ArmError, match=r"IKOptions: damping must be a finite number >= 0, got nan"):
         IKOptions(damping=float("nan"))
     with pytest.raises(ArmError, match=r"IKOptions: max_restarts must be an integer >= 0, got 1\.5"):
         IKOptions(max_restarts=1.5)  # type: ignore[arg-type]

@@ -102,7 +102,7 @@ def test_not_a_dict_or_list() -> None:
 def test_direct_construction_is_validated() -> None:
     with pytest.raises(ArmSceneError, match=r"center: must be 3 finite numbers \[m\]; got \(0.0, 1.0\)"):
         BoxObstacle((0.0, 1.0), (1.0, 1.0, 1.0))
-    with pytest.raises(ArmSceneError, match=r"radius: must be a positive finite number \[m\]; got 0"):
+    with pytest.raises(ArmSceneError, match=r"radius: must be a finite number > 0 \[m\]; got 0"):
         SphereObstacle((0.0, 0.0, 0.0), 0)
     with pytest.raises(ArmSceneError, match="height"):
         CylinderObstacle((0.0, 0.0, 0.0), 0.1, math.nan)

@@ -223,7 +223,7 @@ def test_sampling_box_is_clipped_to_the_reach() -> None:
 
 @pytest.mark.parametrize(("kwargs", "match"), [
     ({"step_size": 0.0}, "step_size must be a finite number > 0"),
-    ({"goal_bias": 1.0}, "goal_bias must be a probability"),
+    ({"goal_bias": 1.0}, r"goal_bias must be a finite number in \[0, 1\); got 1.0"),
     ({"max_iterations": 0}, "max_iterations must be an integer >= 1"),
     ({"refine_iterations": -1}, "refine_iterations"),
     ({"bounds": ((0, 0, 0), (1, 1))}, "bounds"),

@@ -723,14 +723,14 @@ def test_gain_at_scores_the_goal_as_decide_did_and_falls_once_seen(mode: str) ->
     ({"hysteresis_gain": 0.5}, "hysteresis_gain must be a finite number >= 1, got 0.5"),
     ({"info_radius": -1}, r"info_radius must be a finite number > 0 \[m\], got -1"),
     ({"robot_radius": math.nan}, "robot_radius must be a finite number >= 0"),
-    ({"min_gain": "big"}, "min_gain must be a number"),
+    ({"min_gain": "big"}, r"min_gain must be a finite number >= 0 \[m\^2\], got 'big'"),
     ({"done_cycles": 0}, "done_cycles must be an integer >= 1, got 0"),
     ({"done_cycles": True}, "done_cycles must be an integer >= 1, got True"),
-    ({"blacklist_timeout_s": 0}, r"blacklist_timeout_s must be a finite number > 0 \[s\] \(or None\)"),
+    ({"blacklist_timeout_s": 0}, r"blacklist_timeout_s must be a finite number > 0 \[s\] or None, got 0"),
     ({"cost_mode": "flight"}, "unknown cost_mode 'flight'; choose one of: path, tour"),
     ({"cost_mode": "tour", "strategy": "nearest"}, "cost_mode 'tour' is revenue's; strategy 'nearest' scores"),
-    ({"switch_margin": -1.0}, r"switch_margin must be a finite number >= 0 \[m\] \(or None\), got -1.0"),
-    ({"occupied_threshold": 101}, "occupied_threshold must be an integer in 1..100, got 101"),
+    ({"switch_margin": -1.0}, r"switch_margin must be a finite number >= 0 \[m\] or None, got -1.0"),
+    ({"occupied_threshold": 101}, r"occupied_threshold must be an integer in \[1, 100\], got 101"),
 ])
 def test_option_validation_messages(kwargs: dict, message: str) -> None:
     with pytest.raises(OptionsError, match=message):

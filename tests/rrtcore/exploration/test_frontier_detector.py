@@ -343,7 +343,7 @@ def test_same_seed_same_result() -> None:
     ({"step": "1"}, "step must be a finite number > 0 [m], got '1'"),
     ({"iterations": 0}, "iterations must be an integer >= 1, got 0"),
     ({"iterations": 2.5}, "iterations must be an integer >= 1, got 2.5"),
-    ({"occupied_threshold": 101}, "occupied_threshold must be an integer in 1..100, got 101"),
+    ({"occupied_threshold": 101}, "occupied_threshold must be an integer in [1, 100], got 101"),
     ({"dedupe": 1}, "dedupe must be a bool, got 1"),
 ])
 def test_option_validation(kwargs: dict, message: str) -> None:
@@ -368,7 +368,7 @@ def test_update_input_errors() -> None:
     bad[3, 4] = 7 - 120
     with pytest.raises(OptionsError, match=r"^FrontierDetector.update: OccupancyGridChecker: grid values must be -1"):
         det.update(bad, RES, ORIGIN, ROBOT)
-    with pytest.raises(OptionsError, match=r"resolution must be > 0"):
+    with pytest.raises(OptionsError, match=r"resolution must be a finite number > 0"):
         det.update(room_grid(), -0.1, ORIGIN, ROBOT)
     with pytest.raises(OptionsError, match=r"robot_xy must be a finite \(x, y\) \[m\], got \(1.0, nan\)"):
         det.update(room_grid(), RES, ORIGIN, (1.0, float("nan")))

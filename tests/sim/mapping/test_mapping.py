@@ -230,7 +230,7 @@ def test_skipped_beams_and_bad_scans() -> None:
     ({"l_occ": -1.0}, "l_occ must be > 0"),
     ({"l_min": 1.0}, "need l_min < 0 < l_max"),
     ({"free_threshold": 0.6}, "need 0 < free_threshold < 0.5 < occupied_threshold < 1"),
-    ({"resolution": 0.0}, "resolution must be > 0"),
+    ({"resolution": 0.0}, "resolution must be a finite number > 0, got 0.0"),
     ({"size_m": (10.0,)}, "size_m must be"),
     ({"origin": (1.0, np.nan)}, "origin must be finite"),
     ({"resolution": 0.001, "max_cells": 1000}, "more than max_cells=1000"),

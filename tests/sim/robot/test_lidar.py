@@ -183,9 +183,9 @@ def test_robot_does_not_see_itself() -> None:
 @pytest.mark.parametrize(("kwargs", "text"), [
     ({"frame": "nope"}, "no site or body named 'nope'; sites: sensor; bodies: world, sensor_body"),
     ({"n_beams": 0}, "n_beams must be an integer >= 1, got 0"),
-    ({"max_range": -1.0}, "max_range must be > 0"),
+    ({"max_range": -1.0}, "max_range must be a finite number > 0 [m], got -1.0"),
     ({"min_range": 9.0}, "min_range must be in [0, max_range=8.0) [m], got 9.0"),
-    ({"noise_std": -0.1}, "noise_std must be >= 0"),
+    ({"noise_std": -0.1}, "noise_std must be a finite number >= 0 [m], got -0.1"),
     ({"noise_std": math.nan}, "noise_std must be a finite number"),
     ({"exclude_group": 6}, "exclude_group must be geom groups in 0..5 or None, got 6"),
     ({"exclude_body": "ghost"}, "exclude_body 'ghost' is not a body of the model; bodies: world, sensor_body"),
