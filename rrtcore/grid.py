@@ -40,7 +40,6 @@ and for comparing planners on the same world).
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -48,6 +47,7 @@ from scipy.ndimage import distance_transform_edt
 
 from .collision import ObstacleChecker
 from .errors import OptionsError
+from .traversal import segment_cells
 from .validate import check_integer, check_number
 
 __all__ = ["OccupancyGridChecker", "rasterize"]
@@ -295,7 +295,7 @@ class OccupancyGridChecker:
         if (kx1 - kx0) + (ky1 - ky0) + 2 <= SCALAR_MAX_CROSSINGS:
             hit = self._first_hit_scalar(ux, uy, dx, dy, t_end, kx0, kx1, ky0, ky1)
         else:
-            hit = self._first_hit_numpy(ux, uy, dx, dy, t_end, kx0, kx1, ky0, ky1)
+            hit = self._first_hit_numpy(ux, uy, dx, dy, t_end)
         if hit <= 1.0:
             return hit
         if gb is None:
@@ -328,26 +328,13 @@ class OccupancyGridChecker:
             prev = t
         return math.inf
 
-    def _first_hit_numpy(self, ux: float, uy: float, dx: float, dy: float, t_end: float,
-                         kx0: int, kx1: int, ky0: int, ky1: int) -> float:
-        """Entry parameter of the first blocked cell crossed in t in [0, t_end]; ``inf`` if none."""
-        parts: list[Any] = [(0.0, t_end)]
-        if kx1 >= kx0:
-            tx = (np.arange(kx0, kx1 + 1, dtype=float) - ux) / dx
-            parts.append(tx[(tx > 0.0) & (tx < t_end)])
-        if ky1 >= ky0:
-            ty = (np.arange(ky0, ky1 + 1, dtype=float) - uy) / dy
-            parts.append(ty[(ty > 0.0) & (ty < t_end)])
-        p = np.concatenate(parts)
-        p.sort()
-        m = p[:-1] + p[1:]
-        m *= 0.5
-        col, row = self._cells(m * dx + ux, m * dy + uy)
-        row *= self.cols
-        row += col
-        hit = self._flat[row]
+    def _first_hit_numpy(self, ux: float, uy: float, dx: float, dy: float, t_end: float) -> float:
+        """Entry parameter of the first blocked cell crossed in t in [0, t_end]; ``inf`` if none
+        (:func:`rrtcore.traversal.segment_cells`)."""
+        t, flat = segment_cells((ux, uy), (dx, dy), self.rows, self.cols, t_end)
+        hit = self._flat[flat]
         i = int(hit.argmax())
-        return float(p[i]) if hit[i] else math.inf
+        return float(t[i]) if hit[i] else math.inf
 
     def segment_free(self, a: NDArray[np.float64], b: NDArray[np.float64]) -> bool:
         """True when no point of the closed segment a->b [m] is outside the grid or in a blocked cell."""

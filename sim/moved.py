@@ -34,7 +34,8 @@ MOVED: dict[str, str] = {
     "sim.map_accuracy": "sim.mapping.accuracy",
     "sim.map_files": "sim.mapping.files",
     "sim.map_images": "sim.mapping.images",
-    "sim.ray_traversal": "sim.mapping.ray_traversal",
+    "sim.ray_traversal": "rrtcore.traversal",
+    "sim.mapping.ray_traversal": "rrtcore.traversal",
     "sim.bench_mapping": "sim.mapping.bench",
     "sim.path_follower": "sim.control.path_follower",
 }

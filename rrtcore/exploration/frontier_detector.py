@@ -7,7 +7,7 @@ occupancy [%]) and reports the points where its extensions first reach unknown s
 1. sample ``x_rand`` uniformly in the grid's current extent (nothing to click: the bounds are the map's);
 2. take the nearest tree node ``x_near`` and steer from it by at most ``options.step`` [m] to ``x_new``;
 3. walk the segment ``x_near -> x_new`` through the grid exactly, cell by cell (grid-line crossings in
-   closed form, vectorised with numpy, the same formulas and cell rule as
+   closed form, :func:`rrtcore.traversal.segment_cells`, the traversal of
    :meth:`~rrtcore.grid.OccupancyGridChecker.segment_first_hit`), and look at the first cell that is not
    free:
 
@@ -54,6 +54,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..errors import OptionsError
 from ..grid import OccupancyGridChecker
 from ..planners.base import as_rng, steer
+from ..traversal import segment_cells
 from ..tree import Tree
 from .frontier_options import FrontierDetectorOptions
 
@@ -61,7 +62,6 @@ __all__ = ["FrontierDetector", "FrontierUpdate"]
 
 # cell classes of the traversal
 _FREE, _UNKNOWN, _OCCUPIED = 0, 1, 2
-_ZERO_ONE = np.array([0.0, 1.0])
 
 @dataclass(frozen=True, eq=False)
 class FrontierUpdate:
@@ -141,34 +141,15 @@ class _Grid:
     def first_nonfree(self, ux: float, uy: float, wx: float, wy: float) -> tuple[float, int]:
         """(t, flat index) of the first non-free cell the grid segment u->w enters; (inf, -1) if all free.
 
-        u and w are inside the grid (grid coordinates). The parameters t in (0, 1) at which the segment
-        crosses grid lines are computed and sorted; the cell holding the midpoint of each consecutive pair
-        is the cell crossed there (the same rule as ``OccupancyGridChecker``), plus the end point's own
-        cell (entered at t = 1 when w lies on a line). t is where the segment enters the cell.
+        u and w are inside the grid (grid coordinates). The cells come from
+        :func:`rrtcore.traversal.segment_cells` (the same traversal as ``OccupancyGridChecker``), plus the
+        end point's own cell (entered at t = 1 when w lies on a line). t is where the segment enters the cell.
         """
-        dx, dy = wx - ux, wy - uy
-        parts = [_ZERO_ONE]
-        if dx != 0.0:
-            tx = (np.arange(math.floor(min(ux, wx)), math.ceil(max(ux, wx)) + 1, dtype=float) - ux) / dx
-            parts.append(tx[(tx > 0.0) & (tx < 1.0)])
-        if dy != 0.0:
-            ty = (np.arange(math.floor(min(uy, wy)), math.ceil(max(uy, wy)) + 1, dtype=float) - uy) / dy
-            parts.append(ty[(ty > 0.0) & (ty < 1.0)])
-        p = np.concatenate(parts)  # (k,) 0, 1 and the crossings
-        p.sort()
-        m = p[:-1] + p[1:]
-        m *= 0.5
-        # truncation is floor here (coordinates in [0, cols] x [0, rows]; one rounded just below 0 gives 0)
-        col = (m * dx + ux).astype(np.intp)
-        row = (m * dy + uy).astype(np.intp)
-        np.minimum(col, self.cols - 1, out=col)
-        np.minimum(row, self.rows - 1, out=row)
-        row *= self.cols
-        row += col  # (k - 1,) flat cells, in order along the segment
-        hit = self.cls[row] != _FREE
+        p, flat = segment_cells((ux, uy), (wx - ux, wy - uy), self.rows, self.cols)
+        hit = self.cls[flat] != _FREE
         j = int(hit.argmax())  # the first non-free cell along the segment
         if hit[j]:
-            return float(p[j]), int(row[j])
+            return float(p[j]), int(flat[j])
         end = self.flat_of(wx, wy)
         if self.cls[end]:
             return 1.0, end

@@ -71,8 +71,9 @@ def visible_gain(grid: ArrayLike, resolution: float, origin: ArrayLike, points: 
     for every point and are worked out once per radius (:func:`_ray_cells`); the march is vectorised over
     points, rays and cells.
 
-    Note: rrtcore does not depend on ``sim`` (so not on ``sim.mapping.ray_traversal.ray_cells``); quarter-cell
-    marching can skip a cell a ray only clips at a corner, which is immaterial for a gain estimate.
+    Note: the march is not the exact traversal (:mod:`rrtcore.traversal`): quarter-cell steps can skip a cell
+    a ray only clips at a corner, which is immaterial for a gain estimate, and one set of offsets serves every
+    point.
 
     Args:
         grid, resolution, origin: the map (see :func:`information_gain`).

@@ -1,10 +1,13 @@
 """Occupancy mapping from 2D laser scans (the mapper service's core) and ROS map_server files.
 
-:mod:`~.mapper` (:class:`OccupancyMapper`, log-odds, a growing grid), its :mod:`~.options` and results, the grid
-conventions (:mod:`~.grid`: ROS ``nav_msgs/OccupancyGrid`` int8), the exact beam traversal
-(:mod:`~.ray_traversal`), :func:`map_accuracy` (:mod:`~.accuracy`), map_server YAML + PGM/PNG files
-(:mod:`~.files`, images in :mod:`~.images`) and ``python -m sim.mapping.bench``. Errors: :mod:`sim.errors`.
+:mod:`~.mapper` (:class:`OccupancyMapper`, log-odds, a growing grid), its :mod:`~.options` and results, the
+grid conventions (:mod:`~.grid`: ROS ``nav_msgs/OccupancyGrid`` int8), :func:`map_accuracy`
+(:mod:`~.accuracy`), map_server YAML + PGM/PNG files (:mod:`~.files`, images in :mod:`~.images`) and
+``python -m sim.mapping.bench``. The exact beam traversal is rrtcore's (:mod:`rrtcore.traversal`,
+:func:`ray_cells`). Errors: :mod:`sim.errors`.
 """
+
+from rrtcore.traversal import ray_cells
 
 from ..errors import MapFileError, MappingError
 from .accuracy import map_accuracy
@@ -20,7 +23,6 @@ from .files import (
 from .grid import EMPTY_BOX, FREE, OCCUPIED, UNKNOWN, CellBox, MapMetadata
 from .mapper import OccupancyMapper
 from .options import MapperOptions, UpdateInfo
-from .ray_traversal import ray_cells
 
 __all__ = [
     "EMPTY_BOX",

@@ -7,7 +7,7 @@ Zenoh or MuJoCo.
 
 Scan integration (:meth:`OccupancyMapper.integrate`):
 
-* Every beam is traversed exactly (:mod:`sim.mapping.ray_traversal`): the cells taken are those the segment from
+* Every beam is traversed exactly (:mod:`rrtcore.traversal`): the cells taken are those the segment from
   the sensor to the end point passes through, up to float rounding (~1e-13 of a cell). No point sampling.
 * A beam with a return (``min_range <= range < max_range``) marks the cells before its end free and the
   end cell occupied; a no-return beam (``range >= max_range``, ``inf`` or ``nan``) marks every cell up
@@ -35,11 +35,12 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from rrtcore.traversal import Workspace, traverse
+
 from ..errors import MappingError, check_number
 from .files import save_map_server
 from .grid import EMPTY_BOX, FREE, OCCUPIED, UNKNOWN, CellBox, MapMetadata
 from .options import MapperOptions, UpdateInfo
-from .ray_traversal import Workspace, traverse
 
 __all__ = ["OccupancyMapper"]
 

@@ -1,16 +1,22 @@
-"""Exact traversal of 2D rays through a grid of cells: the cells a laser beam passes through.
+"""Exact traversal of straight segments through a 2D grid of cells: the one place where it is written.
 
-Every beam is traversed exactly: for each beam the grid-line parameters it crosses are computed in closed
-form (vectorised over beams and crossings, padded to the longest beam), and the cell the beam enters at
-each crossing is taken, plus the sensor's cell and the end point's cell. So the set of cells is
-``{cell holding p(t) : t in [0, 1]}`` for the segment ``p(t)`` from the sensor to the end point, up to
-float rounding of the crossing positions (~1e-13 of a cell) and with one convention at exact grid
-corners: where the beam passes exactly through a corner, the cells the beam leaves and enters are taken
-(not the corner's own ``floor`` cell when only its corner point is touched). No point sampling.
+Grid coordinates throughout: x in column units, y in row units; cell (row, col) covers
+``[col, col + 1) x [row, row + 1)``. Nothing is sampled: the parameters t at which a segment crosses the
+grid lines are computed in closed form. Plain numpy functions, so that they can be compiled as they are.
 
-Crossings are computed in float64 into reused buffers (:class:`Workspace`). :func:`traverse` is the
-mapper's inner loop (:meth:`sim.mapping.OccupancyMapper.integrate`); :func:`ray_cells` gives the same cells
-as (beam, row, col) lists.
+* :func:`segment_cells`: the cells one segment passes through, **in order**, with the parameter at which it
+  enters each: the crossings are sorted and the cell holding the midpoint of each pair of consecutive
+  parameters is the one crossed there. The occupancy-grid checker (:mod:`rrtcore.grid`, the base planners'
+  collision check) and the RRT frontier detector (:mod:`rrtcore.exploration.frontier_detector`) take their
+  first blocked / first non-free cell from it. (``OccupancyGridChecker`` also runs the same formulas as a
+  float loop for short segments and across batches of segments; a test keeps them bit-identical.)
+* :func:`traverse` and :func:`ray_cells`: every cell of many beams from one sensor, **as a set** (the
+  mapper's inner loop, :meth:`sim.mapping.OccupancyMapper.integrate`): for each beam, the cell it enters at
+  each grid-line crossing (vectorised over beams and crossings, padded to the longest beam, into reused
+  buffers, :class:`Workspace`), plus the sensor's and the end point's cells; no sort is needed. The set is
+  ``{cell holding p(t) : t in [0, 1]}`` up to float rounding of the crossing positions (~1e-13 of a cell),
+  with one convention at exact grid corners: where the beam passes exactly through a corner, the cells it
+  leaves and enters are taken (not the corner's own ``floor`` cell when only its corner point is touched).
 """
 
 from __future__ import annotations
@@ -21,13 +27,58 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..errors import MappingError
+from .errors import OptionsError
 
 __all__ = [
     "Workspace",
     "ray_cells",
+    "segment_cells",
     "traverse",
 ]
+
+_ZERO_ONE = np.array([0.0, 1.0])
+
+
+def segment_cells(u: ArrayLike, d: ArrayLike, rows: int, cols: int,
+                  t_end: float = 1.0) -> tuple[NDArray[np.float64], NDArray[np.intp]]:
+    """The cells of a ``rows`` x ``cols`` grid that the segment ``u + t d`` passes through for t in [0, t_end],
+    in order along it.
+
+    Args:
+        u: (2,) the start, inside the grid (grid coordinates, see the module docstring).
+        d: (2,) the segment's vector (its end ``u + d`` may lie outside the grid when ``t_end`` < 1 stops the
+            segment at the grid's edge).
+        rows, cols: the grid's size; a cell index beyond the top/right edge (a point on the outer edge, or
+            rounding) is clamped to the last row/column, one just below 0 truncates to 0.
+        t_end: (0, 1] the part of the segment traversed.
+
+    Returns:
+        (t (k,), flat (k,)): the parameter at which the segment enters each cell (the first is 0) and the
+        cell's flat index ``row * cols + col``. Consecutive entries may repeat a cell (a crossing exactly at a
+        grid corner).
+    """
+    ux, uy = float(u[0]), float(u[1])  # type: ignore[index]
+    dx, dy = float(d[0]), float(d[1])  # type: ignore[index]
+    ex, ey = ux + t_end * dx, uy + t_end * dy
+    parts = [_ZERO_ONE if t_end == 1.0 else np.array([0.0, t_end])]
+    if dx != 0.0:  # candidate lines: every integer between the ends (inclusive, against rounding)
+        tx = (np.arange(math.floor(min(ux, ex)), math.ceil(max(ux, ex)) + 1, dtype=float) - ux) / dx
+        parts.append(tx[(tx > 0.0) & (tx < t_end)])
+    if dy != 0.0:
+        ty = (np.arange(math.floor(min(uy, ey)), math.ceil(max(uy, ey)) + 1, dtype=float) - uy) / dy
+        parts.append(ty[(ty > 0.0) & (ty < t_end)])
+    p = np.concatenate(parts)  # (k + 1,) 0, t_end and the crossings
+    p.sort()
+    m = p[:-1] + p[1:]
+    m *= 0.5
+    # truncation is floor here (coordinates in [0, cols] x [0, rows]; one rounded just below 0 gives 0)
+    col = (m * dx + ux).astype(np.intp)
+    row = (m * dy + uy).astype(np.intp)
+    np.minimum(col, cols - 1, out=col)
+    np.minimum(row, rows - 1, out=row)
+    row *= cols
+    row += col
+    return p[:-1], row
 
 
 class Workspace:
@@ -150,7 +201,7 @@ def ray_cells(start: ArrayLike, ends: ArrayLike) -> tuple[NDArray[np.intp], NDAr
     u = np.where(np.abs(u) < _SUBNORMAL, 0.0, u)
     e = np.where(np.abs(e) < _SUBNORMAL, 0.0, e)
     if not (np.isfinite(u).all() and np.isfinite(e).all()):
-        raise MappingError("ray_cells: start and ends must be finite")
+        raise OptionsError("ray_cells: start and ends must be finite")
     n = e.shape[0]
     if n == 0:
         empty = np.empty(0, dtype=np.intp)
