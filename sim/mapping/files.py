@@ -1,10 +1,11 @@
 """ROS ``map_server`` map files: an int8 occupancy grid to and from a YAML + image pair.
 
 :func:`save_map_server` writes a P5 PGM (254 free, 0 occupied, 205 unknown; image row 0 is the top, i.e.
-the largest y) and a YAML; :func:`load_map_server` reads PGM (P5, P2) without extra dependencies and PNG
-and other formats through Pillow (:mod:`sim.mapping.images`), honouring ``negate``, ``occupied_thresh``,
-``free_thresh``, ``mode`` and ``origin``, like ``map_server`` does. :func:`parse_flat_yaml` reads the flat
-``key: value`` YAML of these files (it also carries the ``sapling_*`` keys of :mod:`sim.worlds.files`).
+the largest y) and a YAML; :func:`load_map_server` reads PGM (P5, P2), PNG and
+the other formats Pillow reads (:mod:`sim.mapping.images`), honouring ``negate``, ``occupied_thresh``,
+``free_thresh``, ``mode`` and ``origin``, like ``map_server`` does. :func:`parse_flat_yaml` reads the
+``key: value`` YAML of these files with PyYAML (it also carries the ``sapling_*`` keys of
+:mod:`sim.worlds.files`).
 Grids follow :mod:`sim.mapping.grid` (row 0 is the lowest y; -1 unknown, 0 free, 100 occupied).
 """
 
@@ -17,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import yaml
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import MapFileError, MappingError, check_number
@@ -90,76 +92,64 @@ def save_map_server(path_stem: str | Path, grid: ArrayLike, resolution: float,
     return yaml_path, pgm_path
 
 
-_YAML_LINE = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)\s*:(?:\s+(.*))?$")
+class _MapYamlLoader(yaml.SafeLoader):
+    """PyYAML's safe loader, with YAML 1.2 floats (``5e-2`` without a dot, as map_server's yaml-cpp reads
+    them) and duplicate keys refused."""
 
 
-def _yaml_scalar(text: str) -> Any:
-    t = text.strip()
-    if len(t) >= 2 and t[0] == t[-1] and t[0] in "'\"":
-        return t[1:-1]
-    low = t.lower()
-    if low in ("true", "yes", "on"):
-        return True
-    if low in ("false", "no", "off"):
-        return False
-    if low in ("", "~", "null"):
-        return None
-    try:
-        return int(t)
-    except ValueError:
-        pass
-    try:
-        return float(t)
-    except ValueError:
-        return t
+_MapYamlLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float", re.compile(r"^[-+]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)[eE][-+]?[0-9]+$"),
+    list("-+0123456789."))
 
 
-def _strip_comment(line: str) -> str:
-    quote = None
-    for i, ch in enumerate(line):
-        if quote:
-            if ch == quote:
-                quote = None
-        elif ch in "'\"":
-            quote = ch
-        elif ch == "#" and (i == 0 or line[i - 1].isspace()):
-            return line[:i]
-    return line
+def _mapping(loader: _MapYamlLoader, node: yaml.MappingNode) -> dict[Any, Any]:
+    seen: set[Any] = set()
+    for key_node, _ in node.value:
+        key = loader.construct_object(key_node)
+        if key in seen:
+            raise MapFileError(f"line {key_node.start_mark.line + 1}: duplicate key", source=loader.name,
+                               field=str(key))
+        seen.add(key)
+    return loader.construct_mapping(node)
+
+
+_MapYamlLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _mapping)
 
 
 def parse_flat_yaml(text: str, source: Path) -> dict[str, Any]:
-    """The flat ``key: value`` YAML of map_server files (scalars and ``[a, b, c]`` lists), no dependency.
+    """The ``key: value`` YAML of map_server files, read by PyYAML's safe loader.
 
     Args:
-        text: the YAML text; ``#`` comments and ``---`` / ``...`` lines are ignored.
+        text: the YAML text.
         source: the file the text came from, named in error messages.
 
     Returns:
-        key -> value: quoted strings, booleans (``true``/``yes``/``on``, ...), None (``~``, ``null``, empty),
-        int, float, other strings, or a list of those for ``[a, b, c]``.
+        key -> value as YAML reads them (strings, booleans, None, int, float, lists); floats may also be
+        written without a dot (``5e-2``), as map_server reads them.
 
     Raises:
-        MapFileError: a line that is not ``key: value``, a duplicate key or an unterminated list.
+        MapFileError: text that is not YAML (with its line and column), not a mapping of keys to values, or a
+            duplicate key.
     """
-    out: dict[str, Any] = {}
-    for no, raw in enumerate(text.splitlines(), start=1):
-        line = _strip_comment(raw).rstrip()
-        if not line.strip() or line.strip() in ("---", "..."):
-            continue
-        m = _YAML_LINE.match(line)
-        if m is None:
-            raise MapFileError(f"line {no}: expected 'key: value', got {raw.strip()!r}", source=source)
-        key, value = m.group(1), (m.group(2) or "").strip()
-        if key in out:
-            raise MapFileError(f"line {no}: duplicate key", source=source, field=key)
-        if value.startswith("["):
-            if not value.endswith("]"):
-                raise MapFileError(f"line {no}: unterminated list {value!r}", source=source, field=key)
-            inner = value[1:-1].strip()
-            out[key] = [_yaml_scalar(v) for v in inner.split(",")] if inner else []
-        else:
-            out[key] = _yaml_scalar(value)
-    return out
+    loader = _MapYamlLoader(text)
+    loader.name = str(source)
+    try:
+        doc = loader.get_single_data()
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        where = f"line {mark.line + 1} column {mark.column + 1}: " if mark is not None else ""
+        raise MapFileError(f"{where}bad YAML: {exc.problem or exc.context}", source=source) from None
+    except yaml.YAMLError as exc:
+        raise MapFileError(f"bad YAML: {exc}", source=source) from None
+    finally:
+        loader.dispose()
+    if doc is None:
+        return {}
+    if not isinstance(doc, dict):
+        first = next((ln.strip() for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")), "")
+        line = next(i for i, ln in enumerate(text.splitlines(), start=1) if ln.strip() == first) if first else 1
+        raise MapFileError(f"line {line}: expected 'key: value', got {first!r}", source=source)
+    return {str(k): v for k, v in doc.items()}
 
 
 def _field_number(doc: dict[str, Any], key: str, source: Path, lo: float, hi: float, *,

@@ -21,6 +21,7 @@ from sim.mapping import (
     ray_cells,
     save_map_server,
 )
+from sim.mapping.images import read_pgm
 
 EPS = 1e-9  # [cells] ties closer than this to a grid line may go either way
 
@@ -476,3 +477,33 @@ def test_traversal_from_a_subnormal_start_at_a_grid_corner() -> None:
     start, end = np.array([5e-324, 5e-324]), np.array([-2.12132034, -2.12132034])
     _, rows, cols = ray_cells(start, end[None])
     _check_beam(start, end, set(zip(rows.tolist(), cols.tolist(), strict=True)))
+
+
+def test_map_yaml_is_read_by_pyyaml(tmp_path: Path) -> None:
+    """Flow lists, comments, quoted names and floats without a dot (as map_server's yaml-cpp reads them)."""
+    path = _write_map(tmp_path, "image: 'm.pgm'  # the image\nresolution: 5e-2\norigin: [1, -2.5, 0]\nnegate: no\n"
+                                "occupied_thresh: 0.65\nfree_thresh: 0.196\n")
+    grid, res, origin = load_map_server(path)
+    assert res == 0.05 and origin == (1.0, -2.5) and grid.shape == (1, 2)
+
+
+@pytest.mark.parametrize(("body", "message"), [
+    (GOOD + "resolution: 0.1\n", r"m\.yaml: resolution: line 7: duplicate key"),
+    (GOOD.replace("[0.0, 0.0, 0.0]", "[0.0, 0.0"),
+     r"m\.yaml: line 4 column 7: bad YAML: expected ',' or ']', but got ':'"),
+    ("- 1\n- 2\n", r"m\.yaml: line 1: expected 'key: value', got '- 1'"),
+])
+def test_bad_map_yaml_says_where(tmp_path: Path, body: str, message: str) -> None:
+    with pytest.raises(MapFileError, match=message):
+        load_map_server(_write_map(tmp_path, body))
+
+
+@pytest.mark.parametrize(("header", "data", "expected"), [
+    (b"P5\n3 1\n100\n", bytes([0, 50, 100]), [0.0, 128.0, 255.0]),  # an 8-bit maxval below 255: scaled to it
+    (b"P5\n2 1\n65535\n", b"\x00\x80\xff\xff", [128 * 255 / 65535, 255.0]),  # 16-bit (big-endian): by maxval
+    (b"P2\n2 1\n1000\n", b"0 1000\n", [0.0, 255.0]),
+])
+def test_pgm_pixels_are_scaled_by_their_maxval(tmp_path: Path, header: bytes, data: bytes,
+                                               expected: list[float]) -> None:
+    (tmp_path / "p.pgm").write_bytes(header + data)
+    np.testing.assert_allclose(read_pgm(tmp_path / "p.pgm")[0], expected, atol=0.5)
