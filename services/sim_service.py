@@ -20,9 +20,8 @@ from pathlib import Path
 import numpy as np
 
 from sim.robot.lidar import Lidar
-from sim.robot.model import robot_actuators_xml, robot_body_xml
 from sim.simulation import Simulation
-from sim.worlds import resolve_world, world_mjcf
+from sim.worlds import resolve_world, world_spec
 
 from .bus import BusConfig, Node, add_bus_arguments
 from .bus import messages as m
@@ -263,8 +262,7 @@ def main(argv: list[str] | None = None) -> int:
     speed = parse_speed(args.speed)
     world = resolve_world(args.world)
     start = tuple(float(v) for v in args.start.split(",")) if args.start else world.start
-    xml = world_mjcf(world, robot_body_xml(), robot_actuators_xml())
-    sim = Simulation(xml, start, lambda model: Lidar(model, n_beams=args.beams, max_range=args.range,
+    sim = Simulation(world_spec(world), start, lambda model: Lidar(model, n_beams=args.beams, max_range=args.range,
                                                       noise_std=args.noise, rng=args.seed))
     t_wall = time.monotonic()
     with Node("sim", BusConfig.from_args(args), impl="mujoco") as node:

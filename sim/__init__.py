@@ -1,13 +1,15 @@
-"""sim: the MuJoCo side of Sapling: the mobile manipulator's model (generated from the MDH table), worlds, lidar
-and the stepping loop. No Zenoh or Rerun imports here.
+"""sim: the MuJoCo side of Sapling: the mobile manipulator's model (built with MjSpec from the robot's one
+description, :mod:`rrtcore.arm.description`), worlds, lidar, mapping, control and the stepping loop. No Zenoh or
+Rerun imports here.
 
 Quick start::
 
-    import mujoco
-    from sim import RobotIndices, robot_mjcf
+    from sim import RobotIndices, robot_spec
+    from sim.worlds import resolve_world, world_spec
 
-    model = mujoco.MjModel.from_xml_string(robot_mjcf())
+    model = robot_spec().compile()  # the robot on a floor (mujoco.MjSpec -> MjModel)
     idx = RobotIndices.from_model(model)
+    house = world_spec(resolve_world("default")).compile()  # a world with the robot
 
 Importing ``sim`` needs neither a GL context nor Pinocchio (``build_pinocchio_model`` imports it on use).
 """
@@ -31,6 +33,7 @@ from .robot.model import (
     robot_actuators_xml,
     robot_body_xml,
     robot_mjcf,
+    robot_spec,
     robot_urdf,
 )
 
@@ -57,6 +60,7 @@ __all__ = [
     "robot_body_xml",
     "robot_constants",
     "robot_mjcf",
+    "robot_spec",
     "robot_urdf",
 ]
 

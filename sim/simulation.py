@@ -53,7 +53,8 @@ class Contact:
 
 
 class Simulation:
-    """A world with the robot. ``model_xml``: a compiled-ready MJCF string (world + robot).
+    """A world with the robot. ``model``: the world with the robot as a ``mujoco.MjSpec``
+    (:func:`sim.worlds.world_spec`), a compiled ``mujoco.MjModel``, or MJCF text.
 
     Args:
         start: initial base pose (x [m], y [m], yaw [rad]).
@@ -61,10 +62,14 @@ class Simulation:
         floor_geom: the floor's geom name, ignored in contact reports.
     """
 
-    def __init__(self, model_xml: str, start: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    def __init__(self, model: mujoco.MjSpec | mujoco.MjModel | str, start: tuple[float, float, float] = (0.0, 0.0, 0.0),
                  lidar_factory: Callable[[mujoco.MjModel], Scanner] | None = None,
                  floor_geom: str = "floor") -> None:
-        self.model = mujoco.MjModel.from_xml_string(model_xml)
+        if isinstance(model, mujoco.MjSpec):
+            model = model.compile()
+        elif isinstance(model, str):
+            model = mujoco.MjModel.from_xml_string(model)
+        self.model: mujoco.MjModel = model
         self.data = mujoco.MjData(self.model)
         self.idx = RobotIndices.from_model(self.model)
         self.dt = float(self.model.opt.timestep)

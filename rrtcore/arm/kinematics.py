@@ -35,9 +35,9 @@ from scipy.linalg.lapack import dposv
 
 from ..validate import check_integer, check_number
 from .constants import ARM_DOF, ARM_HOME
-from .description import build_pinocchio_model
 from .errors import ArmError, IKError
 from .pieper import as_pose, ik_all, unreachable_reason
+from .urdf import build_pinocchio_model
 
 __all__ = ["ArmKinematics", "IKOptions", "IKResult", "pose_error"]
 

@@ -13,6 +13,7 @@ from .model import (
     robot_actuators_xml,
     robot_body_xml,
     robot_mjcf,
+    robot_spec,
     robot_urdf,
 )
 
@@ -28,5 +29,6 @@ __all__ = [
     "robot_actuators_xml",
     "robot_body_xml",
     "robot_mjcf",
+    "robot_spec",
     "robot_urdf",
 ]

@@ -16,7 +16,7 @@ from collections.abc import Sequence
 import mujoco
 import numpy as np
 
-from ..worlds import resolve_world, world_mjcf
+from ..worlds import resolve_world, world_spec
 from .constants import LIDAR_MOUNT_POS, NAMES
 from .lidar import Lidar
 
@@ -29,16 +29,14 @@ def run(world_name: str = "default", n_scans: int = 2000, n_beams: int = 360, ro
         noise_std: float = 0.0) -> dict[str, float | int | str]:
     """Time ``n_scans`` scans; returns a dict of the figures (times in microseconds)."""
     world = resolve_world(world_name)
+    spec = world_spec(world, robot=robot)
     if robot:
-        from .model import robot_actuators_xml, robot_body_xml
-
-        model = mujoco.MjModel.from_xml_string(world_mjcf(world, robot_body_xml(), robot_actuators_xml()))
         frame = NAMES.lidar_site
     else:
-        probe = (f'<body name="{_PROBE}" mocap="true" pos="0 0 {LIDAR_MOUNT_POS[2]}">'
-                 f'<site name="{_PROBE}" size="0.02"/></body>')
-        model = mujoco.MjModel.from_xml_string(world_mjcf(world, probe))
+        probe = spec.worldbody.add_body(name=_PROBE, mocap=True, pos=[0.0, 0.0, float(LIDAR_MOUNT_POS[2])])
+        probe.add_site(name=_PROBE, size=[0.02, 0.0, 0.0])
         frame = _PROBE
+    model = spec.compile()
     data = mujoco.MjData(model)
     lidar = Lidar(model, frame, n_beams=n_beams, noise_std=noise_std, rng=0)
     poses = np.array(world.tour or [world.start[:2]], dtype=float)

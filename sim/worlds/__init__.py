@@ -5,7 +5,7 @@
 * :mod:`~.files`: :func:`load_map_server`, :func:`save_map_server` (worlds as ROS map_server files);
 * :mod:`~.building` (with :mod:`~.layout` and :mod:`~.furniture`): :func:`generate_building`,
   :func:`generate_default` (the procedural generator);
-* :mod:`~.mjcf`: :func:`world_mjcf`;
+* :mod:`~.mjcf`: :func:`world_spec` (the world in MuJoCo, with the robot), :func:`world_mjcf` (as text);
 * :mod:`~.cell_boxes`: :func:`merge_cells`, :func:`boxes_from_cells`, :func:`rasterize_boxes`;
 * :mod:`~.constants`: the clearances, heights, kinds and the default world's file (``default.yaml`` here);
 * :mod:`sim.errors`: :class:`WorldError`, :class:`WorldFileError`.
@@ -24,7 +24,7 @@ from .constants import (
     TOUR_CLEARANCE,
 )
 from .files import load_map_server, save_map_server
-from .mjcf import world_mjcf
+from .mjcf import world_mjcf, world_spec
 from .registry import WORLDS, WorldEntry, resolve_world
 from .world import Room, World, tour_violations, unreachable_rooms
 
@@ -53,4 +53,5 @@ __all__ = [
     "tour_violations",
     "unreachable_rooms",
     "world_mjcf",
+    "world_spec",
 ]

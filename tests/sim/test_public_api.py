@@ -70,7 +70,7 @@ def test_all_lists_every_public_class_and_function(module_name: str) -> None:
 
 def test_worlds_still_exports_what_it_did() -> None:
     worlds = importlib.import_module("sim.worlds")
-    assert sorted(worlds.__all__) == sorted(WORLDS_ALL)
+    assert set(WORLDS_ALL) <= set(worlds.__all__) and set(worlds.__all__) - set(WORLDS_ALL) == {"world_spec"}
     homes = {"World": "sim.worlds.world", "Room": "sim.worlds.world", "tour_violations": "sim.worlds.world",
              "unreachable_rooms": "sim.worlds.world", "load_map_server": "sim.worlds.files",
              "save_map_server": "sim.worlds.files", "generate_building": "sim.worlds.building",

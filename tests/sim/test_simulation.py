@@ -2,22 +2,22 @@
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 import pytest
 
 from sim.robot.constants import ARM_STOW
 from sim.robot.lidar import Lidar
-from sim.robot.model import robot_actuators_xml, robot_body_xml
 from sim.simulation import CMD_TIMEOUT_S, Simulation
-from sim.worlds import resolve_world, world_mjcf
+from sim.worlds import resolve_world, world_spec
 
 
 @pytest.fixture(scope="module")
-def world_xml() -> str:
-    return world_mjcf(resolve_world("default"), robot_body_xml(), robot_actuators_xml())
+def world_xml() -> mujoco.MjSpec:
+    return world_spec(resolve_world("default"))
 
 
-def test_base_command_expires_and_the_base_stops(world_xml: str) -> None:
+def test_base_command_expires_and_the_base_stops(world_xml: mujoco.MjSpec) -> None:
     sim = Simulation(world_xml, resolve_world("default").start)
     x0 = sim.base_pose()[0]
     sim.command_base(0.3, 0.0, 0.0)
@@ -27,7 +27,7 @@ def test_base_command_expires_and_the_base_stops(world_xml: str) -> None:
     assert abs(sim.base_twist()[0]) < 1e-3
 
 
-def test_arm_follows_a_timed_trajectory(world_xml: str) -> None:
+def test_arm_follows_a_timed_trajectory(world_xml: mujoco.MjSpec) -> None:
     sim = Simulation(world_xml, resolve_world("default").start)
     np.testing.assert_allclose(sim.joint_state()[0], ARM_STOW, atol=1e-9)
     target = ARM_STOW + np.array([0.4, -0.2, -0.3, 0.5, 0.3, -0.5])
@@ -44,7 +44,7 @@ def test_arm_follows_a_timed_trajectory(world_xml: str) -> None:
         sim.command_arm(np.array([0.0, 1.0]), np.zeros((3, 6)))
 
 
-def test_driving_into_a_wall_is_reported_as_a_contact(world_xml: str) -> None:
+def test_driving_into_a_wall_is_reported_as_a_contact(world_xml: mujoco.MjSpec) -> None:
     world = resolve_world("default")
     sim = Simulation(world_xml, world.start, Lidar)
     ahead = float(sim.scan()[np.argmin(np.abs(sim.lidar.angles))])  # distance to what is straight ahead
@@ -61,7 +61,7 @@ def test_driving_into_a_wall_is_reported_as_a_contact(world_xml: str) -> None:
     assert contacts[0].robot_geom  # a named robot geom
 
 
-def test_velocity_feedforward_removes_the_servo_lag(world_xml: str) -> None:
+def test_velocity_feedforward_removes_the_servo_lag(world_xml: mujoco.MjSpec) -> None:
     from rrtcore.arm.retime import toppra_retime
 
     goal = np.array([0.8, 0.4, 1.0, 0.6, 0.8, 1.0])

@@ -11,11 +11,11 @@ import pytest
 
 from rrtcore.arm import kinematics
 from rrtcore.arm.constants import ARM_LOWER_LIMITS, ARM_UPPER_LIMITS
-from rrtcore.arm.description import build_pinocchio_model
 from rrtcore.arm.errors import ArmError, IKError
 from rrtcore.arm.kinematics import ArmKinematics, IKOptions, IKResult, pose_error
 from rrtcore.arm.mdh import fk_mdh
 from rrtcore.arm.pieper import ik_all
+from rrtcore.arm.urdf import build_pinocchio_model
 
 LO, HI = np.asarray(ARM_LOWER_LIMITS), np.asarray(ARM_UPPER_LIMITS)
 R_REPORT = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])

@@ -10,9 +10,8 @@ import pytest
 
 from sim.control.path_follower import PathFollower, PathFollowerOptions, points_near_path
 from sim.robot.lidar import Lidar
-from sim.robot.model import robot_actuators_xml, robot_body_xml
 from sim.simulation import Simulation
-from sim.worlds import resolve_world, world_mjcf
+from sim.worlds import resolve_world, world_spec
 
 
 def test_points_near_path_against_brute_force() -> None:
@@ -28,7 +27,7 @@ def test_points_near_path_against_brute_force() -> None:
 
 def test_follows_the_default_worlds_tour_as_a_path_in_mujoco() -> None:
     world = resolve_world("default")
-    sim = Simulation(world_mjcf(world, robot_body_xml(), robot_actuators_xml()), world.start, Lidar)
+    sim = Simulation(world_spec(world), world.start, Lidar)
     path = np.vstack([np.array(world.start[:2]), np.asarray(world.tour[:12])])
     follower = PathFollower(path)
     state = None
@@ -171,7 +170,7 @@ def test_a_path_that_turns_back_in_a_doorway_does_not_swing_a_corner_into_the_ja
     its west jamb; at the door a new path sends it back north-west. Turning at the full rate while it drove
     back out of the doorway swung a corner into the jamb (wall_13, whose end is at x = 21.655)."""
     world = resolve_world("office")
-    sim = Simulation(world_mjcf(world, robot_body_xml(), robot_actuators_xml()), (22.02, 6.8, -1.26), Lidar)
+    sim = Simulation(world_spec(world), (22.02, 6.8, -1.26), Lidar)
     follower = PathFollower([[22.02, 6.8], [22.05, 5.0], [22.1, 4.0]])
     new_path = [[22.08, 6.23], [21.86, 6.46], [18.3, 7.59], [18.15, 7.73], [17.65, 8.39]]
     switched = []
@@ -209,7 +208,7 @@ def test_the_base_stops_before_it_touches_furniture_seen_late(case: str) -> None
     limit from the gap ahead slows it first)."""
     start, path = LATE_FURNITURE[case]
     world = resolve_world("default")
-    sim = Simulation(world_mjcf(world, robot_body_xml(), robot_actuators_xml()), start, Lidar)
+    sim = Simulation(world_spec(world), start, Lidar)
     out, contacts = _drive(sim, PathFollower(path), 15.0)
     assert not contacts, contacts[0]
     assert out is not None and out.state in ("reached", "blocked"), out

@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 
 from sim.control import FollowerOptions, WaypointFollower
-from sim.robot.model import robot_mjcf
+from sim.robot.model import robot_spec
 from sim.simulation import Simulation
 
 
 def test_follower_visits_every_waypoint_in_mujoco() -> None:
-    sim = Simulation(robot_mjcf(), (0.0, 0.0, 0.0))
+    sim = Simulation(robot_spec(), (0.0, 0.0, 0.0))
     tour = np.array([[2.0, 0.0], [2.0, 2.0], [0.0, 2.0], [0.0, 0.0]])
     follower = WaypointFollower(tour)
     visited = []

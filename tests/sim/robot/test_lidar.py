@@ -162,14 +162,13 @@ def test_one_multiray_call_per_scan(monkeypatch: pytest.MonkeyPatch) -> None:
 
 
 def test_robot_does_not_see_itself() -> None:
-    robot_model = pytest.importorskip("sim.robot.model")
-    from sim.worlds import resolve_world
+    from sim.robot.model import RobotIndices
+    from sim.worlds import resolve_world, world_spec
 
     world = resolve_world("default")
-    model = mujoco.MjModel.from_xml_string(
-        world_mjcf(world, robot_model.robot_body_xml(), robot_model.robot_actuators_xml()))
+    model = world_spec(world).compile()
     data = mujoco.MjData(model)
-    idx = robot_model.RobotIndices.from_model(model)
+    idx = RobotIndices.from_model(model)
     data.qpos[idx.base_qpos] = world.start
     mujoco.mj_forward(model, data)
     ranges = Lidar(model, NAMES.lidar_site).scan(data)

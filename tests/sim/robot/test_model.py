@@ -1,4 +1,5 @@
-"""The robot model: MuJoCo, Pinocchio, URDF and the plain MDH product agree; the actuators track commands."""
+"""The robot model: MuJoCo (MjSpec), Pinocchio and the URDF, all from the one description, and the plain MDH
+product agree; the actuators track commands."""
 
 from __future__ import annotations
 
@@ -34,7 +35,7 @@ from sim.robot.model import (
     export_urdf,
     robot_actuators_xml,
     robot_body_xml,
-    robot_mjcf,
+    robot_spec,
 )
 
 N_CONFIGS = 200
@@ -43,7 +44,7 @@ TOL = 1e-9
 
 @pytest.fixture(scope="module")
 def mj_model() -> mujoco.MjModel:
-    return mujoco.MjModel.from_xml_string(robot_mjcf())
+    return robot_spec().compile()
 
 
 @pytest.fixture(scope="module")
@@ -236,15 +237,22 @@ def test_pinocchio_limits_and_dynamics_match_mujoco(mj_model: mujoco.MjModel, id
 
 
 # --------------------------------------------------------------------------------------- model structure
-def test_fragment_composes_into_a_degree_world() -> None:
-    """A world builder using MuJoCo's default degrees gets the same joint ranges in radians."""
+def test_the_robot_composes_into_a_degree_world() -> None:
+    """A world in MuJoCo's default degrees gets the same joint ranges in radians: attaching the spec exactly, the
+    MJCF fragments (MuJoCo's writer keeps 6 significant digits) to 1e-5."""
+    world = mujoco.MjSpec()  # MjSpec's compiler default is degrees
+    world.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_PLANE, size=[5.0, 5.0, 0.1])
+    world.attach(robot_spec(floor=False, integrator="euler"), frame=world.worldbody.add_frame(), prefix="r_")
+    attached = world.compile()
+    np.testing.assert_allclose(attached.jnt_range[[attached.joint("r_" + n).id for n in NAMES.arm_joints]].T,
+                               [ARM_LOWER_LIMITS, ARM_UPPER_LIMITS], atol=1e-15)
     xml = (
         '<mujoco><compiler angle="degree"/><worldbody><geom type="plane" size="5 5 .1"/>'
         f"{robot_body_xml(angle='degree')}</worldbody><actuator>{robot_actuators_xml()}</actuator></mujoco>"
     )
     model = mujoco.MjModel.from_xml_string(xml)
     ranges = model.jnt_range[[model.joint(n).id for n in NAMES.arm_joints]]
-    np.testing.assert_allclose(ranges.T, [ARM_LOWER_LIMITS, ARM_UPPER_LIMITS], atol=1e-12)
+    np.testing.assert_allclose(ranges.T, [ARM_LOWER_LIMITS, ARM_UPPER_LIMITS], atol=1e-5)
     ctrl = model.actuator_ctrlrange[[model.actuator(n).id for n in NAMES.arm_actuators]]
     np.testing.assert_allclose(ctrl, ranges)
     with pytest.raises(ValueError, match="unknown angle unit 'grad'; choose one of: radian, degree"):
@@ -367,3 +375,28 @@ def test_table_is_the_reports() -> None:
         (half, 0.0, math.pi, 0.0),
         (half, 0.0, 0.0, 0.055),
     ]
+
+
+def test_the_three_models_come_from_the_one_description(mj_model: mujoco.MjModel, urdf_path: Path) -> None:
+    """Every moving joint of the description is a MuJoCo joint, a URDF joint and (the arm's) a Pinocchio joint
+    with the same limits; every link with mass is a MuJoCo body (``base`` for ``base_link``) with the same inertia."""
+    from rrtcore.arm.description import robot_description
+
+    d = robot_description()
+    urdf = pin.buildModelFromUrdf(str(urdf_path))
+    arm, _ = build_pinocchio_model()
+    for j in (j for j in d.joints if j.kind != "fixed"):
+        assert mj_model.joint(j.name).name == j.name and urdf.existJointName(j.name)
+        if j.kind == "revolute":
+            np.testing.assert_allclose(mj_model.jnt_range[mj_model.joint(j.name).id], [j.lower, j.upper])
+            k = arm.joints[arm.getJointId(j.name)].idx_v
+            assert (arm.armature[k], arm.upperEffortLimit[k], arm.upperVelocityLimit[k]) == (
+                j.armature, j.effort, j.velocity)
+            assert mj_model.dof_armature[mj_model.joint(j.name).dofadr[0]] == j.armature
+    for link in (k for k in d.links if k.inertial is not None):
+        body = mj_model.body(NAMES.base_body if link.name == NAMES.base_urdf_link else link.name)
+        assert body.mass[0] == pytest.approx(link.inertial.mass, rel=1e-12)
+        eig = np.sort(np.linalg.eigvalsh(link.inertial.inertia))
+        np.testing.assert_allclose(np.sort(body.inertia), eig, rtol=1e-9, atol=1e-15)
+        shapes = {mj_model.geom(i).name for i in range(mj_model.ngeom) if mj_model.geom_bodyid[i] == body.id}
+        assert shapes == {s.name for s in link.shapes}

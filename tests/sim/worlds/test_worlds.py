@@ -22,6 +22,7 @@ from scipy.spatial import cKDTree
 import sim.worlds as worlds_module
 from sim.mapping import MapFileError
 from sim.robot.constants import LIDAR_MOUNT_POS, ROBOT_GEOM_GROUP, WORLD_GEOM_GROUP
+from sim.robot.model import RobotIndices, robot_actuators_xml, robot_body_xml
 from sim.worlds import (
     DEFAULT_WORLD_YAML,
     ROBOT_RADIUS,
@@ -43,6 +44,7 @@ from sim.worlds import (
     tour_violations,
     unreachable_rooms,
     world_mjcf,
+    world_spec,
 )
 
 SEEDS = range(6)
@@ -413,13 +415,19 @@ def test_world_mjcf_with_a_robot_fragment() -> None:
     assert model.nu == 1
 
 
-def test_world_mjcf_with_the_robot_model() -> None:
-    robot_model = pytest.importorskip("sim.robot.model")
+@pytest.mark.parametrize("as_text", [False, True])
+def test_world_with_the_robot_model(as_text: bool) -> None:
+    """world_spec (MjSpec, exact) and world_mjcf with the robot's fragments (MJCF text) give the same world."""
     world = resolve_world("default")
-    xml = world_mjcf(world, robot_model.robot_body_xml(), robot_model.robot_actuators_xml())
-    model = mujoco.MjModel.from_xml_string(xml)
+    model = (mujoco.MjModel.from_xml_string(world_mjcf(world, robot_body_xml(), robot_actuators_xml())) if as_text
+             else world_spec(world).compile())
+    exact = world_spec(world).compile()
+    assert (model.ngeom, model.nbody, model.nu, model.njnt) == (exact.ngeom, exact.nbody, exact.nu, exact.njnt)
+    np.testing.assert_allclose(model.geom_pos, exact.geom_pos, atol=1e-5)
+    np.testing.assert_allclose(model.jnt_range, exact.jnt_range, atol=1e-5)
+    np.testing.assert_allclose(model.actuator_gainprm, exact.actuator_gainprm, rtol=1e-5)
     data = mujoco.MjData(model)
-    idx = robot_model.RobotIndices.from_model(model)
+    idx = RobotIndices.from_model(model)
     data.qpos[idx.base_qpos] = world.start
     mujoco.mj_forward(model, data)
     assert model.nu == 9
