@@ -32,7 +32,7 @@ from rrtcore.errors import OptionsError
 from rrtcore.exploration import Assigner, AssignerOptions
 from rrtcore.exploration.coverage import CoverageMeter, first_time_at
 from rrtcore.exploration.explorer import Explorer, ExplorerOptions
-from rrtcore.exploration.explorer_io import PlanReply, PlanRequest, StampedMap
+from rrtcore.exploration.explorer_io import NavStatus, PlanReply, PlanRequest, StampedMap
 from sim.worlds import resolve_world
 from sim.worlds.constants import BASE_INFLATION, ESCAPE_INFLATION, GOAL_SNAP
 
@@ -76,22 +76,21 @@ class BusPort:
             reply = self.node.request("plan", m.PlanRequest(start_x=request.start[0], start_y=request.start[1],
                                                             goal_x=request.goal[0], goal_y=request.goal[1],
                                                             planner=self.planner, map_stamp_ns=request.map_stamp_ns,
-                                                            inflation=request.inflation),
-                                      m.PlanReply, timeout_s=10.0)
+                                                            inflation=request.inflation), timeout_s=10.0)
         except RequestError as exc:
             return PlanReply(request.id, error=str(exc))
         return PlanReply(request.id, np.asarray(reply.path), reply.length)
 
     def send_path(self, points: np.ndarray) -> int:
-        path = m.Path(kind="plan", points=points)
+        path = m.Path(points=points)
         self.node.publish("path", path)
         return path.seq
 
     def publish_goal(self, goal: tuple[float, float]) -> None:
-        self.node.publish("goal", m.Points(kind="goal", points=np.array([goal])))
+        self.node.publish("goal", m.Pose2D(x=float(goal[0]), y=float(goal[1])))
 
     def publish_clusters(self, centres: np.ndarray, gains: np.ndarray) -> None:
-        self.node.publish("clusters", m.Points(kind="clusters", points=centres, values=gains))
+        self.node.publish("clusters", m.Points(points=centres, values=gains))
 
     def info(self, text: str) -> None:
         self.node.info(text)
@@ -114,13 +113,13 @@ class ExplorerNode:
                                              escape_inflation=ESCAPE_INFLATION))
 
     def on_points(self, msg: m.Points) -> None:
-        self.core.add_points(msg.points)
+        self.core.add_points(np.asarray(msg.points, dtype=float)[:, :2])
 
     def on_odom(self, msg: m.Odometry) -> None:
         self.core.set_pose(msg.x, msg.y, msg.yaw)
 
-    def on_nav(self, msg: m.JsonText) -> None:
-        self.core.set_nav(msg.data())
+    def on_nav(self, msg: m.NavStatus) -> None:
+        self.core.set_nav(NavStatus(msg.state, msg.path_seq, msg.reason))
 
     def cycle(self, now_s: float) -> str | None:
         """One decision cycle; returns why exploration is over, or None."""
@@ -134,12 +133,16 @@ class ExplorerNode:
         """The controller's state for the path sent last."""
         return self.core.nav_state()
 
+    def nav_reason(self) -> str:
+        """Why the controller is in its state (e.g. where the obstacle that blocks the path is)."""
+        return self.core.nav_reason()
+
     @property
     def pose(self) -> tuple[float, float, float] | None:
         return self.core.pose
 
     @property
-    def nav(self) -> dict:
+    def nav(self) -> NavStatus | None:
         return self.core.nav
 
     @property
@@ -239,7 +242,7 @@ def main(argv: list[str] | None = None) -> int:
         ex.map.attach(node)
         node.subscribe(node.keys.of("frontiers", "**"), m.Points, ex.on_points)
         node.subscribe("odom", m.Odometry, ex.on_odom)
-        node.subscribe("nav_status", m.JsonText, ex.on_nav)
+        node.subscribe("nav_status", m.NavStatus, ex.on_nav)
         # the hold stands before this process says it is ready: the supervisor starts the sim stepping once every
         # service is, and a hold sent after that reached the sim 0.3 s late, 13 s of sim time at --speed max with
         # the robot standing still. It is repeated until the sim's clock (published at t = 0 until the run starts)

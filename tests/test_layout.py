@@ -21,6 +21,7 @@ from sim.moved import MOVED as SIM_MOVED
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = {"rrtcore": rrtcore, "sim": sim, "services": services}
 MOVED = {**RRTCORE_MOVED, **SIM_MOVED}
+LIBRARIES = ("rrtcore", "sim")
 # what each package may not import: rrtcore nothing of ours (and no process, simulator or recorder library);
 # sim no bus
 FORBIDDEN = {"rrtcore": ("sim", "services", "zenoh", "mujoco", "rerun", "mcap"), "sim": ("services", "zenoh", "rerun")}
@@ -55,8 +56,9 @@ def test_dependency_direction(package: str) -> None:
 def test_every_name_in_all_imports(module_name: str) -> None:
     module = importlib.import_module(module_name)
     names = getattr(module, "__all__", None)
-    if names is None:
-        assert not hasattr(module, "__path__"), f"the package {module_name} lists no __all__"
+    if names is None:  # the libraries' packages list their public names (STYLE.md); services' need not
+        assert not (hasattr(module, "__path__") and module_name.split(".")[0] in LIBRARIES), \
+            f"the package {module_name} lists no __all__"
         return
     assert len(names) == len(set(names)), f"{module_name}.__all__ lists a name twice"
     namespace: dict[str, object] = {}

@@ -40,7 +40,7 @@ from .assigner import Assigner
 from .coverage import CoverageMeter
 from .decision import DROP_UNREACHABLE, Decision
 from .escape import escape_target
-from .explorer_io import ExplorerPort, PlanReply, PlanRequest
+from .explorer_io import ExplorerPort, NavStatus, PlanReply, PlanRequest
 from .travel import reachable_within
 
 __all__ = ["Explorer", "ExplorerOptions"]
@@ -97,7 +97,7 @@ class Explorer:
         self.port = port
         self.options = options
         self.pose: tuple[float, float, float] | None = None  # (x [m], y [m], yaw [rad])
-        self.nav: dict = {"state": "idle"}  # the controller's latest status
+        self.nav: NavStatus | None = None  # the controller's latest status
         self.goal: tuple[float, float] | None = None
         self.goal_deadline_s = math.inf  # sim time when the current goal is given up
         self.path_seq = 0  # seq of the path sent last: only the controller's status for it counts
@@ -127,9 +127,8 @@ class Explorer:
             self.distance += math.hypot(x - self.pose[0], y - self.pose[1])
         self.pose = (x, y, yaw)
 
-    def set_nav(self, status: dict) -> None:
-        """The base controller's status: ``state`` ("following", "reached", "blocked", ...), ``path_seq``
-        (the path it is about), ``reason``."""
+    def set_nav(self, status: NavStatus) -> None:
+        """The base controller's latest status (the state of the path it follows, and why)."""
         self.nav = status
 
     def plan_replied(self, reply: PlanReply) -> None:
@@ -146,7 +145,11 @@ class Explorer:
     def nav_state(self) -> str:
         """The controller's state for the path sent last ("following" until it says otherwise)."""
         nav = self.nav
-        return nav.get("state", "idle") if nav.get("path_seq") == self.path_seq else "following"
+        return nav.state if nav is not None and nav.path_seq == self.path_seq else "following"
+
+    def nav_reason(self) -> str:
+        """Why the controller is in its state (e.g. where the obstacle that blocks the path is)."""
+        return self.nav.reason if self.nav is not None else ""
 
     def plan_to(self, goal: tuple[float, float], now_s: float, map_stamp_ns: int, inflation: float = 0.0,
                 then: Callable[[bool], None] | None = None) -> bool | None:
@@ -282,7 +285,7 @@ class Explorer:
         new plan is on its way (the cycle ends there), False when the goal was given up (the cycle decides)."""
         goal = self.goal
         assert goal is not None
-        reason = self.nav.get("reason", "")
+        reason = self.nav_reason()
         reachable, checked_ns = (True, 0) if self.escaping else self._still_reachable(goal)
 
         def give_up() -> None:

@@ -15,12 +15,23 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["ExplorerPort", "MapSnapshot", "PlanReply", "PlanRequest", "StampedMap"]
+__all__ = ["ExplorerPort", "MapSnapshot", "NavStatus", "PlanReply", "PlanRequest", "StampedMap"]
 
 MapSnapshot = tuple[NDArray[np.integer], float, tuple[float, float]]
 """A map: (grid (rows, cols) ROS occupancy, resolution [m/cell], origin (x, y) [m])."""
 StampedMap = tuple[MapSnapshot, int]
 """A map and the stamp [ns of sim time] of the message that made it."""
+
+
+@dataclass(frozen=True)
+class NavStatus:
+    """The base controller's state for the path it follows: ``state`` ("idle", "following", "reached",
+    "blocked"), ``path_seq`` (that path's sequence number, as :meth:`ExplorerPort.send_path` returned it) and
+    ``reason`` (why, e.g. where the obstacle that blocks it is)."""
+
+    state: str = "idle"
+    path_seq: int = 0
+    reason: str = ""
 
 
 @dataclass(frozen=True)

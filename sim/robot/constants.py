@@ -56,6 +56,8 @@ __all__ = [
     "BASE_TIME_CONSTANT",
     "BASE_VELOCITY_LIMITS",
     "HOUSING_HALF_LENGTHS",
+    "LIDAR_MAX_RANGE",
+    "LIDAR_MIN_RANGE",
     "LIDAR_MOUNT_POS",
     "LINK_MASSES",
     "LINK_RADII",
@@ -90,6 +92,11 @@ BASE_TIME_CONSTANT = 0.02
 """[s] time constant of the base velocity actuators: kv = (moving mass or yaw inertia) / this."""
 LIDAR_MOUNT_POS = read_only([0.20, 0.0, BASE.deck_height + 0.03])
 """(3,) [m] the 2D lidar's origin in the base frame (front of the deck, scanning in the base x-y plane)."""
+LIDAR_MAX_RANGE = 8.0
+"""[m] the lidar's farthest return: a scan reports +inf beyond (REP 117), and the mapper clears a no-return
+beam's cells out to this range (the scan on the bus carries no range limits: this is the one place)."""
+LIDAR_MIN_RANGE = 0.05
+"""[m] the lidar's closest return: nearer hits report -inf."""
 
 # ----------------------------------------------------------------------------------------------- groups
 ROBOT_GEOM_GROUP = 1

@@ -11,7 +11,7 @@ from rrtcore.errors import OptionsError
 from rrtcore.exploration import Assigner, AssignerOptions
 from rrtcore.exploration.coverage import CoverageMeter, first_time_at
 from rrtcore.exploration.explorer import Explorer, ExplorerOptions
-from rrtcore.exploration.explorer_io import PlanReply, PlanRequest
+from rrtcore.exploration.explorer_io import NavStatus, PlanReply, PlanRequest
 
 RES = 0.1
 ORIGIN = (0.0, 0.0)
@@ -105,11 +105,11 @@ def test_a_goal_is_planned_followed_and_reached_then_the_next_is_decided() -> No
     assert ex.stats["goals_assigned"] == 1 and ex.stats["plan_requests"] == 1
     assert any(line.startswith(f"goal ({ex.goal[0]:.2f}, {ex.goal[1]:.2f}): goal") for line in port.log), port.log
     # the controller speaks of another path: still following
-    ex.set_nav({"state": "reached", "path_seq": 99})
+    ex.set_nav(NavStatus("reached", 99))
     assert ex.nav_state() == "following"
     goal = ex.goal
     ex.set_pose(*goal, 0.0)
-    ex.set_nav({"state": "reached", "path_seq": ex.path_seq})
+    ex.set_nav(NavStatus("reached", ex.path_seq))
     ex.cycle(2.0)
     assert ex.stats["goals_reached"] == 1 and f"goal ({goal[0]:.2f}, {goal[1]:.2f}) reached" in port.log[-2]
     # its frontier is still unknown, so it stays out: the next decision has no candidate near it
@@ -123,11 +123,11 @@ def test_a_blocked_goal_is_planned_once_more_then_given_up() -> None:
     ex.cycle(1.0)
     goal = ex.goal
     ex.set_pose(3.0, 2.0, 0.0)
-    ex.set_nav({"state": "blocked", "path_seq": ex.path_seq, "reason": "obstacle 0.3 m ahead"})
+    ex.set_nav(NavStatus("blocked", ex.path_seq, "obstacle 0.3 m ahead"))
     assert ex.cycle(2.0) is None
     assert ex.goal == goal and ex.replanned and port.requests[-1].start == (3.0, 2.0)
     assert port.log[-1] == "replanned around a new obstacle: obstacle 0.3 m ahead"
-    ex.set_nav({"state": "blocked", "path_seq": ex.path_seq, "reason": "still there"})
+    ex.set_nav(NavStatus("blocked", ex.path_seq, "still there"))
     ex.cycle(3.0)
     assert any(f"goal ({goal[0]:.2f}, {goal[1]:.2f}) given up: blocked (still there)" == line for line in port.log)
     assert ex.stats["goals_failed"] == 1 and len(port.requests) == 2
@@ -222,7 +222,7 @@ def test_a_trapped_robot_escapes_at_the_smaller_inflation() -> None:
     assert ex.escaping and ex.stats["escapes"] == 1 and ex.goal is not None and ex.goal[0] > 1.5, port.log
     assert port.requests[-1].inflation == 0.25 and any(line.startswith("WARN trapped:") for line in port.log)
     ex.set_pose(*ex.goal, 0.0)
-    ex.set_nav({"state": "reached", "path_seq": ex.path_seq})
+    ex.set_nav(NavStatus("reached", ex.path_seq))
     ex.cycle(2.0)
     assert any(line.startswith("escape to (") and line.endswith(") done") for line in port.log)
     assert ex.assigner.blacklist == [] and ex.stats["goals_reached"] == 0  # an escape is not the assigner's goal
