@@ -57,7 +57,7 @@ def test_every_name_in_all_imports(module_name: str) -> None:
     module = importlib.import_module(module_name)
     names = getattr(module, "__all__", None)
     if names is None:  # the libraries' packages list their public names (STYLE.md); services' need not
-        assert not (hasattr(module, "__path__") and module_name.split(".")[0] in LIBRARIES), \
+        assert not (hasattr(module, "__path__") and module_name.split(".", maxsplit=1)[0] in LIBRARIES), \
             f"the package {module_name} lists no __all__"
         return
     assert len(names) == len(set(names)), f"{module_name}.__all__ lists a name twice"
