@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import shutil
 import socket
@@ -11,15 +12,14 @@ import sys
 import time
 from pathlib import Path
 
-from rrtcore.exploration import AssignerOptions
-
 from ..bus import BusConfig, Node, RequestError
 from ..bus import messages as m
 from ..bus.node import DEFAULT_PACE_LEAD_S, PACE_CYCLE_S
 from ..bus.session import DEFAULT_ENDPOINT
 from .launch import LaunchError, load_launch, shipped_launch
 from .live_view import LiveViewError, add_live_arguments, live_view
-from .supervisor import Supervisor
+from .progress import RunProgress, run_verdict, summary_lines
+from .supervisor import EXIT_RECORDING_TRUNCATED, Supervisor
 
 __all__ = ["add_explore_arguments", "add_status_arguments", "add_stop_arguments", "add_swap_arguments",
            "add_up_arguments", "run_explore", "run_status", "run_stop", "run_swap", "run_up"]
@@ -43,6 +43,8 @@ def _pace_lead_arg(p: argparse.ArgumentParser) -> None:
 
 
 def _min_gain_arg(p: argparse.ArgumentParser) -> None:
+    from rrtcore.exploration import AssignerOptions
+
     p.add_argument("--min-gain", type=float, default=AssignerOptions.min_gain, metavar="M2",
                    help="a frontier that opens less unknown area [m^2] is not worth a trip; when none is left for "
                         f"{AssignerOptions.done_cycles} decision cycles, exploration is done (default "
@@ -62,6 +64,8 @@ def _check_min_gain(value: float, assigner: str) -> str:
     ``MIN_GAIN_WARN`` of that reach."""
     if not value >= 0.0:
         raise CommandError(f"--min-gain must be a number >= 0 (m^2 of unknown area), got {value:g}")
+    from rrtcore.exploration import AssignerOptions
+
     from ..explorer import assigner_options
 
     opts = assigner_options(assigner, AssignerOptions.robot_radius, value, AssignerOptions.done_cycles)
@@ -129,11 +133,24 @@ def add_swap_arguments(p: argparse.ArgumentParser) -> None:
     _endpoint_args(p)
 
 
+def check_endpoint(text: str, option: str = "--endpoint") -> tuple[str, int]:
+    """(host, port) of a ``tcp/HOST:PORT`` endpoint; a CommandError naming the option and value otherwise."""
+    proto, sep, rest = text.partition("/")
+    host, _, port = rest.rpartition(":")
+    if not sep or proto != "tcp" or not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise CommandError(f"{option} must be tcp/HOST:PORT with a port 1-65535, e.g. tcp/127.0.0.1:7447; "
+                           f"got {text!r}")
+    return host.strip("[]"), int(port)
+
+
 def _port_in_use(endpoint: str) -> bool:
-    host, _, port = endpoint.removeprefix("tcp/").rpartition(":")
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+    host, port = check_endpoint(endpoint)
+    with socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET, socket.SOCK_STREAM) as s:
         s.settimeout(0.3)
-        return s.connect_ex((host.strip("[]") or "127.0.0.1", int(port))) == 0
+        try:
+            return s.connect_ex((host, port)) == 0
+        except OSError as exc:  # a host name that does not resolve
+            raise CommandError(f"--endpoint {endpoint!r}: {exc.strerror or exc}") from None
 
 
 def _check_speed(text: str) -> str:
@@ -143,21 +160,32 @@ def _check_speed(text: str) -> str:
         value = float(text)
     except ValueError:
         raise CommandError(f"--speed must be a positive number or 'max', got {text!r}") from None
-    if value <= 0:
+    if not (math.isfinite(value) and value > 0):
         raise CommandError(f"--speed must be a positive number or 'max', got {text!r}")
     return text
 
 
-def _check_start(text: str | None) -> str:
+def _check_start(text: str | None, world) -> str:
+    """The ``--start`` pose for the launch file, checked like a world file's own start: three finite numbers,
+    on the map, at least START_CLEARANCE from every obstacle."""
     if text is None:
         return ""
     parts = text.split(",")
     try:
         if len(parts) != 3:
             raise ValueError
-        [float(p) for p in parts]
+        x, y, yaw = (float(p) for p in parts)
+        if not all(math.isfinite(v) for v in (x, y, yaw)):
+            raise ValueError
     except ValueError:
-        raise CommandError(f"--start must be X,Y,YAW (three numbers), got {text!r}") from None
+        raise CommandError(f"--start must be X,Y,YAW (three finite numbers), got {text!r}") from None
+    from sim.worlds.constants import START_CLEARANCE
+    from sim.worlds.world import tour_violations
+
+    if tour_violations(world, [(x, y)], START_CLEARANCE):
+        raise CommandError(f"--start {text}: ({x:g}, {y:g}) is off the map of {world.name} or within "
+                           f"{START_CLEARANCE:g} m of an obstacle (the world's own start is "
+                           f"{world.start[0]:g},{world.start[1]:g},{world.start[2]:g})")
     return text
 
 
@@ -172,10 +200,16 @@ def _start_run(args: argparse.Namespace, launch_name: str, extra: dict[str, str]
     from sim.worlds import WorldError, resolve_world
 
     try:
-        resolve_world(args.world)  # a bad world is the user's mistake: say so before starting anything
+        world = resolve_world(args.world)  # a bad world is the user's mistake: say so before starting anything
     except (WorldError, OSError) as exc:
         raise CommandError(f"--world {args.world}: {exc}") from None
-    values = {"world": args.world, "start": _check_start(args.start), "speed": _check_speed(args.speed),
+    if not (math.isfinite(args.max_sim_time) and args.max_sim_time > 0):
+        raise CommandError(f"--max-sim-time must be a positive number of seconds, got {args.max_sim_time:g}")
+    if args.seed < 0:
+        raise CommandError(f"--seed must be >= 0, got {args.seed}")
+    if args.max_wall_time is not None and not (math.isfinite(args.max_wall_time) and args.max_wall_time > 0):
+        raise CommandError(f"--max-wall-time must be a positive number of seconds, got {args.max_wall_time:g}")
+    values = {"world": args.world, "start": _check_start(args.start, world), "speed": _check_speed(args.speed),
               "max_sim_time": f"{args.max_sim_time:g}", "seed": str(args.seed), "robot": args.robot, "live": "",
               **extra}
     if _port_in_use(args.endpoint):
@@ -224,6 +258,8 @@ def _print_outputs(run_dir: Path) -> None:
         if (run_dir / name).exists():
             print(f"[sapling] {name}: {run_dir / name}")
     print(f"[sapling] logs: {run_dir / 'logs'}")
+    if (run_dir / "run.rrd").exists():
+        print(f"[sapling] open the recording: rerun {run_dir / 'run.rrd'}")
 
 
 def run_up(args: argparse.Namespace) -> int:
@@ -233,7 +269,26 @@ def run_up(args: argparse.Namespace) -> int:
              "until_coverage": "1", "pace_lead": _check_pace_lead(args.pace_lead),
              "min_gain": _check_min_gain(args.min_gain, args.assigner)}
     sup, run_dir, _ = _start_run(args, launch, extra, args.scenario)
-    code = sup.run(max_wall_s=args.max_wall_time)
+    return _watch(sup, run_dir, args, echo_log=False)
+
+
+def _watch(sup: Supervisor, run_dir: Path, args: argparse.Namespace, *, echo_log: bool) -> int:
+    """Run to the end with the progress line, then the summary; the exit code says whether the scenario did
+    what it was for (1: it failed, the summary says why; 3: it did, but the recording was truncated)."""
+    progress = RunProgress(args.robot, args.endpoint, echo_log=echo_log).start()
+    try:
+        code = sup.run(max_wall_s=args.max_wall_time)
+    finally:
+        progress.stop()
+    print("[sapling] summary:")
+    for line in summary_lines(run_dir):
+        print(line)
+    ok, why = run_verdict(run_dir)
+    if code in (0, EXIT_RECORDING_TRUNCATED) and not ok:
+        print(f"[sapling] the scenario failed: {why}")
+        code = 1
+    elif code == 0:
+        print("[sapling] the scenario succeeded")
     _print_outputs(run_dir)
     return code
 
@@ -267,13 +322,7 @@ def run_explore(args: argparse.Namespace) -> int:
     extra = {"assigner": args.assigner, "planner": args.planner, "until_coverage": f"{args.until_coverage:g}",
              "pace_lead": _check_pace_lead(args.pace_lead), "min_gain": _check_min_gain(args.min_gain, args.assigner)}
     sup, run_dir, _ = _start_run(args, "explore", extra, f"explore-{args.assigner}")
-    progress = _ExploreProgress(args)
-    progress.start()
-    try:
-        code = sup.run(max_wall_s=args.max_wall_time)
-    finally:
-        progress.stop()
-    _print_outputs(run_dir)
+    code = _watch(sup, run_dir, args, echo_log=True)
     piece = run_dir / "metrics" / "explore.json"
     if not piece.exists():
         print("[sapling] the explorer wrote no figures (see its log)", file=sys.stderr)
@@ -284,38 +333,14 @@ def run_explore(args: argparse.Namespace) -> int:
     print(f"[sapling] {doc['done_reason']}; coverage {doc['final_coverage']:.3f} at {doc['sim_time_s']:.0f} s of sim "
           f"time; goals {doc['goals_reached']}/{doc['goals_assigned']}, plan failures {doc['plan_failures']}")
     if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(doc, indent=1))
+        try:
+            args.json.parent.mkdir(parents=True, exist_ok=True)
+            args.json.write_text(json.dumps(doc, indent=1))
+        except OSError as exc:
+            print(f"[sapling] cannot write {args.json}: {exc.strerror or exc}", file=sys.stderr)
+            return code or 1
         print(f"[sapling] wrote {args.json}")
     return code
-
-
-class _ExploreProgress:
-    """Prints the explorer's decisions (with coverage and sim time) while the run goes."""
-
-    def __init__(self, args: argparse.Namespace) -> None:
-        self.args = args
-        self.node: Node | None = None
-
-    def start(self) -> None:
-        import threading
-
-        def attach() -> None:
-            time.sleep(1.0)
-            try:
-                self.node = Node("progress", BusConfig(robot=self.args.robot, listen=(), connect=(self.args.endpoint,),
-                                                       mode="client"),
-                                 handle_signals=False, stats_period_s=3600).__enter__()
-                self.node.subscribe(self.node.keys.of("log", "explorer"), m.LogLine,
-                                    lambda msg: print(f"[explore {msg.stamp_ns / 1e9:7.1f} s] {msg.text}", flush=True))
-            except Exception as exc:  # progress lines are a convenience; the run goes on without them
-                print(f"[sapling] no progress lines: {exc}", file=sys.stderr)
-
-        threading.Thread(target=attach, daemon=True).start()
-
-    def stop(self) -> None:
-        if self.node is not None:
-            self.node.__exit__(None, None, None)
 
 
 def _client(args: argparse.Namespace) -> Node:

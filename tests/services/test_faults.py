@@ -20,6 +20,7 @@ from services.bus import BusConfig, free_tcp_endpoint
 from services.recording.mcap_writer import segment_paths
 from services.recording.recover import mcap_state
 
+from .conftest import _wait_for
 from .test_runtime import status, up, wait_all_ready
 from .vandal import Vandal
 
@@ -88,10 +89,8 @@ def test_a_killed_recorder_loses_at_most_a_second_and_every_segment_is_readable(
     try:
         s = wait_all_ready(endpoint)
         recorder = next(x for x in s["services"] if x["name"] == "recorder")
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline and not segment_paths(run):
-            time.sleep(0.2)  # waiting for a file to appear, then let it record a few seconds of the run
-        time.sleep(3.0)
+        # let it record a while: a segment of 300 kB (a few seconds of the run)
+        assert _wait_for(lambda: bool(segment_paths(run)) and segment_paths(run)[0].stat().st_size > 300_000, 60)
         killed_at = time.time_ns()
         os.kill(recorder["pid"], signal.SIGKILL)
         stdout, _ = proc.communicate(timeout=300)
@@ -160,7 +159,7 @@ def test_an_unwritable_record_directory_is_refused_before_anything_starts(tmp_pa
 def test_a_50_mb_payload_is_dropped_and_the_recorder_stays_small(tmp_path: Path) -> None:
     endpoint = free_tcp_endpoint()
     run = tmp_path / "run"
-    proc = up(run, endpoint, "--world", "house_small", "--max-sim-time", "40", speed="1")
+    proc = up(run, endpoint, "--world", "house_small", "--max-sim-time", "60", speed="2")
     try:
         s = wait_all_ready(endpoint)
         recorder = next(x for x in s["services"] if x["name"] == "recorder")
