@@ -21,6 +21,8 @@ import numpy as np
 import yaml
 from numpy.typing import ArrayLike, NDArray
 
+from rrtcore.validate import check_number as _check_number
+
 from ..errors import MapFileError, MappingError, check_number
 from .grid import FREE, OCCUPIED, UNKNOWN
 from .images import read_map_image
@@ -156,13 +158,8 @@ def _field_number(doc: dict[str, Any], key: str, source: Path, lo: float, hi: fl
                   lo_open: bool = False) -> float:
     if key not in doc:
         raise MapFileError("missing field", source=source, field=key)
-    v = doc[key]
-    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-        raise MapFileError(f"must be a number, got {v!r}", source=source, field=key)
-    if not (lo < v if lo_open else lo <= v) or v > hi:
-        rng = f"{'(' if lo_open else '['}{lo:g}, {hi:g}]"
-        raise MapFileError(f"must be in {rng}, got {v!r}", source=source, field=key)
-    return float(v)
+    return _check_number(doc[key], low=lo, high=None if math.isinf(hi) else hi, strict=lo_open,
+                         error=lambda message: MapFileError(message, source=source, field=key))
 
 
 def load_map_server(yaml_path: str | Path) -> tuple[NDArray[np.int8], float, tuple[float, float]]:

@@ -19,6 +19,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.ndimage import distance_transform_edt
 
+from rrtcore.validate import check_number
+
 from ..errors import MapFileError, WorldFileError
 from ..mapping import files as map_files
 from ..mapping.grid import OCCUPIED
@@ -84,9 +86,8 @@ def load_map_server(yaml_path: str | Path) -> World:
     name = doc.get("sapling_name", path.stem)
     if not isinstance(name, str) or not name:
         raise WorldFileError(f"must be a non-empty name, got {name!r}", source=path, field="sapling_name")
-    height = doc.get("sapling_wall_height", DEFAULT_WALL_HEIGHT)
-    if isinstance(height, bool) or not isinstance(height, int | float) or not 0.0 < height < math.inf:
-        raise WorldFileError(f"must be a number > 0 [m], got {height!r}", source=path, field="sapling_wall_height")
+    height = check_number(doc.get("sapling_wall_height", DEFAULT_WALL_HEIGHT), low=0.0, strict=True, unit=" [m]",
+                          error=lambda message: WorldFileError(message, source=path, field="sapling_wall_height"))
     rooms: list[Room] = []
     if "sapling_rooms" in doc:
         rects = _pairs(doc["sapling_rooms"], 4, path, "sapling_rooms")

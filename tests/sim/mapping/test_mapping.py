@@ -434,12 +434,13 @@ GOOD = "image: m.pgm\nresolution: 0.05\norigin: [0.0, 0.0, 0.0]\nnegate: 0\noccu
 
 @pytest.mark.parametrize(("body", "image", "message"), [
     (GOOD.replace("resolution: 0.05\n", ""), None, r"m\.yaml: resolution: missing field"),
-    (GOOD.replace("0.05", "-1"), None, r"m\.yaml: resolution: must be in \(0, inf\], got -1"),
-    (GOOD.replace("0.05", "fast"), None, r"resolution: must be a number, got 'fast'"),
+    (GOOD.replace("0.05", "-1"), None, r"m\.yaml: resolution: must be a finite number > 0, got -1"),
+    (GOOD.replace("0.05", "fast"), None, r"resolution: must be a finite number > 0, got 'fast'"),
     (GOOD.replace("[0.0, 0.0, 0.0]", "[0.0]"), None, r"m\.yaml: origin: must be \[x, y, yaw\]"),
     (GOOD.replace("negate: 0", "negate: 2"), None, r"m\.yaml: negate: must be 0 or 1, got 2"),
     (GOOD.replace("free_thresh: 0.196", "free_thresh: 0.7"), None, "free_thresh: must be below occupied_thresh"),
-    (GOOD.replace("occupied_thresh: 0.65", "occupied_thresh: 1.5"), None, r"occupied_thresh: must be in \[0, 1\]"),
+    (GOOD.replace("occupied_thresh: 0.65", "occupied_thresh: 1.5"), None,
+     r"occupied_thresh: must be a finite number in \[0, 1\]"),
     (GOOD + "mode: fancy\n", None, "mode: unknown mode 'fancy'; choose one of: trinary, scale, raw"),
     (GOOD.replace("image: m.pgm\n", ""), None, r"m\.yaml: image: missing field"),
     (GOOD.replace("m.pgm", "nope.pgm"), None, r"nope\.pgm: image: image file .* does not exist"),

@@ -202,7 +202,7 @@ def test_load_png_and_wall_height(tmp_path: Path) -> None:
     ({"image": None}, "image", "missing field"),
     ({"origin": None}, "origin", "missing field"),
     ({"resolution": -0.05}, "resolution", "-0.05"),
-    ({"resolution": "fine"}, "resolution", "must be a number, got 'fine'"),
+    ({"resolution": "fine"}, "resolution", "must be a finite number > 0, got 'fine'"),
     ({"origin": "[1.0]"}, "origin", "must be [x, y, yaw]"),
     ({"negate": 2}, "negate", "must be 0 or 1, got 2"),
     ({"occupied_thresh": 1.5}, "occupied_thresh", "1.5"),
@@ -211,7 +211,7 @@ def test_load_png_and_wall_height(tmp_path: Path) -> None:
     ({"image": "nothere.pgm"}, "image", "does not exist"),
     ({"sapling_tour": "[1.0, 2.0, 3.0]"}, "sapling_tour", "2 per item"),
     ({"sapling_start": "[1.0, 2.0]"}, "sapling_start", "3 per item"),
-    ({"sapling_wall_height": 0}, "sapling_wall_height", "must be a number > 0"),
+    ({"sapling_wall_height": 0}, "sapling_wall_height", "must be a finite number > 0 [m], got 0"),
     ({"sapling_rooms": "[0, 0, 1, 1]", "sapling_room_names": "[a, b]"}, "sapling_room_names", "must list 1 names"),
 ])
 def test_load_errors_name_file_field_value(tmp_path: Path, fields: dict[str, object], field: str,
