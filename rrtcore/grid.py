@@ -40,7 +40,6 @@ and for comparing planners on the same world).
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -48,6 +47,8 @@ from scipy.ndimage import distance_transform_edt
 
 from .collision import ObstacleChecker
 from .errors import OptionsError
+from .traversal import segment_cells
+from .validate import check_integer, check_number
 
 __all__ = ["OccupancyGridChecker", "rasterize"]
 
@@ -63,15 +64,6 @@ _BATCH_ELEMENTS = 1 << 20
 # Relative tolerance of the inflation test: a cell centre exactly inflation_radius away is inflated even
 # when the distance transform's square root rounds up by an ulp.
 _INFLATION_RTOL = 1e-9
-
-
-def _finite_number(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
-        raise OptionsError(f"OccupancyGridChecker: {name} must be a number, got {value!r}")
-    v = float(value)
-    if not math.isfinite(v):
-        raise OptionsError(f"OccupancyGridChecker: {name} must be finite, got {value!r}")
-    return v
 
 
 class OccupancyGridChecker:
@@ -120,22 +112,15 @@ class OccupancyGridChecker:
             r, c = (int(i) for i in np.argwhere(bad)[0])
             raise OptionsError(f"OccupancyGridChecker: grid values must be -1 (unknown) or 0..100, got {g[r, c]} "
                                f"at grid[{r}, {c}] ({int(bad.sum())} bad cell(s))")
-        res = _finite_number("resolution", resolution)
-        if res <= 0.0:
-            raise OptionsError(f"OccupancyGridChecker: resolution must be > 0 [m/cell], got {resolution!r}")
+        res = check_number(resolution, "OccupancyGridChecker: resolution", low=0.0, strict=True, unit=" [m/cell]")
         o = np.asarray(origin, dtype=object).reshape(-1) if np.ndim(origin) else None
         if o is None or o.shape[0] != 2:
             raise OptionsError(f"OccupancyGridChecker: origin must be (x, y) [m], got {origin!r}")
-        ox, oy = (_finite_number(f"origin[{i}]", v) for i, v in enumerate(o))
-        infl = _finite_number("inflation_radius", inflation_radius)
-        if infl < 0.0:
-            raise OptionsError(f"OccupancyGridChecker: inflation_radius must be >= 0 [m], got {inflation_radius!r}")
+        ox, oy = (check_number(v, f"OccupancyGridChecker: origin[{i}]", unit=" [m]") for i, v in enumerate(o))
+        infl = check_number(inflation_radius, "OccupancyGridChecker: inflation_radius", low=0.0, unit=" [m]")
         if not isinstance(unknown_is_free, bool | np.bool_):
             raise OptionsError(f"OccupancyGridChecker: unknown_is_free must be a bool, got {unknown_is_free!r}")
-        if (isinstance(occupied_threshold, bool) or not isinstance(occupied_threshold, int | np.integer)
-                or not 1 <= occupied_threshold <= OCCUPIED):
-            raise OptionsError(f"OccupancyGridChecker: occupied_threshold must be an integer in 1..100, got "
-                               f"{occupied_threshold!r}")
+        check_integer(occupied_threshold, "OccupancyGridChecker: occupied_threshold", low=1, high=OCCUPIED)
 
         g.flags.writeable = False
         self.grid: NDArray[np.integer] = g
@@ -310,7 +295,7 @@ class OccupancyGridChecker:
         if (kx1 - kx0) + (ky1 - ky0) + 2 <= SCALAR_MAX_CROSSINGS:
             hit = self._first_hit_scalar(ux, uy, dx, dy, t_end, kx0, kx1, ky0, ky1)
         else:
-            hit = self._first_hit_numpy(ux, uy, dx, dy, t_end, kx0, kx1, ky0, ky1)
+            hit = self._first_hit_numpy(ux, uy, dx, dy, t_end)
         if hit <= 1.0:
             return hit
         if gb is None:
@@ -343,26 +328,13 @@ class OccupancyGridChecker:
             prev = t
         return math.inf
 
-    def _first_hit_numpy(self, ux: float, uy: float, dx: float, dy: float, t_end: float,
-                         kx0: int, kx1: int, ky0: int, ky1: int) -> float:
-        """Entry parameter of the first blocked cell crossed in t in [0, t_end]; ``inf`` if none."""
-        parts: list[Any] = [(0.0, t_end)]
-        if kx1 >= kx0:
-            tx = (np.arange(kx0, kx1 + 1, dtype=float) - ux) / dx
-            parts.append(tx[(tx > 0.0) & (tx < t_end)])
-        if ky1 >= ky0:
-            ty = (np.arange(ky0, ky1 + 1, dtype=float) - uy) / dy
-            parts.append(ty[(ty > 0.0) & (ty < t_end)])
-        p = np.concatenate(parts)
-        p.sort()
-        m = p[:-1] + p[1:]
-        m *= 0.5
-        col, row = self._cells(m * dx + ux, m * dy + uy)
-        row *= self.cols
-        row += col
-        hit = self._flat[row]
+    def _first_hit_numpy(self, ux: float, uy: float, dx: float, dy: float, t_end: float) -> float:
+        """Entry parameter of the first blocked cell crossed in t in [0, t_end]; ``inf`` if none
+        (:func:`rrtcore.traversal.segment_cells`)."""
+        t, flat = segment_cells((ux, uy), (dx, dy), self.rows, self.cols, t_end)
+        hit = self._flat[flat]
         i = int(hit.argmax())
-        return float(p[i]) if hit[i] else math.inf
+        return float(t[i]) if hit[i] else math.inf
 
     def segment_free(self, a: NDArray[np.float64], b: NDArray[np.float64]) -> bool:
         """True when no point of the closed segment a->b [m] is outside the grid or in a blocked cell."""
@@ -453,9 +425,7 @@ def rasterize(checker: ObstacleChecker, resolution: float) -> tuple[NDArray[np.i
     """
     if getattr(checker, "dim", None) != 2:
         raise OptionsError(f"rasterize: checker must be 2D, got dim {getattr(checker, 'dim', None)!r}")
-    res = float(resolution) if isinstance(resolution, int | float) and not isinstance(resolution, bool) else math.nan
-    if not (math.isfinite(res) and res > 0.0):
-        raise OptionsError(f"rasterize: resolution must be a finite number > 0 [m/cell], got {resolution!r}")
+    res = check_number(resolution, "rasterize: resolution", low=0.0, strict=True, unit=" [m/cell]")
     lo, hi = checker.bounds[:, 0], checker.bounds[:, 1]
     # a tiny slack so that an extent that is a multiple of resolution up to rounding gets no extra cell
     cols, rows = (max(1, math.ceil((hi[i] - lo[i]) / res - 1e-9)) for i in (0, 1))

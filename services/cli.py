@@ -61,7 +61,7 @@ COMMANDS: dict[str, Command] = {
                     "Start the service again with another implementation, wait until it is ready, route new requests "
                     "to it, let the old instance answer what it has, then stop it. Example: sapling swap "
                     "global_planner rrt_connect", cli_errors=True),
-    "arm-plan": Command("sim.arm.cli", "add_arguments", "run",
+    "arm-plan": Command("rrtcore.arm.cli", "add_arguments", "run",
                         "plan a timed arm trajectory on an arm scene (p-RRT, p-RRT*, ...)",
                         "Plan the arm from start to goal around the scene's obstacles (IK, search, shortcut, "
                         "retiming, sample-by-sample check); print a summary; optionally write JSON and a plot of q, "

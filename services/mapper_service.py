@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from sim.mapping import OccupancyMapper, map_accuracy
-from sim.robot_constants import LIDAR_MAX_RANGE
+from sim.robot.constants import LIDAR_MAX_RANGE
 
 from .bus import BusConfig, Node, add_bus_arguments
 from .bus import messages as m
@@ -108,7 +108,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--world", default=None, help="world name/path, for the accuracy against ground truth")
     p.add_argument("--max-range", type=float, default=LIDAR_MAX_RANGE,
                    help=f"how far a beam with no return clears the map [m] (default {LIDAR_MAX_RANGE:g}: the lidar's "
-                        "range, sim.robot_constants.LIDAR_MAX_RANGE)")
+                        "range, sim.robot.constants.LIDAR_MAX_RANGE)")
     add_bus_arguments(p)
     args = p.parse_args(argv)
     w, h = (float(v) for v in args.size.split(","))

@@ -15,7 +15,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from .robot_constants import (
+from .robot.constants import (
     ARM_KP,
     ARM_KV,
     ARM_LOWER_LIMITS,
@@ -25,7 +25,7 @@ from .robot_constants import (
     BASE_VELOCITY_LIMITS,
     ROBOT_GEOM_GROUP,
 )
-from .robot_model import RobotIndices, base_twist_to_ctrl
+from .robot.model import RobotIndices, base_twist_to_ctrl
 
 __all__ = ["CMD_TIMEOUT_S", "Contact", "Scanner", "Simulation"]
 
@@ -53,7 +53,8 @@ class Contact:
 
 
 class Simulation:
-    """A world with the robot. ``model_xml``: a compiled-ready MJCF string (world + robot).
+    """A world with the robot. ``model``: the world with the robot as a ``mujoco.MjSpec``
+    (:func:`sim.worlds.world_spec`), a compiled ``mujoco.MjModel``, or MJCF text.
 
     Args:
         start: initial base pose (x [m], y [m], yaw [rad]).
@@ -61,10 +62,14 @@ class Simulation:
         floor_geom: the floor's geom name, ignored in contact reports.
     """
 
-    def __init__(self, model_xml: str, start: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    def __init__(self, model: mujoco.MjSpec | mujoco.MjModel | str, start: tuple[float, float, float] = (0.0, 0.0, 0.0),
                  lidar_factory: Callable[[mujoco.MjModel], Scanner] | None = None,
                  floor_geom: str = "floor") -> None:
-        self.model = mujoco.MjModel.from_xml_string(model_xml)
+        if isinstance(model, mujoco.MjSpec):
+            model = model.compile()
+        elif isinstance(model, str):
+            model = mujoco.MjModel.from_xml_string(model)
+        self.model: mujoco.MjModel = model
         self.data = mujoco.MjData(self.model)
         self.idx = RobotIndices.from_model(self.model)
         self.dt = float(self.model.opt.timestep)

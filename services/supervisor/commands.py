@@ -83,7 +83,7 @@ def _pace_lead_arg(p: argparse.ArgumentParser) -> None:
 
 
 def _min_gain_arg(p: argparse.ArgumentParser) -> None:
-    from rrtcore.assigner import AssignerOptions
+    from rrtcore.exploration import AssignerOptions
 
     p.add_argument("--min-gain", type=float, default=AssignerOptions.min_gain, metavar="M2",
                    help="a frontier that opens less unknown area [m^2] is not worth a trip; when none is left for "
@@ -104,7 +104,7 @@ def _check_min_gain(value: float, assigner: str) -> str:
     ``MIN_GAIN_WARN`` of that reach."""
     if not value >= 0.0:
         raise CommandError(f"--min-gain must be a number >= 0 (m^2 of unknown area), got {value:g}")
-    from rrtcore.assigner import AssignerOptions
+    from rrtcore.exploration import AssignerOptions
 
     from ..explorer import assigner_options
 
@@ -251,8 +251,8 @@ def _check_start(text: str | None, world) -> str:
             raise ValueError
     except ValueError:
         raise CommandError(f"--start must be X,Y,YAW (three finite numbers), got {text!r}") from None
-    from sim.world import tour_violations
-    from sim.world_constants import START_CLEARANCE
+    from sim.worlds.constants import START_CLEARANCE
+    from sim.worlds.world import tour_violations
 
     if tour_violations(world, [(x, y)], START_CLEARANCE):
         raise CommandError(f"--start {text}: ({x:g}, {y:g}) is off the map of {world.name} or within "
