@@ -19,7 +19,6 @@ from services.recording.mcap_writer import segment_paths
 from services.recording.recover import mcap_state
 from services.recording.replay import iter_messages
 
-from .conftest import _wait_for
 from .intruder import FORGED_CLOCK_NS, MARKER_VX
 from .netns import Host, Hosts, require_netns
 from .test_faults import rrd_ok
@@ -189,4 +188,4 @@ def test_a_run_through_a_router_between_hosts_that_cannot_reach_each_other(tmp_p
     metrics = json.loads((run / "metrics.json").read_text())
     assert metrics["done_reason"] == "scenario tour finished"
     assert metrics["by_service"]["tour"]["done_reason"].startswith("tour complete")
-    assert _wait_for(lambda: (run / "logs" / "tour.log").exists(), 1)
+    assert (run / "logs" / "tour.log").stat().st_size > 0  # the workstation's log came home

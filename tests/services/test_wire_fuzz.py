@@ -36,6 +36,12 @@ def sample(cls: type[m.Message]) -> m.Message:
                          "joint_waypoints": np.zeros((2, 6)), "task_waypoints": np.zeros((1, 3))},
         m.StatusReply: {"services": [m.ServiceStatus(name="a", state="ready")], "run": "r"},
         m.ServiceStats: {"rate_in": {"k": 1.0}, "rejected": {"k|parse": 2}, "service": "s"},
+        m.AgentStart: {"run_id": "r", "handle": "explorer#1", "service": "explorer", "argv": ["py", "-m", "x"],
+                       "env": {"SAPLING_ROBOT": "r"}, "grace_s": 2.0},
+        m.AgentStopped: {"handle": "explorer#1", "exit_code": -9, "known": True},
+        m.AgentFiles: {"files": {"logs/explorer.log": b"ok\n", "map.yaml": b"x"}, "tail": "t"},
+        m.AgentStatus: {"host": "ws", "processes": [m.AgentProcess("explorer#1", "explorer", 7, None),
+                                                    m.AgentProcess("mapper#2", "mapper", 8, 0)]},
     }
     return cls(stamp_ns=1_500_000_000, seq=3, **arrays.get(cls, {}))
 
