@@ -71,6 +71,7 @@ class BusConfig:
     payload_limits: dict[str, int] = field(default_factory=dict)  # key name -> bytes (overrides the registry)
     mode: str = "peer"  # "client" for a short-lived tool (status, stop, replay): one link, to the endpoint;
     #                     "router" for `sapling router`
+    wait_for_link: bool = False  # client mode: keep trying to connect (a router not up yet) instead of failing
     keys: Path | None = None  # a run's keys (sapling keys init): TLS with mutual authentication, access control
     identity: str = ""  # whose certificate this process shows (a service's name; Node fills it in)
 
@@ -83,7 +84,7 @@ class BusConfig:
     @classmethod
     def from_env(cls, env: dict[str, str] | None = None) -> BusConfig:
         """Defaults overridden by SAPLING_ROBOT, SAPLING_ZENOH_LISTEN, SAPLING_ZENOH_CONNECT, SAPLING_ZENOH_CONFIG,
-        SAPLING_MAX_PAYLOAD."""
+        SAPLING_MAX_PAYLOAD, SAPLING_KEYS, SAPLING_IDENTITY, SAPLING_ZENOH_MODE, SAPLING_ZENOH_WAIT."""
         env = dict(os.environ if env is None else env)
         cfg = cls()
         if env.get("SAPLING_ROBOT"):
@@ -100,6 +101,10 @@ class BusConfig:
             cfg = replace(cfg, keys=Path(env["SAPLING_KEYS"]))
         if env.get("SAPLING_IDENTITY"):
             cfg = replace(cfg, identity=env["SAPLING_IDENTITY"])
+        if env.get("SAPLING_ZENOH_MODE"):
+            cfg = replace(cfg, mode=env["SAPLING_ZENOH_MODE"])
+        if env.get("SAPLING_ZENOH_WAIT") == "1":
+            cfg = replace(cfg, wait_for_link=True)
         return cfg
 
     @classmethod
@@ -128,6 +133,10 @@ class BusConfig:
             out["SAPLING_MAX_PAYLOAD"] = ",".join(f"{k}={v}" for k, v in self.payload_limits.items())
         if self.keys is not None:
             out["SAPLING_KEYS"] = str(self.keys)
+        if self.mode != "peer":
+            out["SAPLING_ZENOH_MODE"] = self.mode
+        if self.wait_for_link:
+            out["SAPLING_ZENOH_WAIT"] = "1"
         return out
 
     def zenoh_config(self) -> zenoh.Config:
@@ -147,6 +156,9 @@ class BusConfig:
         # (a frozen peer then cannot stall a `sapling status`: its handshake would have taken the lease, 10 s)
         conf.insert_json5("listen/endpoints", json.dumps(list(self.listen) if self.mode != "client" else []))
         conf.insert_json5("connect/endpoints", json.dumps(list(self.connect)))
+        if self.mode == "client" and self.wait_for_link:  # a service or agent through a router: wait for it
+            conf.insert_json5("connect/timeout_ms", "-1")
+            conf.insert_json5("connect/exit_on_failure", "false")
         conf.insert_json5("transport/link/rx/max_message_size", str(self.max_message_bytes))
         if self.keys is not None:
             self._secure(conf)
@@ -162,7 +174,8 @@ class BusConfig:
 
         if not self.identity:
             raise KeysError("a secured bus session needs an identity (whose certificate it shows)")
-        plain = [e for e in (*self.listen, *self.connect) if not e.startswith("tls/")]
+        listen = self.listen if self.mode != "client" else ()  # a client listens nowhere
+        plain = [e for e in (*listen, *self.connect) if not e.startswith("tls/")]
         if plain:
             raise KeysError(f"with run keys every endpoint is tls/HOST:PORT; got {', '.join(plain)}")
         trust = TrustDir(self.keys)  # type: ignore[arg-type]
@@ -191,9 +204,20 @@ def add_bus_arguments(parser: argparse.ArgumentParser) -> None:
                    help="the run's keys (sapling keys init): TLS links with mutual authentication and access control")
 
 
+class BusUnreachable(ConnectionError):
+    """No link to any of the endpoints a client (or a peer told to) connects to."""
+
+
 def open_session(cfg: BusConfig) -> zenoh.Session:
-    """Open a Zenoh session with ``cfg`` (use as a context manager: ``with open_session(cfg) as s``)."""
-    return zenoh.open(cfg.zenoh_config())
+    """Open a Zenoh session with ``cfg`` (use as a context manager: ``with open_session(cfg) as s``);
+    :class:`BusUnreachable` when a client finds nobody at its endpoint."""
+    try:
+        return zenoh.open(cfg.zenoh_config())
+    except zenoh.ZError as exc:
+        if "Unable to connect" not in str(exc):
+            raise
+        raise BusUnreachable(f"nobody answers at {', '.join(cfg.connect)} (is the run, or its router, up there? "
+                             "with --keys: are they the run's keys?)") from None
 
 
 def free_tcp_endpoint(host: str = "127.0.0.1") -> str:

@@ -31,12 +31,13 @@ import socket
 import sys
 import threading
 import time
+from dataclasses import replace
 from pathlib import Path
 
 from ..bus import BusConfig, Node
 from ..bus import messages as m
 from . import commands
-from .commands import CommandError, check_endpoint, check_trust
+from .commands import CommandError, trust_for
 from .process import ChildProcess
 from .supervisor import free_listen
 
@@ -47,7 +48,8 @@ handle = commands.handle
 SUPERVISOR_LOST_S = 15.0
 """[s] with no supervisor on the bus this long, the agent stops every process it runs."""
 STATUS_PERIOD_S = 0.5
-BUS_ENV = ("SAPLING_ZENOH_LISTEN", "SAPLING_ZENOH_CONNECT", "SAPLING_KEYS", "SAPLING_ZENOH_CONFIG")
+BUS_ENV = ("SAPLING_ZENOH_LISTEN", "SAPLING_ZENOH_CONNECT", "SAPLING_KEYS", "SAPLING_ZENOH_CONFIG",
+           "SAPLING_ZENOH_MODE", "SAPLING_ZENOH_WAIT")
 """The child environment's bus settings, which are the agent's own, never the supervisor's."""
 _SAFE_DIR = re.compile(r"[^A-Za-z0-9_.\-]")
 
@@ -227,8 +229,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--name", required=True, metavar="HOST",
                    help="this host's name in the run (the HOST of --place ROLE=HOST; with --keys, the keys must "
                         "have an agent-HOST identity: sapling keys init DIR --hosts HOST,...)")
-    p.add_argument("--endpoint", required=True, metavar="ENDPOINT",
-                   help="where the supervisor listens (tls/HOST:PORT with --keys; or a router's endpoint)")
+    where = p.add_mutually_exclusive_group(required=True)
+    where.add_argument("--endpoint", metavar="ENDPOINT",
+                       help="where the supervisor listens (tls/HOST:PORT with --keys), e.g. tls/10.0.0.2:7447")
+    where.add_argument("--router", metavar="ENDPOINT",
+                       help="join through this Zenoh router instead (sapling router; the supervisor runs with the "
+                            "same --router): this agent and its services become the router's clients")
     p.add_argument("--work", type=Path, default=None, metavar="DIR",
                    help="where the runs' folders go on this host (default recordings/agent-HOST)")
     p.add_argument("--allow-commands", action="store_true",
@@ -247,8 +253,8 @@ def run(args: argparse.Namespace) -> int:
 
     if not valid_robot_name(args.name):
         raise CommandError(f"--name {args.name!r} must be letters, digits, '_' or '-'")
-    check_endpoint(args.endpoint)
-    keys = check_trust(args)
+    option, endpoint = ("--router", args.router) if args.router else ("--endpoint", args.endpoint)
+    keys = trust_for(endpoint, args.keys, option)
     identity = f"agent-{args.name}"
     if keys is not None:
         from ..bus.trust import KeysError, TrustDir
@@ -259,16 +265,24 @@ def run(args: argparse.Namespace) -> int:
             raise CommandError(f"--keys {keys}: {exc}. Make keys with this host: sapling keys init DIR --hosts "
                                f"{args.name},... --force") from None
     try:
-        here = local_address(args.endpoint)
+        here = local_address(endpoint)
     except OSError as exc:
-        raise CommandError(f"--endpoint {args.endpoint}: no route to it from this host ({exc.strerror or exc})") \
-            from None
-    proto = args.endpoint.split("/", 1)[0]
-    listen = tuple(p.strip() for p in args.listen.split(",")) if args.listen else (f"{proto}/{here}:0",)
-    bus = BusConfig(robot=args.robot, listen=listen, connect=(args.endpoint,), keys=keys, identity=identity)
-    child_bus = BusConfig(robot=args.robot, listen=(free_listen(listen[0]),), connect=(args.endpoint,), keys=keys)
+        raise CommandError(f"{option} {endpoint}: no route to it from this host ({exc.strerror or exc})") from None
+    if args.router:  # a router relays between its clients, not between peers: everything here is its client
+        if args.listen:
+            raise CommandError(f"--listen {args.listen}: with --router this host's processes listen nowhere")
+        listen: tuple[str, ...] = ()
+        bus = BusConfig(robot=args.robot, listen=(), connect=(endpoint,), keys=keys, identity=identity, mode="client",
+                        wait_for_link=True)
+        child_bus = replace(bus, identity="")
+    else:
+        proto = endpoint.split("/", 1)[0]
+        listen = tuple(p.strip() for p in args.listen.split(",")) if args.listen else (f"{proto}/{here}:0",)
+        bus = BusConfig(robot=args.robot, listen=listen, connect=(endpoint,), keys=keys, identity=identity)
+        child_bus = BusConfig(robot=args.robot, listen=(free_listen(listen[0]),), connect=(endpoint,), keys=keys)
     work = (args.work or Path("recordings") / f"agent-{args.name}").resolve()
     work.mkdir(parents=True, exist_ok=True)
+    print(f"[agent {args.name}] joining {endpoint} ", flush=True)
     with Node(identity, bus, impl="agent") as node:
         agent = Agent(node, args.name, work, child_bus, allow_commands=args.allow_commands)
         node.subscribe_liveliness(node.keys.alive("supervisor"), agent.on_supervisor)
@@ -277,8 +291,9 @@ def run(args: argparse.Namespace) -> int:
         node.serve("agent/stop", agent.on_stop, workers=4, at=at)
         node.serve("agent/files", agent.on_files, workers=1, at=at)
         node.ready()
-        agent.say(f"joined {args.endpoint} as {identity}{' (TLS, access control)' if keys else ''}, listening on "
-                  f"{', '.join(listen)}; runs go to {work}. Waiting for a supervisor to place services here")
+        where = f"listening on {', '.join(listen)}" if listen else "the router's client"
+        agent.say(f"joined {endpoint} as {identity}{' (TLS, access control)' if keys else ''}, {where}; runs go to "
+                  f"{work}. Waiting for a supervisor to place services here")
         try:
             agent.loop()
         finally:

@@ -15,7 +15,7 @@ from pathlib import Path
 from ..bus import BusConfig, Node, RequestError
 from ..bus import messages as m
 from ..bus.node import DEFAULT_PACE_LEAD_S, PACE_CYCLE_S
-from ..bus.session import DEFAULT_ENDPOINT
+from ..bus.session import DEFAULT_ENDPOINT, BusUnreachable
 from .launch import LaunchError, load_launch, shipped_launch
 from .live_view import LiveViewError, add_live_arguments, live_view
 from .progress import RunProgress, run_verdict, summary_lines
@@ -44,8 +44,9 @@ def _hosts_args(p: argparse.ArgumentParser) -> None:
                    help="run these services on other hosts, each through that host's agent (sapling agent --name "
                         "HOST); overrides the launch file's host fields. E.g. --place explorer=ws,global_planner=ws")
     g.add_argument("--router", default=None, metavar="ENDPOINT",
-                   help="also connect through this Zenoh router (sapling router), for hosts that cannot reach each "
-                        "other directly")
+                   help="meet at this Zenoh router (sapling router) instead of listening, for hosts that cannot "
+                        "reach each other directly: every process of the run becomes its client (agents join with "
+                        "sapling agent --router ENDPOINT)")
 
 
 def parse_place(text: str, keys: Path | None) -> dict[str, str]:
@@ -284,7 +285,11 @@ def _start_run(args: argparse.Namespace, launch_name: str, extra: dict[str, str]
     values = {"world": args.world, "start": _check_start(args.start, world), "speed": _check_speed(args.speed),
               "max_sim_time": f"{args.max_sim_time:g}", "seed": str(args.seed), "robot": args.robot, "live": "",
               **extra}
-    if _port_in_use(args.endpoint):
+    if args.router and args.endpoint != DEFAULT_ENDPOINT:
+        raise CommandError(f"--router {args.router} and --endpoint {args.endpoint}: through a router every process "
+                           "(the supervisor, its services, the agents) is the router's client and listens nowhere; "
+                           "leave out --endpoint (sapling status/stop then take --endpoint ROUTER)")
+    if not args.router and _port_in_use(args.endpoint):
         raise CommandError(f"{args.endpoint} is in use: another run is going (stop it with 'sapling stop') or pass "
                            "--endpoint tcp/127.0.0.1:PORT")
     try:
@@ -298,13 +303,14 @@ def _start_run(args: argparse.Namespace, launch_name: str, extra: dict[str, str]
     run_dir = (args.record or Path("recordings") / f"{time.strftime('%Y%m%d-%H%M%S')}-{label}").resolve()
     _check_writable(run_dir, "--record" if args.record else "the recording folder")
     values["run_dir"] = str(run_dir)
-    keys = check_trust(args)
-    placement = parse_place(args.place, keys)
-    connect: tuple[str, ...] = ()
     if args.router:
-        trust_for(args.router, keys, "--router")
-        connect = (args.router,)
-    bus = BusConfig(robot=args.robot, listen=(args.endpoint,), connect=connect, keys=keys)
+        keys = trust_for(args.router, getattr(args, "keys", None), "--router")
+        bus = BusConfig(robot=args.robot, listen=(), connect=(args.router,), keys=keys, mode="client",
+                        wait_for_link=True)
+    else:
+        keys = check_trust(args)
+        bus = BusConfig(robot=args.robot, listen=(args.endpoint,), connect=(), keys=keys)
+    placement = parse_place(args.place, keys)
     print(f"[sapling] run {launch.name} ({launch_path}) -> {run_dir}", flush=True)
     try:
         sup = Supervisor(launch, run_dir, bus, values, placement=placement)
@@ -502,4 +508,7 @@ def handle(func):  # pragma: no cover - thin adapter
         except CommandError as exc:
             print(f"sapling {args.command}: error: {exc}", file=sys.stderr)
             return 2
+        except BusUnreachable as exc:
+            print(f"sapling {args.command}: error: {exc}", file=sys.stderr)
+            return 1
     return wrapped

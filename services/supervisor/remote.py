@@ -32,13 +32,14 @@ class AgentUnavailable(RuntimeError):
 class AgentLink:
     """The agents of one run: which are present (their tokens), their process tables, requests to them."""
 
-    def __init__(self, node: Node, run_id: str, python: str, run_dir: Path, endpoint: str,
+    def __init__(self, node: Node, run_id: str, python: str, run_dir: Path, join: str,
                  say: Callable[[str], None]) -> None:
+        """``join``: how an agent joins this run (``--endpoint E`` or ``--router R``), for the hints."""
         self.node = node
         self.run_id = run_id
         self.python = python
         self.run_dir = run_dir
-        self.endpoint = endpoint
+        self.join = join
         self.say = say
         self.present: dict[str, str] = {}  # host -> the instance of the agent that serves it
         self.extra: dict[str, list[str]] = {}  # host -> other agents started with its name (unused, warned of)
@@ -49,7 +50,7 @@ class AgentLink:
 
     def hint(self, host: str) -> str:
         keys = f" --keys {self.node.bus.keys}" if self.node.bus.keys else ""
-        return f"sapling agent --name {host} --endpoint {self.endpoint}{keys}"
+        return f"sapling agent --name {host} {self.join}{keys}"
 
     # -- what the bus says ------------------------------------------------------------------------
     def on_alive(self, host: str, instance: str, present: bool) -> None:

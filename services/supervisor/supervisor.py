@@ -82,9 +82,7 @@ class Supervisor:
         self.launch = launch
         self.run_dir = run_dir
         self.bus = bus
-        self.child_bus = child_bus or BusConfig(robot=bus.robot, listen=(free_listen(bus.listen[0]),),
-                                                connect=bus.listen, config_file=bus.config_file,
-                                                payload_limits=bus.payload_limits, keys=bus.keys)
+        self.child_bus = child_bus or self._child_bus(bus)
         self.values = {"python": sys.executable, "run_dir": str(run_dir), **values}
         self.liveliness_grace_s = liveliness_grace_s
         self.echo = echo
@@ -466,14 +464,26 @@ class Supervisor:
         self._write("status.json", lambda: write_json(self.run_dir / "status.json", self.status().to_dict()))
 
     # -- the run ----------------------------------------------------------------------------------
+    @staticmethod
+    def _child_bus(bus: BusConfig) -> BusConfig:
+        """What the services get: connect to where the supervisor listens (peers, gossip finds the rest); through
+        a router (the supervisor its client), each service is the router's client too: a router does not relay
+        between peers, it does between its clients."""
+        common = {"robot": bus.robot, "config_file": bus.config_file, "payload_limits": bus.payload_limits,
+                  "keys": bus.keys}
+        if bus.mode == "client":
+            return BusConfig(listen=(), connect=bus.connect, mode="client", wait_for_link=True, **common)
+        return BusConfig(listen=(free_listen(bus.listen[0]),), connect=bus.listen, **common)
+
     def run(self, max_wall_s: float | None = None) -> int:
         """Start everything, watch until done or stopped, stop everything; returns the exit code."""
         self.run_dir.mkdir(parents=True, exist_ok=True)
         with Node("supervisor", self.bus, impl="supervisor") as node:
             self._stop_event = node.stopping
             if self._placed_hosts():
-                self.agents = AgentLink(node, node.instance, sys.executable, self.run_dir, self.bus.listen[0],
-                                        self.say)
+                join = (f"--router {self.bus.connect[0]}" if self.bus.mode == "client"
+                        else f"--endpoint {self.bus.listen[0]}")
+                self.agents = AgentLink(node, node.instance, sys.executable, self.run_dir, join, self.say)
             node.subscribe_liveliness(f"{node.keys.prefix}/alive/**", self._on_alive)
             node.subscribe(node.keys.of("health", "**"), m.Heartbeat, self._on_heartbeat, count=False)
             node.subscribe(node.keys.of("stats", "**"), m.ServiceStats, self._on_stats, count=False)

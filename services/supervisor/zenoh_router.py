@@ -1,13 +1,15 @@
 """`sapling router`: a Zenoh router for a run whose hosts cannot reach each other directly.
 
     sapling router --listen tls/0.0.0.0:7448 --keys run-keys
-    sapling up ... --connect tls/ROUTER:7448      sapling agent ... --endpoint tls/ROUTER:7448
+    sapling up ... --router tls/ROUTER:7448 --keys run-keys      (on the robot)
+    sapling agent --name ws --router tls/ROUTER:7448 --keys run-keys      (on the workstation)
 
 It is Zenoh's own router (zenoh-python's session in router mode), with the run's TLS and access control when
-given ``--keys`` (it shows the ``router`` identity). Processes connected to it reach each other through it;
-where they can also reach each other directly (gossip tells them the addresses), they do. The access control
-is enforced at the router for the processes connected to it: what it relays arrives from its identity, which
-the rules let send anything.
+given ``--keys`` (it shows the ``router`` identity). A Zenoh router relays between its clients, not between
+peers that cannot reach each other (measured with Zenoh 1.10: two peers on either side of a router got none
+of each other's messages; two clients got all), so with ``--router`` every process of the run is the router's
+client: the supervisor, its services, the agents and theirs. All traffic then passes through the router, and
+the access control is enforced there, on each client's ingress, by the identity of the certificate it showed.
 """
 
 from __future__ import annotations

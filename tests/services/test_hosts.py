@@ -164,23 +164,24 @@ def test_a_killed_agent_loses_its_services_and_a_new_one_brings_them_back(lan, t
 
 
 def test_a_run_through_a_router_between_hosts_that_cannot_reach_each_other(tmp_path: Path) -> None:
-    """robot -- router -- ws, no forwarding: the tour runs on the workstation, its commands reach the robot
-    through `sapling router` (TLS, access control), and the run completes."""
+    """robot -- router -- ws, no forwarding: every process is the router's client (a router relays between
+    clients, not between peers); the tour runs on the workstation, its commands reach the robot through
+    `sapling router` (TLS, access control), and the run completes."""
     require_netns()
     keys = make_keys(tmp_path)
     with Hosts() as net:
         robot, ws, rt = net.host("robot"), net.host("ws"), net.host("rt")
-        robot_addr, rt_robot_side = net.join(robot, rt, 1)
+        _robot_addr, rt_robot_side = net.join(robot, rt, 1)
         ws_addr, rt_ws_side = net.join(ws, rt, 2)
         assert net.run(robot, ["ping", "-c1", "-W1", ws_addr]).returncode != 0  # no route: only the router
         router = net.popen(rt, sapling("router", "--listen", "tls/0.0.0.0:7448", "--keys", str(keys)))
-        ag = agent(net, ws, f"tls/{rt_ws_side}:7448", keys, tmp_path / "ws-work")
+        ag = net.popen(ws, sapling("agent", "--name", "ws", "--router", f"tls/{rt_ws_side}:7448", "--keys",
+                                   str(keys), "--work", str(tmp_path / "ws-work")))
         run = tmp_path / "run"
         proc = net.popen(robot, sapling("up", "--scenario", "tour", "--speed", "max", "--max-sim-time", "60",
                                         "--world", "house_small", "--record", str(run),
-                                        "--endpoint", f"tls/{robot_addr}:{PORT}", "--keys", str(keys),
-                                        "--router", f"tls/{rt_robot_side}:7448", "--place", "tour=ws",
-                                        "--max-wall-time", "300"))
+                                        "--keys", str(keys), "--router", f"tls/{rt_robot_side}:7448",
+                                        "--place", "tour=ws", "--max-wall-time", "300"))
         stdout, _ = proc.communicate(timeout=400)
         for p in (router, ag):
             p.send_signal(signal.SIGINT)
