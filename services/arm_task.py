@@ -1,10 +1,10 @@
 """The main job's last act: drive back to the workstation (the start pose) and run an arm task there.
 
 Used by the explorer after exploration ends (``--arm-task SCENE``). It is a small state machine stepped once
-per decision cycle, so the explorer keeps pacing the sim meanwhile: ``driving`` (a plan to the workstation,
-followed by the base controller), ``planning``/``waiting`` (an ``rpc/arm_plan`` request with ``execute``,
-asked from a thread), ``moving``
-(until the sim reports the trajectory done on ``sim/arm_status``), then ``done`` or ``failed`` with a reason.
+per decision cycle, so the explorer keeps pacing the sim meanwhile: ``routing`` (the base's plan to the
+workstation is asked for; its reply comes on a later step), ``driving`` (the base controller follows it),
+``planning``/``waiting`` (an ``rpc/arm_plan`` request with ``execute``, asked from a thread), ``moving`` (until
+the sim reports the trajectory done on ``sim/arm_status``), then ``done`` or ``failed`` with a reason.
 """
 
 from __future__ import annotations
@@ -66,21 +66,39 @@ class ArmTaskPhase:
         self.node.warn(f"arm task: {why}")
         return self.report["result"]
 
+    def _route(self, now_s: float, failure: str) -> None:
+        """Ask for the base's path to the workstation (the reply comes on a later step: ``routing``)."""
+        self._routed: bool | None = None
+        self._route_failure = failure
+        self.state = "routing"
+        self.explorer.plan_to(self.workstation, now_s, self.explorer.map.stamp_ns, then=self._on_routed)
+
+    def _on_routed(self, ok: bool) -> None:
+        self._routed = ok
+
     def step(self, now_s: float) -> str | None:
         """Advance; returns the outcome text once the task is over (None while it runs)."""
         ex = self.explorer
+        ex.apply_replies()
         if self.state == "start":
             ex.goal = None
             here = ex.pose
             if here is not None and np.hypot(here[0] - self.workstation[0], here[1] - self.workstation[1]) < 0.3:
                 self.state = "planning"
                 return None
-            if not ex.plan_to(self.workstation, now_s, ex.map.stamp_ns):
-                return self._fail(f"no path back to the workstation at ({self.workstation[0]:.2f}, "
-                                  f"{self.workstation[1]:.2f})")
-            self.node.info(f"arm task: driving to the workstation at ({self.workstation[0]:.2f}, "
-                           f"{self.workstation[1]:.2f})")
-            self.state, self.deadline = "driving", now_s + DRIVE_BUDGET_S
+            self.deadline = now_s + DRIVE_BUDGET_S
+            self._route(now_s, f"no path back to the workstation at ({self.workstation[0]:.2f}, "
+                               f"{self.workstation[1]:.2f})")
+            return None
+        if self.state == "routing":  # the global planner's reply always comes (its request times out)
+            if self._routed is None:
+                return None
+            if not self._routed:
+                return self._fail(self._route_failure)
+            if self.replans == 0:
+                self.node.info(f"arm task: driving to the workstation at ({self.workstation[0]:.2f}, "
+                               f"{self.workstation[1]:.2f})")
+            self.state = "driving"
             return None
         if self.state == "driving":
             nav = ex.nav_state()
@@ -90,8 +108,7 @@ class ArmTaskPhase:
                 self.replans += 1
                 self.node.info(f"arm task: the drive to the workstation was blocked "
                                f"({ex.nav_reason()}); planning again ({self.replans}/{DRIVE_REPLANS})")
-                if not ex.plan_to(self.workstation, now_s, ex.map.stamp_ns):
-                    return self._fail("the drive to the workstation was blocked and no new path was found")
+                self._route(now_s, "the drive to the workstation was blocked and no new path was found")
             elif nav == "blocked" or now_s > self.deadline:
                 return self._fail(f"the base did not reach the workstation ({nav})")
             return None

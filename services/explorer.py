@@ -23,7 +23,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -62,16 +64,27 @@ ASSIGNER_GAIN = {"revenue": {"gain_mode": "visible", "info_radius": 3.0, "gain_w
 
 class BusPort:
     """The explorer core's surroundings on the bus (:class:`~rrtcore.exploration.explorer_io.ExplorerPort`): the
-    live map, plan requests to the global planner (``rpc/plan``, answered at once), the controller's path
-    (``nav/path``), the goal and clusters for the recording, and the log."""
+    live map, plan requests to the global planner (``rpc/plan``, asked from a thread: the reply is handed to
+    ``replied`` and takes effect on the next cycle, so the main loop keeps pacing the sim, reporting progress
+    and watching the time limits while the planner works), the controller's path (``nav/path``), the goal and
+    clusters for the recording, and the log."""
 
     def __init__(self, node: Node, live_map: LiveMap, planner: str) -> None:
         self.node, self.map, self.planner = node, live_map, planner
+        self.replied: Callable[[PlanReply], None] | None = None  # set by the owner: where replies go
 
     def latest_map(self) -> StampedMap | None:
         return self.map.stamped_snapshot()
 
-    def request_plan(self, request: PlanRequest) -> PlanReply:
+    def request_plan(self, request: PlanRequest) -> PlanReply | None:
+        if self.replied is None:  # nobody to hand a later reply to: ask and wait
+            return self._ask(request)
+        replied = self.replied
+        threading.Thread(target=lambda: replied(self._ask(request)), name=f"plan-{request.id}",
+                         daemon=True).start()
+        return None
+
+    def _ask(self, request: PlanRequest) -> PlanReply:
         try:
             reply = self.node.request("plan", m.PlanRequest(start_x=request.start[0], start_y=request.start[1],
                                                             goal_x=request.goal[0], goal_y=request.goal[1],
@@ -108,9 +121,11 @@ class ExplorerNode:
                  inflation: float = BASE_INFLATION) -> None:
         self.node = node
         self.map = LiveMap()
-        self.core = Explorer(assigner, meter, BusPort(node, self.map, planner),
+        port = BusPort(node, self.map, planner)
+        self.core = Explorer(assigner, meter, port,
                              ExplorerOptions(inflation=inflation, goal_snap=GOAL_SNAP,
                                              escape_inflation=ESCAPE_INFLATION))
+        port.replied = self.core.plan_replied
 
     def on_points(self, msg: m.Points) -> None:
         self.core.add_points(np.asarray(msg.points, dtype=float)[:, :2])
@@ -125,9 +140,15 @@ class ExplorerNode:
         """One decision cycle; returns why exploration is over, or None."""
         return self.core.cycle(now_s)
 
-    def plan_to(self, goal: tuple[float, float], now_s: float, map_stamp_ns: int, inflation: float = 0.0) -> bool:
-        """Plan to ``goal`` and send the path to the controller; False when the planner refused."""
-        return bool(self.core.plan_to(goal, now_s, map_stamp_ns, inflation))
+    def plan_to(self, goal: tuple[float, float], now_s: float, map_stamp_ns: int,
+                then: Callable[[bool], None]) -> None:
+        """Ask for a plan to ``goal``; once the reply is applied (:meth:`apply_replies`) the path goes to the
+        controller and ``then(whether there is a path)`` is called."""
+        self.core.plan_to(goal, now_s, map_stamp_ns, then=then)
+
+    def apply_replies(self) -> None:
+        """Apply the plan replies that came since the last cycle (outside the cycle: the arm task's drive)."""
+        self.core.apply_replies()
 
     def nav_state(self) -> str:
         """The controller's state for the path sent last."""

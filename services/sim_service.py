@@ -32,6 +32,8 @@ CONTROLLER_SILENCE_S = 1.0
 #: A pace hold not repeated for this long [s of wall time] is let go (its decider died). The decider repeats
 #: it every 0.25 s; 3 s let the sim run on in bench runs while the decider was busy on a loaded machine.
 PACE_SILENCE_S = 10.0
+#: While the sim is held, its clock is published again this often [s of wall time].
+HELD_CLOCK_S = 0.5
 #: Commands waiting for the stepping thread: the newest matter, so a flood drops the oldest (and is counted).
 INBOX_ITEMS = 256
 INBOX_BYTES = 64 << 20
@@ -65,6 +67,7 @@ class SimService:
         self.last_cmd_stamp = 0
         self.last_cmd_wall = -math.inf
         self.lag_waits = 0
+        self.clock_sent_wall = -math.inf  # monotonic time the clock was last published
         # other deciders (the explorer) pace the sim the same way through run/pace/<service>
         self.pace_inbox: BoundedQueue[tuple[int, int, float]] = BoundedQueue(INBOX_ITEMS, 1 << 20, policy="drop-old")
         self.pace_limit: tuple[int, float] = (0, -math.inf)  # (sim ns the sim may not pass, wall time heard)
@@ -145,6 +148,7 @@ class SimService:
         node.set_sim_time(now)  # the sim owns the clock
         if self._due("clock", now):
             node.publish("clock", m.Clock(stamp_ns=now))
+            self.clock_sent_wall = time.monotonic()
         if self._due("odom", now):
             x, y, yaw = sim.base_pose()
             vx, vy, wz = sim.base_twist()
@@ -226,6 +230,12 @@ class SimService:
             if paced or (time.monotonic() - self.last_cmd_wall < CONTROLLER_SILENCE_S
                          and self.sim.time_ns - self.last_cmd_stamp > self.max_lag_ns):
                 self.lag_waits += 1
+                if time.monotonic() - self.clock_sent_wall > HELD_CLOCK_S:
+                    # a held sim still says what time it is: a decider (re)started meanwhile learns it, and its
+                    # hold past that time lets the sim go on (it waited for a clock that never came, holding the
+                    # sim with a hold at 0 that it repeated: a restarted explorer stalled the run for good)
+                    self.node.publish("clock", m.Clock(stamp_ns=self.sim.time_ns))
+                    self.clock_sent_wall = time.monotonic()
                 time.sleep(0.0005)  # let the controller catch up with sim time
                 continue
             self.sim.step(self.steps_per_chunk)

@@ -218,12 +218,17 @@ class Explorer:
         return reachable_within(*snap, self.pose[:2], goal, o.inflation, o.goal_snap), stamp_ns
 
     # -- the cycle ---------------------------------------------------------------------------------------
-    def cycle(self, now_s: float) -> str | None:
-        """One decision cycle at sim time ``now_s`` [s]; returns why exploration is over, or None."""
+    def apply_replies(self) -> None:
+        """Apply the plan replies handed in since the last call (``cycle`` does it first; call it where plans
+        are asked for outside the cycle, e.g. the drive back to the workstation)."""
         with self._lock:
             replies, self._replies = self._replies, []
         for reply in replies:
             self._planned(reply)
+
+    def cycle(self, now_s: float) -> str | None:
+        """One decision cycle at sim time ``now_s`` [s]; returns why exploration is over, or None."""
+        self.apply_replies()
         got = self.port.latest_map()
         cov = 0.0 if got is None else self.meter.coverage(*got[0])
         self.curve.append([round(now_s, 3), round(cov, 5)])

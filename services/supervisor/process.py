@@ -40,7 +40,8 @@ class ProcessState:
     """What the supervisor knows of one service."""
 
     name: str
-    state: str = "pending"  # pending | starting | ready | stalled | exited | backoff | stopped | failed
+    state: str = "pending"  # pending | starting | ready | stalled | exited | backoff | waiting (its agent) |
+    #                         stopped | failed
     pid: int | None = None
     restarts: int = 0
     swaps: int = 0

@@ -107,6 +107,11 @@ class AgentLink:
             since = self.gone_since.get(host)
         return 0.0 if since is None else time.monotonic() - since
 
+    def is_present(self, host: str) -> bool:
+        """Whether ``host``'s agent is on the bus."""
+        with self._cond:
+            return host in self.present
+
     def wait_for(self, hosts: set[str], timeout_s: float, stopping: threading.Event) -> set[str]:
         """Wait until every host's agent is present; the hosts still missing after ``timeout_s``."""
         end = time.monotonic() + timeout_s

@@ -248,7 +248,10 @@ class Supervisor:
                     self.states[spec.name].state = "failed"
                     self.states[spec.name].last_reason = str(exc)
                 return
-            self._restart_later(spec, f"cannot start: {exc}")
+            with self._lock:  # no backoff, no restart counted: it starts the moment its agent is back
+                st = self.states[spec.name]
+                st.state, st.last_reason, st.stalled_since = "waiting", f"waiting for its agent: {exc}", None
+            self.say(f"{spec.name} waits for the agent on host {self.hosts[spec.name]}: {exc}")
             return
         except RuntimeError as exc:
             with self._lock:
@@ -300,6 +303,10 @@ class Supervisor:
         if st.state == "backoff":
             if now >= self._next_start[spec.name]:
                 st.restarts += 1
+                self._start(spec)
+            return
+        if st.state == "waiting":
+            if self.agents is not None and self.agents.is_present(self.hosts[spec.name]):
                 self._start(spec)
             return
         if child is None or st.state in ("stopped", "failed", "exited"):
