@@ -1,6 +1,7 @@
-# One image for every Sapling service; the command picks the service.
+# One image for every Sapling role: the supervisor and its services, an agent, the router, the tools.
 #   docker build -f docker/Dockerfile -t sapling .
 #   docker run --rm sapling sapling bench --scene seed_2d --planner rrt_connect
+# docker/compose.yaml runs a whole run across containers with TLS and access control.
 FROM python:3.11-slim
 
 ENV PYTHONDONTWRITEBYTECODE=1 PYTHONUNBUFFERED=1 MUJOCO_GL=egl PIP_NO_CACHE_DIR=1
@@ -14,6 +15,9 @@ COPY rrtcore ./rrtcore
 COPY sim ./sim
 COPY services ./services
 RUN python -m pip install .
+# the first planning run compiles the numba kernels (cache=True): do it here, so containers start without
+# that wait
+RUN for p in rrt_connect rrt_star; do sapling bench --scene seed_2d --planner $p --trials 1 > /dev/null; done
 
 WORKDIR /data
 CMD ["sapling", "--help"]

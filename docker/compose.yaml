@@ -1,43 +1,42 @@
-# Sapling's services on several containers (or hosts) around one Zenoh router.
-#   docker compose -f docker/compose.yaml up --build
-# Each service is started on its own (no supervisor: compose restarts them), joins the router through
-# SAPLING_ZENOH_CONNECT, and listens on its container's address so peers can reach it directly.
-# To spread the services over hosts, run the router on one host and point SAPLING_ZENOH_CONNECT at it.
+# Sapling across containers: a Zenoh router, the robot (the supervisor with the sim, the controller, the
+# mapper and the recorder) and a workstation (an agent running the planners, the detectors and the
+# explorer). Every link is TLS with mutual authentication and the run's access control; the robot's
+# processes are peers of each other and each is linked to the router, the workstation's are the router's
+# clients (a Zenoh router relays between those, not between peers). The same commands run on network namespaces
+# in tests/services/test_hosts.py (test_the_compose_file_s_commands_...), which reads them from this file.
+#
+#   sapling keys init run-keys --hosts robot,ws          # once, in the repository folder (keep ca.key private)
+#   docker compose -f docker/compose.yaml up --build --abort-on-container-exit
+#
+# The recording goes to recordings/compose/run/. To put the workstation on another machine, run its
+# service there (same image, same keys without ca.key) and publish the router's port on an interface that
+# machine reaches; as written, the router's port is published on this machine's loopback only (for
+# `sapling status --endpoint tls/127.0.0.1:7448 --keys run-keys`).
 
 x-sapling: &sapling
   image: sapling
   build:
     context: ..
     dockerfile: docker/Dockerfile
-  restart: on-failure
-  depends_on: [router]
-  volumes: ["../recordings/compose:/data/run"]
-  environment:
-    SAPLING_ROBOT: robot0
-    SAPLING_ZENOH_CONNECT: tcp/router:7447
-    SAPLING_ZENOH_LISTEN: tcp/0.0.0.0:7448
+  volumes:
+    - ../run-keys:/keys:ro
+    - ../recordings/compose:/data
 
 services:
   router:
-    image: eclipse/zenoh:1.10.2
-    command: ["--no-multicast-scouting", "--listen", "tcp/0.0.0.0:7447"]
-    ports: ["7447:7447"]
-
-  recorder:
     <<: *sapling
-    command: ["python", "-m", "services.recorder", "--out", "/data/run"]
+    command: ["sapling", "router", "--listen", "tls/0.0.0.0:7448", "--keys", "/keys"]
+    ports: ["127.0.0.1:7448:7448"]
 
-  sim:
+  ws:
     <<: *sapling
-    # no supervisor announces the start here, so the sim steps at once
-    command: ["python", "-m", "services.sim_service", "--world", "default", "--speed", "1", "--no-wait",
-              "--run-dir", "/data/run"]
+    depends_on: [router]
+    command: ["sapling", "agent", "--name", "ws", "--router", "tls/router:7448", "--keys", "/keys",
+              "--work", "/data/ws"]
 
-  mapper:
+  robot:
     <<: *sapling
-    command: ["python", "-m", "services.mapper_service", "--world", "default", "--run-dir", "/data/run"]
-
-  tour:
-    <<: *sapling
-    restart: "no"
-    command: ["python", "-m", "services.tour", "--world", "default", "--run-dir", "/data/run"]
+    depends_on: [router, ws]
+    command: ["sapling", "explore", "--router", "tls/router:7448", "--keys", "/keys",
+              "--place", "explorer=ws,global_planner=ws,frontier_global=ws,frontier_local=ws",
+              "--speed", "max", "--record", "/data/run", "--json", "/data/explore.json"]

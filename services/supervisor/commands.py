@@ -25,6 +25,10 @@ __all__ = ["add_explore_arguments", "add_status_arguments", "add_stop_arguments"
            "add_up_arguments", "run_explore", "run_status", "run_stop", "run_swap", "run_up"]
 
 
+ROUTED_LOCAL_ENDPOINT = "tls/127.0.0.1:7447"
+"""Where the supervisor's host's processes meet when the run goes through a router and no --endpoint is given."""
+
+
 class CommandError(RuntimeError):
     """A user mistake on the command line (printed as one line, exit code 2)."""
 
@@ -44,9 +48,10 @@ def _hosts_args(p: argparse.ArgumentParser) -> None:
                    help="run these services on other hosts, each through that host's agent (sapling agent --name "
                         "HOST); overrides the launch file's host fields. E.g. --place explorer=ws,global_planner=ws")
     g.add_argument("--router", default=None, metavar="ENDPOINT",
-                   help="meet at this Zenoh router (sapling router) instead of listening, for hosts that cannot "
-                        "reach each other directly: every process of the run becomes its client (agents join with "
-                        "sapling agent --router ENDPOINT)")
+                   help="also meet at this Zenoh router (sapling router), for hosts that cannot reach each other "
+                        "directly: this host's processes stay peers of each other (on --endpoint, by default "
+                        f"{ROUTED_LOCAL_ENDPOINT} with --keys) and each links to the router; the other hosts' agents "
+                        "join with sapling agent --router ENDPOINT, as the router's clients")
 
 
 def parse_place(text: str, keys: Path | None) -> dict[str, str]:
@@ -285,11 +290,9 @@ def _start_run(args: argparse.Namespace, launch_name: str, extra: dict[str, str]
     values = {"world": args.world, "start": _check_start(args.start, world), "speed": _check_speed(args.speed),
               "max_sim_time": f"{args.max_sim_time:g}", "seed": str(args.seed), "robot": args.robot, "live": "",
               **extra}
-    if args.router and args.endpoint != DEFAULT_ENDPOINT:
-        raise CommandError(f"--router {args.router} and --endpoint {args.endpoint}: through a router every process "
-                           "(the supervisor, its services, the agents) is the router's client and listens nowhere; "
-                           "leave out --endpoint (sapling status/stop then take --endpoint ROUTER)")
-    if not args.router and _port_in_use(args.endpoint):
+    if args.router and args.endpoint == DEFAULT_ENDPOINT and getattr(args, "keys", None):
+        args.endpoint = ROUTED_LOCAL_ENDPOINT  # this host's own processes meet on loopback, over TLS too
+    if _port_in_use(args.endpoint):
         raise CommandError(f"{args.endpoint} is in use: another run is going (stop it with 'sapling stop') or pass "
                            "--endpoint tcp/127.0.0.1:PORT")
     try:
@@ -303,13 +306,12 @@ def _start_run(args: argparse.Namespace, launch_name: str, extra: dict[str, str]
     run_dir = (args.record or Path("recordings") / f"{time.strftime('%Y%m%d-%H%M%S')}-{label}").resolve()
     _check_writable(run_dir, "--record" if args.record else "the recording folder")
     values["run_dir"] = str(run_dir)
-    if args.router:
-        keys = trust_for(args.router, getattr(args, "keys", None), "--router")
-        bus = BusConfig(robot=args.robot, listen=(), connect=(args.router,), keys=keys, mode="client",
-                        wait_for_link=True)
-    else:
-        keys = check_trust(args)
-        bus = BusConfig(robot=args.robot, listen=(args.endpoint,), connect=(), keys=keys)
+    keys = check_trust(args)
+    connect: tuple[str, ...] = ()
+    if args.router:  # this host's processes: peers among themselves, each also linked to the router
+        trust_for(args.router, keys, "--router")
+        connect = (args.router,)
+    bus = BusConfig(robot=args.robot, listen=(args.endpoint,), connect=connect, keys=keys)
     placement = parse_place(args.place, keys)
     print(f"[sapling] run {launch.name} ({launch_path}) -> {run_dir}", flush=True)
     try:

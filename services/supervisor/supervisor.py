@@ -473,14 +473,12 @@ class Supervisor:
     # -- the run ----------------------------------------------------------------------------------
     @staticmethod
     def _child_bus(bus: BusConfig) -> BusConfig:
-        """What the services get: connect to where the supervisor listens (peers, gossip finds the rest); through
-        a router (the supervisor its client), each service is the router's client too: a router does not relay
-        between peers, it does between its clients."""
-        common = {"robot": bus.robot, "config_file": bus.config_file, "payload_limits": bus.payload_limits,
-                  "keys": bus.keys}
-        if bus.mode == "client":
-            return BusConfig(listen=(), connect=bus.connect, mode="client", wait_for_link=True, **common)
-        return BusConfig(listen=(free_listen(bus.listen[0]),), connect=bus.listen, **common)
+        """What the services get: connect to where the supervisor listens (peers; gossip finds the rest) and to
+        the routers the supervisor connects to (``--router``): a Zenoh router relays between a peer linked to
+        it and its clients (the other hosts' agents and services), not between peers that cannot reach each
+        other, so each local peer links to it."""
+        return BusConfig(robot=bus.robot, listen=(free_listen(bus.listen[0]),), connect=(*bus.listen, *bus.connect),
+                         config_file=bus.config_file, payload_limits=bus.payload_limits, keys=bus.keys)
 
     def run(self, max_wall_s: float | None = None) -> int:
         """Start everything, watch until done or stopped, stop everything; returns the exit code."""
@@ -488,8 +486,7 @@ class Supervisor:
         with Node("supervisor", self.bus, impl="supervisor") as node:
             self._stop_event = node.stopping
             if self._placed_hosts():
-                join = (f"--router {self.bus.connect[0]}" if self.bus.mode == "client"
-                        else f"--endpoint {self.bus.listen[0]}")
+                join = f"--router {self.bus.connect[0]}" if self.bus.connect else f"--endpoint {self.bus.listen[0]}"
                 self.agents = AgentLink(node, node.instance, sys.executable, self.run_dir, join, self.say)
             node.subscribe_liveliness(f"{node.keys.prefix}/alive/**", self._on_alive)
             node.subscribe(node.keys.of("health", "**"), m.Heartbeat, self._on_heartbeat, count=False)

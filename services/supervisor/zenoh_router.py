@@ -1,15 +1,16 @@
 """`sapling router`: a Zenoh router for a run whose hosts cannot reach each other directly.
 
     sapling router --listen tls/0.0.0.0:7448 --keys run-keys
-    sapling up ... --router tls/ROUTER:7448 --keys run-keys      (on the robot)
+    sapling explore ... --router tls/ROUTER:7448 --keys run-keys      (on the robot)
     sapling agent --name ws --router tls/ROUTER:7448 --keys run-keys      (on the workstation)
 
 It is Zenoh's own router (zenoh-python's session in router mode), with the run's TLS and access control when
-given ``--keys`` (it shows the ``router`` identity). A Zenoh router relays between its clients, not between
-peers that cannot reach each other (measured with Zenoh 1.10: two peers on either side of a router got none
-of each other's messages; two clients got all), so with ``--router`` every process of the run is the router's
-client: the supervisor, its services, the agents and theirs. All traffic then passes through the router, and
-the access control is enforced there, on each client's ingress, by the identity of the certificate it showed.
+given ``--keys`` (it shows the ``router`` identity). A Zenoh router relays between a peer linked to it and its
+clients, but not between peers that cannot reach each other (measured with Zenoh 1.10 on network namespaces:
+two peers on either side of a router got none of each other's messages; two clients, or a client and a peer,
+got all). So through a router the supervisor's host keeps its local mesh of peers, each of them linked to the
+router too, and the other hosts' agents and their services are the router's clients: their traffic passes
+through it, and it enforces the access control on their ingress, by the identity of their certificate.
 """
 
 from __future__ import annotations

@@ -1,10 +1,11 @@
 """A run across hosts, on network namespaces this test makes (as root): TLS with mutual authentication and
 access control on; the supervisor on the robot's host, an agent on a workstation running the planners, the
 detectors and the explorer; a third host that tries to read, drive and stop the run; a killed agent; a run
-through a Zenoh router between hosts that cannot reach each other."""
+through a Zenoh router between hosts that cannot reach each other, with docker/compose.yaml's own commands."""
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 import signal
@@ -14,6 +15,7 @@ import time
 from pathlib import Path
 
 import pytest
+import yaml
 
 from services.recording.mcap_writer import segment_paths
 from services.recording.recover import mcap_state
@@ -61,6 +63,14 @@ def all_ready(s: dict) -> bool:
 def agent(net: Hosts, ws: Host, endpoint: str, keys: Path, work: Path) -> subprocess.Popen:
     return net.popen(ws, sapling("agent", "--name", "ws", "--endpoint", endpoint, "--keys", str(keys),
                                  "--work", str(work)))
+
+
+def unreachable(net: Hosts, host: Host, address: str) -> bool:
+    """Whether ``host`` has no route to ``address`` (a TCP connect fails with ENETUNREACH)."""
+    probe = ("import socket, sys\ntry:\n    socket.create_connection((sys.argv[1], 7447), 2)\n"
+             "except OSError as exc:\n    print(exc.errno)\nelse:\n    print('connected')")
+    out = net.run(host, [sys.executable, "-c", probe, address])
+    return out.stdout.strip() == str(errno.ENETUNREACH)
 
 
 def recorded(run: Path, topic_end: str) -> list:
@@ -163,30 +173,53 @@ def test_a_killed_agent_loses_its_services_and_a_new_one_brings_them_back(lan, t
     assert second.poll() is None or second.returncode == 0
 
 
-def test_a_run_through_a_router_between_hosts_that_cannot_reach_each_other(tmp_path: Path) -> None:
-    """robot -- router -- ws, no forwarding: every process is the router's client (a router relays between
-    clients, not between peers); the tour runs on the workstation, its commands reach the robot through
-    `sapling router` (TLS, access control), and the run completes."""
+COMPOSE = Path(__file__).resolve().parents[2] / "docker" / "compose.yaml"
+
+
+def compose_commands(keys: Path, data: Path) -> dict[str, list[str]]:
+    """docker/compose.yaml's command per service, with its volumes (/keys, /data) replaced by these folders."""
+    doc = yaml.safe_load(COMPOSE.read_text())
+    out = {}
+    for name, svc in doc["services"].items():
+        argv = [str(a) for a in svc["command"]]
+        assert argv[0] == "sapling", (name, argv)
+        argv = [a.replace("/keys", str(keys)).replace("/data", str(data)) for a in argv[1:]]
+        out[name] = sapling(*argv)
+    return out
+
+
+def test_the_compose_file_s_commands_run_across_hosts_that_only_reach_a_router(tmp_path: Path) -> None:
+    """robot -- router -- ws, no forwarding, the router's name resolved through each namespace's /etc/hosts:
+    docker/compose.yaml's three commands (router, workstation agent, robot's `sapling explore`), read from the
+    file, run the main job through `sapling router` with TLS and access control (the robot's processes peers
+    linked to the router, the workstation's its clients: a router relays between those, not between peers);
+    the exploration completes and the workstation's figures and logs come home."""
     require_netns()
-    keys = make_keys(tmp_path)
+    keys, data = make_keys(tmp_path), tmp_path / "data"
+    data.mkdir()
+    cmd = compose_commands(keys, data)
+    assert set(cmd) == {"router", "ws", "robot"}, cmd
     with Hosts() as net:
         robot, ws, rt = net.host("robot"), net.host("ws"), net.host("rt")
         _robot_addr, rt_robot_side = net.join(robot, rt, 1)
         ws_addr, rt_ws_side = net.join(ws, rt, 2)
-        assert net.run(robot, ["ping", "-c1", "-W1", ws_addr]).returncode != 0  # no route: only the router
-        router = net.popen(rt, sapling("router", "--listen", "tls/0.0.0.0:7448", "--keys", str(keys)))
-        ag = net.popen(ws, sapling("agent", "--name", "ws", "--router", f"tls/{rt_ws_side}:7448", "--keys",
-                                   str(keys), "--work", str(tmp_path / "ws-work")))
-        run = tmp_path / "run"
-        proc = net.popen(robot, sapling("up", "--scenario", "tour", "--speed", "max", "--max-sim-time", "60",
-                                        "--world", "house_small", "--record", str(run),
-                                        "--keys", str(keys), "--router", f"tls/{rt_robot_side}:7448",
-                                        "--place", "tour=ws", "--max-wall-time", "300"))
-        stdout, _ = proc.communicate(timeout=400)
-        for p in (router, ag):
-            p.send_signal(signal.SIGINT)
+        net.names(robot, {"router": rt_robot_side})
+        net.names(ws, {"router": rt_ws_side})
+        assert unreachable(net, robot, ws_addr)  # no route: only the router
+        router = net.popen(rt, cmd["router"])
+        ag = net.popen(ws, cmd["ws"])
+        proc = net.popen(robot, [*cmd["robot"], "--max-wall-time", "900"])
+        try:
+            stdout, _ = proc.communicate(timeout=1000)
+        finally:
+            for p in (router, ag):
+                p.send_signal(signal.SIGINT)
     assert proc.returncode == 0, stdout[-4000:]
+    doc = json.loads((data / "explore.json").read_text())
+    assert doc["final_coverage"] >= 0.95 and doc["plan_failures"] == 0 and doc["collisions"] == 0, doc
+    run = data / "run"
     metrics = json.loads((run / "metrics.json").read_text())
-    assert metrics["done_reason"] == "scenario tour finished"
-    assert metrics["by_service"]["tour"]["done_reason"].startswith("tour complete")
-    assert (run / "logs" / "tour.log").stat().st_size > 0  # the workstation's log came home
+    assert metrics["done_reason"] == "scenario explorer finished", metrics["done_reason"]
+    assert metrics["services"]["explorer"]["host"] == "ws" and metrics["services"]["sim"]["host"] == "main"
+    assert (run / "logs" / "explorer.log").stat().st_size > 0 and (run / "metrics" / "explore.json").exists()
+    assert segment_paths(run) and all(mcap_state(p) == "complete" for p in segment_paths(run))
