@@ -258,8 +258,14 @@ def test_first_hit_enters_a_blocked_cell(case: tuple, data: st.DataObject) -> No
             assert near_blocked.any() or at_edge
         ts = np.linspace(0.0, 1.0, 4001)
         before = ts[ts < t - 1e-7]
+        pts = a + before[:, None] * (b - a)
+        # a point on a cell boundary belongs to a cell by the floor rule, while the traversal counts only cells
+        # whose interior the segment crosses: a segment through a corner (or along an edge) of a blocked cell
+        # touches it without entering; those boundary points are not checked
+        u = (pts - origin) / res
+        pts = pts[np.all(np.abs(u - np.round(u)) > 1e-7, axis=1)]
         if before.size:
-            assert chk.points_free(a + before[:, None] * (b - a)).all()
+            assert chk.points_free(pts).all()
             assert chk.segment_free(a, a + (t - 1e-7) * (b - a)) or t - 1e-7 <= 0.0
 
 
