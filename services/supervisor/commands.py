@@ -25,8 +25,8 @@ __all__ = ["add_explore_arguments", "add_status_arguments", "add_stop_arguments"
            "add_up_arguments", "run_explore", "run_status", "run_stop", "run_swap", "run_up"]
 
 
-ROUTED_LOCAL_ENDPOINT = "tls/127.0.0.1:7447"
-"""Where the supervisor's host's processes meet when the run goes through a router and no --endpoint is given."""
+SECURE_DEFAULT_ENDPOINT = "tls/127.0.0.1:7447"
+"""The default endpoint when --keys is given (with keys every link is TLS, loopback too)."""
 
 
 class CommandError(RuntimeError):
@@ -50,7 +50,7 @@ def _hosts_args(p: argparse.ArgumentParser) -> None:
     g.add_argument("--router", default=None, metavar="ENDPOINT",
                    help="also meet at this Zenoh router (sapling router), for hosts that cannot reach each other "
                         "directly: this host's processes stay peers of each other (on --endpoint, by default "
-                        f"{ROUTED_LOCAL_ENDPOINT} with --keys) and each links to the router; the other hosts' agents "
+                        f"{SECURE_DEFAULT_ENDPOINT} with --keys) and each links to the router; the other hosts' agents "
                         "join with sapling agent --router ENDPOINT, as the router's clients")
 
 
@@ -192,8 +192,12 @@ def check_endpoint(text: str, option: str = "--endpoint") -> tuple[str, int]:
 
 
 def check_trust(args: argparse.Namespace) -> Path | None:
-    """The run's keys directory for ``args.endpoint`` and ``args.keys`` (see :func:`trust_for`)."""
-    return trust_for(args.endpoint, getattr(args, "keys", None))
+    """The run's keys directory for ``args.endpoint`` and ``args.keys`` (see :func:`trust_for`); with keys and
+    no --endpoint, the endpoint becomes :data:`SECURE_DEFAULT_ENDPOINT`."""
+    keys = getattr(args, "keys", None)
+    if keys and args.endpoint == DEFAULT_ENDPOINT:
+        args.endpoint = SECURE_DEFAULT_ENDPOINT
+    return trust_for(args.endpoint, keys)
 
 
 def trust_for(endpoint: str, keys: str | Path | None, option: str = "--endpoint") -> Path | None:
@@ -290,8 +294,6 @@ def _start_run(args: argparse.Namespace, launch_name: str, extra: dict[str, str]
     values = {"world": args.world, "start": _check_start(args.start, world), "speed": _check_speed(args.speed),
               "max_sim_time": f"{args.max_sim_time:g}", "seed": str(args.seed), "robot": args.robot, "live": "",
               **extra}
-    if args.router and args.endpoint == DEFAULT_ENDPOINT and getattr(args, "keys", None):
-        args.endpoint = ROUTED_LOCAL_ENDPOINT  # this host's own processes meet on loopback, over TLS too
     if _port_in_use(args.endpoint):
         raise CommandError(f"{args.endpoint} is in use: another run is going (stop it with 'sapling stop') or pass "
                            "--endpoint tcp/127.0.0.1:PORT")
@@ -431,8 +433,9 @@ def run_explore(args: argparse.Namespace) -> int:
 
 
 def _client(args: argparse.Namespace) -> Node:
+    keys = check_trust(args)  # first: it may make the default endpoint TLS
     return Node("cli", BusConfig(robot=args.robot, listen=(), connect=(args.endpoint,), mode="client",
-                                 keys=check_trust(args), identity="operator"),
+                                 keys=keys, identity="operator"),
                 handle_signals=False, stats_period_s=3600)
 
 
