@@ -28,7 +28,7 @@ from numpy.typing import NDArray
 from .collision import ObstacleChecker
 from .errors import SceneError
 from .scene_files import SceneFiles
-from .validate import check_number
+from .validate import check_length
 
 __all__ = ["SCENE_FILES", "Scene", "load_scene", "parse_scene", "resolve_scene", "shipped_scenes"]
 
@@ -119,7 +119,8 @@ def _fmt(value: Any) -> str:
 
 
 def _number(value: Any, src: str, fld: str) -> float:
-    return check_number(value, error=lambda message: SceneError(message, source=src, field=fld), show=_fmt)
+    """A coordinate or length [m]: finite and at most LARGEST_LENGTH_M in magnitude."""
+    return check_length(value, error=lambda message: SceneError(message, source=src, field=fld), show=_fmt)
 
 
 def _vector(value: Any, n: int, src: str, fld: str, what: str = "") -> NDArray[np.float64]:

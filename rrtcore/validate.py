@@ -11,19 +11,29 @@ what was wrong with which value in the same words::
 ``what`` names the value (and its owner), empty when the error carries the field itself; ``error`` is the
 exception raised (a message, or with ``source``/``field`` keywords through a lambda); ``got`` joins the rule
 and the value (the arm's messages use ``"; got"``); ``show`` renders the value (``repr``; scene files show JSON).
+
+A length or coordinate in a scene file is at most :data:`LARGEST_LENGTH_M` in magnitude: beyond it the value is
+a typo (1e300 overflows the grid and sampling arithmetic into NaN). :func:`check_output_file` refuses an output
+path (``--json``, ``--plot``) that cannot be written, before any work is done.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+import os
+from collections.abc import Callable, Iterable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from .errors import OptionsError
 
-__all__ = ["check_integer", "check_number", "is_number", "number_rule"]
+__all__ = ["LARGEST_LENGTH_M", "check_integer", "check_length", "check_number", "check_output_file", "check_plot_file",
+           "is_number", "number_rule"]
+
+LARGEST_LENGTH_M = 1e6
+"""[m] the largest magnitude of a coordinate or a size in a scene or world file (1000 km)."""
 
 _REAL = (int, float, np.integer, np.floating)
 
@@ -91,3 +101,59 @@ def check_integer(value: Any, what: str = "", *, low: int | None = None, high: i
             int(value), low, high, False, False):
         raise _fail(what, number_rule("an integer", low, high, none_ok=none_ok), value, error, got, show)
     return int(value)
+
+
+def check_length(value: Any, what: str = "", *, positive: bool = False, nonnegative: bool = False,
+                 error: Callable[[str], Exception] = OptionsError, got: str = ", got",
+                 show: Callable[[Any], str] = repr) -> float:
+    """``value`` [m] as a float when it is a finite number of magnitude at most :data:`LARGEST_LENGTH_M` (and
+    > 0 when ``positive``, >= 0 when ``nonnegative``); else ``error`` as :func:`check_number` raises it."""
+    if positive or nonnegative:
+        return check_number(value, what, low=0.0, high=LARGEST_LENGTH_M, strict=positive, unit=" [m]",
+                            error=error, got=got, show=show)
+    return check_number(value, what, low=-LARGEST_LENGTH_M, high=LARGEST_LENGTH_M, unit=" [m]", error=error,
+                        got=got, show=show)
+
+
+def check_output_file(path: Path | None, option: str, suffixes: Iterable[str] | None = None) -> Path | None:
+    """``path`` when a file can be written there: its folder exists and is writable, it is not a folder, and
+    (with ``suffixes``, lower-case without the dot) its extension is one of them. None passes through.
+
+    Raises:
+        OptionsError: naming the option, the path and what is wrong (the valid extensions when that is it).
+    """
+    if path is None:
+        return None
+    path = Path(path)
+    if path.is_dir():
+        example = path / f"out.{_first(suffixes, 'json')}"
+        raise OptionsError(f"{option} {path} is a folder; give a file name, e.g. {example}")
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise OptionsError(f"{option} {path}: the folder {folder} does not exist (create it first)")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise OptionsError(f"{option} {path}: the folder {folder} is not writable")
+    if suffixes is not None:
+        allowed = sorted(suffixes)
+        ext = path.suffix.lower().lstrip(".")
+        if ext not in allowed:
+            got = f"'.{ext}'" if ext else "none"
+            raise OptionsError(f"{option} {path}: the extension must be one of {', '.join(allowed)}; got {got}")
+    return path
+
+
+def check_plot_file(path: Path | None, option: str = "--plot") -> Path | None:
+    """:func:`check_output_file` with the extensions matplotlib can write (png, pdf, svg, ...)."""
+    if path is None:
+        return None
+    from matplotlib.backend_bases import FigureCanvasBase  # only now: matplotlib costs a second to import
+
+    return check_output_file(path, option, FigureCanvasBase.get_supported_filetypes())
+
+
+def _first(suffixes: Iterable[str] | None, default: str) -> str:
+    """``png`` when it is allowed, else the first allowed extension, else ``default``."""
+    if suffixes is None:
+        return default
+    allowed = sorted(suffixes)
+    return "png" if "png" in allowed else (allowed[0] if allowed else default)

@@ -20,6 +20,8 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import OptionsError
+from ..validate import check_integer, check_output_file, check_plot_file
 from .errors import ArmError
 from .retime import RETIME_METHODS
 from .scene import DEFAULT_ARM_SCENE, ArmScene, resolve_arm_scene, shipped_arm_scenes
@@ -87,16 +89,18 @@ def run(args: argparse.Namespace) -> int:
     from .pipeline import plan_arm
 
     try:
+        check_integer(args.seed, "--seed", low=0)
+        check_output_file(args.json, "--json")  # before planning: a bad path must not waste the plan
+        check_plot_file(args.plot)
         scene = resolve_arm_scene(args.scene)
         result = plan_arm(scene, planner=args.planner, retime=args.retime, seed=args.seed)
-    except ArmError as exc:
+    except (ArmError, OptionsError) as exc:
         print(f"sapling arm-plan: error: {exc}", file=sys.stderr)
         return 2
     for line in summary_lines(scene, result, args.seed):
         print(line)
     try:
         if args.json is not None:
-            args.json.parent.mkdir(parents=True, exist_ok=True)
             args.json.write_text(json.dumps(_finite(result.to_dict())), encoding="utf-8")
             print(f"  wrote {args.json}")
         if args.plot is not None and result.success:
@@ -167,6 +171,5 @@ def write_plot(scene: ArmScene, result: Any, path: Path) -> None:
     ax3.legend(fontsize=8, loc="upper left")
     ax3.set_title("tool position in frame {0}")
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
     plt.close(fig)

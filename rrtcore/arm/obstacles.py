@@ -22,7 +22,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from ..validate import check_number
+from ..validate import LARGEST_LENGTH_M, check_length, check_number
 from .errors import ArmSceneError
 
 __all__ = [
@@ -38,21 +38,29 @@ __all__ = [
 Vec3 = tuple[float, float, float]
 
 
-def _number(value: object, *, field: str, source: str | None, positive: bool) -> float:
-    """``value`` as a finite float (> 0 when ``positive``), or ArmSceneError naming field and value."""
-    return check_number(value, low=0.0 if positive else None, strict=True, unit=" [m]", got="; got",
-                        error=lambda message: ArmSceneError(message, source=source, field=field))
+def _number(value: object, *, field: str, source: str | None, positive: bool, limit: bool = False) -> float:
+    """``value`` [m] as a finite float (> 0 when ``positive``; with ``limit``, as a scene file gives it, also of
+    magnitude <= LARGEST_LENGTH_M), or ArmSceneError naming field and value. An obstacle built in code is not
+    limited, so that inflating one at the limit still works."""
+    def error(message: str) -> ArmSceneError:
+        return ArmSceneError(message, source=source, field=field)
+
+    if limit:
+        return check_length(value, positive=positive, got="; got", error=error)
+    return check_number(value, low=0.0 if positive else None, strict=True, unit=" [m]", got="; got", error=error)
 
 
-def _vec3(value: object, *, field: str, source: str | None, positive: bool = False) -> Vec3:
-    """``value`` as 3 finite floats (each > 0 when ``positive``), or ArmSceneError naming field and value."""
-    what = "3 positive finite numbers [m]" if positive else "3 finite numbers [m]"
+def _vec3(value: object, *, field: str, source: str | None, positive: bool = False, limit: bool = False) -> Vec3:
+    """``value`` as 3 finite floats (each > 0 when ``positive``; ``limit``: see :func:`_number`), or ArmSceneError
+    naming field and value."""
+    what = f"3 {'positive ' if positive else ''}finite numbers [m]"
+    what += f" of magnitude <= {LARGEST_LENGTH_M:g}" if limit else ""
     if isinstance(value, np.ndarray):
         value = value.tolist()
     if isinstance(value, (str, bytes)) or not isinstance(value, Sequence) or len(value) != 3:
         raise ArmSceneError(f"must be {what}; got {value!r}", source=source, field=field)
     try:
-        out = tuple(_number(v, field=field, source=source, positive=positive) for v in value)
+        out = tuple(_number(v, field=field, source=source, positive=positive, limit=limit) for v in value)
     except ArmSceneError:
         raise ArmSceneError(f"must be {what}; got {value!r}", source=source, field=field) from None
     return out  # type: ignore[return-value]
@@ -160,7 +168,8 @@ def obstacle_from_dict(d: Mapping[str, Any], *, source: str | None = None, field
 
     source: the file (or other origin) named in errors; field: this dict's place in it, e.g. ``obstacles[2]``.
     Raises ArmSceneError naming ``{field}.{key}`` and the bad value: not a dict, unknown or missing ``type``
-    (lists the valid ones), missing or unknown keys, wrong lengths, non-finite or non-positive numbers.
+    (lists the valid ones), missing or unknown keys, wrong lengths, non-finite or non-positive numbers, lengths
+    beyond :data:`~rrtcore.validate.LARGEST_LENGTH_M`.
     """
     if not isinstance(d, Mapping):
         raise ArmSceneError(f"must be an object with a 'type'; got {d!r}", source=source, field=field)
@@ -177,14 +186,14 @@ def obstacle_from_dict(d: Mapping[str, Any], *, source: str | None = None, field
     for key in keys:
         if key not in d:
             raise ArmSceneError(f"missing {key!r} for a {kind}", source=source, field=f"{field}.{key}")
-    center = _vec3(d["center"], field=f"{field}.center", source=source)
+    center = _vec3(d["center"], field=f"{field}.center", source=source, limit=True)
     if kind == "box":
-        return BoxObstacle(center, _vec3(d["size"], field=f"{field}.size", source=source, positive=True))
-    radius = _number(d["radius"], field=f"{field}.radius", source=source, positive=True)
+        return BoxObstacle(center, _vec3(d["size"], field=f"{field}.size", source=source, positive=True, limit=True))
+    radius = _number(d["radius"], field=f"{field}.radius", source=source, positive=True, limit=True)
     if kind == "sphere":
         return SphereObstacle(center, radius)
     return CylinderObstacle(center, radius, _number(d["height"], field=f"{field}.height", source=source,
-                                                    positive=True))
+                                                    positive=True, limit=True))
 
 
 def obstacles_from_list(

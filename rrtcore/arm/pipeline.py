@@ -479,8 +479,8 @@ def plan_arm(scene: ArmScene, planner: str = "p_rrt_star", retime: str = "toppra
         raise ArmError(f"unknown retiming method {retime!r}; choose one of: {', '.join(RETIME_METHODS)}")
     if not isinstance(scene, ArmScene):
         raise ArmError(f"scene must be an ArmScene; got {type(scene).__name__}")
-    if isinstance(seed, bool) or not isinstance(seed, int | np.integer):
-        raise ArmError(f"seed must be an integer; got {seed!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+        raise ArmError(f"seed must be an integer >= 0; got {seed!r}")
     opt = ArmPlanOptions() if options is None else options
     if not isinstance(opt, ArmPlanOptions):
         raise ArmError(f"options must be an ArmPlanOptions or None; got {options!r}")

@@ -35,7 +35,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..scene_files import SceneFiles
-from ..validate import check_number
+from ..validate import check_length, check_number
 from .constants import ARM_ACCEL_LIMITS, ARM_DOF, ARM_LOWER_LIMITS, ARM_UPPER_LIMITS, ARM_VELOCITY_LIMITS
 from .errors import ArmSceneError
 from .obstacles import Obstacle, obstacles_from_list
@@ -76,8 +76,13 @@ def _err(message: str, source: str | None, where: str) -> ArmSceneError:
 
 
 def _number(value: object, source: str | None, where: str, unit: str = "", low: float | None = None) -> float:
-    return check_number(value, low=low, unit=unit, got="; got",
-                        error=lambda message: ArmSceneError(message, source=source, field=where))
+    """A finite number; a length or position (``unit`` " [m]") also at most LARGEST_LENGTH_M in magnitude."""
+    def error(message: str) -> ArmSceneError:
+        return ArmSceneError(message, source=source, field=where)
+
+    if unit == " [m]":
+        return check_length(value, nonnegative=low == 0.0, got="; got", error=error)
+    return check_number(value, low=low, unit=unit, got="; got", error=error)
 
 
 def _vector(value: object, n: int, source: str | None, where: str, unit: str) -> tuple[float, ...]:

@@ -15,6 +15,7 @@ from ..planners import PLANNERS, get_planner
 from ..planners.base import resolve_step
 from ..problem import Problem
 from ..scene import Scene, resolve_scene, shipped_scenes
+from ..validate import check_integer, check_output_file, check_plot_file
 from .runner import exact_valid, run_seeds, stage_shares, summarize, warm_up
 
 __all__ = ["add_arguments", "build_options", "main", "run"]
@@ -226,6 +227,9 @@ def run(args: argparse.Namespace) -> int:
     """Execute `sapling bench`; returns the exit code."""
     if args.trials < 1:
         raise OptionsError(f"--trials must be at least 1, got {args.trials}")
+    check_integer(args.seed, "--seed", low=0)
+    check_output_file(args.json, "--json")  # before any trial runs: a bad path must not waste the trials
+    check_plot_file(args.plot)
     scene = resolve_scene(args.scene)
     planner = args.planner
     if planner == "dynamic_rrt" and not scene.has_dynamic:
@@ -293,7 +297,6 @@ def run(args: argparse.Namespace) -> int:
         if args.plot:
             _plot(args.plot, planner, scene.name, trials, ompl_trials, None, None, native_trials)
     if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(doc, indent=1, default=float))
         print(f"wrote {args.json}")
     if args.plot:

@@ -21,6 +21,7 @@ import numpy as np
 import yaml
 from numpy.typing import ArrayLike, NDArray
 
+from rrtcore.validate import LARGEST_LENGTH_M
 from rrtcore.validate import check_number as _check_number
 
 from ..errors import MapFileError, MappingError, check_number
@@ -196,8 +197,10 @@ def load_map_server(yaml_path: str | Path) -> tuple[NDArray[np.int8], float, tup
         raise MapFileError("missing field", source=path, field="origin")
     origin = doc["origin"]
     if (not isinstance(origin, list) or len(origin) not in (2, 3)
-            or any(isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) for v in origin)):
-        raise MapFileError(f"must be [x, y, yaw] (numbers), got {origin!r}", source=path, field="origin")
+            or any(isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v)
+                   or abs(v) > LARGEST_LENGTH_M for v in origin)):
+        raise MapFileError(f"must be [x, y, yaw] (finite numbers of magnitude <= {LARGEST_LENGTH_M:g}), got "
+                           f"{origin!r}", source=path, field="origin")
     if len(origin) == 3 and origin[2] != 0:
         warnings.warn(f"{path}: origin yaw {origin[2]!r} is ignored (the grid is axis-aligned, as in ROS)",
                       stacklevel=2)

@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.ndimage import distance_transform_edt
 
-from rrtcore.validate import check_number
+from rrtcore.validate import LARGEST_LENGTH_M, check_number
 
 from ..errors import MapFileError, WorldFileError
 from ..mapping import files as map_files
@@ -47,9 +47,10 @@ def _freest_start(occupancy: NDArray[np.bool_], unknown: NDArray[np.bool_], reso
 
 def _pairs(values: list[Any], n: int, source: Path, key: str) -> list[tuple[float, ...]]:
     if (not isinstance(values, list) or len(values) % n
-            or any(isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) for v in values)):
-        raise WorldFileError(f"must be a flat list of numbers, {n} per item, got {values!r}", source=source,
-                             field=key)
+            or any(isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v)
+                   or abs(v) > LARGEST_LENGTH_M for v in values)):
+        raise WorldFileError(f"must be a flat list of finite numbers of magnitude <= {LARGEST_LENGTH_M:g}, {n} per "
+                             f"item, got {values!r}", source=source, field=key)
     return [tuple(float(v) for v in values[i:i + n]) for i in range(0, len(values), n)]
 
 

@@ -209,14 +209,17 @@ BAD_2D: list[tuple[str, dict[str, Any], str]] = [
     ("bounds lo = hi", with_(base(), bounds=[[0, 10], [5, 5]]),
      re.escape(": bounds[1]: lo must be below hi, got [5, 5]")),
     ("bounds value", with_(base(), bounds=[[0, 10], [0, "ten"]]),
-     re.escape(': bounds[1][1]: must be a finite number, got "ten"')),
+     re.escape(': bounds[1][1]: must be a finite number in [-1e+06, 1e+06] [m], got "ten"')),
     ("start length", with_(base(), start=[1, 1, 1]),
      re.escape(": start: must be a list of 2 numbers, got 3 values: [1, 1, 1]")),
     ("start not list", with_(base(), start="here"),
      re.escape(': start: must be a list of 2 numbers, got "here"') + "$"),
-    ("start non-number", with_(base(), start=[1, "x"]), re.escape(': start[1]: must be a finite number, got "x"')),
-    ("start bool", with_(base(), start=[True, 1]), re.escape(": start[0]: must be a finite number, got true")),
-    ("start null", with_(base(), start=[1, None]), re.escape(": start[1]: must be a finite number, got null")),
+    ("start non-number", with_(base(), start=[1, "x"]),
+     re.escape(': start[1]: must be a finite number in [-1e+06, 1e+06] [m], got "x"')),
+    ("start bool", with_(base(), start=[True, 1]),
+     re.escape(": start[0]: must be a finite number in [-1e+06, 1e+06] [m], got true")),
+    ("start null", with_(base(), start=[1, None]),
+     re.escape(": start[1]: must be a finite number in [-1e+06, 1e+06] [m], got null")),
     ("start outside", with_(base(), start=[11, 1]),
      re.escape(": start: [11.0, 1.0] is outside the bounds [[0.0, 10.0], [0.0, 10.0]]")),
     ("goal outside", with_(base(), goal=[9, -0.5]),
@@ -242,7 +245,7 @@ BAD_2D: list[tuple[str, dict[str, Any], str]] = [
     ("rectangle arity", with_(base(), rectangles=[[4, 4, 2]]),
      re.escape(": rectangles[0]: must be a list of [x, y, w, h], got 3 values: [4, 4, 2]")),
     ("rectangle value", with_(base(), rectangles=[[4, 4, 2, "2"]]),
-     re.escape(': rectangles[0][3]: must be a finite number, got "2"')),
+     re.escape(': rectangles[0][3]: must be a finite number in [-1e+06, 1e+06] [m], got "2"')),
     ("rectangles not list", with_(base(), rectangles={"a": 1}),
      re.escape(': rectangles: must be a list of [x, y, w, h], got {"a": 1}')),
     ("zero radius", with_(base(), circles=[[2, 8, 0]]),
@@ -252,7 +255,8 @@ BAD_2D: list[tuple[str, dict[str, Any], str]] = [
     ("circle arity", with_(base(), circles=[[2, 8]]),
      re.escape(": circles[0]: must be a list of [x, y, r], got 2 values: [2, 8]")),
     ("negative clearance", with_(base(), clearance=-0.1), r": clearance: must be >= 0, got -0\.1$"),
-    ("clearance string", with_(base(), clearance="0.5"), r': clearance: must be a finite number, got "0\.5"$'),
+    ("clearance string", with_(base(), clearance="0.5"),
+     r': clearance: must be a finite number in \[-1e\+06, 1e\+06\] \[m\], got "0\.5"$'),
     ("negative goal_tolerance", with_(base(), goal_tolerance=-1), r": goal_tolerance: must be >= 0, got -1$"),
     ("boxes in dim 2", with_(base(), boxes=[[1, 1, 1, 1, 1, 1]]),
      r": boxes: is for dim 3 scenes; a dim 2 scene uses 'rectangles'$"),
@@ -322,12 +326,22 @@ def test_top_level_must_be_an_object(tmp_path: Path) -> None:
 def test_non_finite_and_huge_numbers(tmp_path: Path) -> None:
     # Python's json reads NaN, Infinity and integers of any size
     text = json.dumps(base()).replace('"start": [1, 1]', '"start": [NaN, 1]')
-    load_error(tmp_path, text, re.escape(": start[0]: must be a finite number, got NaN"))
+    load_error(tmp_path, text, re.escape(": start[0]: must be a finite number in [-1e+06, 1e+06] [m], got NaN"))
     text = json.dumps(base()).replace('"clearance": 0.5', '"clearance": Infinity')
-    load_error(tmp_path, text, re.escape(": clearance: must be a finite number, got Infinity"))
+    load_error(tmp_path, text, re.escape(": clearance: must be a finite number in [-1e+06, 1e+06] [m], got Infinity"))
     huge = "1" + "0" * 400
     text = json.dumps(base()).replace('"goal": [9, 9]', f'"goal": [9, {huge}]')
-    load_error(tmp_path, text, re.escape(f": goal[1]: must be a finite number, got {huge}"))
+    load_error(tmp_path, text, re.escape(f": goal[1]: must be a finite number in [-1e+06, 1e+06] [m], got {huge}"))
+
+
+def test_absurd_lengths_are_refused_naming_the_field(tmp_path: Path) -> None:
+    """Beyond LARGEST_LENGTH_M (1000 km) a value is a typo: 1e300 once overflowed the planner's arithmetic."""
+    text = json.dumps(with_(base(), bounds=[[0, 1e300], [0, 10]]))
+    load_error(tmp_path, text, re.escape(": bounds[0][1]: must be a finite number in [-1e+06, 1e+06] [m], got 1e+300"))
+    text = json.dumps(with_(base(), circles=[[5, 5, 2e6]]))
+    load_error(tmp_path, text, re.escape(": circles[0][2]: must be a finite number in [-1e+06, 1e+06] [m]"))
+    at_limit = with_(base(), bounds=[[-1e6, 1e6], [0, 10]])  # at the limit: accepted
+    assert load_scene(write(tmp_path, at_limit)).bounds[0, 0] == -1e6
 
 
 def test_unreadable_files(tmp_path: Path) -> None:

@@ -1,15 +1,20 @@
 """Every user mistake on the run commands gets one clear line and exit code 2, never a traceback, and nothing
-starts. Table-driven: each case is a command line and the words its error must contain."""
+starts. Table-driven: each case is a command line and the words its error must contain. ``DATA/`` stands for
+``tests/services/data/``, the bad scene files the cases read."""
 
 from __future__ import annotations
 
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
 from services.bus import free_tcp_endpoint
 from services.cli import main
+
+DATA = Path(__file__).parent / "data"
+_NO_ENDPOINT = {"bench", "arm-plan"}  # commands that start no bus
 
 CASES = [
     (["status", "--endpoint", "garbage"], "--endpoint must be tcp/HOST:PORT"),
@@ -33,6 +38,20 @@ CASES = [
     (["up", "--view", "--serve-web"], "--view and --serve-web are two ways to watch: choose one"),
     (["up", "--serve-web", "70000"], "--serve-web 70000: a port is 1-65535"),
     (["up", "--record", "/proc/sapling-cannot-write-here"], "is not writable"),
+    (["bench", "--planner", "rrt", "--scene", "DATA/scene_bounds_1e300.json"],
+     "scene_bounds_1e300.json: bounds[0][1]: must be a finite number in [-1e+06, 1e+06] [m], got 1e+300"),
+    (["bench", "--planner", "rrt", "--scene", "seed_2d", "--plot", "/sapling-no-such-folder/x.png"],
+     "--plot /sapling-no-such-folder/x.png: the folder /sapling-no-such-folder does not exist"),
+    (["bench", "--planner", "rrt", "--scene", "seed_2d", "--plot", "x.jpgg"],
+     "--plot x.jpgg: the extension must be one of"),
+    (["bench", "--planner", "rrt", "--scene", "seed_2d", "--json", "DATA"], "is a folder; give a file name"),
+    (["bench", "--planner", "rrt", "--scene", "seed_2d", "--seed", "-1"], "--seed must be an integer >= 0, got -1"),
+    (["arm-plan", "--scene", "DATA/arm_cylinder_1e308.json", "--plot", "x.png"],
+     "obstacles[0].height: must be a finite number in (0, 1e+06] [m]; got 1e+308"),
+    (["arm-plan", "--scene", "DATA/arm_cylinder_1e20.json", "--plot", "x.png"],
+     "obstacles[0].height: must be a finite number in (0, 1e+06] [m]; got 1e+20"),
+    (["arm-plan", "--plot", "x.jpgg"], "--plot x.jpgg: the extension must be one of"),
+    (["arm-plan", "--seed", "-1"], "--seed must be an integer >= 0, got -1"),
 ]
 
 
@@ -42,7 +61,8 @@ def test_a_mistake_is_one_line_and_exit_2(argv: list[str], words: str, capsys: p
     """In this process (the console script adds nothing but its exit): an exception would fail the test."""
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
-    if "--endpoint" not in " ".join(argv):
+    argv = [a.replace("DATA", str(DATA)) for a in argv]
+    if "--endpoint" not in " ".join(argv) and argv[0] not in _NO_ENDPOINT:
         argv = [*argv, "--endpoint", free_tcp_endpoint()]
     try:
         code = main(argv)
@@ -51,6 +71,7 @@ def test_a_mistake_is_one_line_and_exit_2(argv: list[str], words: str, capsys: p
     out = capsys.readouterr()
     assert code == 2, (out.out, out.err)
     assert words in out.err, out.err
+    assert "Traceback" not in out.err + out.out
     assert "starting" not in out.out  # refused before any service started
     assert len(out.err.strip().splitlines()) <= 2, out.err  # one line (a warning may come before it)
 

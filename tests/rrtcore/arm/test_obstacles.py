@@ -106,3 +106,17 @@ def test_direct_construction_is_validated() -> None:
         SphereObstacle((0.0, 0.0, 0.0), 0)
     with pytest.raises(ArmSceneError, match="height"):
         CylinderObstacle((0.0, 0.0, 0.0), 0.1, math.nan)
+
+
+@pytest.mark.parametrize("height", [1e308, 1e20, 1e6 + 1])
+def test_an_absurd_cylinder_is_refused_naming_the_field(height: float) -> None:
+    """A 1e20 m cylinder was once "planned" straight through (the collision check lost it to rounding)."""
+    d = {"type": "cylinder", "center": [0.3, 0.0, 0.4], "radius": 0.04, "height": height}
+    with pytest.raises(ArmSceneError, match=r"obstacles\[0\]\.height: must be a finite number in \(0, 1e\+06\] \[m\]"):
+        obstacles_from_list([d], source="s.json")
+
+
+def test_an_obstacle_at_the_length_limit_can_still_be_inflated() -> None:
+    d = {"type": "cylinder", "center": [0.3, 0.0, 0.4], "radius": 0.04, "height": 1e6}
+    (ob,) = obstacles_from_list([d])
+    assert ob.inflated(0.01).height == pytest.approx(1e6 + 0.02)
