@@ -1,5 +1,8 @@
 """The ``tour`` scenario: drive the base around the world's fixed tour of waypoints, then end the run.
 
+A world without a tour of its own (a map_server file with no ``sapling_tour``) gets one generated over its
+free space (:func:`sim.worlds.tour.generate_tour`).
+
     python -m services.tour --world NAME [--max-sim-time S] [--run-dir DIR]
 
 It follows the sim clock: commands are sent on odometry (sim time), and the run ends (exit 0) when
@@ -44,23 +47,28 @@ def main(argv: list[str] | None = None) -> int:
     add_bus_arguments(p)
     args = p.parse_args(argv)
     from sim.worlds import resolve_world
+    from sim.worlds.tour import tour_or_generated
 
     world = resolve_world(args.world)
-    follower = WaypointFollower(world.tour)
+    tour = tour_or_generated(world)
+    follower = WaypointFollower(tour)
     done = threading.Event()
     reason: list[str] = []
     failure: list[str] = []
     with Node("tour", BusConfig.from_args(args), impl="waypoints") as node:
         last_cmd = [-(1 << 62)]
-        tour_points = np.asarray(world.tour, dtype=float)
+        tour_points = np.asarray(tour, dtype=float)
+        if not world.tour:
+            node.info(f"{world.name} has no tour of its own: generated one of {len(tour)} waypoints over the free "
+                      "space the start reaches")
 
         def on_odom(msg: m.Odometry) -> None:
             if done.is_set():
                 return
             if msg.stamp_ns / 1e9 >= args.max_sim_time:
                 reason.append(f"max sim time {args.max_sim_time:g} s reached at waypoint {follower.index + 1}/"
-                              f"{len(world.tour)}")
-                failure.append(f"the sim time ran out at waypoint {follower.index + 1} of {len(world.tour)}")
+                              f"{len(tour)}")
+                failure.append(f"the sim time ran out at waypoint {follower.index + 1} of {len(tour)}")
                 done.set()
                 return
             if msg.stamp_ns - last_cmd[0] < COMMAND_PERIOD_NS:
@@ -70,14 +78,14 @@ def main(argv: list[str] | None = None) -> int:
             vx, vy, wz = follower.command(msg.x, msg.y, msg.yaw)
             node.publish("cmd_base", m.BaseCommand(stamp_ns=msg.stamp_ns, vx=vx, vy=vy, wz=wz))
             if follower.index != before and not follower.done:
-                node.info(f"waypoint {before + 1}/{len(world.tour)} reached at sim {msg.stamp_ns / 1e9:.1f} s; "
-                          f"heading for {tuple(np.round(world.tour[follower.index], 2).tolist())}")
+                node.info(f"waypoint {before + 1}/{len(tour)} reached at sim {msg.stamp_ns / 1e9:.1f} s; "
+                          f"heading for {tuple(np.round(tour[follower.index], 2).tolist())}")
                 node.publish("progress", m.Progress(
                     stamp_ns=msg.stamp_ns, phase="touring", goals_reached=follower.index,
-                    goals_assigned=len(world.tour), distance_m=follower.distance,
-                    detail=f"waypoint {follower.index + 1}/{len(world.tour)}"))
+                    goals_assigned=len(tour), distance_m=follower.distance,
+                    detail=f"waypoint {follower.index + 1}/{len(tour)}"))
             if follower.done:
-                reason.append(f"tour complete: {len(world.tour)} waypoints in {msg.stamp_ns / 1e9:.1f} s of sim time")
+                reason.append(f"tour complete: {len(tour)} waypoints in {msg.stamp_ns / 1e9:.1f} s of sim time")
                 done.set()
 
         node.subscribe("odom", m.Odometry, on_odom)
@@ -94,11 +102,11 @@ def main(argv: list[str] | None = None) -> int:
             return 0  # stopped from outside
         node.publish("cmd_base", m.BaseCommand(vx=0.0, vy=0.0, wz=0.0))
         node.info(reason[0])
-        node.publish("progress", m.Progress(phase="done", goals_reached=follower.index, goals_assigned=len(world.tour),
+        node.publish("progress", m.Progress(phase="done", goals_reached=follower.index, goals_assigned=len(tour),
                                             distance_m=follower.distance, detail=reason[0]))
         write_service_metrics(args.run_dir, "tour", {"done_reason": reason[0], "distance_m": follower.distance,
                                                      "waypoints_reached": follower.index,
-                                                     "waypoints": len(world.tour),
+                                                     "waypoints": len(tour),
                                                      "outcome": "failed" if failure else "succeeded",
                                                      "failure": failure[0] if failure else ""})
     return 0

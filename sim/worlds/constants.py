@@ -16,6 +16,7 @@ __all__ = [
     "ROBOT_RADIUS",
     "START_CLEARANCE",
     "TOUR_CLEARANCE",
+    "TOUR_SPACING",
     "WALL_LABEL",
 ]
 
@@ -25,6 +26,8 @@ DEFAULT_RESOLUTION = 0.05
 """[m/cell] raster resolution of generated buildings."""
 TOUR_CLEARANCE = 0.45
 """[m] every tour segment keeps at least this distance from every obstacle."""
+TOUR_SPACING = 3.0
+"""[m] the side of the squares a generated tour puts one waypoint in (:func:`sim.worlds.tour.generate_tour`)."""
 START_CLEARANCE = 0.45
 """[m] the start position is at least this far from every obstacle: the 0.5 x 0.4 m base (half diagonal
 0.32 m) fits at any yaw with 0.13 m to spare."""
