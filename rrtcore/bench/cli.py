@@ -186,41 +186,31 @@ def _parse_sweep(text: str) -> tuple[str, list[float]]:
         raise OptionsError(f"--sweep values must be numbers, got {values!r}") from None
 
 
-def _plot(path: Path, planner: str, scene: str, ours: list[dict[str, Any]], ompl: list[dict[str, Any]] | None,
-          sweep: list[dict[str, Any]] | None, sweep_name: str | None,
-          native: list[dict[str, Any]] | None = None) -> None:
-    import matplotlib
+def _with_step(options: Any, problem: Problem) -> dict[str, Any]:
+    """The options as a dict, with the step the planner actually uses (its default resolved from the scene)."""
+    params = dict(vars(options))
+    if "step" in params:
+        params["step"] = resolve_step(params["step"], problem)
+    return params
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(8, 5))
-    if sweep is not None:
-        xs = [s["value"] for s in sweep]
-        med = [s["summary"]["time_median_s"] for s in sweep]
-        p90 = [s["summary"]["time_p90_s"] for s in sweep]
-        ax.plot(xs, [m * 1e3 if m is not None else np.nan for m in med], "o-", label="median")
-        ax.plot(xs, [m * 1e3 if m is not None else np.nan for m in p90], "s--", alpha=0.6, label="p90")
-        ax.set_xlabel(sweep_name)
-        ax.set_ylabel("time to first solution [ms]")
-        ax.set_title(f"{planner} on {scene}: time vs {sweep_name}")
-    else:
-        for label, trials, colour in (("rrtcore", ours, "tab:green"), ("OMPL (Python)", ompl or [], "tab:blue"),
-                                      ("OMPL (C++)", native or [], "tab:red")):
-            for k, t in enumerate(trials):
-                curve = np.array(t["cost_curve"]) if t["cost_curve"] else None
-                if curve is not None and len(curve):
-                    ax.step(curve[:, 0], curve[:, 1], where="post", color=colour, alpha=0.35,
-                            label=label if k == 0 else None)
-        ax.set_xscale("log")  # anytime planners improve fastest early: a log axis shows both ends
-        ax.set_xlabel("time [s] (log)")
-        ax.set_ylabel("best path length [m]")
-        ax.set_title(f"{planner} on {scene}: best cost over time (one line per trial)")
-    ax.grid(True, alpha=0.3)
-    ax.legend()
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+def _run_peers(scene: Scene, planner: str, options: Any, args: argparse.Namespace) -> dict[str, dict[str, Any]]:
+    """OMPL's trials on the same seeds when ``--vs`` asks: {"ompl": ..., "ompl_native": ...} (each with the
+    OMPL planner's name, its trials and their summary)."""
+    if args.vs is None:
+        return {}
+    from .ompl_peer import OMPL_PLANNERS
+
+    out = {}
+    trials = _run_ompl(scene, planner, options, args.trials, args.seed)
+    out["ompl"] = {"planner": OMPL_PLANNERS[planner], "trials": trials, "summary": _peer(trials)}
+    if args.vs == "ompl-native":
+        trials = _run_native(scene, planner, options, args.trials, args.seed)
+        out["ompl_native"] = {"planner": OMPL_PLANNERS[planner], "trials": trials, "summary": _peer(trials)}
+    return out
+
+
+_PEER_LABELS = {"ompl": "OMPL", "ompl_native": "OMPL C++"}
 
 
 def run(args: argparse.Namespace) -> int:
@@ -235,10 +225,24 @@ def run(args: argparse.Namespace) -> int:
     if planner == "dynamic_rrt" and not scene.has_dynamic:
         raise OptionsError(f"dynamic_rrt needs a scene with a 'dynamic' section; {scene.name} has none "
                            "(try --scene seed_2d_dynamic)")
-    params = {k: v for k, v in vars(build_options(planner, args)).items()}
+    if args.vs == "ompl-native":
+        from .ompl_native import native_unavailable
+
+        reason = native_unavailable()
+        if reason is not None:
+            raise OptionsError(f"--vs ompl-native: {reason}")
+    if args.vs is not None:  # before any trial runs: a missing peer must not waste ours
+        from .ompl_peer import ompl_available
+
+        if not ompl_available():
+            raise OptionsError(f"--vs {args.vs}: OMPL's Python bindings do not import; install them with "
+                               "python -m pip install -e \".[peers]\"")
+    problem = Problem.from_scene(scene)
+    options = build_options(planner, args)
+    params = _with_step(options, problem)
     doc: dict[str, Any] = {"scene": scene.name, "planner": planner, "params": params}
     print(f"{planner} on {scene.name} ({scene.source}): {args.trials} trials, seeds {args.seed}.."
-          f"{args.seed + args.trials - 1}, step {resolve_step(params.get('step'), Problem.from_scene(scene)):.3g}")
+          f"{args.seed + args.trials - 1}, step {params.get('step', resolve_step(None, problem)):.3g}")
     if args.sweep:
         name, values = _parse_sweep(args.sweep)
         sweep = []
@@ -247,55 +251,48 @@ def run(args: argparse.Namespace) -> int:
             opts = build_options(planner, args, **{_SWEEPABLE[name]: v})
             trials = _run_ours(scene, planner, opts, args.trials, args.seed, f"{name}={v:g}")
             summary = summarize(trials)
-            sweep.append({"value": v, "params": dict(vars(opts)), "trials": trials, "summary": summary})
+            entry = {"value": v, "params": _with_step(opts, problem), "trials": trials, "summary": summary}
             rows.append((f"{name}={v:g}", summary))
+            for key, peer in _run_peers(scene, planner, opts, args).items():
+                entry[key] = peer
+                rows.append((f"  {_PEER_LABELS[key]} {peer['planner']}", peer["summary"]))
+            sweep.append(entry)
         _print_table(rows)
         doc["sweep"] = {"param": name, "results": sweep}
         doc["trials"] = []
         doc["summary"] = {}
         if args.plot:
-            _plot(args.plot, planner, scene.name, [], None, sweep, name)
+            from .plot import write_sweep_plot
+
+            write_sweep_plot(args.plot, planner, scene.name, sweep, name)
     else:
-        options = build_options(planner, args)
         trials = _run_ours(scene, planner, options, args.trials, args.seed, "rrtcore")
         doc["trials"] = trials
         doc["summary"] = summarize(trials)
         rows = [("rrtcore " + planner, doc["summary"])]
-        ompl_trials = native_trials = None
-        if args.vs == "ompl-native":
-            from .ompl_native import native_unavailable
-
-            reason = native_unavailable()
-            if reason is not None:
-                raise OptionsError(f"--vs ompl-native: {reason}")
-        if args.vs in ("ompl", "ompl-native"):
-            from .ompl_peer import OMPL_PLANNERS
-
-            ompl_trials = _run_ompl(scene, planner, options, args.trials, args.seed)
-            doc["ompl"] = {"planner": OMPL_PLANNERS[planner], "trials": ompl_trials, "summary": _peer(ompl_trials)}
-            rows.append(("OMPL " + OMPL_PLANNERS[planner], doc["ompl"]["summary"]))
-        if args.vs == "ompl-native":
-            native_trials = _run_native(scene, planner, options, args.trials, args.seed)
-            doc["ompl_native"] = {"planner": OMPL_PLANNERS[planner], "trials": native_trials,
-                                  "summary": _peer(native_trials)}
-            rows.append(("OMPL C++ " + OMPL_PLANNERS[planner], doc["ompl_native"]["summary"]))
+        peers = _run_peers(scene, planner, options, args)
+        for key, peer in peers.items():
+            doc[key] = peer
+            rows.append((f"{_PEER_LABELS[key]} {peer['planner']}", peer["summary"]))
         _print_table(rows)
-        for key, label in (("ompl", "OMPL"), ("ompl_native", "OMPL C++")):
-            if key not in doc:
-                continue
-            a, b = doc["summary"]["time_median_s"], doc[key]["summary"]["time_median_s"]
-            la, lb = doc["summary"]["length_median"], doc[key]["summary"]["length_median"]
+        for key, peer in peers.items():
+            label = _PEER_LABELS[key]
+            a, b = doc["summary"]["time_median_s"], peer["summary"]["time_median_s"]
+            la, lb = doc["summary"]["length_median"], peer["summary"]["length_median"]
             if a and b:
                 print(f"median time to first solution: rrtcore / {label} = {a / b:.2f} "
                       f"({'rrtcore' if a < b else label} faster by {max(a, b) / min(a, b):.2f}x)")
             if la and lb:
                 print(f"median path length: rrtcore / {label} = {la / lb:.4f}")
             print(f"{label} paths that cut an inflated obstacle (OMPL samples motions, rrtcore checks them "
-                  f"exactly): {doc[key]['summary']['clipping_rate']:.0%}")
+                  f"exactly): {peer['summary']['clipping_rate']:.0%}")
         if "exact_valid_rate" in doc["summary"]:
             print(f"rrtcore paths that pass the exact check: {doc['summary']['exact_valid_rate']:.0%}")
         if args.plot:
-            _plot(args.plot, planner, scene.name, trials, ompl_trials, None, None, native_trials)
+            from .plot import write_plot
+
+            write_plot(args.plot, planner, scene, options, trials, peers.get("ompl", {}).get("trials"),
+                       peers.get("ompl_native", {}).get("trials"))
     if args.json:
         args.json.write_text(json.dumps(doc, indent=1, default=float))
         print(f"wrote {args.json}")

@@ -104,3 +104,42 @@ def test_console_script_runs_as_a_process(tmp_path: Path) -> None:
     for flag in ("--scene", "--planner", "--trials", "--seed", "--goal-bias", "--step", "--max-iter", "--max-nodes",
                  "--time-limit", "--json", "--plot", "--vs", "--sweep"):
         assert flag in helptext
+
+
+@pytest.mark.parametrize("planner", ["rrt", "rrt_connect", "rrt_star"])
+def test_the_plot_draws_the_scene_with_the_tree_for_every_planner(planner: str, tmp_path: Path) -> None:
+    """rrt_connect's plot was once empty (it has no cost curve); every planner's shows its tree and path."""
+    from rrtcore.bench.plot import record_tree
+    from rrtcore.planners import get_planner
+    from rrtcore.scene import resolve_scene
+
+    png = tmp_path / "p.png"
+    extra = ["--max-nodes", "300"] if planner == "rrt_star" else []
+    assert main(["bench", "--scene", "seed_2d", "--planner", planner, "--trials", "2", "--plot", str(png),
+                 *extra]) == 0
+    assert png.stat().st_size > 20_000
+    options = get_planner(planner).make_options(**({"max_nodes": 300} if extra else {}))
+    edges, note = record_tree(resolve_scene("seed_2d"), planner, options, seed=0)
+    assert edges.shape[0] >= 3 and edges.shape[1:] == (2, 2) and "edges" in note
+
+
+def test_the_json_records_the_step_actually_used(tmp_path: Path) -> None:
+    from rrtcore.planners.base import resolve_step
+    from rrtcore.problem import Problem
+    from rrtcore.scene import resolve_scene
+
+    out = tmp_path / "s.json"
+    assert main(["bench", "--scene", "seed_2d", "--planner", "rrt_connect", "--trials", "1", "--json", str(out)]) == 0
+    step = json.loads(out.read_text())["params"]["step"]
+    assert step == resolve_step(None, Problem.from_scene(resolve_scene("seed_2d"))) > 0
+
+
+def test_a_sweep_against_ompl_runs_ompl_for_every_value(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    pytest.importorskip("ompl")  # an optional peer (pip install -e ".[peers]"), not one of our modules
+    out = tmp_path / "w.json"
+    assert main(["bench", "--scene", "seed_2d", "--planner", "rrt", "--trials", "2", "--sweep", "goal-bias=0.05,0.5",
+                 "--vs", "ompl", "--json", str(out)]) == 0
+    results = json.loads(out.read_text())["sweep"]["results"]
+    assert [r["ompl"]["planner"] for r in results] == ["RRT", "RRT"]
+    assert all(len(r["ompl"]["trials"]) == 2 for r in results)
+    assert capsys.readouterr().out.count("OMPL RRT") == 2
