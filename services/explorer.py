@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import time
 from pathlib import Path
 
 import numpy as np
@@ -63,10 +62,16 @@ ASSIGNER_GAIN = {"revenue": {"gain_mode": "visible", "info_radius": 3.0, "gain_w
 class BusPort:
     """The explorer core's surroundings on the bus (:class:`~rrtcore.exploration.explorer_io.ExplorerPort`): the
     live map, plan requests to the global planner (``rpc/plan``, answered at once), the controller's path
-    (``nav/path``), the goal and clusters for the recording, and the log."""
+    (``nav/path``), the goal and clusters for the recording, and the log.
+
+    A plan request names no planner: the global planner plans with the implementation it runs, so that
+    ``sapling swap global_planner IMPL`` takes effect (a request naming one overrides the service's). The
+    planners that answered are counted in :attr:`planners` (name -> plans), the last in :attr:`planner`."""
 
     def __init__(self, node: Node, live_map: LiveMap, planner: str) -> None:
-        self.node, self.map, self.planner = node, live_map, planner
+        self.node, self.map = node, live_map
+        self.planner = planner  # the one the run started with, until a plan says which answered
+        self.planners: dict[str, int] = {}
 
     def latest_map(self) -> StampedMap | None:
         return self.map.stamped_snapshot()
@@ -75,10 +80,13 @@ class BusPort:
         try:
             reply = self.node.request("plan", m.PlanRequest(start_x=request.start[0], start_y=request.start[1],
                                                             goal_x=request.goal[0], goal_y=request.goal[1],
-                                                            planner=self.planner, map_stamp_ns=request.map_stamp_ns,
+                                                            map_stamp_ns=request.map_stamp_ns,
                                                             inflation=request.inflation), timeout_s=10.0)
         except RequestError as exc:
             return PlanReply(request.id, error=str(exc))
+        if reply.planner:
+            self.planner = reply.planner
+            self.planners[reply.planner] = self.planners.get(reply.planner, 0) + 1
         return PlanReply(request.id, np.asarray(reply.path), reply.length)
 
     def send_path(self, points: np.ndarray) -> int:
@@ -108,7 +116,8 @@ class ExplorerNode:
                  inflation: float = BASE_INFLATION) -> None:
         self.node = node
         self.map = LiveMap()
-        self.core = Explorer(assigner, meter, BusPort(node, self.map, planner),
+        self.port = BusPort(node, self.map, planner)
+        self.core = Explorer(assigner, meter, self.port,
                              ExplorerOptions(inflation=inflation, goal_snap=GOAL_SNAP,
                                              escape_inflation=ESCAPE_INFLATION))
 
@@ -216,7 +225,9 @@ def main(argv: list[str] | None = None) -> int:
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--world", default="default", help="world name or map_server YAML (for coverage)")
     p.add_argument("--assigner", default="revenue", choices=["revenue", "umari", "nearest"])
-    p.add_argument("--planner", default="rrt_star", help="global planner to ask for (rrt_star, rrt_connect, ...)")
+    p.add_argument("--planner", default="rrt_star",
+                   help="the global planner the run starts with, for the record (plans come from whichever the "
+                        "global planner runs: a swap takes effect); explore.json names the one that answered last")
     p.add_argument("--until-coverage", type=float, default=1.0, help="end when coverage reaches this fraction")
     p.add_argument("--max-sim-time", type=float, default=900.0, help="end after this much sim time [s]")
     p.add_argument("--inflation", type=float, default=BASE_INFLATION,
@@ -264,7 +275,6 @@ def main(argv: list[str] | None = None) -> int:
         p.error(f"--pace-lead must be >= {PACE_CYCLE_S:g} s (one decision cycle), got {args.pace_lead:g}")
     world = resolve_world(args.world)
     meter = CoverageMeter(world, world.start[:2], args.inflation)
-    t_wall = time.monotonic()
     with Node("explorer", BusConfig.from_args(args), impl=args.assigner) as node:
         ex = ExplorerNode(node, Assigner(options), args.planner, meter, args.inflation)
         ex.map.attach(node)
@@ -319,10 +329,11 @@ def main(argv: list[str] | None = None) -> int:
         curve = ex.curve
         failure = run_failure(reason, curve[-1][1] if curve else 0.0, args.until_coverage, arm_outcome)
         write_service_metrics(args.run_dir, "explore", {
-            "world": world.name, "assigner": args.assigner, "planner": args.planner, "seed": args.seed,
+            "world": world.name, "assigner": args.assigner, "planner": ex.port.planner,
+            "plans_by_planner": ex.port.planners, "seed": args.seed,
             "min_gain": args.min_gain, "done_reason": reason, "final_coverage": curve[-1][1] if curve else 0.0,
             "t90_s": first_time_at(curve, 0.90), "t95_s": first_time_at(curve, 0.95),
-            "sim_time_s": (explore_end_ns or node.now_ns()) / 1e9, "wall_time_s": time.monotonic() - t_wall,
+            "sim_time_s": (explore_end_ns or node.now_ns()) / 1e9,
             "distance_m": ex.distance, **ex.stats, "outcome": "failed" if failure else "succeeded",
             "failure": failure, "coverage_curve": curve,
             **({"arm_task": arm.report} if arm is not None else {})})

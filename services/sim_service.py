@@ -276,7 +276,6 @@ def main(argv: list[str] | None = None) -> int:
     start = tuple(float(v) for v in args.start.split(",")) if args.start else world.start
     sim = Simulation(world_spec(world), start, lambda model: Lidar(model, n_beams=args.beams, max_range=args.range,
                                                       noise_std=args.noise, rng=args.seed))
-    t_wall = time.monotonic()
     with Node("sim", BusConfig.from_args(args), impl="mujoco") as node:
         service = SimService(node, sim, world_info(world), scan_hz=args.scan_hz, odom_hz=args.odom_hz,
                              joints_hz=args.odom_hz)
@@ -289,10 +288,9 @@ def main(argv: list[str] | None = None) -> int:
         node.ready()
         node.info(f"world {world.name}: {world.describe()}; start {start}; speed {args.speed}")
         service.run(speed, args.max_sim_time)
-        wall = time.monotonic() - t_wall
         stepping = service.stepping_wall[1] - service.stepping_wall[0]
         write_service_metrics(args.run_dir, "sim", {
-            "world": world.name, "sim_time_s": sim.time, "wall_time_s": wall, "stepping_wall_time_s": stepping,
+            "world": world.name, "sim_time_s": sim.time, "stepping_wall_time_s": stepping,
             "real_time_factor": sim.time / stepping if stepping > 0 else math.nan, "collisions": service.collisions,
             "scan_ms_median": float(np.median(service.scan_ms)) if service.scan_ms else None,
             "waits_for_controller": service.lag_waits, "arm_trajectories": service.arm_runs,

@@ -409,6 +409,7 @@ def run_explore(args: argparse.Namespace) -> int:
     doc = json.loads(piece.read_text())
     sim = run_dir / "metrics" / "sim.json"
     doc["collisions"] = json.loads(sim.read_text()).get("collisions") if sim.exists() else None
+    doc["wall_time_s"] = sup.wall_time_s()  # the run's, as in metrics.json and status.json
     print(f"[sapling] {doc['done_reason']}; coverage {doc['final_coverage']:.3f} at {doc['sim_time_s']:.0f} s of sim "
           f"time; goals {doc['goals_reached']}/{doc['goals_assigned']}, plan failures {doc['plan_failures']}")
     if args.json:

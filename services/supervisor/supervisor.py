@@ -117,7 +117,14 @@ class Supervisor:
         self.done_reason = ""
         self.exit_code = 0
         self.t0 = time.monotonic()
+        self.t_end: float | None = None  # when every child had stopped: the run's wall time is frozen there
         self._stop_event = threading.Event()
+
+    def wall_time_s(self) -> float:
+        """[s] of wall time since the supervisor started, up to the run's end once it ended: the one wall time
+        of a run (status.json's ``uptime_s`` and ``wall_time_s``, metrics.json's ``wall_time_s``, and the
+        ``wall_time_s`` of ``sapling explore --json``)."""
+        return round((self.t_end or time.monotonic()) - self.t0, 3)
 
     def _initial_impl(self, spec: ServiceSpec) -> str:
         impl = spec.fill(spec.impl, self.values)
@@ -364,7 +371,7 @@ class Supervisor:
                 host=st.host, rate_out_hz=st.rate_out_hz, handled=st.handled) for st in self.states.values()]
             rec = self._recording_text()
             foreign = self.foreign_tokens
-        return m.StatusReply(run=self.launch.name, run_dir=str(self.run_dir), uptime_s=round(now - self.t0, 2),
+        return m.StatusReply(run=self.launch.name, run_dir=str(self.run_dir), uptime_s=self.wall_time_s(),
                              services=rows, recording=rec, foreign_tokens=foreign)
 
     def _recording_text(self) -> str:
@@ -463,7 +470,11 @@ class Supervisor:
                 self.say(f"{self.run_dir / name} is written again")
 
     def _write_status(self) -> None:
-        self._write("status.json", lambda: write_json(self.run_dir / "status.json", self.status().to_dict()))
+        def write() -> None:
+            status = self.status().to_dict()
+            write_json(self.run_dir / "status.json", {**status, "wall_time_s": status["uptime_s"]})
+
+        self._write("status.json", write)
 
     # -- the run ----------------------------------------------------------------------------------
     def run(self, max_wall_s: float | None = None) -> int:
@@ -576,6 +587,7 @@ class Supervisor:
 
     def _finish(self) -> None:
         """After every child stopped: the files and the last words (never raises on a write error)."""
+        self.t_end = time.monotonic()
         rec = self.recording
         if rec is not None and rec.state == "truncated" and self.exit_code == 0:
             self.exit_code = EXIT_RECORDING_TRUNCATED
@@ -591,7 +603,7 @@ class Supervisor:
                               "rejected": st.rejected, "handler_errors": st.handler_errors, "cpu_s": st.cpu_s,
                               "exit_code": st.exit_code, "state": st.state} for st in self.states.values()}
         doc: dict[str, Any] = {"run": self.launch.name, "done_reason": self.done_reason,
-                               "wall_time_s": round(time.monotonic() - self.t0, 3), "services": services,
+                               "wall_time_s": self.wall_time_s(), "services": services,
                                "foreign_tokens": self.foreign_tokens, "exit_code": self.exit_code}
         if self.recording is not None:
             rec = self.recording

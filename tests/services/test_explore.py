@@ -65,6 +65,10 @@ def test_explore_the_default_world_swapping_the_planner_six_times(tmp_path: Path
     assert doc["plan_requests"] >= 3 and doc["plan_failures"] == 0, doc["done_reason"]
     assert set(doc) >= FIELDS
     assert doc["world"] == "default" and doc["assigner"] == "revenue"
+    # the swaps took effect (plan requests name no planner) and explore.json names what answered
+    assert set(doc["plans_by_planner"]) == {"rrt_connect", "rrt_star"}, doc["plans_by_planner"]
+    assert doc["planner"] in doc["plans_by_planner"]
+    assert doc["wall_time_s"] == metrics["wall_time_s"]  # the run's one wall time
     # a smoke test of the whole loop; coverage targets are benchmarks (README), not assertions here
     assert doc["final_coverage"] >= 0.6, doc["done_reason"]
     assert doc["goals_reached"] >= 3

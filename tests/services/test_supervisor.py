@@ -89,6 +89,9 @@ def test_scenario_end_stops_everything_and_exits_zero(tmp_path: Path) -> None:
     assert states["helper"]["state"] == "stopped" and states["scenario"]["state"] == "exited"
     assert (run_dir / "logs" / "helper.log").exists() and (run_dir / "logs" / "scenario.log").exists()
     assert not pid_alive(states["helper"]["pid"])
+    metrics = json.loads((run_dir / "metrics.json").read_text())  # one wall time in every file of the run
+    assert metrics["wall_time_s"] == status["wall_time_s"] == status["uptime_s"] > 2.0
+    assert all("wall_time_s" not in piece for piece in metrics["by_service"].values())
 
 
 @pytest.mark.slow
