@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.ndimage import distance_transform_edt
 
-from rrtcore.validate import LARGEST_LENGTH_M, check_number
+from rrtcore.validate import LARGEST_LENGTH_M, check_length
 
 from ..errors import MapFileError, WorldFileError
 from ..mapping import files as map_files
@@ -87,7 +87,7 @@ def load_map_server(yaml_path: str | Path) -> World:
     name = doc.get("sapling_name", path.stem)
     if not isinstance(name, str) or not name:
         raise WorldFileError(f"must be a non-empty name, got {name!r}", source=path, field="sapling_name")
-    height = check_number(doc.get("sapling_wall_height", DEFAULT_WALL_HEIGHT), low=0.0, strict=True, unit=" [m]",
+    height = check_length(doc.get("sapling_wall_height", DEFAULT_WALL_HEIGHT), positive=True,
                           error=lambda message: WorldFileError(message, source=path, field="sapling_wall_height"))
     rooms: list[Room] = []
     if "sapling_rooms" in doc:

@@ -50,6 +50,8 @@ CASES = [
      "obstacles[0].height: must be a finite number in (0, 1e+06] [m]; got 1e+308"),
     (["arm-plan", "--scene", "DATA/arm_cylinder_1e20.json", "--plot", "x.png"],
      "obstacles[0].height: must be a finite number in (0, 1e+06] [m]; got 1e+20"),
+    (["up", "--world", "DATA/map_origin_1e300.yaml"],
+     "map_origin_1e300.yaml: origin: must be [x, y, yaw] (finite numbers of magnitude <= 1e+06), got [1e+300"),
     (["arm-plan", "--plot", "x.jpgg"], "--plot x.jpgg: the extension must be one of"),
     (["arm-plan", "--seed", "-1"], "--seed must be an integer >= 0, got -1"),
 ]

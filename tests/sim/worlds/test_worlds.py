@@ -211,7 +211,10 @@ def test_load_png_and_wall_height(tmp_path: Path) -> None:
     ({"image": "nothere.pgm"}, "image", "does not exist"),
     ({"sapling_tour": "[1.0, 2.0, 3.0]"}, "sapling_tour", "2 per item"),
     ({"sapling_start": "[1.0, 2.0]"}, "sapling_start", "3 per item"),
-    ({"sapling_wall_height": 0}, "sapling_wall_height", "must be a finite number > 0 [m], got 0"),
+    ({"sapling_wall_height": 0}, "sapling_wall_height", "must be a finite number in (0, 1e+06] [m], got 0"),
+    ({"sapling_wall_height": 1e300}, "sapling_wall_height", "must be a finite number in (0, 1e+06] [m], got 1e+300"),
+    ({"origin": "[1e300, 0.0, 0.0]"}, "origin", "finite numbers of magnitude <= 1e+06"),
+    ({"sapling_start": "[1e7, 2.0, 0.0]"}, "sapling_start", "finite numbers of magnitude <= 1e+06"),
     ({"sapling_rooms": "[0, 0, 1, 1]", "sapling_room_names": "[a, b]"}, "sapling_room_names", "must list 1 names"),
 ])
 def test_load_errors_name_file_field_value(tmp_path: Path, fields: dict[str, object], field: str,
