@@ -4,8 +4,10 @@ value.
 
 The tree is recorded by planning the first trial's seed once more with tree events
 (:class:`~rrtcore.events.EventRecorder`), untimed: the reference planners draw the same samples as the compiled
-ones, so it is the tree of that trial. BIT* runs compiled only and emits no events: its panel shows the scene
-and the path, and says so.
+ones, so it is the tree of that trial. Under a time budget (``informed_rrt_star``, ``--time-limit``) the slower
+reference loop stops at the same budget with fewer nodes: its tree is that of a shorter search. A node budget
+replays exactly (``rrt_star``'s default 10,000 nodes costs about 8 s of reference planning). BIT* runs compiled
+only and emits no events: its panel shows the scene and the path, and says so.
 """
 
 from __future__ import annotations
