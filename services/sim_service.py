@@ -2,6 +2,12 @@
 collisions; takes base velocity commands and timed arm trajectories.
 
     python -m services.sim_service --world NAME|PATH.yaml [--start X,Y,YAW] [--speed F|max] [--run-dir DIR]
+                                   [--arm-task SCENE]
+
+With ``--arm-task`` the arm scene's obstacles are real bodies of the world (:mod:`sim.worlds.task_obstacles`):
+parked until the first arm trajectory arrives, then placed where the scene puts them for the arm as it stands,
+so that the arm touching one is a counted collision; their edges go out on ``sim/arm_obstacles`` for the
+recording.
 
 Sim time is the run's clock: everything is stamped with it. ``--speed 1`` keeps pace with the wall
 clock, ``--speed 4`` runs four times faster, ``--speed max`` as fast as the machine allows.
@@ -20,6 +26,7 @@ import numpy as np
 from sim.robot.lidar import Lidar
 from sim.simulation import Simulation
 from sim.worlds import resolve_world, world_spec
+from sim.worlds.task_obstacles import add_task_obstacles, place_task_obstacles
 
 from .bus import BoundedQueue, BusConfig, Node, add_bus_arguments
 from .bus import messages as m
@@ -42,8 +49,11 @@ class SimService:
 
     def __init__(self, node: Node, sim: Simulation, world_msg: m.WorldInfo, *, chunk_s: float = 0.01,
                  clock_hz: float = 50.0, odom_hz: float = 50.0, scan_hz: float = 10.0, joints_hz: float = 50.0,
-                 truth_hz: float = 10.0, world_period_s: float = 2.0, max_lag_s: float = 0.15) -> None:
+                 truth_hz: float = 10.0, world_period_s: float = 2.0, max_lag_s: float = 0.15,
+                 task_obstacles: tuple = ()) -> None:
         self.node = node
+        self.task_obstacles = task_obstacles  # the arm scene's (rrtcore.arm.obstacles), bodies of sim's model
+        self.task_edges: np.ndarray | None = None  # (n, 2, 3) [m] their world-frame edges once placed
         self.sim = sim
         self.world_msg = world_msg
         self.steps_per_chunk = max(1, round(chunk_s / sim.dt))
@@ -107,6 +117,11 @@ class SimService:
                     self.node.warn(f"rejected an arm trajectory: {exc}")
                     continue
                 self.node.info(f"executing an arm trajectory of {msg.t.shape[0]} samples, {float(msg.t[-1]):.2f} s")
+                if self.task_obstacles and self.task_edges is None:
+                    self.task_edges = place_task_obstacles(self.sim.model, self.sim.data, self.task_obstacles,
+                                                           self.sim.base_pose())
+                    self.node.info(f"placed the arm task's {len(self.task_obstacles)} obstacle(s) in the world")
+                    self.node.publish("arm_obstacles", m.TreeEdges(segments=self.task_edges))
                 self._arm = {"seq": msg.seq, "duration_s": float(msg.t[-1]), "errors": []}
                 self.node.publish("arm_status", m.ArmStatus(state="executing", trajectory_seq=msg.seq,
                                                             duration_s=float(msg.t[-1])))
@@ -168,6 +183,8 @@ class SimService:
         if self._due("world", now):
             self.world_msg.stamp_ns, self.world_msg.seq = now, 0
             node.publish("world", self.world_msg)
+            if self.task_edges is not None:  # again with the world, for a late joiner
+                node.publish("arm_obstacles", m.TreeEdges(segments=self.task_edges))
 
     def check_contacts(self) -> None:
         contacts = self.sim.contacts()
@@ -267,6 +284,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--noise", type=float, default=0.0, help="lidar range noise std [m] (default 0)")
     p.add_argument("--seed", type=int, default=0, help="seed of the lidar noise")
     p.add_argument("--run-dir", type=Path, default=None, help="write metrics/sim.json here at exit")
+    p.add_argument("--arm-task", default="none", metavar="SCENE",
+                   help="the arm scene whose obstacles become bodies of the world when the arm task starts "
+                        "(default none)")
     p.add_argument("--no-wait", action="store_true",
                    help="step at once instead of waiting for the supervisor's 'running' (for standalone use)")
     add_bus_arguments(p)
@@ -274,10 +294,18 @@ def main(argv: list[str] | None = None) -> int:
     speed = parse_speed(args.speed)
     world = resolve_world(args.world)
     start = tuple(float(v) for v in args.start.split(",")) if args.start else world.start
-    sim = Simulation(world_spec(world), start, lambda model: Lidar(model, n_beams=args.beams, max_range=args.range,
+    obstacles: tuple = ()
+    if args.arm_task not in ("", "none"):
+        from rrtcore.arm.scene import resolve_arm_scene
+
+        obstacles = resolve_arm_scene(args.arm_task).obstacles
+    spec = world_spec(world)
+    add_task_obstacles(spec, obstacles)
+    sim = Simulation(spec, start, lambda model: Lidar(model, n_beams=args.beams, max_range=args.range,
                                                       noise_std=args.noise, rng=args.seed))
     with Node("sim", BusConfig.from_args(args), impl="mujoco") as node:
-        service = SimService(node, sim, world_info(world), scan_hz=args.scan_hz, odom_hz=args.odom_hz,
+        service = SimService(node, sim, world_info(world), task_obstacles=obstacles, scan_hz=args.scan_hz,
+                             odom_hz=args.odom_hz,
                              joints_hz=args.odom_hz)
         node.subscribe("cmd_base", m.BaseCommand, service.on_command)
         node.subscribe("cmd_arm", m.ArmTrajectory, service.on_command)

@@ -23,6 +23,7 @@ import numpy as np
 from ..errors import OptionsError
 from ..validate import check_integer, check_output_file, check_plot_file
 from .errors import ArmError
+from .obstacles import wireframe
 from .retime import RETIME_METHODS
 from .scene import DEFAULT_ARM_SCENE, ArmScene, resolve_arm_scene, shipped_arm_scenes
 from .task_planner import PLANNERS
@@ -112,26 +113,6 @@ def run(args: argparse.Namespace) -> int:
     return 0 if result.success else 1
 
 
-def _obstacle_lines(ob: Any) -> list[np.ndarray]:
-    """Wireframe polylines (k, 3) of an obstacle, for the 3D view."""
-    c = np.asarray(ob.center)
-    if ob.kind == "box":
-        h = np.asarray(ob.size) / 2.0
-        corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * h + c
-        edges = [(0, 1), (2, 3), (4, 5), (6, 7), (0, 2), (1, 3), (4, 6), (5, 7), (0, 4), (1, 5), (2, 6), (3, 7)]
-        return [corners[[a, b]] for a, b in edges]
-    a = np.linspace(0.0, 2.0 * math.pi, 33)
-    if ob.kind == "sphere":
-        r = ob.radius
-        return [c + r * np.stack(v, axis=1) for v in ((np.cos(a), np.sin(a), 0 * a), (np.cos(a), 0 * a, np.sin(a)),
-                                                      (0 * a, np.cos(a), np.sin(a)))]
-    r, hz = ob.radius, ob.height / 2.0
-    rings = [c + np.stack([r * np.cos(a), r * np.sin(a), np.full_like(a, z)], axis=1) for z in (-hz, hz)]
-    posts = [c + np.array([[r * math.cos(t), r * math.sin(t), -hz], [r * math.cos(t), r * math.sin(t), hz]])
-             for t in np.linspace(0.0, 2.0 * math.pi, 4, endpoint=False)]
-    return rings + posts
-
-
 def write_plot(scene: ArmScene, result: Any, path: Path) -> None:
     """A PNG: joint positions, velocities and accelerations over time (one line per joint, the report's Fig.
     4.13) and a 3D view of the tool path (tree edges, raw and shortcut waypoints, the traced path, obstacles)."""
@@ -159,7 +140,7 @@ def write_plot(scene: ArmScene, result: Any, path: Path) -> None:
     for a, b in np.asarray(result.tree_edges):
         ax3.plot(*np.stack([a, b]).T, color="0.75", lw=0.5)
     for ob in scene.obstacles:
-        for line in _obstacle_lines(ob):
+        for line in wireframe(ob):
             ax3.plot(*line.T, color="tab:red", lw=0.8)
     raw, short, ee = result.task_waypoints_raw, result.task_waypoints, result.ee_path
     ax3.plot(*raw.T, "o--", color="tab:orange", ms=3, lw=0.8, label=f"raw ({len(raw)})")

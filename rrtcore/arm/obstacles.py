@@ -15,6 +15,7 @@ boxes and cylinders.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar
@@ -33,6 +34,8 @@ __all__ = [
     "SphereObstacle",
     "obstacle_from_dict",
     "obstacles_from_list",
+    "wireframe",
+    "wireframe_segments",
 ]
 
 Vec3 = tuple[float, float, float]
@@ -203,3 +206,30 @@ def obstacles_from_list(
     if isinstance(items, (str, bytes, Mapping)) or not isinstance(items, Sequence):
         raise ArmSceneError(f"must be a list of obstacles; got {items!r}", source=source, field=field)
     return tuple(obstacle_from_dict(item, source=source, field=f"{field}[{i}]") for i, item in enumerate(items))
+
+
+def wireframe(ob: Obstacle) -> list[NDArray[np.float64]]:
+    """Polylines (k, 3) [m] in frame {0} that draw ``ob``: a box's 12 edges, a sphere's three great circles, a
+    cylinder's two rings and four posts."""
+    c = np.asarray(ob.center, dtype=float)
+    if isinstance(ob, BoxObstacle):
+        h = np.asarray(ob.size) / 2.0
+        corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * h + c
+        edges = [(0, 1), (2, 3), (4, 5), (6, 7), (0, 2), (1, 3), (4, 6), (5, 7), (0, 4), (1, 5), (2, 6), (3, 7)]
+        return [corners[[a, b]] for a, b in edges]
+    a = np.linspace(0.0, 2.0 * math.pi, 33)
+    if isinstance(ob, SphereObstacle):
+        r = ob.radius
+        return [c + r * np.stack(v, axis=1) for v in ((np.cos(a), np.sin(a), 0 * a), (np.cos(a), 0 * a, np.sin(a)),
+                                                      (0 * a, np.cos(a), np.sin(a)))]
+    r, hz = ob.radius, ob.height / 2.0
+    rings = [c + np.stack([r * np.cos(a), r * np.sin(a), np.full_like(a, z)], axis=1) for z in (-hz, hz)]
+    posts = [c + np.array([[r * math.cos(t), r * math.sin(t), -hz], [r * math.cos(t), r * math.sin(t), hz]])
+             for t in np.linspace(0.0, 2.0 * math.pi, 4, endpoint=False)]
+    return rings + posts
+
+
+def wireframe_segments(obstacles: Sequence[Obstacle]) -> NDArray[np.float64]:
+    """(n, 2, 3) [m] the segments of every obstacle's :func:`wireframe`, in frame {0}."""
+    segs = [np.stack([line[:-1], line[1:]], axis=1) for ob in obstacles for line in wireframe(ob)]
+    return np.concatenate(segs) if segs else np.empty((0, 2, 3))

@@ -63,6 +63,8 @@ KEYS: dict[str, KeySpec] = {
                 description="timed arm trajectory"),
         KeySpec("arm_status", "sim/arm_status", m.ArmStatus, "sim",
                 description="the arm's execution state: executing, or done with the tracking errors"),
+        KeySpec("arm_obstacles", "sim/arm_obstacles", m.TreeEdges, "sim", rate_hz=0.5,
+                description="the arm task's obstacles, placed in the world when the task starts: edges (n, 2, 3) [m]"),
         KeySpec("arm_tree", "arm/tree", m.TreeEdges, "arm_planner", max_bytes=16 * MIB,
                 description="the arm planner's task-space tree"),
         KeySpec("arm_path", "arm/path", m.Path, "arm_planner", max_bytes=8 * MIB,

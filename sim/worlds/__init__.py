@@ -7,6 +7,8 @@
   :func:`generate_default` (the procedural generator);
 * :mod:`~.mjcf`: :func:`world_spec` (the world in MuJoCo, with the robot), :func:`world_mjcf` (as text);
 * :mod:`~.cell_boxes`: :func:`merge_cells`, :func:`boxes_from_cells`, :func:`rasterize_boxes`;
+* :mod:`~.tour`: :func:`~.tour.generate_tour` (a tour for a map without one);
+* :mod:`~.task_obstacles`: the arm task's obstacles as MuJoCo bodies of the world;
 * :mod:`~.constants`: the clearances, heights, kinds and the default world's file (``default.yaml`` here);
 * :mod:`sim.errors`: :class:`WorldError`, :class:`WorldFileError`.
 """

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from mcap.reader import make_reader
 
 from services.bus import BusConfig, Node, RequestError, free_tcp_endpoint
 from services.bus import messages as m
@@ -84,3 +85,12 @@ def test_the_main_job_explores_then_runs_the_arm_task(tmp_path: Path) -> None:
     assert len(runs) == 1 and runs[0]["tracking_error_max_rad"] < 0.05
     assert metrics["services"]["arm_planner"]["state"] == "stopped"
     assert (run / "run.rrd").stat().st_size > 0
+    # the task's obstacles were real bodies (a touch would be a counted collision) and went to the recording
+    assert "placed the arm task's 1 obstacle(s) in the world" in (run / "logs" / "sim.log").read_text()
+    assert metrics["collisions"] == 0
+    topics = set()
+    for segment in sorted(run.glob("run-*.mcap")):
+        with segment.open("rb") as f:
+            summary = make_reader(f).get_summary()
+            topics |= {c.topic for c in summary.channels.values()} if summary else set()
+    assert "sapling/robot0/sim/arm_obstacles" in topics, sorted(topics)
