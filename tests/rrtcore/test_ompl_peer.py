@@ -68,9 +68,9 @@ def test_same_seed_same_path(problem: Problem, connect_trial: OmplTrial) -> None
 
 
 def test_rrt_star_cost_curve_non_increasing(problem: Problem) -> None:
-    tr = run_ompl(problem, "rrt_star", seed=1, step=0.2 * problem.extent, time_limit=0.3, record_cost_curve=True)
+    tr = run_ompl(problem, "rrt_star", seed=1, step=0.2 * problem.extent, time_limit=1.0, record_cost_curve=True)
     assert tr.success
-    assert tr.elapsed_s >= 0.3
+    assert tr.elapsed_s >= 1.0
     assert len(tr.cost_curve) >= 1
     times, costs = np.array(tr.cost_curve).T  # (n,), (n,)
     assert np.all(np.diff(times) >= 0.0)

@@ -102,7 +102,7 @@ def test_garbage_on_every_key_crashes_nothing(tmp_path: Path) -> None:
     proc = up(tmp_path / "run", endpoint, "--world", "house_small", "--max-sim-time", "60", speed="3")
     try:
         before = wait_all_ready(endpoint)
-        sent = attack(endpoint, 5.0)
+        sent = attack(endpoint, 5.0, at_least=51)
         assert sent["random"] > 50 and sent["nan"] > 50 and sent["truncated"] > 50 and sent["token"] > 0
         after = status(endpoint)
         assert after is not None, "the supervisor stopped answering"

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import threading
+import time
 from collections import Counter
 
 import numpy as np
@@ -152,8 +153,14 @@ class Vandal:
         self.stop()
 
 
-def attack(endpoint: str, seconds: float, robot: str = "robot0") -> Counter[str]:
-    """Attack for ``seconds`` of wall time; what was sent, by kind."""
+def attack(endpoint: str, seconds: float, robot: str = "robot0", at_least: int = 0,
+           max_seconds: float = 60.0) -> Counter[str]:
+    """Attack for ``seconds`` of wall time, and on until at least ``at_least`` of each of random, nan and
+    truncated copies were sent (a loaded machine sends fewer per second), at most ``max_seconds``; what was
+    sent, by kind."""
     with Vandal(endpoint, robot) as v:
         v.wait(seconds)
+        end = time.monotonic() + max_seconds - seconds
+        while min(v.sent[k] for k in ("random", "nan", "truncated")) < at_least and time.monotonic() < end:
+            v.wait(0.2)
     return v.sent
