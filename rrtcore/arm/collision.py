@@ -48,7 +48,9 @@ import fcl
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..kernels.backend import BACKENDS, default_backend
 from ..validate import check_number
+from . import collision_filter as cf
 from .constants import (
     ARM_DOF,
     ARM_LOWER_LIMITS,
@@ -61,7 +63,7 @@ from .constants import (
 )
 from .description import link_shapes
 from .errors import ArmCollisionError, ArmError, ArmSceneError
-from .mdh import fk_mdh_batch, joint_placements
+from .mdh import fk_mdh_batch, joint_placements, link_terms
 from .obstacles import BoxObstacle, CylinderObstacle, Obstacle, SphereObstacle, obstacle_from_dict
 
 __all__ = [
@@ -517,7 +519,11 @@ class ArmCollisionModel:
         include_base: bool = True,
         tool: ToolGeometry | None = None,
         table: BoxObstacle | None = None,
+        backend: str = "auto",
     ) -> None:
+        if backend not in BACKENDS:
+            raise ArmError(f"unknown collision backend {backend!r}; choose one of: {', '.join(BACKENDS)}")
+        self._compiled = backend == "compiled" or (backend == "auto" and default_backend() == "compiled")
         check_number(clearance, low=0.0, unit=" [m]", got="; got",
                      error=lambda message: ArmSceneError(message, field="clearance"))
         if tool is not None and not isinstance(tool, ToolGeometry):
@@ -631,6 +637,50 @@ class ArmCollisionModel:
             self._template_nominal[3:, n + s] = st.extent_nominal
         self._collide_pairs = self._pair_table(geom.checked)
         self._distance_pairs = self._pair_table(geom.self_pairs)
+        self._filter_args = self._filter_arrays()
+
+    def _filter_arrays(self) -> tuple[NDArray, ...]:
+        """The compiled filter's description of the parts, the statics and the collide pairs
+        (:func:`rrtcore.arm.collision_filter.filter_batch`)."""
+        geom = self._geom
+        on = [geom.parts[k] for k in geom.moving]
+        frame = np.array([p.frame for p in on], dtype=np.int64)
+        loc_c = np.array([p.centre for p in on], dtype=np.float64)
+        loc_a = np.array([p.axis for p in on], dtype=np.float64)
+        radius = np.array([p.radius for p in on], dtype=np.float64)
+        cyl = np.array([not p.capsule for p in on], dtype=np.bool_)
+        s_count = len(self._statics)
+        kind = np.full(s_count, cf.STATIC_BOX, dtype=np.int64)
+        lo, hi = np.zeros((s_count, 3)), np.zeros((s_count, 3))
+        p0, p1, rad = np.zeros((s_count, 3)), np.zeros((s_count, 3)), np.zeros(s_count)
+        c = self._clearance
+        obstacle_of = {f"obstacle[{i}]": ob for i, ob in enumerate(self._obstacles)}
+        for s, st in enumerate(self._statics):
+            lo[s], hi[s] = st.centre - st.extent, st.centre + st.extent
+            if st.part >= 0:  # link0's parts: capsules around their axis segments
+                part = geom.parts[st.part]
+                centre, axis = np.array(part.centre), np.array(part.axis)
+                kind[s] = cf.STATIC_CAPSULE
+                p0[s], p1[s], rad[s] = centre - part.half_length * axis, centre + part.half_length * axis, part.radius
+            elif isinstance(obstacle_of.get(st.name), SphereObstacle):
+                ob = obstacle_of[st.name]
+                kind[s] = cf.STATIC_CAPSULE
+                p0[s] = p1[s] = np.array(ob.center)
+                rad[s] = ob.radius + c
+        table = self._collide_pairs
+        return (np.ascontiguousarray(link_terms()), frame, loc_c, loc_a, np.ascontiguousarray(geom.half_length), radius,
+                cyl, kind, lo, hi, p0, p1, rad, table.first, table.second)
+
+    def _filtered(self, qs: NDArray[np.float64]
+                  ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_]]:
+        """qs (B, 6) -> moving centres, axes (B, 3, n), candidate pairs (B, P) and (B,) any candidate: the
+        compiled filter (module docstring of :mod:`rrtcore.arm.collision_filter`)."""
+        qs = np.ascontiguousarray(qs, dtype=np.float64)
+        b, n, p = qs.shape[0], len(self._geom.moving), self._collide_pairs.first.shape[0]
+        centre, axis = np.empty((b, 3, n)), np.empty((b, 3, n))
+        cand, bound = np.empty((b, p), dtype=np.bool_), np.empty((b, p))
+        hit = cf.filter_batch(qs, *self._filter_args[:13], *self._filter_args[13:], centre, axis, cand, bound)
+        return centre, axis, cand, hit
 
     def _pair_table(self, self_pairs: Sequence[tuple[int, int]]) -> _PairTable:
         """Every part against the environment statics (but link0/link1 against the base), then ``self_pairs``."""
@@ -729,10 +779,14 @@ class ArmCollisionModel:
 
     def _first_collision(self, qs: NDArray[np.float64]) -> int:
         """Index of the first configuration of qs (B, 6) in collision, in order, or -1."""
-        centre, axis, x = self._layout(qs)
-        overlap = self._overlap(x, self._collide_pairs)  # (B, P)
+        if self._compiled:
+            centre, axis, overlap, any_pair = self._filtered(qs)
+        else:
+            centre, axis, x = self._layout(qs)
+            overlap = self._overlap(x, self._collide_pairs)  # (B, P)
+            any_pair = overlap.any(axis=1)
         lookup = self._lookup_batch(qs)
-        for b in np.flatnonzero(lookup | overlap.any(axis=1)).tolist():
+        for b in np.flatnonzero(lookup | any_pair).tolist():
             if lookup[b] or self._narrow(centre[b], axis[b], np.flatnonzero(overlap[b]), first_only=True):
                 return b
         return -1
@@ -743,6 +797,10 @@ class ArmCollisionModel:
         q = _check_q(q)
         if self._lookup_hits(q.tolist(), first_only=True):
             return True
+        if self._compiled:
+            centre, axis, cand, _ = self._filtered(q[None])
+            candidates = np.flatnonzero(cand[0])
+            return bool(candidates.size) and bool(self._narrow(centre[0], axis[0], candidates, first_only=True))
         centre, axis, x = self._layout(q)
         candidates = np.flatnonzero(self._overlap(x, self._collide_pairs))
         return bool(candidates.size) and bool(self._narrow(centre, axis, candidates, first_only=True))
@@ -752,10 +810,14 @@ class ArmCollisionModel:
         qs = np.asarray(qs, dtype=np.float64)
         if qs.ndim != 2 or qs.shape[1] != ARM_DOF:
             raise ArmError(f"qs must have shape (B, {ARM_DOF}); got shape {qs.shape}")
-        centre, axis, x = self._layout(qs)
-        overlap = self._overlap(x, self._collide_pairs)
+        if self._compiled:
+            centre, axis, overlap, any_pair = self._filtered(qs)
+        else:
+            centre, axis, x = self._layout(qs)
+            overlap = self._overlap(x, self._collide_pairs)
+            any_pair = overlap.any(axis=1)
         out = self._lookup_batch(qs)
-        for b in np.flatnonzero(~out & overlap.any(axis=1)).tolist():
+        for b in np.flatnonzero(~out & any_pair).tolist():
             out[b] = bool(self._narrow(centre[b], axis[b], np.flatnonzero(overlap[b]), first_only=True))
         return out
 

@@ -27,6 +27,7 @@ __all__ = [
     "fk_mdh",
     "fk_mdh_batch",
     "joint_placements",
+    "link_terms",
     "mdh_arrays",
     "mdh_transform",
 ]
@@ -127,6 +128,12 @@ def fk_mdh_batch(
 
 
 _TERMS = _link_terms(MDH_TABLE)
+
+
+def link_terms() -> NDArray[np.float64]:
+    """(3, 6, 4, 4) read-only K of the arm's MDH table: ``T(i-1, i)(q_i) = K[0, i] + cos q_i K[1, i] +
+    sin q_i K[2, i]`` (what compiled kernels multiply out)."""
+    return _TERMS
 _TOOL_IS_IDENTITY = bool(np.array_equal(TOOL_TRANSFORM, _EYE4))
 
 
