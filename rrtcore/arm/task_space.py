@@ -31,13 +31,15 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..kernels.backend import BACKENDS, default_backend
 from ..validate import check_number
 from .collision import MIN_EDGE_STEP, ArmCollisionModel
-from .constants import ARM_DOF, TOOL_TRANSFORM
+from .constants import ARM_DOF, ARM_LOWER_LIMITS, ARM_UPPER_LIMITS, TOOL_TRANSFORM
 from .errors import ArmError, IKError
-from .mdh import fk_mdh_batch
+from .mdh import fk_mdh_batch, link_terms
 from .pieper import ARM_GEOMETRY, ik_nearest, wrap_into_limits
 from .scene import ArmLimits
+from .track_kernel import TRACK_FALLBACK, track_points
 
 __all__ = [
     "FAILURE_KINDS",
@@ -95,13 +97,18 @@ class FixedOrientationIK:
 
     rotation (3, 3): the tool orientation in frame {0} (orthonormal). :meth:`branches` evaluates every branch for
     (k, 3) positions at once; :meth:`track` follows positions from a configuration, nearest branch first, as
-    repeated ``ik_nearest`` calls would.
+    repeated ``ik_nearest`` calls would. backend: ``"auto"`` (``RRTCORE_BACKEND``, compiled by default),
+    ``"compiled"`` (:mod:`rrtcore.arm.track_kernel` for :meth:`track`, the numpy code where it defers) or
+    ``"reference"`` (numpy only).
     """
 
-    def __init__(self, rotation: ArrayLike) -> None:
+    def __init__(self, rotation: ArrayLike, *, backend: str = "auto") -> None:
         rot = np.asarray(rotation, dtype=np.float64)
         if rot.shape != (3, 3) or np.abs(rot.T @ rot - np.eye(3)).max() > 1e-6:
             raise ArmError(f"rotation must be a (3, 3) rotation matrix; got {rot.tolist()}")
+        if backend not in BACKENDS:
+            raise ArmError(f"unknown IK backend {backend!r}; choose one of: {', '.join(BACKENDS)}")
+        self._compiled = backend == "compiled" or (backend == "auto" and default_backend() == "compiled")
         self.rotation = rot
         pose = np.eye(4)
         pose[:3, :3] = rot
@@ -109,6 +116,12 @@ class FixedOrientationIK:
         self._flange_rot = flange[:3, :3]
         self._flange_off = flange[:3, 3]  # flange origin = p + this (rotation fixed)
         self._wrist_off = self._flange_off - ARM_GEOMETRY.d6 * self._flange_rot[:, 2]  # wrist centre = p + this
+        g = ARM_GEOMETRY
+        self._kernel_args = (np.ascontiguousarray(self._wrist_off), np.ascontiguousarray(self._flange_rot),
+                             np.array([g.d1, g.a2, g.d4]), np.ascontiguousarray(_OFFSETS),
+                             np.asarray(ARM_LOWER_LIMITS, dtype=np.float64),
+                             np.asarray(ARM_UPPER_LIMITS, dtype=np.float64), np.ascontiguousarray(link_terms()),
+                             np.ascontiguousarray(_TOOL), np.ascontiguousarray(rot))
 
     def pose(self, p: ArrayLike) -> NDArray[np.float64]:
         """(4, 4) the tool pose at position p (3,) [m] with the fixed orientation."""
@@ -167,9 +180,14 @@ class FixedOrientationIK:
         """Follow positions (k, 3) [m] from q_start (6,): (k, 6) the solutions, each the one nearest the previous,
         and the index of the first point without a solution within the limits (k when all have one; rows from
         there on are undefined). Equal to ``ik_nearest(pose(points[i]), q[i - 1])`` row by row."""
-        pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        pts = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
         prev = np.asarray(q_start, dtype=np.float64)
         k = pts.shape[0]
+        if self._compiled and k:
+            out = np.empty((k, ARM_DOF))
+            good = track_points(pts, np.ascontiguousarray(prev), *self._kernel_args[:8], self._kernel_args[8], out)
+            if good != TRACK_FALLBACK:
+                return out, int(good)
         q, ok, singular = self.branches(pts, prev)  # 2 pi shifts nearest the start (only joint 6 spans 2 pi)
         out = np.empty((k, ARM_DOF))
         if not singular.any():

@@ -10,7 +10,7 @@ from numpy.typing import NDArray
 import rrtcore.arm.task_planner as planner_module
 import rrtcore.arm.task_space as space_module
 from rrtcore.arm.collision import ArmCollisionModel
-from rrtcore.arm.constants import ARM_HOME
+from rrtcore.arm.constants import ARM_HOME, ARM_LOWER_LIMITS, ARM_UPPER_LIMITS
 from rrtcore.arm.errors import ArmError, IKError
 from rrtcore.arm.kinematics import ArmKinematics, pose_error
 from rrtcore.arm.mdh import fk_mdh_batch
@@ -90,6 +90,38 @@ def test_track_equals_repeated_ik_nearest() -> None:
             np.testing.assert_allclose(got[i], prev, atol=1e-9)
             compared += 1
     assert compared > 400
+
+
+@pytest.mark.parametrize("random_rotation", [False, True])
+def test_compiled_track_equals_the_reference(random_rotation: bool) -> None:
+    """The compiled tracker (rrtcore.arm.track_kernel) against the numpy one, on the report's orientation and on
+    random ones, segments from random configurations (some leave the reach or the limits)."""
+    rng = np.random.default_rng(5)
+    compared = failures = 0
+    for _ in range(150):
+        q0 = rng.uniform(ARM_LOWER_LIMITS, ARM_UPPER_LIMITS)
+        pose = tool_poses(q0)[0]
+        rot = pose[:3, :3] if random_rotation else np.array(R)
+        if not random_rotation:
+            sols = ik_all(FixedOrientationIK(R).pose(pose[:3, 3]))
+            if len(sols) == 0:
+                continue
+            q0 = sols[rng.integers(len(sols))]
+        compiled, reference = FixedOrientationIK(rot, backend="compiled"), FixedOrientationIK(rot, backend="reference")
+        p0 = tool_poses(q0)[0, :3, 3]
+        pts = p0 + np.linspace(0.0, 1.0, 11)[1:, None] * rng.normal(scale=0.08, size=3)
+        got, good = compiled.track(pts, q0)
+        want, good_ref = reference.track(pts, q0)
+        assert good == good_ref
+        np.testing.assert_allclose(got[:good], want[:good], atol=1e-12, rtol=0)
+        compared += good
+        failures += good < pts.shape[0]
+    assert compared > 500 and failures > 5
+
+
+def test_unknown_ik_backend_is_refused() -> None:
+    with pytest.raises(ArmError, match="unknown IK backend 'gpu'; choose one of: auto, compiled, reference"):
+        FixedOrientationIK(R, backend="gpu")
 
 
 def test_branches_at_a_wrist_singularity_fall_back_to_ik_nearest() -> None:
