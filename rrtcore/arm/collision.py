@@ -649,38 +649,60 @@ class ArmCollisionModel:
         loc_a = np.array([p.axis for p in on], dtype=np.float64)
         radius = np.array([p.radius for p in on], dtype=np.float64)
         cyl = np.array([not p.capsule for p in on], dtype=np.bool_)
+        half = np.ascontiguousarray(geom.half_length, dtype=np.float64)
+        rad_in = np.where(cyl, np.minimum(radius, half), radius)  # a cylinder holds this capsule
+        half_in = np.where(cyl, half - rad_in, half)
         s_count = len(self._statics)
         kind = np.full(s_count, cf.STATIC_BOX, dtype=np.int64)
         lo, hi = np.zeros((s_count, 3)), np.zeros((s_count, 3))
         p0, p1, rad = np.zeros((s_count, 3)), np.zeros((s_count, 3)), np.zeros(s_count)
+        in_kind = np.full(s_count, cf.STATIC_BOX, dtype=np.int64)
+        in_p0, in_p1, in_r = np.zeros((s_count, 3)), np.zeros((s_count, 3)), np.zeros(s_count)
+        exact = np.ones(s_count, dtype=np.bool_)
         c = self._clearance
         obstacle_of = {f"obstacle[{i}]": ob for i, ob in enumerate(self._obstacles)}
+        z = np.array([0.0, 0.0, 1.0])
         for s, st in enumerate(self._statics):
             lo[s], hi[s] = st.centre - st.extent, st.centre + st.extent
+            ob = obstacle_of.get(st.name)
             if st.part >= 0:  # link0's parts: capsules around their axis segments
                 part = geom.parts[st.part]
                 centre, axis = np.array(part.centre), np.array(part.axis)
-                kind[s] = cf.STATIC_CAPSULE
+                kind[s] = in_kind[s] = cf.STATIC_CAPSULE
                 p0[s], p1[s], rad[s] = centre - part.half_length * axis, centre + part.half_length * axis, part.radius
-            elif isinstance(obstacle_of.get(st.name), SphereObstacle):
-                ob = obstacle_of[st.name]
-                kind[s] = cf.STATIC_CAPSULE
-                p0[s] = p1[s] = np.array(ob.center)
-                rad[s] = ob.radius + c
+                if part.capsule:
+                    in_p0[s], in_p1[s], in_r[s] = p0[s], p1[s], rad[s]
+                else:
+                    r_in = min(part.radius, part.half_length)
+                    h_in = part.half_length - r_in
+                    in_p0[s], in_p1[s], in_r[s] = centre - h_in * axis, centre + h_in * axis, r_in
+                    exact[s] = False
+            elif isinstance(ob, SphereObstacle):
+                kind[s] = in_kind[s] = cf.STATIC_CAPSULE
+                p0[s] = p1[s] = in_p0[s] = in_p1[s] = np.array(ob.center)
+                rad[s] = in_r[s] = ob.radius + c
+            elif isinstance(ob, CylinderObstacle):  # outer: its AABB; inner: the capsule inside it
+                big = ob.inflated(c) if c > 0.0 else ob
+                r_in = min(big.radius, big.height / 2.0)
+                h_in = big.height / 2.0 - r_in
+                in_kind[s] = cf.STATIC_CAPSULE
+                in_p0[s], in_p1[s], in_r[s] = np.array(big.center) - h_in * z, np.array(big.center) + h_in * z, r_in
+                exact[s] = False
         table = self._collide_pairs
-        return (np.ascontiguousarray(link_terms()), frame, loc_c, loc_a, np.ascontiguousarray(geom.half_length), radius,
-                cyl, kind, lo, hi, p0, p1, rad, table.first, table.second)
+        return (np.ascontiguousarray(link_terms()), frame, loc_c, loc_a, half, radius, cyl, half_in, rad_in,
+                kind, lo, hi, p0, p1, rad, in_kind, in_p0, in_p1, in_r, exact, table.first, table.second,
+                self._lookup_joint, self._lookup_lo, self._lookup_hi)
 
     def _filtered(self, qs: NDArray[np.float64]
-                  ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_]]:
-        """qs (B, 6) -> moving centres, axes (B, 3, n), candidate pairs (B, P) and (B,) any candidate: the
-        compiled filter (module docstring of :mod:`rrtcore.arm.collision_filter`)."""
+                  ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_], NDArray[np.int8]]:
+        """qs (B, 6) -> moving centres, axes (B, 3, n), the pairs FCL must decide (B, P) and the (B,) status
+        (0 free, 1 in collision, 2 undecided): the compiled filter (:mod:`rrtcore.arm.collision_filter`)."""
         qs = np.ascontiguousarray(qs, dtype=np.float64)
         b, n, p = qs.shape[0], len(self._geom.moving), self._collide_pairs.first.shape[0]
         centre, axis = np.empty((b, 3, n)), np.empty((b, 3, n))
         cand, bound = np.empty((b, p), dtype=np.bool_), np.empty((b, p))
-        hit = cf.filter_batch(qs, *self._filter_args[:13], *self._filter_args[13:], centre, axis, cand, bound)
-        return centre, axis, cand, hit
+        status = cf.filter_batch(qs, *self._filter_args, centre, axis, cand, bound)
+        return centre, axis, cand, status
 
     def _pair_table(self, self_pairs: Sequence[tuple[int, int]]) -> _PairTable:
         """Every part against the environment statics (but link0/link1 against the base), then ``self_pairs``."""
@@ -778,27 +800,52 @@ class ArmCollisionModel:
         return ((self._lookup_lo <= theta) & (theta <= self._lookup_hi)).any(axis=1)
 
     def _first_collision(self, qs: NDArray[np.float64]) -> int:
-        """Index of the first configuration of qs (B, 6) in collision, in order, or -1."""
+        """Index of the first configuration of qs (B, 6) in collision, in order, or -1 (compiled: in chunks of
+        growing size, so that an early collision stops the filter too)."""
+        if self._compiled and qs.shape[0] > 16:
+            start, size = 0, 8
+            while start < qs.shape[0]:
+                hit = self._first_collision_chunk(qs[start:start + size])
+                if hit >= 0:
+                    return start + hit
+                start += size
+                size = min(2 * size, 64)
+            return -1
+        return self._first_collision_chunk(qs)
+
+    def _first_collision_chunk(self, qs: NDArray[np.float64]) -> int:
         if self._compiled:
-            centre, axis, overlap, any_pair = self._filtered(qs)
+            centre, axis, overlap, status = self._filtered(qs)  # the lookups included
+            lookup = status == 1
+            any_pair = status == 2
         else:
             centre, axis, x = self._layout(qs)
             overlap = self._overlap(x, self._collide_pairs)  # (B, P)
             any_pair = overlap.any(axis=1)
-        lookup = self._lookup_batch(qs)
+            lookup = self._lookup_batch(qs)
         for b in np.flatnonzero(lookup | any_pair).tolist():
             if lookup[b] or self._narrow(centre[b], axis[b], np.flatnonzero(overlap[b]), first_only=True):
                 return b
         return -1
 
     # -------------------------------------------------------------------------------------------- checks
+    def first_collision(self, qs: ArrayLike) -> int:
+        """Index of the first configuration of qs (B, 6) [rad] that collides, in order, or -1 (one compiled or
+        vectorised filter over the batch, then FCL in order until a hit)."""
+        qs = np.asarray(qs, dtype=np.float64)
+        if qs.ndim != 2 or qs.shape[1] != ARM_DOF:
+            raise ArmError(f"qs must have shape (B, {ARM_DOF}); got shape {qs.shape}")
+        return self._first_collision(qs) if qs.shape[0] else -1
+
     def in_collision(self, q: ArrayLike) -> bool:
         """Whether q (6,) [rad] collides: self, or within ``clearance`` of the obstacles, table or base."""
         q = _check_q(q)
         if self._lookup_hits(q.tolist(), first_only=True):
             return True
         if self._compiled:
-            centre, axis, cand, _ = self._filtered(q[None])
+            centre, axis, cand, status = self._filtered(q[None])
+            if status[0] == 1:
+                return True
             candidates = np.flatnonzero(cand[0])
             return bool(candidates.size) and bool(self._narrow(centre[0], axis[0], candidates, first_only=True))
         centre, axis, x = self._layout(q)
@@ -811,12 +858,14 @@ class ArmCollisionModel:
         if qs.ndim != 2 or qs.shape[1] != ARM_DOF:
             raise ArmError(f"qs must have shape (B, {ARM_DOF}); got shape {qs.shape}")
         if self._compiled:
-            centre, axis, overlap, any_pair = self._filtered(qs)
+            centre, axis, overlap, status = self._filtered(qs)  # the lookups included
+            out = status == 1
+            any_pair = status == 2
         else:
             centre, axis, x = self._layout(qs)
             overlap = self._overlap(x, self._collide_pairs)
             any_pair = overlap.any(axis=1)
-        out = self._lookup_batch(qs)
+            out = self._lookup_batch(qs)
         for b in np.flatnonzero(~out & any_pair).tolist():
             out[b] = bool(self._narrow(centre[b], axis[b], np.flatnonzero(overlap[b]), first_only=True))
         return out

@@ -1,4 +1,4 @@
-"""The compiled fast filter of the arm's collision checks: bounding capsules against boxes and capsules.
+"""The compiled fast filter of the arm's collision checks: capsules against boxes and capsules.
 
 :class:`~rrtcore.arm.collision.ArmCollisionModel` decides a configuration with FCL on every part pair whose
 bounding boxes overlap. This module computes, for a batch of configurations in one numba call, the MDH forward
@@ -13,10 +13,12 @@ distance** between the two shapes:
 * the bound is the exact segment-segment or segment-box distance minus the radii (a box contains its
   cylinder and a capsule its cylinder, so the bound never exceeds the true distance).
 
-A pair is a **candidate** only when its bounding boxes overlap (the reference's test, kept) and its bound is at
-most :data:`FILTER_SLACK`; only candidates go on to FCL, so the filter changes no answer: it skips pairs that
-are certainly apart (by more than a micrometre, far above FCL's own tolerance). The numpy reference of the same
-quantities (:func:`lower_bounds_reference`) is what the tests compare the kernel against.
+A pair is **free** when its bounding boxes do not overlap (the reference's test, kept) or its bound exceeds
+:data:`FILTER_SLACK`; **in collision** when shapes contained in the true ones (the same capsules, spheres and
+boxes; for a cylinder the capsule inside it) are more than the slack into each other; otherwise FCL decides it.
+So the filter changes no answer except within a micrometre of contact, where FCL's own answer is not repeatable,
+and FCL sees only the pairs that involve a cylinder (a housing, the tool, a cylinder obstacle) near contact. The
+numpy reference of the bounds (:func:`lower_bounds_reference`) is what the tests compare the kernel against.
 """
 
 from __future__ import annotations
@@ -139,31 +141,52 @@ def segment_box_distance(p0, p1, lo, hi):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def filter_batch(qs, terms, frame, loc_c, loc_a, half, radius, cyl, st_kind, st_lo, st_hi, st_p0, st_p1, st_r,
-                 pair_first, pair_second, centre_out, axis_out, cand_out, bound_out):  # pragma: no cover
+def _pair_distance(sa0, sa1, ra, m, n, seg0, seg1, rad, st_kind, st_lo, st_hi, st_p0, st_p1,
+                   st_r):  # pragma: no cover - compiled
+    """Distance of the capsule sa0 -> sa1 (radius ra) to moving part m's capsule (m < n: seg0/seg1/rad) or to
+    static m - n (a box, or a capsule)."""
+    if m < n:
+        return segment_segment_distance(sa0, sa1, seg0[m], seg1[m]) - ra - rad[m]
+    s = m - n
+    if st_kind[s] == STATIC_BOX:
+        return segment_box_distance(sa0, sa1, st_lo[s], st_hi[s]) - ra
+    return segment_segment_distance(sa0, sa1, st_p0[s], st_p1[s]) - ra - st_r[s]
+
+
+@njit(cache=True, nogil=True)
+def filter_batch(qs, terms, frame, loc_c, loc_a, half, radius, cyl, half_in, rad_in, st_kind, st_lo, st_hi, st_p0,
+                 st_p1, st_r, st_in_kind, st_in_p0, st_in_p1, st_in_r, st_exact, pair_first, pair_second, lk_joint,
+                 lk_lo, lk_hi, centre_out, axis_out, cand_out, bound_out):  # pragma: no cover - compiled
     """For each configuration of qs (B, 6): the moving parts' world centres and unit axes into centre_out and
-    axis_out (B, 3, n), each pair's distance bound into bound_out (B, P) (inf where the AABBs do not overlap)
-    and cand_out (B, P) = AABB overlap and bound <= FILTER_SLACK. Returns (B,) whether any pair is a candidate.
+    axis_out (B, 3, n), each pair's outer distance bound into bound_out (B, P) (inf where the AABBs do not overlap)
+    and into cand_out (B, P) whether FCL must decide the pair. Returns (B,) int8: 0 free, 1 in collision (some
+    pair certainly overlaps), 2 undecided (FCL must check the cand_out pairs).
+
+    A pair is free when its outer bound (the bounding capsule/box) exceeds FILTER_SLACK; in collision when the
+    distance of *inner* shapes (contained in the true ones: a cylinder of radius r, half-length h contains the
+    capsule of radius min(r, h) along its axis shortened by that) is below -FILTER_SLACK; between the two it goes
+    to FCL. For capsules, spheres and boxes inner and outer shapes are the shape itself, so only contacts within
+    the slack reach FCL.
 
     terms (3, 6, 4, 4): ``T(i-1, i)(q_i) = terms[0, i] + cos q_i terms[1, i] + sin q_i terms[2, i]``; per moving
     part: frame (n,) its MDH frame 1..6, loc_c, loc_a (n, 3) centre and axis in that frame, half (n,) half-length,
-    radius (n,), cyl (n,) True for a cylinder (its AABB differs); per static s: st_kind (S,), st_lo, st_hi (S, 3)
-    its AABB (the box itself for a box), st_p0, st_p1 (S, 3), st_r (S,) the capsule; pairs: pair_first (P,) a
-    moving slot, pair_second (P,) a moving slot or n + a static index.
+    radius (n,), cyl (n,) True for a cylinder, half_in, rad_in (n,) its inner capsule; per static s: st_kind (S,)
+    and st_lo, st_hi (S, 3) its AABB (the box itself for a box), st_p0, st_p1 (S, 3), st_r (S,) the outer capsule,
+    st_in_kind, st_in_p0, st_in_p1, st_in_r the inner shape (a box: st_lo..st_hi), st_exact (S,) inner == outer;
+    pairs: pair_first (P,) a moving slot, pair_second (P,) a moving slot or n + a static index; the one-joint self
+    pairs' colliding intervals: ``lk_lo[i] <= (q[lk_joint[i]] + pi) mod 2 pi <= lk_hi[i]`` is a collision.
     """
     nb = qs.shape[0]
     n = frame.shape[0]
     npair = pair_first.shape[0]
-    any_out = np.zeros(nb, dtype=np.bool_)
+    status = np.zeros(nb, dtype=np.int8)
     frames = np.empty((7, 4, 4))
     link = np.empty((4, 4))
     seg0 = np.empty((n, 3))
     seg1 = np.empty((n, 3))
+    in0 = np.empty((n, 3))
+    in1 = np.empty((n, 3))
     ext = np.empty((n, 3))
-    s0 = np.empty(3)
-    s1 = np.empty(3)
-    t0 = np.empty(3)
-    t1 = np.empty(3)
     for b in range(nb):
         for r in range(4):
             for c in range(4):
@@ -192,12 +215,20 @@ def filter_batch(qs, terms, frame, loc_c, loc_a, half, radius, cyl, st_kind, st_
                 axis_out[b, r, j] = ar
                 seg0[j, r] = cr - half[j] * ar
                 seg1[j, r] = cr + half[j] * ar
+                in0[j, r] = cr - half_in[j] * ar
+                in1[j, r] = cr + half_in[j] * ar
                 if cyl[j]:
                     ext[j, r] = half[j] * abs(ar) + radius[j] * math.sqrt(abs(1.0 - ar * ar))
                 else:
                     ext[j, r] = half[j] * abs(ar) + radius[j]
-        hit_any = False
+        st = 0
+        for i in range(lk_joint.shape[0]):
+            theta = np.mod(qs[b, lk_joint[i]] + math.pi, 2.0 * math.pi)
+            if lk_lo[i] <= theta <= lk_hi[i]:
+                st = 1
+                break
         for p in range(npair):
+            cand_out[b, p] = False
             k = pair_first[p]
             m = pair_second[p]
             overlap = True
@@ -209,36 +240,30 @@ def filter_batch(qs, terms, frame, loc_c, loc_a, half, radius, cyl, st_kind, st_
             else:
                 s = m - n
                 for r in range(3):
-                    lo_r = centre_out[b, r, k] - ext[k, r]
-                    hi_r = centre_out[b, r, k] + ext[k, r]
-                    if hi_r < st_lo[s, r] or lo_r > st_hi[s, r]:
+                    if centre_out[b, r, k] + ext[k, r] < st_lo[s, r] or centre_out[b, r, k] - ext[k, r] > st_hi[s, r]:
                         overlap = False
                         break
             if not overlap:
                 bound_out[b, p] = math.inf
-                cand_out[b, p] = False
                 continue
-            for r in range(3):
-                s0[r] = seg0[k, r]
-                s1[r] = seg1[k, r]
-            if m < n:
-                for r in range(3):
-                    t0[r] = seg0[m, r]
-                    t1[r] = seg1[m, r]
-                d = segment_segment_distance(s0, s1, t0, t1) - radius[k] - radius[m]
-            else:
-                s = m - n
-                if st_kind[s] == 0:
-                    d = segment_box_distance(s0, s1, st_lo[s], st_hi[s]) - radius[k]
-                else:
-                    d = segment_segment_distance(s0, s1, st_p0[s], st_p1[s]) - radius[k] - st_r[s]
+            d = _pair_distance(seg0[k], seg1[k], radius[k], m, n, seg0, seg1, radius, st_kind, st_lo, st_hi,
+                               st_p0, st_p1, st_r)
             bound_out[b, p] = d
-            c_ = d <= FILTER_SLACK
-            cand_out[b, p] = c_
-            if c_:
-                hit_any = True
-        any_out[b] = hit_any
-    return any_out
+            if d > FILTER_SLACK or st == 1:
+                continue
+            exact = not cyl[k] and (st_exact[m - n] if m >= n else not cyl[m])
+            if exact:
+                d_in = d
+            else:
+                d_in = _pair_distance(in0[k], in1[k], rad_in[k], m, n, in0, in1, rad_in, st_in_kind, st_lo,
+                                      st_hi, st_in_p0, st_in_p1, st_in_r)
+            if d_in < -FILTER_SLACK:
+                st = 1  # certainly overlapping
+            else:
+                cand_out[b, p] = True
+                st = 2
+        status[b] = st
+    return status
 
 
 # --------------------------------------------------------------------------------------- numpy reference

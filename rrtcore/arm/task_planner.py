@@ -35,8 +35,13 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..planners.base import Budget
+from ..planners.rrt_connect import join_trees
+from ..problem import Problem
 from ..smoothing import farthest_first, greedy_shortcut_indices
+from ..tree import Tree
 from ..validate import check_integer, check_number
+from .config_space import JointSpaceChecker
 from .constants import ARM_DOF
 from .errors import ArmError
 from .pieper import ARM_GEOMETRY
@@ -145,48 +150,47 @@ def sampling_box(start: ArrayLike, goal: ArrayLike, margin: float,
 
 
 class _Tree:
-    """A growing tree of tool positions (n, 3), configurations (n, 6), parents (n,) and costs-to-come (n,)."""
+    """rrtcore's :class:`~rrtcore.tree.Tree` of tool positions (its parents, costs-to-come, children and
+    nearest-neighbour index) with each node's configuration (n, 6) [rad] beside it."""
 
-    def __init__(self, p: NDArray[np.float64], q: NDArray[np.float64], dim: int = 3) -> None:
-        cap = 256
-        self.p = np.empty((cap, dim))
-        self.q = np.empty((cap, ARM_DOF))
-        self.parent = np.full(cap, -1, dtype=np.int64)
-        self.cost = np.zeros(cap)
-        self.children: list[set[int]] = []
-        self.n = 0
-        self.add(p, q, -1, 0.0)
+    def __init__(self, p: NDArray[np.float64], q: NDArray[np.float64]) -> None:
+        self.tree = Tree(np.array(p, dtype=np.float64), capacity=256)
+        self.q = np.empty((256, ARM_DOF))
+        self.q[0] = q
 
-    def add(self, p: NDArray[np.float64], q: NDArray[np.float64], parent: int, cost: float) -> int:
-        if self.n == self.p.shape[0]:
-            self.p = np.vstack([self.p, np.empty_like(self.p)])
+    @property
+    def n(self) -> int:
+        return self.tree.n
+
+    @property
+    def p(self) -> NDArray[np.float64]:
+        return self.tree.points
+
+    @property
+    def cost(self) -> NDArray[np.float64]:
+        return self.tree.cost
+
+    @property
+    def parent(self) -> NDArray[np.intp]:
+        return self.tree.parent
+
+    def add(self, p: NDArray[np.float64], q: NDArray[np.float64], parent: int, edge: float) -> int:
+        """Add p (reached with q) under ``parent`` by an edge of length ``edge`` [m]; returns its index."""
+        i = self.tree.add(p, parent, edge)
+        if i >= self.q.shape[0]:
             self.q = np.vstack([self.q, np.empty_like(self.q)])
-            self.parent = np.concatenate([self.parent, np.full(self.n, -1, dtype=np.int64)])
-            self.cost = np.concatenate([self.cost, np.zeros(self.n)])
-        i = self.n
-        self.p[i], self.q[i], self.parent[i], self.cost[i] = p, q, parent, cost
-        self.children.append(set())
-        if parent >= 0:
-            self.children[parent].add(i)
-        self.n += 1
+        self.q[i] = q
         return i
 
     def nearest(self, x: NDArray[np.float64]) -> int:
-        return int(np.argmin(((self.p[:self.n] - x) ** 2).sum(axis=1)))
+        return self.tree.nearest_alive(x)[0]
 
-    def within(self, x: NDArray[np.float64], radius: float) -> NDArray[np.int64]:
-        return np.flatnonzero(((self.p[:self.n] - x) ** 2).sum(axis=1) <= radius * radius)
+    def within(self, x: NDArray[np.float64], radius: float) -> NDArray[np.intp]:
+        """The nodes within ``radius`` of x, in index order (so that ties keep their order)."""
+        return np.sort(self.tree.index.within(x, radius))
 
-    def reparent(self, i: int, parent: int, cost: float) -> None:
-        self.children[int(self.parent[i])].discard(i)
-        self.parent[i] = parent
-        self.children[parent].add(i)
-        delta = cost - self.cost[i]
-        stack = [i]
-        while stack:  # the subtree's costs move by the same amount
-            k = stack.pop()
-            self.cost[k] += delta
-            stack.extend(self.children[k])
+    def reparent(self, i: int, parent: int, edge: float) -> None:
+        self.tree.rewire(i, parent, edge)
 
     def branch(self, i: int) -> list[int]:
         out = [i]
@@ -195,9 +199,14 @@ class _Tree:
         return out[::-1]
 
     def edges(self) -> NDArray[np.float64]:
-        """(n - 1, 2, dim) (parent, child) rows."""
-        child = np.flatnonzero(self.parent[:self.n] >= 0)
-        return np.stack([self.p[self.parent[child]], self.p[child]], axis=1)
+        """(n - 1, 2, 3) (parent, child) rows."""
+        return _tree_edges(self.tree)
+
+
+def _tree_edges(tree: Tree) -> NDArray[np.float64]:
+    """(n - 1, 2, d) the (parent, child) rows of an rrtcore tree."""
+    child = np.flatnonzero(tree.parent[:tree.n] >= 0)
+    return np.stack([tree.points[tree.parent[child]], tree.points[child]], axis=1)
 
 
 def _steer(a: NDArray[np.float64], b: NDArray[np.float64], step: float) -> NDArray[np.float64]:
@@ -279,8 +288,7 @@ def _task_rrt(name: str, space: TaskSpace, start: ArrayLike, q_start: ArrayLike,
             new = _choose_parent_and_add(tree, space, x_new, near, opt.rewire_radius)
         else:
             res = space.check_segment(tree.p[near], tree.q[near], x_new)
-            new = -1 if not res.ok else tree.add(x_new, res.q_end, near,
-                                                 tree.cost[near] + float(np.linalg.norm(x_new - tree.p[near])))
+            new = -1 if not res.ok else tree.add(x_new, res.q_end, near, float(np.linalg.norm(x_new - tree.p[near])))
         if new < 0:
             if to_goal:
                 blocked_to_goal.add(near)
@@ -296,8 +304,7 @@ def _task_rrt(name: str, space: TaskSpace, start: ArrayLike, q_start: ArrayLike,
                 else:
                     res = space.check_segment(x_new, tree.q[new], pg)
                     if res.ok:
-                        goal_node = tree.add(pg.copy(), res.q_end, new,
-                                             tree.cost[new] + float(np.linalg.norm(pg - x_new)))
+                        goal_node = tree.add(pg.copy(), res.q_end, new, float(np.linalg.norm(pg - x_new)))
             if goal_node >= 0:
                 first = time.perf_counter() - t0
                 curve.append((first, float(tree.cost[goal_node])))
@@ -323,7 +330,7 @@ def _choose_parent_and_add(tree: _Tree, space: TaskSpace, x_new: NDArray[np.floa
     res = space.check_segment(tree.p[near], tree.q[near], x_new)
     if not res.ok:
         return -1
-    best, best_cost, best_q = near, float(tree.cost[near]) + d_near, res.q_end
+    best, best_cost, best_q, best_edge = near, float(tree.cost[near]) + d_near, res.q_end, d_near
     cand = tree.within(x_new, radius)
     dist = np.linalg.norm(tree.p[cand] - x_new, axis=1)
     total = tree.cost[cand] + dist
@@ -335,9 +342,9 @@ def _choose_parent_and_add(tree: _Tree, space: TaskSpace, x_new: NDArray[np.floa
             return -1  # x_new is already a node
         res = space.check_segment(tree.p[i], tree.q[i], x_new)
         if res.ok:
-            best, best_cost, best_q = i, float(total[k]), res.q_end
+            best, best_cost, best_q, best_edge = i, float(total[k]), res.q_end, float(dist[k])
             break
-    return tree.add(x_new, best_q, best, best_cost)
+    return tree.add(x_new, best_q, best, best_edge)
 
 
 def _rewire(tree: _Tree, space: TaskSpace, new: int, radius: float) -> None:
@@ -353,7 +360,7 @@ def _rewire(tree: _Tree, space: TaskSpace, new: int, radius: float) -> None:
             continue
         res = space.check_segment(x, tree.q[new], tree.p[i])
         if res.ok and float(np.abs(res.q_end - tree.q[i]).max()) <= SAME_BRANCH_TOL:
-            tree.reparent(i, new, c)
+            tree.reparent(i, new, d)
 
 
 def shortcut_task_path(space: TaskSpace, positions: ArrayLike, q: ArrayLike,
@@ -384,57 +391,40 @@ def shortcut_joint_path(space: TaskSpace, q: ArrayLike,
 def rrt_connect_joint(space: TaskSpace, q_start: ArrayLike, q_goal: ArrayLike, rng: np.random.Generator,
                       options: TaskPlannerOptions | None = None) -> PathPlanResult:
     """RRT-Connect in joint space from q_start to q_goal (6,) [rad], both collision-free and within the scene's
-    limits; samples uniform within the limits (the goal with probability ``goal_bias``), steer ``joint_step``
-    [rad], lines checked like ``edge_free``. The tool orientation is **not** held between waypoints."""
+    limits: rrtcore's :func:`~rrtcore.planners.rrt_connect.join_trees` on two rrtcore trees, through the
+    :class:`~rrtcore.arm.config_space.JointSpaceChecker` of ``space`` (samples uniform within the limits, the
+    other tree's root with probability ``goal_bias``, steer ``joint_step`` [rad], greedy connect, lines checked
+    like ``edge_free``). The path found is checked once more line by line (:meth:`TaskSpace.polyline_collision`).
+    The tool orientation is **not** held between waypoints."""
     opt = TaskPlannerOptions() if options is None else options
     q0, q1 = (np.asarray(v, dtype=np.float64) for v in (q_start, q_goal))
     if q0.shape != (ARM_DOF,) or q1.shape != (ARM_DOF,):
         raise ArmError(f"q_start and q_goal must be ({ARM_DOF},); got shapes {q0.shape}, {q1.shape}")
     t0 = time.perf_counter()
-    lo, hi = space.lower, space.upper
-    step = opt.joint_step
-    trees = [_Tree(q0, q0, dim=ARM_DOF), _Tree(q1, q1, dim=ARM_DOF)]  # p holds q here
-
-    def extend(tree: _Tree, target: NDArray[np.float64]) -> tuple[int, bool]:
-        near = tree.nearest(target)
-        q_new = _steer(tree.p[near], target, step)
-        if float(np.linalg.norm(q_new - tree.p[near])) < 1e-9:
-            return near, True
-        if not space.polyline_free(np.stack([tree.p[near], q_new])):
-            return -1, False
-        i = tree.add(q_new, q_new, near, tree.cost[near] + float(np.linalg.norm(q_new - tree.p[near])))
-        return i, bool(np.linalg.norm(q_new - target) < 1e-9)
-
-    it = 0
-    meet: tuple[int, int] | None = None
-    while it < opt.max_iterations and time.perf_counter() - t0 <= opt.max_time_s:
-        it += 1
-        a, b = trees[(it + 1) % 2], trees[it % 2]
-        target = (b.p[0] if rng.random() < opt.goal_bias else rng.uniform(lo, hi))
-        i, _ = extend(a, target)
-        if i < 0:
-            continue
-        while True:  # connect b greedily towards a's new node
-            j, reached = extend(b, a.p[i])
-            if j < 0:
-                break
-            if reached:
-                meet = (i, j) if a is trees[0] else (j, i)
-                break
-        if meet is not None:
-            break
+    checker = JointSpaceChecker(space)
+    problem = Problem(checker, checker.bounds, q0, q1, goal_tolerance=0.0, name="arm joint space")  # type: ignore[arg-type]
+    trees = (Tree(q0.copy(), tree_id=0, capacity=256), Tree(q1.copy(), tree_id=1, capacity=256))
+    budget = Budget(opt.max_iterations, opt.max_time_s).start()
+    path, it = join_trees(trees[0], trees[1], problem, opt.joint_step, opt.goal_bias, rng, budget,
+                          checker=checker, max_iter=opt.max_iterations)  # type: ignore[arg-type]
     elapsed = time.perf_counter() - t0
-    edges = np.vstack([t.edges() for t in trees]) if sum(t.n for t in trees) > 2 else np.empty((0, 2, ARM_DOF))
+    edges = np.vstack([_tree_edges(t) for t in trees]) if sum(t.n for t in trees) > 2 else np.empty((0, 2, ARM_DOF))
     tree_edges = (tool_poses(edges.reshape(-1, ARM_DOF))[:, :3, 3].reshape(-1, 2, 3) if edges.shape[0]
                   else np.empty((0, 2, 3)))
     nodes = trees[0].n + trees[1].n
     stats = space.stats
-    if meet is None:
+    message = ""
+    if path is not None:
+        bad = space.polyline_collision(path)
+        if bad >= 0:  # a node between two free samples of its segment, whose own line is not: rare
+            message = (f"rrt_connect_joint: the trees met after {it} iterations, but the path's line {bad} collides "
+                       "when checked on its own (sampling between the search's samples)")
+            path = None
+    if path is None:
         return PathPlanResult("rrt_connect_joint", False,
-                              _budget_message("rrt_connect_joint", it, nodes, elapsed, opt), np.empty((0, 3)),
-                              np.empty((0, ARM_DOF)), tree_edges, False, math.inf, None, elapsed, it, nodes, (),
-                              stats.copy())
-    path = np.vstack([trees[0].p[trees[0].branch(meet[0])], trees[1].p[trees[1].branch(meet[1])][::-1][1:]])
+                              message or _budget_message("rrt_connect_joint", it, nodes, elapsed, opt),
+                              np.empty((0, 3)), np.empty((0, ARM_DOF)), tree_edges, False, math.inf, None, elapsed,
+                              it, nodes, (), stats.copy())
     cost = float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
     return PathPlanResult("rrt_connect_joint", True, f"rrt_connect_joint: trees met after {it} iterations, "
                           f"{nodes} nodes", tool_poses(path)[:, :3, 3], path, tree_edges, False, cost, elapsed,

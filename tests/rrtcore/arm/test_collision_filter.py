@@ -48,10 +48,11 @@ def test_filter_bounds_never_exceed_the_true_distance() -> None:
     qs = rng.uniform(ARM_LOWER_LIMITS, ARM_UPPER_LIMITS, (20, 6))
     args = model._filter_args
     centre, axis = np.empty((20, 3, args[1].shape[0])), np.empty((20, 3, args[1].shape[0]))
-    cand, bound = np.empty((20, args[13].shape[0]), dtype=bool), np.empty((20, args[13].shape[0]))
+    pairs = model._collide_pairs.first.shape[0]
+    cand, bound = np.empty((20, pairs), dtype=bool), np.empty((20, pairs))
     cf.filter_batch(qs, *args, centre, axis, cand, bound)
     for b in range(qs.shape[0]):
-        ref = cf.lower_bounds_reference(centre[b], axis[b], args[4], args[5], *args[7:])
+        ref = cf.lower_bounds_reference(centre[b], axis[b], args[4], args[5], *args[9:15], *args[20:22])
         finite = np.isfinite(bound[b])
         assert np.all(bound[b][finite] <= ref[finite] + 1e-12)
         assert np.all(bound[b][finite] >= ref[finite] - 1e-3)
