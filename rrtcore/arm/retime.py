@@ -51,6 +51,8 @@ from typing import Literal, Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..kernels.backend import default_backend
+from .blend_kernel import blend_peaks_kernel
 from .constants import ARM_ACCEL_LIMITS, ARM_DOF, ARM_VELOCITY_LIMITS
 from .errors import ArmPlanningError
 from .trajectory import JointState, JointTrajectory, sample_times
@@ -175,6 +177,16 @@ class _Blended:
         i = i[self.tb[i] > 0]
         if i.size == 0:
             return i, np.empty((0, _SIGMA.shape[0] + 1, ARM_DOF)), np.empty(0)
+        if default_backend() == "compiled":  # rrtcore.arm.blend_kernel: the same search, compiled
+            out_points, out_dev = np.empty((i.shape[0], _SIGMA.shape[0] + 1, ARM_DOF)), np.empty(i.shape[0])
+            blend_peaks_kernel(np.ascontiguousarray(self.points), np.ascontiguousarray(self.vel),
+                               np.ascontiguousarray(self.tb), i.astype(np.int64), _SIGMA, out_points, out_dev)
+            return i, out_points, out_dev
+        return self.blend_peaks_reference(i)
+
+    def blend_peaks_reference(self, i: NDArray[np.intp]) -> tuple[NDArray[np.intp], NDArray[np.float64],
+                                                                  NDArray[np.float64]]:
+        """:meth:`blend_peaks` in numpy for the vias i (m,) with a blend (the compiled kernel's reference)."""
         a, p, b = self.points[i - 1], self.points[i], self.points[i + 1]
 
         def dist(sigma: NDArray[np.float64]) -> NDArray[np.float64]:

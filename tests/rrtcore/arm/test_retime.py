@@ -295,3 +295,17 @@ def test_the_benchmark_runs() -> None:
     assert [r["setting"] for r in rows] == ["natural blends", "max_deviation=0.05", "stop_at_vias"]
     assert all(float(r["toppra_max_velocity_ratio"]) <= 1.01 for r in rows)
     assert float(rows[1]["ratio_median"]) < 0.9
+
+
+def test_compiled_blend_peaks_equal_the_reference() -> None:
+    """rrtcore.arm.blend_kernel runs the numpy search's steps in the same order: the same points and peaks."""
+    from rrtcore.arm.retime import _lspb_plans
+
+    rng = np.random.default_rng(0)
+    for _ in range(60):
+        pts = np.cumsum(rng.normal(0.0, 0.3, (int(rng.integers(3, 15)), 6)), axis=0)
+        plan = _lspb_plans(pts, np.full(6, 2.0), np.full(6, 4.0), None)[0]
+        i, points, dev = plan.blend_peaks()
+        _, ref_points, ref_dev = plan.blend_peaks_reference(i)
+        np.testing.assert_allclose(points, ref_points, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(dev, ref_dev, rtol=0, atol=1e-12)
