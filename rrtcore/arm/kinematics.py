@@ -130,12 +130,12 @@ class ArmKinematics:
 
     # ---------------------------------------------------------------------------------------------- IK
     def _attempt(
-        self, q: NDArray[np.float64], p_t: NDArray[np.float64], r_t: NDArray[np.float64], opt: IKOptions
+        self, q: NDArray[np.float64], p_t: NDArray[np.float64], r_t: NDArray[np.float64], opt: IKOptions,
+        lower: NDArray[np.float64], upper: NDArray[np.float64],
     ) -> tuple[NDArray[np.float64], float, float, int, bool]:
-        """One DLS run from q: (q, position error, orientation error, iterations, converged)."""
+        """One DLS run from q within lower..upper: (q, position error, orientation error, iterations, converged)."""
         model, data, fid = self.model, self.data, self.ee_frame
         lwa = pin.LOCAL_WORLD_ALIGNED
-        lower, upper = self.lower, self.upper
         tol_p, tol_o = opt.position_tolerance, opt.orientation_tolerance
         pos_only = opt.position_only
         eye = self._eye3 if pos_only else self._eye6
@@ -187,8 +187,12 @@ class ArmKinematics:
         *,
         rng: np.random.Generator | None = None,
         options: IKOptions | None = None,
+        limits: tuple[ArrayLike, ArrayLike] | None = None,
     ) -> IKResult:
         """Numeric IK for the tool pose ``target`` (4, 4) in frame {0}.
+
+        ``limits`` (lower (6,), upper (6,)) [rad]: narrower joint limits to stay within (a scene's; default the
+        model's): the iterations are clamped into them and the restarts drawn from them.
 
         ``q_seed`` (6,) [rad] is the first start (clamped into the limits; ``ARM_HOME`` without it); each
         further attempt starts from a uniform random configuration drawn from ``rng``
@@ -200,7 +204,14 @@ class ArmKinematics:
         p_t = pose[:3, 3].copy()
         r_t = pose[:3, :3].copy()
         q0 = np.array(ARM_HOME, dtype=np.float64) if q_seed is None else self._q(q_seed, "q_seed")
-        q = np.minimum(np.maximum(q0, self.lower), self.upper)
+        lower, upper = self.lower, self.upper
+        if limits is not None:
+            lower = np.maximum(self._q(limits[0], "limits[0]"), self.lower)
+            upper = np.minimum(self._q(limits[1], "limits[1]"), self.upper)
+            if np.any(lower > upper):
+                raise ArmError(f"limits must satisfy lower <= upper within the model's; got {lower.tolist()}, "
+                               f"{upper.tolist()}")
+        q = np.minimum(np.maximum(q0, lower), upper)
         reason = unreachable_reason(pose, position_only=opt.position_only)
         if reason is not None:
             return IKResult(q, False, math.inf, math.inf, 0, 0, reason)
@@ -209,8 +220,8 @@ class ArmKinematics:
         total = 0
         for attempt in range(opt.max_restarts + 1):
             if attempt > 0:
-                q = gen.uniform(self.lower, self.upper)
-            q, e_p, e_o, its, ok = self._attempt(q, p_t, r_t, opt)
+                q = gen.uniform(lower, upper)
+            q, e_p, e_o, its, ok = self._attempt(q, p_t, r_t, opt, lower, upper)
             total += its
             if ok:
                 return IKResult(q, True, e_p, e_o, total, attempt, "")

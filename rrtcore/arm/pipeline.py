@@ -3,8 +3,10 @@ retiming -> a checked, timed joint trajectory (:func:`plan_arm`).
 
 Stages (each timed, :class:`ArmPlanTimings`):
 
-1. **IK** (``ik_s``): the collision model of the scene; the goal's closed-form solutions within the scene's
-   limits (none: *goal unreachable*, with :func:`rrtcore.arm.pieper.unreachable_reason` or the limit report) and
+1. **IK** (``ik_s``): the collision model of the scene; the goal's solutions within the scene's limits, by the
+   closed form at any orientation and by Pinocchio's numeric IK where the closed form finds none
+   (:func:`rrtcore.arm.ik.solve_pose`; none: *goal unreachable*, with
+   :func:`rrtcore.arm.pieper.unreachable_reason` or the limit report) and
    the collision-free ones (none: *goal in collision*, naming the link/obstacle pairs); the start likewise (a
    given ``start.q`` is checked for collision). The task-space planners hold the goal's orientation: the start's
    must be the same, and they stay on one closed-form branch, so the start branch is one the goal has too (the
@@ -50,7 +52,8 @@ from ..validate import check_number
 from .collision import ArmCollisionModel
 from .constants import ARM_DOF, ARM_HOME
 from .errors import ArmCollisionError, ArmError, ArmPlanningError, IKError
-from .pieper import ik_all, ik_nearest
+from .ik import solve_pose
+from .pieper import ik_nearest
 from .retime import RETIME_METHODS, retime
 from .scene import ArmScene
 from .task_planner import (
@@ -200,9 +203,11 @@ class _Failure(Exception):
 
 
 # ---------------------------------------------------------------------------------------------------------- IK
-def _solutions(space: TaskSpace, pose: NDArray[np.float64]) -> tuple[NDArray[np.float64], list[int]]:
-    """(k, 6) the closed-form solutions of ``pose`` within the scene's limits and their branch indices
-    (pieper's order; -1 when unknown, at a singularity)."""
+def _solutions(space: TaskSpace, pose: NDArray[np.float64]) -> tuple[NDArray[np.float64], list[int], str]:
+    """(k, 6) the solutions of ``pose`` within the scene's limits, their branch indices (pieper's order; -1 when
+    unknown: at a singularity, or found by Pinocchio) and "" or why there is none: the batched closed form at
+    the held orientation, else :func:`rrtcore.arm.ik.solve_pose` (the closed form for any orientation, Pinocchio's
+    numeric IK where it finds nothing within the limits)."""
     if np.abs(pose[:3, :3] - space.rotation).max() <= 1e-9:
         q, ok, singular = space.ik.branches(pose[:3, 3])
         if not singular[0]:
@@ -210,17 +215,17 @@ def _solutions(space: TaskSpace, pose: NDArray[np.float64]) -> tuple[NDArray[np.
             qs = q[0, idx]
             good = [i for i in range(len(idx)) if np.abs(tool_poses(qs[i])[0] - pose).max() <= 1e-9
                     and space.limits.within(qs[i])]
-            return qs[good], [idx[i] for i in good]
-    sols = ik_all(pose)
-    sols = np.array([s for s in sols if space.limits.within(s)]).reshape(-1, ARM_DOF)
-    return sols, [-1] * len(sols)
+            if good:
+                return qs[good], [idx[i] for i in good], ""
+    found = solve_pose(pose, space.lower, space.upper)
+    return found.q, [-1] * len(found.q), found.message
 
 
-def _unreachable(pose: NDArray[np.float64], what: str, space: TaskSpace) -> str:
+def _unreachable(pose: NDArray[np.float64], what: str, space: TaskSpace, numeric: str = "") -> str:
     try:
         ik_nearest(pose, ARM_HOME)
     except IKError as exc:
-        return f"{what} unreachable: {exc}"
+        return f"{what} unreachable: {exc}" + (f" ({numeric})" if numeric and "Pinocchio" in numeric else "")
     return (f"{what} unreachable: position {_fmt(pose[:3, 3])} has closed-form solutions, but none within the "
             f"scene's joint limits {_fmt(space.limits.lower, 2)} .. {_fmt(space.limits.upper, 2)} rad")
 
@@ -253,9 +258,9 @@ def _endpoints(scene: ArmScene, space: TaskSpace, joint: bool
     else:
         start_pose = scene.start_pose
         assert start_pose is not None
-        starts, start_branches = _solutions(space, start_pose)
+        starts, start_branches, why = _solutions(space, start_pose)
         if len(starts) == 0:
-            raise _Failure(_unreachable(start_pose, "start", space))
+            raise _Failure(_unreachable(start_pose, "start", space, why))
         starts, start_branches = _free(space, starts, start_pose, "start", start_branches)
     if not joint:
         err = float(orientation_errors(starts[:1], rot)[0])
@@ -263,9 +268,9 @@ def _endpoints(scene: ArmScene, space: TaskSpace, joint: bool
             raise _Failure(f"start orientation differs from the goal's by {err:.4f} rad: the task-space planners "
                            "hold one tool orientation (give the start as a position with the goal's rotation, or "
                            "use rrt_connect_joint)")
-    goals, goal_branches = _solutions(space, goal_pose)
+    goals, goal_branches, why = _solutions(space, goal_pose)
     if len(goals) == 0:
-        raise _Failure(_unreachable(goal_pose, "goal", space))
+        raise _Failure(_unreachable(goal_pose, "goal", space, why))
     goals, goal_branches = _free(space, goals, goal_pose, "goal", goal_branches)
     if joint:
         q_start = starts[int(np.argmin(np.linalg.norm(starts - ARM_HOME, axis=1)))]
