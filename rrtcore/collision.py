@@ -188,13 +188,17 @@ class ObstacleChecker:
                 v = q[i]
                 lo, hi = row[i], row[d + i]
                 if v < lo:
-                    g2 += (lo - v) ** 2
+                    g2 += (lo - v) * (lo - v)
                 elif v > hi:
-                    g2 += (v - hi) ** 2
+                    g2 += (v - hi) * (v - hi)
             best2 = min(best2, g2)
         best = math.sqrt(best2)
-        for row in self._ball_rows:
-            dc = math.sqrt(sum((q[i] - row[i]) ** 2 for i in range(d))) - math.sqrt(row[d])
+        for row in self._ball_rows:  # squares as products: Python's x ** 2 (C pow) can differ from x * x by an ulp
+            s = 0.0
+            for i in range(d):
+                f = q[i] - row[i]
+                s += f * f
+            dc = math.sqrt(s) - math.sqrt(row[d])
             if dc < best:
                 best = max(dc, 0.0)
         return best
@@ -390,7 +394,7 @@ class ObstacleChecker:
             if all(row[i] <= q[i] <= row[d + i] for i in range(d)):
                 return False
         for row in self._ball_rows if balls is None else balls:
-            if sum((q[i] - row[i]) ** 2 for i in range(d)) <= row[d]:
+            if sum((q[i] - row[i]) * (q[i] - row[i]) for i in range(d)) <= row[d]:  # products, as the kernels
                 return False
         return True
 

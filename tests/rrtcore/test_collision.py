@@ -277,6 +277,18 @@ def test_exact_vs_dense_sampling_and_paths_agree(case: tuple[dict, np.ndarray, n
     assert compiled.segment_free(a, b) == (results["compiled"] > 1.0)
 
 
+def test_clearance_float_loop_equals_the_kernel_to_the_bit() -> None:
+    """The case hypothesis found (a 1-ulp disagreement of ``clearance``): the float loop squared with Python's
+    ``x ** 2`` (C ``pow``), which rounds 3.4319676659216787 ** 2 to 11.778402059931897 where the product x * x
+    (the kernel's, and numpy's) gives ...896. Both now multiply."""
+    world = {"dim": 2, "lo": np.empty((0, 2)), "hi": np.empty((0, 2)),
+             "centers": np.array([[0.25, 2.25], [0.0, 0.0]]), "radii": np.array([1.25, 0.0625])}
+    p = (np.array([4.5, -1.3789353318433575]) + np.array([1.5, -0.985])) / 2
+    small, compiled = make(world), make(world, cls=CompiledObstacleChecker)
+    assert compiled.clearance(p) == small.clearance(p) == float(small.clearances(p[None])[0])
+    assert compiled.point_free(p) == small.point_free(p)
+
+
 @settings(max_examples=80, deadline=None)
 @given(worlds(min_obstacles=1), st.data())
 def test_exact_and_paths_agree_on_aimed_segments(world: dict, data: st.DataObject) -> None:
