@@ -54,7 +54,7 @@ from .constants import ARM_DOF, ARM_HOME
 from .errors import ArmCollisionError, ArmError, ArmPlanningError, IKError
 from .ik import solve_pose
 from .pieper import ik_nearest
-from .retime import RETIME_METHODS, retime
+from .retime import RETIME_METHODS, retime, warm_up_kernels
 from .scene import ArmScene
 from .task_planner import (
     PLANNERS,
@@ -66,7 +66,15 @@ from .task_planner import (
     shortcut_joint_path,
     shortcut_task_path,
 )
-from .task_space import IK_STEP, MAX_JOINT_RATE, EdgeStats, TaskSpace, orientation_errors, tool_poses
+from .task_space import (
+    IK_STEP,
+    MAX_JOINT_RATE,
+    EdgeStats,
+    FixedOrientationIK,
+    TaskSpace,
+    orientation_errors,
+    tool_poses,
+)
 from .trajectory import JointTrajectory
 
 __all__ = ["ArmPlanOptions", "ArmPlanResult", "ArmPlanTimings", "dense_joint_waypoints", "plan_arm",
@@ -458,11 +466,17 @@ _WARM: set[str] = set()
 
 def _warm_up(method: str) -> float:
     """[s] the one-time cost of a process's first plan, spent here and not counted in ``plan_time_s``: the arm's
-    collision geometry (allowed pairs, lookups; cached per process) and, for TOPPRA, importing toppra."""
+    collision geometry (allowed pairs, lookups; cached per process), the compiled kernels' first call (compiling
+    them on a machine's first run, loading numba's cache after) and, for TOPPRA, importing toppra."""
     t0 = time.perf_counter()
     if "geometry" not in _WARM:
-        ArmCollisionModel()
+        model = ArmCollisionModel()
         _WARM.add("geometry")
+        # the compiled kernels (numba: compiled on a machine's first run, then loaded from the cache), so that
+        # the search's time budget is not spent compiling: the filter, the IK tracker, the blend-peak search
+        model.in_collision_batch(np.zeros((2, ARM_DOF)))
+        FixedOrientationIK(np.eye(3)).track(tool_poses(ARM_HOME)[:, :3, 3], ARM_HOME)
+        warm_up_kernels()
     if method == "toppra" and "toppra" not in _WARM:
         import toppra.algorithm  # noqa: F401  (seconds on a cold start)
 

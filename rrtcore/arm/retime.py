@@ -57,7 +57,8 @@ from .constants import ARM_ACCEL_LIMITS, ARM_DOF, ARM_VELOCITY_LIMITS
 from .errors import ArmPlanningError
 from .trajectory import JointState, JointTrajectory, sample_times
 
-__all__ = ["RETIME_METHODS", "RetimeMethod", "lspb", "polyline_deviation", "retime", "toppra_retime"]
+__all__ = ["RETIME_METHODS", "RetimeMethod", "lspb", "polyline_deviation", "retime", "toppra_retime",
+           "warm_up_kernels"]
 
 RetimeMethod = Literal["toppra", "lspb"]
 RETIME_METHODS: tuple[str, ...] = ("toppra", "lspb")
@@ -258,6 +259,13 @@ def _lspb_plans(points: NDArray[np.float64], vmax: NDArray[np.float64], amax: ND
         seg = np.minimum(shrink[:-1], shrink[1:])  # (n-1,)
         floor = np.where(seg < 1, np.diff(plan.tau) / seg, floor)
     raise ArmPlanningError(f"LSPB: could not bring the blends within max_deviation = {cap} rad after 200 rounds")
+
+
+def warm_up_kernels() -> None:
+    """Call the compiled blend-peak search once (numba compiles it on a machine's first run, then loads it)."""
+    if default_backend() == "compiled":
+        points = np.array([[0.0] * ARM_DOF, [1.0] * ARM_DOF, [1.0, 2.0, 1.0, 2.0, 1.0, 2.0]])
+        _fit_blends(points, np.ones(2), np.ones(ARM_DOF)).blend_peaks()
 
 
 # ------------------------------------------------------------------------------------------ deviation measure

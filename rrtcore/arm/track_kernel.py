@@ -46,6 +46,7 @@ def track_points(pts, q_start, wrist_off, rot, geometry, offsets, lower, upper, 
     k = pts.shape[0]
     rows = np.empty((8, 6))
     ok = np.empty(8, dtype=np.bool_)
+    th = np.empty(6)
     prev = q_start.copy()
     for i in range(k):
         wx = pts[i, 0] + wrist_off[0]
@@ -86,7 +87,12 @@ def track_points(pts, q_start, wrist_off, rot, geometry, offsets, lower, upper, 
                 t6 = math.atan2(a11, -a10)
                 base = 4 * sb + 2 * eb
                 for flip in range(2):
-                    th = (t1b, t2, t3, t4 + math.pi * flip, -t5 if flip else t5, t6 + math.pi * flip)
+                    th[0] = t1b
+                    th[1] = t2
+                    th[2] = t3
+                    th[3] = t4 + math.pi * flip
+                    th[4] = -t5 if flip else t5
+                    th[5] = t6 + math.pi * flip
                     row = base + flip
                     good = reach
                     for j in range(6):
@@ -120,15 +126,24 @@ def track_points(pts, q_start, wrist_off, rot, geometry, offsets, lower, upper, 
             out[i, j] = prev[j]
     # the FK check of the last row, as the reference's
     acc = np.eye(4)
+    nxt = np.empty((4, 4))
     link = np.empty((4, 4))
-    for j in range(6):
-        co = math.cos(prev[j])
-        si = math.sin(prev[j])
+    for j in range(7):  # the six links, then the tool (explicit products: no BLAS to compile)
+        if j < 6:
+            co = math.cos(prev[j])
+            si = math.sin(prev[j])
+            for r in range(4):
+                for c in range(4):
+                    link[r, c] = terms[0, j, r, c] + co * terms[1, j, r, c] + si * terms[2, j, r, c]
+        else:
+            link[:, :] = tool
         for r in range(4):
             for c in range(4):
-                link[r, c] = terms[0, j, r, c] + co * terms[1, j, r, c] + si * terms[2, j, r, c]
-        acc = acc @ link
-    acc = acc @ tool
+                v = 0.0
+                for m in range(4):
+                    v += acc[r, m] * link[m, c]
+                nxt[r, c] = v
+        acc[:, :] = nxt
     err = 0.0
     for r in range(3):
         err = max(err, abs(acc[r, 3] - pts[k - 1, r]))
