@@ -208,3 +208,22 @@ def test_trajectory_violation_names_what_is_wrong(scene: ArmScene, planned: ArmP
                                 clearance=scene.clearance)
     blocked = TaskSpace(through, scene.limits, rot)
     assert "the trajectory collides between t = " in trajectory_violation(traj, blocked, rotation=rot)
+
+
+@pytest.mark.parametrize("planner", ["p_rrt_star", "p_rrt", "rrt_connect_joint"])
+def test_compiled_and_reference_kernels_plan_the_same(planner: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The compiled collision filter, IK tracker and blend search against the numpy/FCL reference
+    (``RRTCORE_BACKEND=reference``): the same seed gives the same search path, waypoints and trajectory. (Time
+    budgets that neither run meets: the slower reference must not stop shortcutting earlier.)"""
+    scene = resolve_arm_scene("cluttered")
+    options = ArmPlanOptions(smooth_time_s=600.0, search=TaskPlannerOptions(max_time_s=600.0))
+    results = {}
+    for backend in ("compiled", "reference"):
+        monkeypatch.setenv("RRTCORE_BACKEND", backend)
+        results[backend] = plan_arm(scene, planner=planner, seed=3, options=options)
+    a, b = results["compiled"], results["reference"]
+    assert a.success and b.success, (a.error, b.error)
+    np.testing.assert_allclose(a.task_waypoints_raw, b.task_waypoints_raw, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(a.joint_waypoints, b.joint_waypoints, rtol=0, atol=1e-9)
+    assert a.duration_s == pytest.approx(b.duration_s, rel=1e-9)
+    assert a.min_clearance_m == pytest.approx(b.min_clearance_m, abs=1e-9)
