@@ -16,9 +16,14 @@ the IK follows it continuously on one branch, within the limits and collision-fr
   within 1e-6 rad, i.e. on the same branch; otherwise its subtree's configurations would be wrong). It keeps
   iterating ``refine_iterations`` after the first solution (asymptotically optimal in the limit).
 * :func:`rrt_connect_joint`: RRT-Connect (Kuffner & LaValle) in joint space from the start configuration to a
-  goal configuration (the caller's: MoveIt-style, the collision-free closed-form branch nearest the start), joint
-  lines checked with the collision model's ``edge_free`` sampling. It does **not** hold the orientation between
-  waypoints (a straight joint-space line turns the tool): ``holds_orientation`` is False on its result.
+  goal configuration (the caller's: MoveIt-style, the collision-free closed-form branch nearest the start):
+  rrtcore's own planner loop (:func:`rrtcore.planners.rrt_connect.join_trees`, two rrtcore trees with their
+  nearest index) through :class:`rrtcore.arm.config_space.JointSpaceChecker`, joint lines checked with the
+  collision model's ``edge_free`` sampling. It does **not** hold the orientation between waypoints (a straight
+  joint-space line turns the tool): ``holds_orientation`` is False on its result.
+
+The task-space trees are rrtcore :class:`~rrtcore.tree.Tree` objects too (nearest-neighbour index, rewiring
+with the cost change propagated), each node's configuration stored beside it.
 
 :func:`shortcut_task_path` and :func:`shortcut_joint_path` then shorten a path greedily (from each kept point,
 the farthest later point it reaches by one valid edge; for task paths that edge must end on the stored
