@@ -30,8 +30,10 @@ under the ``floor`` rule. In short: ``segment_free(a, b)`` holds exactly when ev
 segment is ``point_free`` (up to float rounding of the crossing parameters, ~1e-15 of a cell).
 
 One-segment queries crossing at most ``SCALAR_MAX_CROSSINGS`` grid lines run the same formulas as a
-plain float loop (a few microseconds), longer ones with numpy (~20 us for 10 m on a 5 cm grid); batches
-are vectorised across segments too. All paths give bit-identical results (a test checks it).
+plain float loop (a few microseconds), longer ones by the compiled walk
+(:func:`rrtcore.kernels.traversal.first_flagged`, which stops at the first blocked cell) or, with
+``RRTCORE_BACKEND=reference``, by numpy (:func:`rrtcore.traversal.segment_cells`, ~20 us for 10 m on a 5 cm
+grid); batches are vectorised across segments too. All paths give bit-identical results (a test checks it).
 
 :func:`rasterize` turns an :class:`~rrtcore.collision.ObstacleChecker` world into such a grid (for tests
 and for comparing planners on the same world).
@@ -47,6 +49,7 @@ from scipy.ndimage import distance_transform_edt
 
 from .collision import ObstacleChecker
 from .errors import OptionsError
+from .kernels.backend import default_backend
 from .traversal import segment_cells
 from .validate import check_integer, check_number
 
@@ -142,6 +145,8 @@ class OccupancyGridChecker:
         blocked.flags.writeable = False
         self.blocked: NDArray[np.bool_] = blocked
         self._flat = blocked.reshape(-1)
+        self._flags = self._flat.view(np.uint8)  # the compiled walk's stop cells
+        self._compiled = default_backend() == "compiled"
         self._bytes = blocked.astype(np.uint8).tobytes()  # fastest per-cell lookup from Python ints
         self._ox, self._oy = ox, oy
         self._cols_f, self._rows_f = float(self.cols), float(self.rows)
@@ -330,7 +335,11 @@ class OccupancyGridChecker:
 
     def _first_hit_numpy(self, ux: float, uy: float, dx: float, dy: float, t_end: float) -> float:
         """Entry parameter of the first blocked cell crossed in t in [0, t_end]; ``inf`` if none
-        (:func:`rrtcore.traversal.segment_cells`)."""
+        (:func:`rrtcore.traversal.segment_cells`, or the compiled walk that stops at that cell)."""
+        if self._compiled:
+            from .kernels.traversal import first_flagged
+
+            return float(first_flagged(ux, uy, dx, dy, self.rows, self.cols, t_end, self._flags)[0])
         t, flat = segment_cells((ux, uy), (dx, dy), self.rows, self.cols, t_end)
         hit = self._flat[flat]
         i = int(hit.argmax())

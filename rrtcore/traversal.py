@@ -10,6 +10,11 @@ grid lines are computed in closed form. Plain numpy functions, so that they can 
   collision check) and the RRT frontier detector (:mod:`rrtcore.exploration.frontier_detector`) take their
   first blocked / first non-free cell from it. (``OccupancyGridChecker`` also runs the same formulas as a
   float loop for short segments and across batches of segments; a test keeps them bit-identical.)
+  This numpy version is the reference: :func:`segment_cells_compiled` and :func:`first_flagged` walk the same
+  cells in the same order in compiled code (:mod:`rrtcore.kernels.traversal`: the two sorted sequences of
+  crossings merged instead of sorted, the same float operations, the same answers bit for bit; the walk can
+  stop at the first cell that matters), which is what the frontier detector and the grid checker's long
+  segments run unless ``RRTCORE_BACKEND=reference``.
 * :func:`traverse` and :func:`ray_cells`: every cell of many beams from one sensor, **as a set** (the
   mapper's inner loop, :meth:`sim.mapping.OccupancyMapper.integrate`): for each beam, the cell it enters at
   each grid-line crossing (vectorised over beams and crossings, padded to the longest beam, into reused
@@ -31,12 +36,43 @@ from .errors import OptionsError
 
 __all__ = [
     "Workspace",
+    "first_flagged",
     "ray_cells",
     "segment_cells",
+    "segment_cells_compiled",
     "traverse",
 ]
 
 _ZERO_ONE = np.array([0.0, 1.0])
+#: [cells] how far outside the grid's extent a segment's end may lie by rounding (``t_end`` stops it at the edge).
+_EDGE_TOL = 1e-6
+
+
+def _check_segment(what: str, u: ArrayLike, d: ArrayLike, rows: int, cols: int,
+                   t_end: float) -> tuple[float, float, float, float, int, int, float]:
+    """The segment as plain numbers, or OptionsError naming what is wrong (not finite, an empty grid, ``t_end``
+    outside [0, 1], a start or end outside the grid's extent)."""
+    try:
+        ux, uy = (float(v) for v in np.asarray(u, dtype=float).reshape(2))
+        dx, dy = (float(v) for v in np.asarray(d, dtype=float).reshape(2))
+    except (TypeError, ValueError):
+        raise OptionsError(f"{what}: u and d must be (x, y) pairs of numbers, got u={u!r}, d={d!r}") from None
+    if not all(math.isfinite(v) for v in (ux, uy, dx, dy)):
+        raise OptionsError(f"{what}: u and d must be finite, got u=({ux}, {uy}), d=({dx}, {dy})")
+    if isinstance(rows, bool) or isinstance(cols, bool) or not (isinstance(rows, int | np.integer)
+                                                                 and isinstance(cols, int | np.integer)):
+        raise OptionsError(f"{what}: rows and cols must be integers, got {rows!r} and {cols!r}")
+    if rows < 1 or cols < 1:
+        raise OptionsError(f"{what}: the grid must have rows >= 1 and cols >= 1, got {rows} x {cols}")
+    t = float(t_end)
+    if not 0.0 <= t <= 1.0:
+        raise OptionsError(f"{what}: t_end must be in [0, 1], got {t_end!r}")
+    ex, ey = ux + t * dx, uy + t * dy
+    for name, x, y in (("start u", ux, uy), ("end u + t_end d", ex, ey)):
+        if not (-_EDGE_TOL <= x <= cols + _EDGE_TOL and -_EDGE_TOL <= y <= rows + _EDGE_TOL):
+            raise OptionsError(f"{what}: the {name} = ({x:g}, {y:g}) lies outside the {rows} x {cols} grid's extent "
+                               f"[0, {cols}] x [0, {rows}] (grid coordinates: x in columns, y in rows)")
+    return ux, uy, dx, dy, int(rows), int(cols), t
 
 
 def segment_cells(u: ArrayLike, d: ArrayLike, rows: int, cols: int,
@@ -50,15 +86,18 @@ def segment_cells(u: ArrayLike, d: ArrayLike, rows: int, cols: int,
             segment at the grid's edge).
         rows, cols: the grid's size; a cell index beyond the top/right edge (a point on the outer edge, or
             rounding) is clamped to the last row/column, one just below 0 truncates to 0.
-        t_end: (0, 1] the part of the segment traversed.
+        t_end: [0, 1] the part of the segment traversed (0: the start's cell only).
 
     Returns:
         (t (k,), flat (k,)): the parameter at which the segment enters each cell (the first is 0) and the
         cell's flat index ``row * cols + col``. Consecutive entries may repeat a cell (a crossing exactly at a
         grid corner).
+
+    Raises:
+        OptionsError: u or d not finite, an empty grid, ``t_end`` outside [0, 1], or the segment outside the
+            grid's extent (more than rounding).
     """
-    ux, uy = float(u[0]), float(u[1])  # type: ignore[index]
-    dx, dy = float(d[0]), float(d[1])  # type: ignore[index]
+    ux, uy, dx, dy, rows, cols, t_end = _check_segment("segment_cells", u, d, rows, cols, t_end)
     ex, ey = ux + t_end * dx, uy + t_end * dy
     parts = [_ZERO_ONE if t_end == 1.0 else np.array([0.0, t_end])]
     if dx != 0.0:  # candidate lines: every integer between the ends (inclusive, against rounding)
@@ -79,6 +118,43 @@ def segment_cells(u: ArrayLike, d: ArrayLike, rows: int, cols: int,
     row *= cols
     row += col
     return p[:-1], row
+
+
+def segment_cells_compiled(u: ArrayLike, d: ArrayLike, rows: int, cols: int,
+                           t_end: float = 1.0) -> tuple[NDArray[np.float64], NDArray[np.intp]]:
+    """:func:`segment_cells` computed by the compiled walk (:mod:`rrtcore.kernels.traversal`): the same arguments,
+    errors and result, bit for bit."""
+    from .kernels.traversal import cell_bound, segment_cells_into
+
+    ux, uy, dx, dy, rows, cols, t_end = _check_segment("segment_cells_compiled", u, d, rows, cols, t_end)
+    n = cell_bound(ux, uy, dx, dy, t_end)
+    t, flat = np.empty(n), np.empty(n, dtype=np.intp)
+    k = segment_cells_into(ux, uy, dx, dy, rows, cols, t_end, t, flat)
+    return t[:k], flat[:k]
+
+
+def first_flagged(u: ArrayLike, d: ArrayLike, flags: ArrayLike, t_end: float = 1.0) -> tuple[float, int]:
+    """The first cell along ``u + t d`` (t in [0, t_end]) whose entry of ``flags`` is true, by the compiled walk:
+    (the parameter at which the segment enters it, its flat index), or ``(inf, -1)`` when there is none.
+
+    Args:
+        u, d, t_end: the segment, as for :func:`segment_cells`.
+        flags: (rows, cols) bool or uint8: the cells that stop the walk (e.g. blocked, or not free).
+
+    The cells are :func:`segment_cells`' in its order (the end point's own cell is the last one only when the
+    segment enters it before t_end); the walk stops at the first flagged one instead of listing them all.
+    """
+    from .kernels.traversal import first_flagged as walk
+
+    f = np.asarray(flags)
+    if f.ndim != 2 or f.dtype not in (np.bool_, np.uint8):
+        raise OptionsError(f"first_flagged: flags must be a (rows, cols) bool or uint8 array, got shape {f.shape} "
+                           f"and dtype {f.dtype}")
+    rows, cols = f.shape
+    ux, uy, dx, dy, rows, cols, t_end = _check_segment("first_flagged", u, d, rows, cols, t_end)
+    flat = np.ascontiguousarray(f).reshape(-1).view(np.uint8)
+    t, cell = walk(ux, uy, dx, dy, rows, cols, t_end, flat)
+    return float(t), int(cell)
 
 
 class Workspace:

@@ -381,12 +381,15 @@ def test_batched_and_single_paths_agree(case: tuple, data: st.DataObject) -> Non
     np.testing.assert_array_equal(single, batched)
     with mock.patch.object(grid_module, "SCALAR_MAX_CROSSINGS", 10**9):  # all one-segment queries: float loop
         scalar = np.array([chk.segment_first_hit(a, b) for a, b in zip(A, B, strict=True)])
-    with mock.patch.object(grid_module, "SCALAR_MAX_CROSSINGS", -1):  # all one-segment queries: numpy
+    with mock.patch.object(grid_module, "SCALAR_MAX_CROSSINGS", -1):  # all one-segment queries: the long path
         vector = np.array([chk.segment_first_hit(a, b) for a, b in zip(A, B, strict=True)])
+        with mock.patch.object(chk, "_compiled", not chk._compiled):  # the other of compiled walk / numpy
+            other = np.array([chk.segment_first_hit(a, b) for a, b in zip(A, B, strict=True)])
     with mock.patch.object(grid_module, "_BATCH_ELEMENTS", 7):  # many small chunks
         chunked = chk.segments_first_hit(A, B)
     np.testing.assert_array_equal(scalar, batched)
     np.testing.assert_array_equal(vector, batched)
+    np.testing.assert_array_equal(other, batched)
     np.testing.assert_array_equal(chunked, batched)
     np.testing.assert_array_equal(chk.segments_free(A, B), batched > 1.0)
     assert [chk.segment_free(a, b) for a, b in zip(A, B, strict=True)] == (batched > 1.0).tolist()
