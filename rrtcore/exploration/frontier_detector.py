@@ -35,11 +35,14 @@ edge is not a frontier (the mapper grows the grid when it sees further). Within 
 is reported once (``dedupe``); across calls it is reported again whenever a new extension reaches it,
 the assigner's filter clusters and expires them.
 
-Cost: per iteration one nearest-neighbour query (:class:`~rrtcore.nearest.NearestIndex` via
-:class:`~rrtcore.tree.Tree`) and one numpy traversal of the edge, never a Python loop over cells. Measured
-(2 shared cores): one update of 500 iterations on a 400 x 400 grid at 5 cm (a 15 m known square with ten
-walls, unknown around it), step 1 m, median over 20 successive calls: 15 ms local, 24 ms global (the global
-tree had ~4000 nodes by then).
+Backends (``options.backend``): ``"compiled"`` runs each update as one compiled loop
+(:mod:`rrtcore.kernels.frontier`: the compiled k-d tree, the compiled traversal
+:func:`rrtcore.kernels.traversal.first_flagged`, the grid classified and checked in one compiled pass);
+``"reference"`` is the Python loop below, per iteration one nearest-neighbour query
+(:class:`~rrtcore.nearest.NearestIndex` via :class:`~rrtcore.tree.Tree`) and one numpy traversal of the edge.
+The samples are drawn by the same generator call and every formula is the reference's, so both give the same
+tree and frontier points for the same seed (a test compares them); ``"auto"`` follows
+:data:`rrtcore.kernels.ENV_VAR`. Figures: ``python -m services.bench_frontier RUN`` and docs/benchmarks.md.
 """
 
 from __future__ import annotations
@@ -53,9 +56,11 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import OptionsError
 from ..grid import OccupancyGridChecker
+from ..kernels.backend import default_backend
 from ..planners.base import as_rng, steer
 from ..traversal import segment_cells
 from ..tree import Tree
+from ..validate import check_number
 from .frontier_options import FrontierDetectorOptions
 
 __all__ = ["FrontierDetector", "FrontierUpdate"]
@@ -156,6 +161,78 @@ class _Grid:
         return math.inf, -1
 
 
+class _CompiledTree:
+    """The compiled backend's tree: node arrays and k-d links (:mod:`rrtcore.kernels.frontier`), grown by
+    doubling; ``points`` and ``parent`` as :class:`~rrtcore.tree.Tree` has them."""
+
+    def __init__(self, root: NDArray[np.float64], capacity: int = 1024) -> None:
+        from ..kernels.frontier import reroot
+
+        self._alloc(max(capacity, 16))
+        self.n = reroot(self.pts, self.parent, self.cost, self.left, self.right, self.axis, self.alive,
+                        float(root[0]), float(root[1]))
+
+    def _alloc(self, cap: int) -> None:
+        self.pts = np.zeros((cap, 2))
+        self.parent = np.full(cap, -1, dtype=np.int64)
+        self.cost = np.zeros(cap)
+        self.left = np.full(cap, -1, dtype=np.int64)
+        self.right = np.full(cap, -1, dtype=np.int64)
+        self.axis = np.zeros(cap, dtype=np.int64)
+        self.alive = np.zeros(cap, dtype=bool)
+        self.stack = np.empty(cap + 1, dtype=np.int64)  # scratch of the nearest query: deeper than any tree
+        self.bounds = np.empty(cap + 1)
+
+    def reserve(self, extra: int) -> None:
+        """Room for ``extra`` more nodes (the arrays keep their contents, the k-d links stay valid)."""
+        need = self.n + extra
+        cap = self.pts.shape[0]
+        if need <= cap:
+            return
+        old = (self.pts, self.parent, self.cost, self.left, self.right, self.axis, self.alive)
+        while cap < need:
+            cap *= 2
+        self._alloc(cap)
+        for new, a in zip((self.pts, self.parent, self.cost, self.left, self.right, self.axis, self.alive), old,
+                          strict=True):
+            new[:self.n] = a[:self.n]
+
+    @property
+    def points(self) -> NDArray[np.float64]:
+        """(n, 2) view of the node positions [m]."""
+        return self.pts[:self.n]
+
+
+def _compiled_grid(grid: ArrayLike, resolution: float, origin: ArrayLike,
+                   occupied_threshold: int) -> tuple[NDArray[np.uint8], int, int, NDArray[np.float64]]:
+    """The compiled backend's view of one update's map: (flat cell classes, rows, cols, geo (7,): resolution,
+    origin x, y, extent x_min, x_max, y_min, y_max [m]); OptionsError naming a bad argument."""
+    from ..kernels.frontier import classify
+
+    what = "FrontierDetector.update:"
+    g = np.asarray(grid)
+    if g.ndim != 2 or g.shape[0] == 0 or g.shape[1] == 0:
+        raise OptionsError(f"{what} grid must be a non-empty 2D (rows, cols) array, got shape {g.shape}")
+    if not np.issubdtype(g.dtype, np.integer):
+        raise OptionsError(f"{what} grid must hold integers (ROS int8 occupancy: -1 unknown, 0..100), got dtype "
+                           f"{g.dtype}")
+    res = check_number(resolution, f"{what} resolution", low=0.0, strict=True, unit=" [m/cell]")
+    o = np.asarray(origin, dtype=object).reshape(-1) if np.ndim(origin) else None
+    if o is None or o.shape[0] != 2:
+        raise OptionsError(f"{what} origin must be (x, y) [m], got {origin!r}")
+    ox, oy = (check_number(v, f"{what} origin[{i}]", unit=" [m]") for i, v in enumerate(o))
+    rows, cols = (int(v) for v in g.shape)
+    cls = np.empty(rows * cols, dtype=np.uint8)
+    bad = classify(np.ascontiguousarray(g).reshape(-1), occupied_threshold, cls)
+    if bad >= 0:
+        r, c = divmod(int(bad), cols)
+        count = int(((g != -1) & ((g < 0) | (g > 100))).sum())
+        raise OptionsError(f"{what} grid values must be -1 (unknown) or 0..100, got {g[r, c]} at grid[{r}, {c}] "
+                           f"({count} bad cell(s))")
+    geo = np.array([res, ox, oy, ox, ox + cols * res, oy, oy + rows * res])
+    return cls, rows, cols, geo
+
+
 class FrontierDetector:
     """The RRT frontier detector of Umari & Mukhopadhyay, global or local (see the module docstring).
 
@@ -180,7 +257,9 @@ class FrontierDetector:
                                f"{type(options).__name__}")
         self.options = options
         self.rng = as_rng(rng)
-        self._tree: Tree | None = None
+        backend = options.backend if options.backend != "auto" else default_backend()
+        self._compiled = backend == "compiled"
+        self._tree: Tree | _CompiledTree | None = None
         self._pending_reset = False
         #: totals over the detector's life: iterations run, frontier points reported, local re-roots
         self.total_iterations = 0
@@ -242,6 +321,8 @@ class FrontierDetector:
 
     def grow(self, grid: ArrayLike, resolution: float, origin: ArrayLike, robot_xy: ArrayLike) -> FrontierUpdate:
         """:meth:`update` with the full account of the call (sources, counts, timing); same arguments."""
+        if self._compiled:
+            return self._grow_compiled(grid, resolution, origin, robot_xy)
         t0 = time.perf_counter()
         try:
             checker = OccupancyGridChecker(grid, resolution, origin, occupied_threshold=self.options.occupied_threshold)
@@ -319,6 +400,60 @@ class FrontierDetector:
                               iterations=opts.iterations, added=added, blocked=blocked, stale=stale,
                               detections=detections, resets=resets, nodes=tree.n,
                               elapsed_s=time.perf_counter() - t0)
+
+    def _grow_compiled(self, grid: ArrayLike, resolution: float, origin: ArrayLike,
+                       robot_xy: ArrayLike) -> FrontierUpdate:
+        """:meth:`grow` by one compiled loop (:func:`rrtcore.kernels.frontier.grow`): the same samples, tree and
+        points as the reference loop."""
+        from ..kernels.frontier import FREE, grow
+
+        t0 = time.perf_counter()
+        opts = self.options
+        cls, rows, cols, geo = _compiled_grid(grid, resolution, origin, opts.occupied_threshold)
+        robot = _point("robot_xy", robot_xy)
+        res, ox, oy = float(geo[0]), float(geo[1]), float(geo[2])
+        rx, ry = float(robot[0]), float(robot[1])
+        robot_free = bool(geo[3] <= rx <= geo[4] and geo[5] <= ry <= geo[6])
+        if robot_free:
+            gx, gy = min((rx - ox) / res, float(cols)), min((ry - oy) / res, float(rows))
+            col = min(max(math.floor(gx), 0), cols - 1)
+            row = min(max(math.floor(gy), 0), rows - 1)
+            robot_free = bool(cls[row * cols + col] == FREE)
+        resets = 0
+        tree = self._tree
+        if tree is None:
+            if not robot_free:
+                return self._empty(t0, f"waiting: robot at ({robot[0]:.3f}, {robot[1]:.3f}) is not in a known free "
+                                       f"cell of the {rows}x{cols} grid")
+            tree = self._tree = _CompiledTree(robot)
+        elif self._pending_reset and robot_free:
+            tree = self._tree = _CompiledTree(robot, capacity=tree.pts.shape[0])
+            self._pending_reset = False
+            resets += 1
+        assert isinstance(tree, _CompiledTree)
+        samples = self.rng.uniform(geo[[3, 5]], geo[[4, 6]], size=(opts.iterations, 2))  # (N, 2) [m]
+        tree.reserve(opts.iterations)
+        n_it = opts.iterations
+        points, sources = np.empty((n_it, 2)), np.empty((n_it, 2))
+        cells = np.empty(n_it, dtype=np.int64)
+        counts = np.zeros(7, dtype=np.int64)
+        tree.n = grow(samples, tree.pts, tree.parent, tree.cost, tree.left, tree.right, tree.axis, tree.alive,
+                      tree.n, tree.stack, tree.bounds, cls, rows, cols, geo, float(opts.step), opts.mode == "local",
+                      opts.frontier_point == "cell_center", opts.dedupe, rx, ry, robot_free, points, sources, cells,
+                      counts)
+        added, blocked, stale, detections, k_resets, found, pending = (int(c) for c in counts)
+        resets += k_resets
+        if k_resets:
+            self._pending_reset = False
+        if pending:
+            self._pending_reset = True
+        self.total_iterations += n_it
+        self.total_frontiers += found
+        self.total_resets += resets
+        rc = np.stack(divmod(cells[:found].astype(np.intp), cols), axis=1)
+        return FrontierUpdate(points=points[:found].copy(), sources=sources[:found].copy(), cells=rc,
+                              iterations=n_it, added=added, blocked=blocked, stale=stale, detections=detections,
+                              resets=resets, nodes=tree.n, elapsed_s=time.perf_counter() - t0)
 
     def _reroot(self, robot: NDArray[np.float64]) -> None:
         self._tree = Tree(robot.copy())

@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ..errors import OptionsError
+from ..kernels.backend import check_backend
 from ..validate import check_integer, check_number
 
 __all__ = ["FRONTIER_MODES", "FRONTIER_POINTS", "FrontierDetectorOptions"]
@@ -34,6 +35,9 @@ class FrontierDetectorOptions:
             point where the edge enters that cell).
         occupied_threshold: grid values >= this (1..100) are occupied; 0 <= value < threshold is free.
         dedupe: report each frontier cell at most once per update call.
+        backend: ``"auto"`` (the process default, :data:`rrtcore.kernels.ENV_VAR`: compiled unless set to
+            ``reference``), ``"compiled"`` (one compiled loop per update, :mod:`rrtcore.kernels.frontier`) or
+            ``"reference"`` (the Python loop). Both give the same tree and points for the same seed.
 
     Raises:
         OptionsError: a field is invalid; the message names it, its value and the valid range.
@@ -45,6 +49,7 @@ class FrontierDetectorOptions:
     frontier_point: str = "cell_center"
     occupied_threshold: int = 50
     dedupe: bool = True
+    backend: str = "auto"
 
     def __post_init__(self) -> None:
         _choice("mode", self.mode, FRONTIER_MODES)
@@ -54,3 +59,7 @@ class FrontierDetectorOptions:
         check_integer(self.occupied_threshold, "FrontierDetectorOptions: occupied_threshold", low=1, high=100)
         if not isinstance(self.dedupe, bool):
             raise OptionsError(f"FrontierDetectorOptions: dedupe must be a bool, got {self.dedupe!r}")
+        try:
+            check_backend(self.backend)
+        except OptionsError as exc:
+            raise OptionsError(f"FrontierDetectorOptions: {exc}") from None

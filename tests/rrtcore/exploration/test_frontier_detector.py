@@ -362,12 +362,18 @@ def test_options_are_frozen_and_checked_by_the_detector() -> None:
     assert "mode='global'" in repr(FrontierDetector())
 
 
-def test_update_input_errors() -> None:
-    det = FrontierDetector(rng=0)
+@pytest.mark.parametrize("backend", ["compiled", "reference"])
+def test_update_input_errors(backend: str) -> None:
+    det = FrontierDetector(FrontierDetectorOptions(backend=backend), rng=0)
     bad = room_grid()
     bad[3, 4] = 7 - 120
-    with pytest.raises(OptionsError, match=r"^FrontierDetector.update: OccupancyGridChecker: grid values must be -1"):
+    with pytest.raises(OptionsError, match=r"^FrontierDetector.update: (OccupancyGridChecker: )?grid values must be "
+                                           r"-1 \(unknown\) or 0..100, got -113 at grid\[3, 4\] \(1 bad cell\(s\)\)"):
         det.update(bad, RES, ORIGIN, ROBOT)
+    with pytest.raises(OptionsError, match=r"grid must hold integers"):
+        det.update(room_grid().astype(float), RES, ORIGIN, ROBOT)
+    with pytest.raises(OptionsError, match=r"origin must be \(x, y\) \[m\], got 3.0"):
+        det.update(room_grid(), RES, 3.0, ROBOT)
     with pytest.raises(OptionsError, match=r"resolution must be a finite number > 0"):
         det.update(room_grid(), -0.1, ORIGIN, ROBOT)
     with pytest.raises(OptionsError, match=r"robot_xy must be a finite \(x, y\) \[m\], got \(1.0, nan\)"):
@@ -380,3 +386,62 @@ def test_update_returns_the_points_array() -> None:
     det = FrontierDetector(FrontierDetectorOptions(step=0.5, iterations=1000), rng=3)
     pts = det.update(room_grid(), RES, ORIGIN, ROBOT)
     assert isinstance(pts, np.ndarray) and pts.dtype == np.float64 and pts.ndim == 2 and pts.shape[1] == 2
+
+
+# -- the compiled backend against the reference loop -----------------------------------------------------------
+def _grown_room(step: int) -> np.ndarray:
+    """The room, and from the third update on the space beyond the doorway explored (a bigger map too)."""
+    g = room_grid()
+    if step < 2:
+        return g
+    big = np.full((50, 70), -1, dtype=np.int8)
+    big[:40, :60] = g
+    big[:40, 31:45] = 0
+    big[6, 31:45] = 100
+    return big
+
+
+@pytest.mark.parametrize("mode", ["global", "local"])
+@pytest.mark.parametrize("point_kind", ["cell_center", "boundary"])
+@pytest.mark.parametrize("dedupe", [True, False])
+def test_compiled_backend_equals_the_reference(mode: str, point_kind: str, dedupe: bool) -> None:
+    """Same seed, same maps: the same frontier points, sources, cells, counts and tree, update by update (a map
+    that grows, a robot that leaves the free space for one update: the local tree's reset waits)."""
+    for seed in range(3):
+        runs = []
+        for backend in ("reference", "compiled"):
+            det = FrontierDetector(FrontierDetectorOptions(mode=mode, step=0.7, iterations=300,
+                                                           frontier_point=point_kind, dedupe=dedupe,
+                                                           backend=backend), rng=seed)
+            ups = [det.grow(_grown_room(k), RES, ORIGIN, ROBOT if k != 3 else (2.0, 1.9)) for k in range(6)]
+            runs.append((det, ups))
+        (ref, ref_ups), (cmp, cmp_ups) = runs
+        for a, b in zip(ref_ups, cmp_ups, strict=True):
+            for f in ("points", "sources", "cells"):
+                np.testing.assert_array_equal(getattr(b, f), getattr(a, f))
+            assert (b.iterations, b.added, b.blocked, b.stale, b.detections, b.resets, b.nodes, b.reason) == (
+                a.iterations, a.added, a.blocked, a.stale, a.detections, a.resets, a.nodes, a.reason)
+        assert sum(u.points.shape[0] for u in ref_ups) > 0
+        np.testing.assert_array_equal(cmp.nodes, ref.nodes)
+        np.testing.assert_array_equal(cmp.tree_edges(), ref.tree_edges())
+        assert (cmp.total_iterations, cmp.total_frontiers, cmp.total_resets) == (
+            ref.total_iterations, ref.total_frontiers, ref.total_resets)
+
+
+def test_compiled_backend_waits_for_a_free_robot_and_grows_past_its_capacity() -> None:
+    for backend in ("reference", "compiled"):
+        det = FrontierDetector(FrontierDetectorOptions(step=0.3, iterations=1500, backend=backend), rng=5)
+        up = det.grow(room_grid(), RES, ORIGIN, (-0.95, 0.0))  # in the wall column
+        assert up.iterations == 0 and up.reason is not None and "not in a known free cell" in up.reason
+        free = room_grid()
+        free[free == -1] = 0  # nothing unknown: every extension that misses a wall joins the tree
+        for _ in range(3):
+            det.grow(free, RES, ORIGIN, ROBOT)
+        assert det.node_count > 1024  # past the compiled tree's first capacity
+    assert FrontierDetector(FrontierDetectorOptions(backend="reference"))._compiled is False
+
+
+def test_backend_option_is_checked() -> None:
+    with pytest.raises(OptionsError, match=r"^FrontierDetectorOptions: unknown backend 'fast'; choose one of: auto, "
+                                           r"compiled, reference$"):
+        FrontierDetectorOptions(backend="fast")
