@@ -1,6 +1,7 @@
 """What one decision cycle of the explorer costs, replayed offline from a recorded run.
 
     python -m services.bench_assigner RUN [--assigner revenue|umari|nearest] [--every N] [--profile]
+        [--backend auto|compiled|reference]
 
 RUN is a run directory (``sapling explore --record DIR``, a ``bench_explore`` run) or its ``run.mcap``. The
 recorded maps (``map/full``, every 2 s of sim time), frontier points, goals and true poses are fed to a fresh
@@ -8,13 +9,15 @@ recorded maps (``map/full``, every 2 s of sim time), frontier points, goals and 
 no goal, ``decide``; while a goal is being followed, ``gain_at`` (the seen-on-the-way check) and
 ``reconsider``. It prints the CPU time per cycle (median, p90, mean) of each kind, so a change to the
 assigner can be measured on real maps without running the stack (CPU time, not wall time: the machine is
-shared). The assigner is replayed open loop: its choices do not steer the recorded robot.
+shared). The assigner is replayed open loop: its choices do not steer the recorded robot. The compiled kernels
+are loaded (or compiled) by one decision on a small map before the timing starts.
 """
 
 from __future__ import annotations
 
 import argparse
 import cProfile
+import dataclasses
 import json
 import pstats
 import sys
@@ -24,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from rrtcore.exploration import Assigner, AssignerOptions
+from rrtcore.kernels import BACKENDS
 from sim.worlds.constants import BASE_INFLATION
 
 from .bus.keys import Keys
@@ -93,6 +97,8 @@ def main(argv: list[str] | None = None) -> int:
                    help="assigner to replay (default: the one the run used, from its explore.json; else revenue)")
     p.add_argument("--every", type=int, default=1, help="replay every Nth recorded map (default 1: all)")
     p.add_argument("--profile", action="store_true", help="also print the 25 costliest functions (cProfile)")
+    p.add_argument("--backend", choices=list(BACKENDS), default="auto",
+                   help="the assigner's backend: compiled kernels or the numpy/scipy reference (default auto)")
     args = p.parse_args(argv)
     mcap = args.run
     try:
@@ -102,15 +108,19 @@ def main(argv: list[str] | None = None) -> int:
     if args.every < 1:
         p.error(f"--every must be >= 1, got {args.every}")
     strategy = args.assigner or (_run_assigner(args.run) if args.run.is_dir() else None) or "revenue"
-    assigner = Assigner(assigner_options(strategy, BASE_INFLATION, AssignerOptions.min_gain,
-                                         AssignerOptions.done_cycles))
+    options = dataclasses.replace(assigner_options(strategy, BASE_INFLATION, AssignerOptions.min_gain,
+                                                   AssignerOptions.done_cycles), backend=args.backend)
+    warm = np.zeros((40, 40), dtype=np.int8)
+    warm[:, 30:] = -1
+    Assigner(options).decide(warm, 0.1, (0.0, 0.0), (1.0, 2.0), [(3.05, 2.05)], 0.0)  # load the kernels first
+    assigner = Assigner(options)
     prof = cProfile.Profile() if args.profile else None
     if prof is not None:
         prof.enable()
     cycles = replay_cycles(mcap, assigner, args.every)
     if prof is not None:
         prof.disable()
-    print(f"{mcap}: {strategy}, CPU time per cycle")
+    print(f"{mcap}: {strategy}, backend {args.backend}, CPU time per cycle")
     if not any(cycles.values()):
         print("  no cycle replayed: the recording has no map/full message after a ground-truth pose")
         return 1

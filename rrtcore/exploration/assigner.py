@@ -38,7 +38,7 @@ from scipy.spatial import cKDTree
 
 from ..grid import OccupancyGridChecker
 from .blacklist import Blacklist, MapView
-from .cells import as_grid, cells_inside, fmt_xy, point_cells
+from .cells import UNKNOWN, as_grid, cells_inside, fmt_xy, point_cells
 from .clustering import cluster_labels, cluster_points
 from .decision import DROP_BLACKLISTED, DROP_INFLATED, DROP_LOW_GAIN, DROP_UNREACHABLE, Candidate, Decision, Dropped
 from .gain import information_gain, region_gain, visible_gain
@@ -47,7 +47,7 @@ from .pool import filter_pool, pooled
 from .scoring import score, score_terms
 from .snapping import snap_many
 from .tour import TOUR_MAX_CANDIDATES, nn_tour_length, open_tour_lengths
-from .travel import pairwise_travel, travel_from_mask
+from .travel import clear_masks, compiled, pairwise_travel, travel_from_mask
 
 __all__ = ["Assigner"]
 
@@ -133,11 +133,25 @@ class Assigner:
         """(k,) the information gain [m^2] of each point by ``gain_mode``."""
         o = self.options
         if o.gain_mode == "visible":
-            return visible_gain(g, res, org, points, o.info_radius, o.visible_rays, o.occupied_threshold)
+            return visible_gain(g, res, org, points, o.info_radius, o.visible_rays, o.occupied_threshold, o.backend)
         if o.gain_mode == "region":
             return region_gain(g, res, org, points, o.region_radius, o.info_radius, o.visible_rays,
                                o.occupied_threshold)
         return information_gain(g, res, org, points, o.info_radius)
+
+    def _masks(self, g: NDArray[np.integer], res: float) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
+        """(free, roomy) (rows, cols): where the robot's centre may be (known free, farther than ``robot_radius``
+        from every occupied cell) and the free cells also ``snap_margin`` clear of that (free without a margin)."""
+        o = self.options
+        if not compiled(o.backend):
+            inflated = OccupancyGridChecker(g, res, (0.0, 0.0), inflation_radius=o.robot_radius,
+                                            occupied_threshold=o.occupied_threshold)
+            free = ~inflated.blocked  # traversable_mask's, with the distance field kept for the roomy cells
+            return free, (free & inflated.clear_of(o.robot_radius + o.snap_margin) if o.snap_margin else free)
+        radii = (o.robot_radius, o.robot_radius + o.snap_margin) if o.snap_margin else (o.robot_radius,)
+        clear = clear_masks(g, res, radii, o.occupied_threshold, o.backend)
+        free = clear[0] & (g != UNKNOWN)
+        return free, (free & clear[1] if o.snap_margin else free)
 
     def _evaluate(self, grid: ArrayLike, resolution: float, origin: ArrayLike, robot_xy: ArrayLike,
                   frontier_points: ArrayLike, now_s: float) -> _Evaluation:
@@ -156,28 +170,26 @@ class Assigner:
 
         # 1. per point: outside, occupied, explored (removed from the pool)
         pool, dropped = filter_pool(pooled(s.pool, frontier_points, o.max_pool_points), g, res, org,
-                                    o.frontier_radius, o.occupied_threshold)
+                                    o.frontier_radius, o.occupied_threshold, o.backend)
         s.pool = pool
 
         # 2. cluster; 3. snap to a reachable cell where the robot fits and that sees the centre
-        inflated = OccupancyGridChecker(g, res, (0.0, 0.0), inflation_radius=o.robot_radius,
-                                        occupied_threshold=o.occupied_threshold)
-        free = ~inflated.blocked  # traversable_mask's, with the distance field kept for the roomy cells
-        dist = travel_from_mask(free, res, org, robot, o.robot_radius + 2.0 * res)
+        los = OccupancyGridChecker(g, res, org, unknown_is_free=True, occupied_threshold=o.occupied_threshold)
+        free, roomy = self._masks(g, res)
+        dist = travel_from_mask(free, res, org, robot, o.robot_radius + 2.0 * res, o.backend)
         reachable = np.isfinite(dist)
         centres = cluster_points(pool, o.cluster_radius, "member") if pool.shape[0] else np.empty((0, 2))
         sizes = np.bincount(cluster_labels(pool, o.cluster_radius)[1]) if pool.shape[0] else np.zeros(0, int)
         # (sizes: frontier points per cluster, for the log)
-        los = OccupancyGridChecker(g, res, org, unknown_is_free=True, occupied_threshold=o.occupied_threshold)
-        roomy = free & inflated.clear_of(o.robot_radius + o.snap_margin) if o.snap_margin else free
-        goals = snap_many(roomy & reachable, los, res, org, centres, o.snap_radius)
+        goals = snap_many(roomy & reachable, los, res, org, centres, o.snap_radius, o.backend)
         late = np.isnan(goals).any(axis=1)
         if late.any() and o.snap_margin:  # no roomy cell near: a cell where the robot just fits will do
-            goals[late] = snap_many(free & reachable, los, res, org, centres[late], o.snap_radius)
+            goals[late] = snap_many(free & reachable, los, res, org, centres[late], o.snap_radius, o.backend)
         failed = np.isnan(goals).any(axis=1)
         fits = np.zeros(centres.shape[0], dtype=bool)
         if failed.any():
-            fits[failed] = ~np.isnan(snap_many(free, los, res, org, centres[failed], o.snap_radius)).any(axis=1)
+            fits[failed] = ~np.isnan(snap_many(free, los, res, org, centres[failed], o.snap_radius,
+                                               o.backend)).any(axis=1)
         for i in np.flatnonzero(failed):
             c = centres[i]
             if fits[i]:
@@ -310,7 +322,7 @@ class Assigner:
         gain = self._gains(g, res, org, cur)
         toured = None
         if ev.tour is not None:  # its round: the path there, then the tour from it through the candidates
-            field = travel_from_mask(ev.free, res, org, cur[0], o.robot_radius + 2.0 * res)
+            field = travel_from_mask(ev.free, res, org, cur[0], o.robot_radius + 2.0 * res, o.backend)
             tc = point_cells(ev.tour[0], res, org)
             seen = np.linalg.norm(ev.tour[0] - cur[0], axis=1) <= o.blacklist_radius  # its own cluster: there
             toured = path + nn_tour_length(field[tc[:, 0], tc[:, 1]], ev.tour[1], seen)

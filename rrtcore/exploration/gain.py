@@ -11,7 +11,8 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.ndimage import distance_transform_edt, label
 
 from .cells import GATHER_ELEMENTS, RTOL, UNKNOWN, as_grid, disk_mask, point_cells
-from .visibility import visible_unknown
+from .travel import compiled
+from .visibility import ray_offsets, visible_unknown
 
 __all__ = [
     "REGION_GAP_RADIUS",
@@ -60,7 +61,7 @@ def information_gain(grid: ArrayLike, resolution: float, origin: ArrayLike, poin
 
 
 def visible_gain(grid: ArrayLike, resolution: float, origin: ArrayLike, points: ArrayLike, radius: float,
-                 n_rays: int = 180, occupied_threshold: int = 50) -> NDArray[np.float64]:
+                 n_rays: int = 180, occupied_threshold: int = 50, backend: str = "auto") -> NDArray[np.float64]:
     """Unknown area [m^2] within ``radius`` of each point that is visible from it (ray casting).
 
     ``n_rays`` rays leave the centre of each point's cell at equal angles; each is marched in steps of a
@@ -81,6 +82,10 @@ def visible_gain(grid: ArrayLike, resolution: float, origin: ArrayLike, points: 
         radius: [m], > 0.
         n_rays: rays per point, >= 1.
         occupied_threshold: values >= this are occupied (block rays).
+        backend: ``"reference"`` marches the rays in numpy (:func:`~.visibility.visible_unknown`), ``"compiled"``
+            walks each ray cell by cell and stops at its first occupied cell
+            (:func:`rrtcore.kernels.exploration.visible_counts`), the same cells; ``"auto"`` follows
+            :data:`rrtcore.kernels.ENV_VAR`.
 
     Returns:
         (k,) visible unknown area [m^2].
@@ -89,6 +94,16 @@ def visible_gain(grid: ArrayLike, resolution: float, origin: ArrayLike, points: 
     p = np.asarray(points, dtype=float).reshape(-1, 2)
     if p.shape[0] == 0:
         return np.zeros(0)
+    if compiled(backend):
+        from ..kernels.exploration import visible_counts
+
+        off_r, off_c, near = ray_offsets(radius / resolution, int(n_rays))
+        counts = np.zeros(p.shape[0], dtype=np.int64)
+        if off_r.size:
+            cells = point_cells(p, resolution, origin).astype(np.int64)
+            visible_counts(np.ascontiguousarray(g).reshape(-1), g.shape[0], g.shape[1], cells, off_r, off_c, near,
+                           occupied_threshold, counts)
+        return counts * resolution ** 2
     idx, _, _ = visible_unknown(g, resolution, origin, p, radius, n_rays, occupied_threshold)
     return np.bincount(idx, minlength=p.shape[0]) * resolution ** 2
 

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..errors import OptionsError
+from ..kernels.backend import check_backend
 from ..validate import check_integer, check_number
 
 __all__ = [
@@ -74,6 +75,10 @@ class AssignerOptions:
             office run at 52%).
         max_pool_points: >= 1: the pool keeps at most this many frontier points (the newest).
         occupied_threshold: values >= this (1..100) are occupied.
+        backend: ``"auto"`` (:data:`rrtcore.kernels.ENV_VAR`'s default: compiled), ``"compiled"`` (the decision
+            cycle's loops compiled, :mod:`rrtcore.kernels.exploration`: the inflation, the travel costs, the
+            visible gain and the goal snapping; the pool's explored test on the pool's cells only) or
+            ``"reference"`` (numpy and scipy). The same decisions either way (a test replays maps through both).
     """
 
     strategy: str = "revenue"
@@ -101,6 +106,7 @@ class AssignerOptions:
     done_cycles: int = 15
     max_pool_points: int = 20000
     occupied_threshold: int = 50
+    backend: str = "auto"
 
     @property
     def gain_radius(self) -> float:
@@ -147,3 +153,7 @@ class AssignerOptions:
             check_integer(getattr(self, name), f"AssignerOptions: {name}", low=low)
         check_integer(self.max_visits, "AssignerOptions: max_visits", low=1, none_ok=True)
         check_integer(self.occupied_threshold, "AssignerOptions: occupied_threshold", low=1, high=100)
+        try:
+            check_backend(self.backend)
+        except OptionsError as exc:
+            raise OptionsError(f"AssignerOptions: {exc}") from None

@@ -7,7 +7,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..grid import OccupancyGridChecker
 from .cells import GATHER_ELEMENTS, as_grid, cell_centres, cells_inside, disk_offsets, point_cells
-from .travel import traversable_mask
+from .travel import compiled, traversable_mask
 
 __all__ = [
     "snap_many",
@@ -15,16 +15,33 @@ __all__ = [
 ]
 
 def snap_many(good: NDArray[np.bool_], los: OccupancyGridChecker | None, resolution: float, origin: ArrayLike,
-               points: NDArray[np.float64], max_radius: float) -> NDArray[np.float64]:
+               points: NDArray[np.float64], max_radius: float, backend: str = "auto") -> NDArray[np.float64]:
     """(n, 2) the centre [m] of the nearest ``good`` cell to each point's cell within ``max_radius`` that
     sees the point (``los``: segment free of occupied cells, the point's own cell excepted); NaN if none.
-    Of cells at the same distance, the first in row-major order of their offsets is taken."""
+    Of cells at the same distance, the first in row-major order of their offsets is taken.
+
+    ``backend``: ``"reference"`` gathers the disks in numpy and checks the sight lines with
+    ``los.segments_first_hit``; ``"compiled"`` (:func:`rrtcore.kernels.exploration.snap_points`) walks each disk
+    in the same order and stops at the first good cell that sees the point, by the same first-hit rule (when
+    ``los`` covers the same cells as ``good``; otherwise the reference runs). ``"auto"`` follows
+    :data:`rrtcore.kernels.ENV_VAR`."""
     out = np.full(points.shape, np.nan)
     if points.shape[0] == 0 or not good.any():
         return out
     rows, cols = good.shape
     cells = point_cells(points, resolution, origin)
     dr, dc = disk_offsets(max_radius / resolution)
+    same_cells = los is None or (los.grid.shape == good.shape and los.resolution == float(resolution)
+                                 and np.array_equal(los.origin, np.asarray(origin, dtype=float).reshape(2)))
+    if compiled(backend) and same_cells:
+        from ..kernels.exploration import snap_points
+
+        ox, oy = (float(v) for v in np.asarray(origin, dtype=float).reshape(2))
+        flags = los._flags if los is not None else np.zeros(rows * cols, dtype=np.uint8)
+        snap_points(np.ascontiguousarray(good, dtype=bool).reshape(-1).view(np.uint8), flags, rows, cols,
+                    float(resolution), ox, oy, np.ascontiguousarray(points, dtype=float), cells.astype(np.int64),
+                    dr.astype(np.int64), dc.astype(np.int64), out)
+        return out
     idx = np.flatnonzero(cells_inside(cells, good.shape))
     # fast path: each point's nearest good cell, from one gather over the disks of all points
     first = np.full(points.shape[0], -1)

@@ -1,5 +1,10 @@
 """Travel cost over the inflated occupancy grid: where the robot may be, and the path cost [m] from it to every
 cell (one Dijkstra pass over the 8-connected grid graph, no corner cutting).
+
+``backend`` (``"auto"``, ``"compiled"``, ``"reference"``; auto follows :data:`rrtcore.kernels.ENV_VAR`): the
+reference is scipy (a distance transform for the inflation, ``csgraph.dijkstra`` on a graph built from the
+grid); the compiled one (:mod:`rrtcore.kernels.exploration`) stamps the squared distances near the obstacles and
+runs Dijkstra's heap on the grid itself. Same masks and the same path costs bit for bit (tests compare them).
 """
 
 from __future__ import annotations
@@ -11,10 +16,14 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from ..grid import OccupancyGridChecker
+from ..errors import OptionsError
+from ..grid import _INFLATION_RTOL, OccupancyGridChecker
+from ..kernels.backend import check_backend, default_backend
 from .cells import RTOL, as_grid, cell_centres, cells_inside, point_cells
 
 __all__ = [
+    "clear_masks",
+    "compiled",
     "grid_graph",
     "pairwise_travel",
     "reachable_within",
@@ -24,6 +33,54 @@ __all__ = [
 ]
 
 _SQRT2 = math.sqrt(2.0)
+
+
+def compiled(backend: str) -> bool:
+    """True when ``backend`` (auto, compiled, reference) selects the compiled kernels."""
+    check_backend(backend)
+    return backend == "compiled" or (backend == "auto" and default_backend() == "compiled")
+
+
+def _scipy_distance_rule(resolution: float, radius: float, k: int) -> int | None:
+    """The largest squared distance [cells^2] up to k * k that scipy's distance transform (``sqrt((dr * res)**2 +
+    (dc * res)**2)``, for the nearest cell's row and column offsets) puts within ``radius`` (the grid checker's
+    inflation test, with its tolerance), or None when the offsets of one squared distance fall on both sides."""
+    limit = radius * (1.0 + _INFLATION_RTOL)
+    d = np.arange(k + 1, dtype=float) * resolution
+    dist = np.sqrt(d[:, None] * d[:, None] + d[None, :] * d[None, :])  # (k+1, k+1): scipy's formula
+    d2 = np.arange(k + 1)[:, None] ** 2 + np.arange(k + 1)[None, :] ** 2
+    inside = dist <= limit
+    mine = d2 <= k * k
+    lo = d2[mine & ~inside].min(initial=k * k + 1)  # the nearest offset outside the radius
+    hi = d2[mine & inside].max(initial=-1)  # the farthest inside
+    return int(hi) if hi < lo else None
+
+
+def clear_masks(grid: ArrayLike, resolution: float, radii: tuple[float, ...], occupied_threshold: int = 50,
+                backend: str = "auto") -> tuple[NDArray[np.bool_], ...]:
+    """For each radius [m]: (rows, cols) True where a cell's centre is farther than it from every occupied cell
+    centre (:meth:`~rrtcore.grid.OccupancyGridChecker.clear_of`'s rule; radius 0: the cell is not occupied).
+    ``traversable_mask`` is the first of them for the inflation, less the unknown cells."""
+    g = as_grid(grid)
+    if not compiled(backend):
+        checker = OccupancyGridChecker(g, resolution, (0.0, 0.0), occupied_threshold=occupied_threshold)
+        return tuple(checker.clear_of(r) for r in radii)
+    from ..kernels.exploration import capped_sq_distance
+
+    res = float(resolution)
+    if not (math.isfinite(res) and res > 0.0):
+        raise OptionsError(f"clear_masks: resolution must be a finite number > 0 [m/cell], got {resolution!r}")
+    occupied = g >= occupied_threshold
+    big = [r for r in radii if r > 0.0]
+    k = max((math.floor(r * (1.0 + _INFLATION_RTOL) / res) + 1 for r in big), default=0)
+    rules = {r: _scipy_distance_rule(res, r, k) for r in big}
+    if any(t is None for t in rules.values()):  # a radius on the edge of float rounding: the reference decides
+        return clear_masks(g, res, radii, occupied_threshold, "reference")
+    d2 = np.empty(g.size, dtype=np.int64)
+    if big:
+        capped_sq_distance(np.ascontiguousarray(occupied).reshape(-1).view(np.uint8), g.shape[0], g.shape[1], k, d2)
+    d2 = d2.reshape(g.shape)
+    return tuple((d2 > rules[r]) if r > 0.0 else ~occupied for r in radii)
 
 
 def traversable_mask(grid: ArrayLike, resolution: float, inflation: float,
@@ -59,8 +116,12 @@ def grid_graph(free: NDArray[np.bool_], resolution: float) -> tuple[NDArray[np.i
 
 
 def travel_from_mask(free: NDArray[np.bool_], resolution: float, origin: ArrayLike, robot_xy: ArrayLike,
-                      escape_radius: float) -> NDArray[np.float64]:
+                      escape_radius: float, backend: str = "auto") -> NDArray[np.float64]:
+    """:func:`travel_cost` on a given traversable mask (rows, cols) (``escape_radius`` [m]: how far the entry
+    cells may be when the robot's own cell is not traversable); ``backend`` as in the module docstring."""
     rows, cols = free.shape
+    if compiled(backend):
+        return _travel_compiled(free, resolution, origin, robot_xy, escape_radius)
     n = int(free.sum())
     ids, src, dst, w = grid_graph(free, resolution)
     # a virtual source (node n) linked to the robot's cell, or to the free cells near it when that is blocked
@@ -88,6 +149,44 @@ def travel_from_mask(free: NDArray[np.bool_], resolution: float, origin: ArrayLi
     dist = dijkstra(graph.tocsr(), directed=False, indices=n)
     out[free] = dist[:n]
     return out
+
+
+def _entry_cells(free: NDArray[np.bool_], resolution: float, origin: ArrayLike, robot_xy: ArrayLike,
+                 escape_radius: float) -> tuple[NDArray[np.intp], NDArray[np.float64]]:
+    """The cells (s, 2) (row, col) where the robot enters the graph and their entry costs (s,) [m]: its own cell,
+    or the traversable cells within ``escape_radius`` when that is not traversable (as the reference)."""
+    rows, cols = free.shape
+    robot = np.asarray(robot_xy, dtype=float).reshape(1, 2)
+    cell = point_cells(robot, resolution, origin)[0]
+    on_own = bool(0 <= cell[0] < rows and 0 <= cell[1] < cols and free[cell[0], cell[1]])
+    if on_own:
+        seeds = cell[None, :]
+    else:
+        rr = math.ceil(escape_radius / resolution) + 1
+        r_lo, r_hi = max(0, cell[0] - rr), min(rows, cell[0] + rr + 1)
+        c_lo, c_hi = max(0, cell[1] - rr), min(cols, cell[1] + rr + 1)
+        sr, sc = np.nonzero(free[r_lo:r_hi, c_lo:c_hi]) if r_lo < r_hi and c_lo < c_hi else ((), ())
+        seeds = np.stack([np.asarray(sr, dtype=np.intp) + r_lo, np.asarray(sc, dtype=np.intp) + c_lo], axis=1)
+    d0 = np.linalg.norm(cell_centres(seeds, resolution, origin) - robot, axis=1)  # (s,) [m]
+    if seeds.shape[0] and not on_own:
+        near = d0 <= escape_radius * (1.0 + RTOL)
+        seeds, d0 = seeds[near], d0[near]
+    return seeds, np.maximum(d0, 1e-12)
+
+
+def _travel_compiled(free: NDArray[np.bool_], resolution: float, origin: ArrayLike, robot_xy: ArrayLike,
+                     escape_radius: float) -> NDArray[np.float64]:
+    """:func:`travel_from_mask` by the compiled grid Dijkstra (:func:`rrtcore.kernels.exploration.grid_dijkstra`)."""
+    from ..kernels.exploration import grid_dijkstra
+
+    rows, cols = free.shape
+    seeds, w = _entry_cells(free, resolution, origin, robot_xy, escape_radius)
+    dist = np.full(rows * cols, np.inf)
+    if seeds.shape[0]:
+        flat = np.ascontiguousarray(free, dtype=bool).reshape(-1).view(np.uint8)
+        grid_dijkstra(flat, rows, cols, 1.0 * resolution, _SQRT2 * resolution,
+                      (seeds[:, 0] * cols + seeds[:, 1]).astype(np.int64), w, dist)
+    return dist.reshape(rows, cols)
 
 
 def travel_cost(grid: ArrayLike, resolution: float, origin: ArrayLike, robot_xy: ArrayLike, inflation: float,

@@ -11,6 +11,7 @@ from numpy.typing import ArrayLike, NDArray
 from .cells import GATHER_ELEMENTS, RTOL, UNKNOWN, cells_inside, point_cells
 
 __all__ = [
+    "ray_offsets",
     "visible_unknown",
 ]
 
@@ -36,6 +37,20 @@ def _ray_cells(radius_cells: float, n_rays: int) -> tuple[NDArray[np.intp], NDAr
     for a in (off_r, off_c, near):
         a.setflags(write=False)
     return off_r, off_c, near
+
+
+def ray_offsets(radius_cells: float, n_rays: int) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.bool_]]:
+    """The rays' cell offsets and radius mask of :func:`visible_unknown` ((a, L) row, column offsets, in order
+    along each ray, and whether each cell is within the radius) as the compiled kernels take them (int64,
+    contiguous; cached)."""
+    return _ray_offsets64(float(radius_cells), int(n_rays))
+
+
+@functools.lru_cache(maxsize=8)
+def _ray_offsets64(radius_cells: float, n_rays: int) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.bool_]]:
+    off_r, off_c, near = _ray_cells(radius_cells, n_rays)
+    return (np.ascontiguousarray(off_r, dtype=np.int64), np.ascontiguousarray(off_c, dtype=np.int64),
+            np.ascontiguousarray(near))
 
 
 def visible_unknown(g: NDArray[np.integer], resolution: float, origin: ArrayLike, p: NDArray[np.float64],
