@@ -37,6 +37,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
 from ..grid import OccupancyGridChecker
+from ..kernels.backend import use_compiled
 from .blacklist import Blacklist, MapView
 from .cells import UNKNOWN, as_grid, cells_inside, fmt_xy, point_cells
 from .clustering import cluster_labels, cluster_points
@@ -47,7 +48,7 @@ from .pool import filter_pool, pooled
 from .scoring import score, score_terms
 from .snapping import snap_many
 from .tour import TOUR_MAX_CANDIDATES, nn_tour_length, open_tour_lengths
-from .travel import clear_masks, compiled, pairwise_travel, travel_from_mask
+from .travel import clear_masks, pairwise_travel, travel_from_mask
 
 __all__ = ["Assigner"]
 
@@ -143,7 +144,7 @@ class Assigner:
         """(free, roomy) (rows, cols): where the robot's centre may be (known free, farther than ``robot_radius``
         from every occupied cell) and the free cells also ``snap_margin`` clear of that (free without a margin)."""
         o = self.options
-        if not compiled(o.backend):
+        if not use_compiled(o.backend):
             inflated = OccupancyGridChecker(g, res, (0.0, 0.0), inflation_radius=o.robot_radius,
                                             occupied_threshold=o.occupied_threshold)
             free = ~inflated.blocked  # traversable_mask's, with the distance field kept for the roomy cells

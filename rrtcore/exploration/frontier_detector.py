@@ -56,7 +56,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import OptionsError
 from ..grid import OccupancyGridChecker
-from ..kernels.backend import default_backend
+from ..kernels.backend import use_compiled
 from ..planners.base import as_rng, steer
 from ..traversal import segment_cells
 from ..tree import Tree
@@ -257,8 +257,7 @@ class FrontierDetector:
                                f"{type(options).__name__}")
         self.options = options
         self.rng = as_rng(rng)
-        backend = options.backend if options.backend != "auto" else default_backend()
-        self._compiled = backend == "compiled"
+        self._compiled = use_compiled(options.backend)
         self._tree: Tree | _CompiledTree | None = None
         self._pending_reset = False
         #: totals over the detector's life: iterations run, frontier points reported, local re-roots

@@ -10,8 +10,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.ndimage import distance_transform_edt, label
 
+from ..kernels.backend import use_compiled
 from .cells import GATHER_ELEMENTS, RTOL, UNKNOWN, as_grid, disk_mask, point_cells
-from .travel import compiled
 from .visibility import ray_offsets, visible_unknown
 
 __all__ = [
@@ -94,7 +94,7 @@ def visible_gain(grid: ArrayLike, resolution: float, origin: ArrayLike, points: 
     p = np.asarray(points, dtype=float).reshape(-1, 2)
     if p.shape[0] == 0:
         return np.zeros(0)
-    if compiled(backend):
+    if use_compiled(backend):
         from ..kernels.exploration import visible_counts
 
         off_r, off_c, near = ray_offsets(radius / resolution, int(n_rays))

@@ -14,9 +14,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.ndimage import distance_transform_edt
 
+from ..kernels.backend import use_compiled
 from .cells import GATHER_ELEMENTS, RTOL, UNKNOWN, cells_inside, fmt_xy, point_cells
 from .decision import DROP_EXPLORED, DROP_OCCUPIED, DROP_OUTSIDE, Dropped
-from .travel import compiled
 
 __all__ = ["filter_pool", "near_unknown", "pooled"]
 
@@ -64,7 +64,7 @@ def filter_pool(pool: NDArray[np.float64], grid: NDArray[np.integer], resolution
     inside = cells_inside(cells, g.shape)
     cl = np.clip(cells, 0, [g.shape[0] - 1, g.shape[1] - 1])
     occupied = inside & (g[cl[:, 0], cl[:, 1]] >= occupied_threshold)
-    if compiled(backend):
+    if use_compiled(backend):
         explored = inside & ~occupied
         explored[explored] = ~near_unknown(g, cl[explored], res, frontier_radius)
     else:

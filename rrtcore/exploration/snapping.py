@@ -6,8 +6,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..grid import OccupancyGridChecker
+from ..kernels.backend import use_compiled
 from .cells import GATHER_ELEMENTS, as_grid, cell_centres, cells_inside, disk_offsets, point_cells
-from .travel import compiled, traversable_mask
+from .travel import traversable_mask
 
 __all__ = [
     "snap_many",
@@ -33,7 +34,7 @@ def snap_many(good: NDArray[np.bool_], los: OccupancyGridChecker | None, resolut
     dr, dc = disk_offsets(max_radius / resolution)
     same_cells = los is None or (los.grid.shape == good.shape and los.resolution == float(resolution)
                                  and np.array_equal(los.origin, np.asarray(origin, dtype=float).reshape(2)))
-    if compiled(backend) and same_cells:
+    if use_compiled(backend) and same_cells:
         from ..kernels.exploration import snap_points
 
         ox, oy = (float(v) for v in np.asarray(origin, dtype=float).reshape(2))

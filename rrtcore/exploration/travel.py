@@ -18,12 +18,11 @@ from scipy.sparse.csgraph import dijkstra
 
 from ..errors import OptionsError
 from ..grid import _INFLATION_RTOL, OccupancyGridChecker
-from ..kernels.backend import check_backend, default_backend
+from ..kernels.backend import use_compiled
 from .cells import RTOL, as_grid, cell_centres, cells_inside, point_cells
 
 __all__ = [
     "clear_masks",
-    "compiled",
     "grid_graph",
     "pairwise_travel",
     "reachable_within",
@@ -33,12 +32,6 @@ __all__ = [
 ]
 
 _SQRT2 = math.sqrt(2.0)
-
-
-def compiled(backend: str) -> bool:
-    """True when ``backend`` (auto, compiled, reference) selects the compiled kernels."""
-    check_backend(backend)
-    return backend == "compiled" or (backend == "auto" and default_backend() == "compiled")
 
 
 def _scipy_distance_rule(resolution: float, radius: float, k: int) -> int | None:
@@ -62,7 +55,7 @@ def clear_masks(grid: ArrayLike, resolution: float, radii: tuple[float, ...], oc
     centre (:meth:`~rrtcore.grid.OccupancyGridChecker.clear_of`'s rule; radius 0: the cell is not occupied).
     ``traversable_mask`` is the first of them for the inflation, less the unknown cells."""
     g = as_grid(grid)
-    if not compiled(backend):
+    if not use_compiled(backend):
         checker = OccupancyGridChecker(g, resolution, (0.0, 0.0), occupied_threshold=occupied_threshold)
         return tuple(checker.clear_of(r) for r in radii)
     from ..kernels.exploration import capped_sq_distance
@@ -120,7 +113,7 @@ def travel_from_mask(free: NDArray[np.bool_], resolution: float, origin: ArrayLi
     """:func:`travel_cost` on a given traversable mask (rows, cols) (``escape_radius`` [m]: how far the entry
     cells may be when the robot's own cell is not traversable); ``backend`` as in the module docstring."""
     rows, cols = free.shape
-    if compiled(backend):
+    if use_compiled(backend):
         return _travel_compiled(free, resolution, origin, robot_xy, escape_radius)
     n = int(free.sum())
     ids, src, dst, w = grid_graph(free, resolution)

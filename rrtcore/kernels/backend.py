@@ -7,7 +7,8 @@ from typing import Any
 
 from ..errors import OptionsError, PlannerError
 
-__all__ = ["BACKENDS", "ENV_VAR", "check_backend", "compiled_reason", "default_backend", "resolve_backend"]
+__all__ = ["BACKENDS", "ENV_VAR", "check_backend", "compiled_reason", "default_backend", "resolve_backend",
+           "use_compiled"]
 
 #: A planner's ``backend`` option: ``auto`` follows :data:`ENV_VAR` (compiled where the problem allows it).
 BACKENDS = ("auto", "compiled", "reference")
@@ -28,6 +29,13 @@ def check_backend(value: str) -> None:
     """Options check for a ``backend`` field."""
     if value not in BACKENDS:
         raise OptionsError(f"unknown backend {value!r}; choose one of: {', '.join(BACKENDS)}")
+
+
+def use_compiled(backend: str) -> bool:
+    """True when a ``backend`` option (auto, compiled, reference) of a kernel with no preconditions (the
+    exploration kernels) selects the compiled code: ``compiled``, or ``auto`` where :data:`ENV_VAR` says so."""
+    check_backend(backend)
+    return backend == "compiled" or (backend == "auto" and default_backend() == "compiled")
 
 
 def compiled_reason(problem: Any, on_event: Any = None) -> str | None:
