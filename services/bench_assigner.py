@@ -120,7 +120,7 @@ def main(argv: list[str] | None = None) -> int:
     cycles = replay_cycles(mcap, assigner, args.every)
     if prof is not None:
         prof.disable()
-    print(f"{mcap}: {strategy}, backend {args.backend}, CPU time per cycle")
+    print(f"{mcap}: {strategy}, CPU time per cycle (backend {args.backend})")
     if not any(cycles.values()):
         print("  no cycle replayed: the recording has no map/full message after a ground-truth pose")
         return 1
