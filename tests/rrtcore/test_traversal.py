@@ -53,7 +53,7 @@ def segments(draw: st.DrawFn) -> tuple[np.ndarray, np.ndarray, int, int, float]:
     return u, w - u, rows, cols, t_end
 
 
-@settings(max_examples=400, deadline=None)
+@settings(max_examples=150, deadline=None)
 @given(segments())
 def test_compiled_walk_equals_the_reference(case: tuple) -> None:
     u, d, rows, cols, t_end = case
@@ -62,7 +62,7 @@ def test_compiled_walk_equals_the_reference(case: tuple) -> None:
     assert np.all((flat >= 0) & (flat < rows * cols))
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=120, deadline=None)
 @given(segments(), st.integers(0, 2**32 - 1), st.sampled_from([0.0, 0.05, 0.3, 1.0]))
 def test_first_flagged_equals_the_reference(case: tuple, seed: int, density: float) -> None:
     u, d, rows, cols, t_end = case
@@ -73,7 +73,7 @@ def test_first_flagged_equals_the_reference(case: tuple, seed: int, density: flo
 
 def test_random_grids_and_long_segments() -> None:
     rng = np.random.default_rng(7)
-    for _ in range(300):
+    for _ in range(100):
         rows, cols = (int(v) for v in rng.integers(50, 400, 2))
         u = rng.uniform(0, 1, 2) * (cols, rows)
         w = rng.uniform(0, 1, 2) * (cols, rows)

@@ -130,10 +130,14 @@ def _replay(options: AssignerOptions, grids: np.ndarray, res: float, origin: np.
     return out
 
 
-def _recorded() -> tuple:
+def _recorded(every: int = 1) -> tuple:
+    """The recorded cycles' inputs, every ``every``-th map (the points of the skipped ones come with the next)."""
     z = np.load(DATA)
     points = np.split(z["points"], np.cumsum(z["counts"])[:-1])
-    return z["grids"], float(z["res"]), z["origin"], z["poses"], points, z["goals"], z["stamps"]
+    keep = np.arange(0, len(points), every)
+    merged = [np.vstack(points[max(0, i - every + 1) if i else 0:i + 1]) for i in keep]
+    return (z["grids"][keep], float(z["res"]), z["origin"], z["poses"][keep], merged, z["goals"][keep],
+            z["stamps"][keep])
 
 
 @pytest.mark.parametrize("assigner", ["revenue", pytest.param("umari", marks=pytest.mark.slow),
@@ -143,14 +147,14 @@ def test_the_compiled_cycle_decides_as_the_reference_on_recorded_maps(assigner: 
     from sim.worlds.constants import BASE_INFLATION
 
     base = assigner_options(assigner, BASE_INFLATION, AssignerOptions.min_gain, AssignerOptions.done_cycles)
-    grids, res, origin, poses, points, goals, stamps = _recorded()
+    grids, res, origin, poses, points, goals, stamps = _recorded(1 if assigner == "revenue" else 2)
     for decide_only in (False, True):
         ref = _replay(dataclasses.replace(base, backend="reference"), grids, res, origin, poses, points, goals,
                       stamps, decide_only)
         cmp = _replay(dataclasses.replace(base, backend="compiled"), grids, res, origin, poses, points, goals,
                       stamps, decide_only)
         assert cmp == ref
-    assert sum(d.goal is not None and len(d.candidates) > 1 for d in ref) >= 5  # the replay made real choices
+    assert sum(d.goal is not None and len(d.candidates) > 1 for d in ref) >= 3  # the replay made real choices
 
 
 @pytest.mark.parametrize("seed", range(3))

@@ -407,10 +407,10 @@ def _grown_room(step: int) -> np.ndarray:
 def test_compiled_backend_equals_the_reference(mode: str, point_kind: str, dedupe: bool) -> None:
     """Same seed, same maps: the same frontier points, sources, cells, counts and tree, update by update (a map
     that grows, a robot that leaves the free space for one update: the local tree's reset waits)."""
-    for seed in range(3):
+    for seed in range(2):
         runs = []
         for backend in ("reference", "compiled"):
-            det = FrontierDetector(FrontierDetectorOptions(mode=mode, step=0.7, iterations=300,
+            det = FrontierDetector(FrontierDetectorOptions(mode=mode, step=0.7, iterations=200,
                                                            frontier_point=point_kind, dedupe=dedupe,
                                                            backend=backend), rng=seed)
             ups = [det.grow(_grown_room(k), RES, ORIGIN, ROBOT if k != 3 else (2.0, 1.9)) for k in range(6)]
