@@ -46,9 +46,9 @@ def segments(draw: st.DrawFn) -> tuple[np.ndarray, np.ndarray, int, int, float]:
     else:  # on grid lines: integer or half-integer coordinates, sometimes the same on one axis
         u = np.array([draw(st.integers(0, 2 * cols)), draw(st.integers(0, 2 * rows))]) / 2.0
         w = np.array([draw(st.integers(0, 2 * cols)), draw(st.integers(0, 2 * rows))]) / 2.0
-        if draw(st.booleans()):
-            w[draw(st.integers(0, 1))] = u[0 if w is None else draw(st.integers(0, 1))]
-            w = np.minimum(w, ext)
+        if draw(st.booleans()):  # along a grid line (or a segment of zero length)
+            axis = draw(st.integers(0, 1))
+            w[axis] = u[axis]
     t_end = 1.0 if draw(st.booleans()) else draw(st.floats(0.0, 1.0))
     return u, w - u, rows, cols, t_end
 
