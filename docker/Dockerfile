@@ -15,9 +15,8 @@ COPY rrtcore ./rrtcore
 COPY sim ./sim
 COPY services ./services
 RUN python -m pip install .
-# the first planning run compiles the numba kernels (cache=True): do it here, so containers start without
-# that wait
-RUN for p in rrt_connect rrt_star; do sapling bench --scene seed_2d --planner $p --trials 1 > /dev/null; done
+# the first run compiles rrtcore's numba kernels (cache=True): do it here, so containers start without that wait
+RUN python -m rrtcore.kernels.warm
 
 WORKDIR /data
 CMD ["sapling", "--help"]
