@@ -52,6 +52,9 @@ def _hosts_args(p: argparse.ArgumentParser) -> None:
                         "directly: this host's processes stay peers of each other (on --endpoint, by default "
                         f"{SECURE_DEFAULT_ENDPOINT} with --keys) and each links to the router; the other hosts' agents "
                         "join with sapling agent --router ENDPOINT, as the router's clients")
+    g.add_argument("--zenoh-config", type=Path, default=None, metavar="FILE",
+                   help="a Zenoh JSON5 config file the supervisor and every service start from (Sapling's own "
+                        "settings go on top: mode, endpoints, scouting, TLS and access control with --keys)")
 
 
 def parse_place(text: str, keys: Path | None) -> dict[str, str]:
@@ -294,6 +297,7 @@ def _start_run(args: argparse.Namespace, launch_name: str, extra: dict[str, str]
     values = {"world": args.world, "start": _check_start(args.start, world), "speed": _check_speed(args.speed),
               "max_sim_time": f"{args.max_sim_time:g}", "seed": str(args.seed), "robot": args.robot, "live": "",
               **extra}
+    keys = check_trust(args)  # before anything touches the endpoint: a remote one needs keys
     if _port_in_use(args.endpoint):
         raise CommandError(f"{args.endpoint} is in use: another run is going (stop it with 'sapling stop') or pass "
                            "--endpoint tcp/127.0.0.1:PORT")
@@ -308,12 +312,15 @@ def _start_run(args: argparse.Namespace, launch_name: str, extra: dict[str, str]
     run_dir = (args.record or Path("recordings") / f"{time.strftime('%Y%m%d-%H%M%S')}-{label}").resolve()
     _check_writable(run_dir, "--record" if args.record else "the recording folder")
     values["run_dir"] = str(run_dir)
-    keys = check_trust(args)
     connect: tuple[str, ...] = ()
     if args.router:  # this host's processes: peers among themselves, each also linked to the router
         trust_for(args.router, keys, "--router")
         connect = (args.router,)
-    bus = BusConfig(robot=args.robot, listen=(args.endpoint,), connect=connect, keys=keys)
+    zenoh_config = getattr(args, "zenoh_config", None)
+    if zenoh_config is not None and not zenoh_config.is_file():
+        raise CommandError(f"--zenoh-config {zenoh_config}: no such file")
+    bus = BusConfig(robot=args.robot, listen=(args.endpoint,), connect=connect, keys=keys,
+                    config_file=zenoh_config.resolve() if zenoh_config else None)
     placement = parse_place(args.place, keys)
     print(f"[sapling] run {launch.name} ({launch_path}) -> {run_dir}", flush=True)
     try:
