@@ -112,32 +112,18 @@ def travel_from_mask(free: NDArray[np.bool_], resolution: float, origin: ArrayLi
                       escape_radius: float, backend: str = "auto") -> NDArray[np.float64]:
     """:func:`travel_cost` on a given traversable mask (rows, cols) (``escape_radius`` [m]: how far the entry
     cells may be when the robot's own cell is not traversable); ``backend`` as in the module docstring."""
-    rows, cols = free.shape
     if use_compiled(backend):
         return _travel_compiled(free, resolution, origin, robot_xy, escape_radius)
     n = int(free.sum())
     ids, src, dst, w = grid_graph(free, resolution)
     # a virtual source (node n) linked to the robot's cell, or to the free cells near it when that is blocked
-    robot = np.asarray(robot_xy, dtype=float).reshape(1, 2)
-    cell = point_cells(robot, resolution, origin)[0]
-    if 0 <= cell[0] < rows and 0 <= cell[1] < cols and free[cell[0], cell[1]]:
-        seeds = cell[None, :]
-    else:
-        rr = math.ceil(escape_radius / resolution) + 1
-        r_lo, r_hi = max(0, cell[0] - rr), min(rows, cell[0] + rr + 1)
-        c_lo, c_hi = max(0, cell[1] - rr), min(cols, cell[1] + rr + 1)
-        sr, sc = np.nonzero(free[r_lo:r_hi, c_lo:c_hi]) if r_lo < r_hi and c_lo < c_hi else ((), ())
-        seeds = np.stack([np.asarray(sr, dtype=np.intp) + r_lo, np.asarray(sc, dtype=np.intp) + c_lo], axis=1)
-    d0 = np.linalg.norm(cell_centres(seeds, resolution, origin) - robot, axis=1)  # (s,) [m]
-    if seeds.shape[0] and not (0 <= cell[0] < rows and 0 <= cell[1] < cols and free[cell[0], cell[1]]):
-        near = d0 <= escape_radius * (1.0 + RTOL)
-        seeds, d0 = seeds[near], d0[near]
+    seeds, d0 = _entry_cells(free, resolution, origin, robot_xy, escape_radius)
     out = np.full(free.shape, np.inf)
     if seeds.shape[0] == 0:
         return out
     src.append(np.full(seeds.shape[0], n))
     dst.append(ids[seeds[:, 0], seeds[:, 1]])
-    w.append(np.maximum(d0, 1e-12))  # explicit zero weights would not be edges
+    w.append(d0)  # at least 1e-12: explicit zero weights would not be edges
     graph = coo_matrix((np.concatenate(w), (np.concatenate(src), np.concatenate(dst))), shape=(n + 1, n + 1))
     dist = dijkstra(graph.tocsr(), directed=False, indices=n)
     out[free] = dist[:n]

@@ -14,13 +14,19 @@ from services.bus import messages as m
 from services.sim_service import PACE_SILENCE_S
 
 
-@pytest.mark.slow
-def test_the_sim_waits_at_a_hold_and_lets_go_of_a_silent_one(wait_for, matching) -> None:
+def start_sim(tag: str) -> tuple[str, str, subprocess.Popen]:
+    """A sim process at --speed max on a free loopback endpoint in a robot namespace of its own."""
     ep = free_tcp_endpoint()
-    robot = "pace" + ep.rsplit(":", 1)[1]
+    robot = tag + ep.rsplit(":", 1)[1]
     sim = subprocess.Popen([sys.executable, "-m", "services.sim_service", "--world", "default", "--speed", "max",
                             "--no-wait", "--robot", robot, "--listen", ep],
                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    return ep, robot, sim
+
+
+@pytest.mark.slow
+def test_the_sim_waits_at_a_hold_and_lets_go_of_a_silent_one(wait_for, matching) -> None:
+    ep, robot, sim = start_sim("pace")
     try:
         clock: list[int] = []
         cfg = BusConfig(robot=robot, listen=("tcp/127.0.0.1:0",), connect=(ep,))
@@ -53,11 +59,7 @@ def test_a_decider_started_while_the_sim_is_held_hears_the_time_and_lets_it_go_o
     """The explorer restarted while the sim stood at its predecessor's hold: it holds at 0 until it hears the
     clock, and a held sim still publishes its clock, so the newcomer learns the time and holds past it (before,
     the newcomer's repeated hold at 0 kept the sim held and silent: the run stalled for good)."""
-    ep = free_tcp_endpoint()
-    robot = "late" + ep.rsplit(":", 1)[1]
-    sim = subprocess.Popen([sys.executable, "-m", "services.sim_service", "--world", "default", "--speed", "max",
-                            "--no-wait", "--robot", robot, "--listen", ep],
-                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    ep, robot, sim = start_sim("late")
     try:
         clock: list[int] = []
         cfg = BusConfig(robot=robot, listen=("tcp/127.0.0.1:0",), connect=(ep,))
