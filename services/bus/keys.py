@@ -3,6 +3,17 @@
     keys = Keys("robot0")
     keys.scan            -> "sapling/robot0/sim/scan"
     keys.alive("mapper") -> "sapling/robot0/alive/mapper/<instance>"
+
+A fleet (several robots in one run) is one run namespace, named after its first robot, and one namespace per
+robot: a key of ``scope="robot"`` (a robot's odometry, scan, commands, path, goal, nav status) lives under its
+robot's name, every other key (the clock, the shared map, the plan endpoint, the supervisor's) under the run's::
+
+    keys = Keys("robot0", member="robot1")   # a process of robot1 in the run robot0 (SAPLING_MEMBER=robot1)
+    keys.scan            -> "sapling/robot1/sim/scan"
+    keys.clock           -> "sapling/robot0/sim/clock"
+    keys.member("robot2").odom -> "sapling/robot2/sim/odom"
+
+A one-robot run is the fleet of one: run and robot are the same name, every key as before.
 """
 
 from __future__ import annotations
@@ -42,55 +53,64 @@ class KeySpec:
     description: str = ""
     reply: type[m.Message] | None = None
     max_bytes: int = SMALL
+    scope: str = "run"  # "run": one for the run (shared by a fleet) | "robot": one per robot, under its name
 
 
 KEYS: dict[str, KeySpec] = {
     s.name: s
     for s in (
         KeySpec("clock", "sim/clock", m.Clock, "sim", rate_hz=50, description="sim time"),
-        KeySpec("odom", "sim/odom", m.Odometry, "sim", rate_hz=50, description="base pose and velocity"),
-        KeySpec("scan", "sim/scan", m.LaserScan, "sim", rate_hz=10, max_bytes=2 * MIB,
+        KeySpec("odom", "sim/odom", m.Odometry, "sim", scope="robot", rate_hz=50, description="base pose and velocity"),
+        KeySpec("scan", "sim/scan", m.LaserScan, "sim", scope="robot", rate_hz=10, max_bytes=2 * MIB,
                 description="2D lidar scan (REP 117: +inf no return, -inf too close)"),
-        KeySpec("joint_states", "sim/joint_states", m.JointState, "sim", rate_hz=50, description="arm joints"),
-        KeySpec("ground_truth", "sim/ground_truth", m.Pose2D, "sim", rate_hz=10,
+        KeySpec("joint_states", "sim/joint_states", m.JointState, "sim", scope="robot", rate_hz=50,
+                description="arm joints"),
+        KeySpec("ground_truth", "sim/ground_truth", m.Pose2D, "sim", scope="robot", rate_hz=10,
                 description="true base pose (metrics only)"),
         KeySpec("world", "sim/world", m.WorldInfo, "sim", rate_hz=0.5, max_bytes=8 * MIB,
                 description="static world geometry"),
-        KeySpec("collisions", "sim/collisions", m.Collision, "sim", description="robot-world contacts"),
-        KeySpec("cmd_base", "cmd/base", m.BaseCommand, "controller", rate_hz=20,
+        KeySpec("collisions", "sim/collisions", m.Collision, "sim", scope="robot", description="robot-world contacts"),
+        KeySpec("movers", "sim/movers", m.Points, "sim", rate_hz=10,
+                description="the people walking through the world (sim --movers): positions (n, 2) [m], values = "
+                            "their radii [m] (ground truth, for the recording and metrics only)"),
+        KeySpec("doors", "sim/doors", m.TreeEdges, "sim", rate_hz=1,
+                description="the doors closed now (sim --doors): one segment (2, 2) [m] across each doorway"),
+        KeySpec("cmd_base", "cmd/base", m.BaseCommand, "controller", scope="robot", rate_hz=20,
                 description="body-frame base velocity command (also the explorer's and the tour's stop)"),
-        KeySpec("cmd_arm", "cmd/arm", m.ArmTrajectory, "arm_planner", max_bytes=8 * MIB,
+        KeySpec("cmd_arm", "cmd/arm", m.ArmTrajectory, "arm_planner", scope="robot", max_bytes=8 * MIB,
                 description="timed arm trajectory"),
-        KeySpec("arm_status", "sim/arm_status", m.ArmStatus, "sim",
+        KeySpec("arm_status", "sim/arm_status", m.ArmStatus, "sim", scope="robot",
                 description="the arm's execution state: executing, or done with the tracking errors"),
-        KeySpec("arm_obstacles", "sim/arm_obstacles", m.TreeEdges, "sim", rate_hz=0.5,
+        KeySpec("arm_obstacles", "sim/arm_obstacles", m.TreeEdges, "sim", scope="robot", rate_hz=0.5,
                 description="the arm task's obstacles, placed in the world when the task starts: edges (n, 2, 3) [m]"),
-        KeySpec("arm_tree", "arm/tree", m.TreeEdges, "arm_planner", max_bytes=16 * MIB,
+        KeySpec("arm_tree", "arm/tree", m.TreeEdges, "arm_planner", scope="robot", max_bytes=16 * MIB,
                 description="the arm planner's task-space tree"),
-        KeySpec("arm_path", "arm/path", m.Path, "arm_planner", max_bytes=8 * MIB,
+        KeySpec("arm_path", "arm/path", m.Path, "arm_planner", scope="robot", max_bytes=8 * MIB,
                 description="the planned end-effector path (n, 3) [m] in the world frame"),
         KeySpec("map", "map/full", m.OccupancyGrid, "mapper", rate_hz=0.5, max_bytes=GRID_MAX_BYTES,
                 description="whole occupancy grid"),
         KeySpec("map_update", "map/update", m.GridUpdate, "mapper", rate_hz=10, max_bytes=GRID_MAX_BYTES,
                 description="changed grid region"),
-        KeySpec("path", "nav/path", m.Path, "explorer", max_bytes=8 * MIB,
+        KeySpec("path", "nav/path", m.Path, "explorer", scope="robot", max_bytes=8 * MIB,
                 description="the path the base controller follows"),
-        KeySpec("planned", "nav/planned", m.Path, "global_planner", max_bytes=8 * MIB,
+        KeySpec("planned", "nav/planned", m.Path, "global_planner", scope="robot", max_bytes=8 * MIB,
                 description="the global planner's latest plan, for the recording (the explorer decides what is "
                             "followed)"),
         KeySpec("tour", "nav/tour", m.Path, "tour", max_bytes=8 * MIB, description="the tour scenario's waypoints"),
-        KeySpec("goal", "nav/goal", m.Pose2D, "explorer", description="the current exploration goal"),
+        KeySpec("goal", "nav/goal", m.Pose2D, "explorer", scope="robot", description="the current exploration goal"),
         KeySpec("progress", "run/progress", m.Progress, "explorer", rate_hz=1,
                 description="how the scenario is doing: phase, coverage, goals, plans (the explorer or the tour)"),
         KeySpec("run_state", "run/state", m.RunState, "supervisor", rate_hz=1,
                 description="starting, running or stopping: the sim steps only while running"),
-        KeySpec("frontiers", "explore/frontiers", m.Points, "frontier_detector", rate_hz=2, max_bytes=16 * MIB,
+        KeySpec("frontiers", "explore/frontiers", m.Points, "frontier_detector", scope="robot", rate_hz=2,
+                max_bytes=16 * MIB,
                 description="frontier points, per detector: explore/frontiers/<global|local>"),
-        KeySpec("clusters", "explore/clusters", m.Points, "explorer", max_bytes=16 * MIB,
+        KeySpec("clusters", "explore/clusters", m.Points, "explorer", scope="robot", max_bytes=16 * MIB,
                 description="the assigner's filtered cluster centres, values = information gain [m^2]"),
-        KeySpec("trees", "explore/tree", m.TreeEdges, "frontier_detector", rate_hz=0.5, max_bytes=GRID_MAX_BYTES,
+        KeySpec("trees", "explore/tree", m.TreeEdges, "frontier_detector", scope="robot", rate_hz=0.5,
+                max_bytes=GRID_MAX_BYTES,
                 description="a detector's tree, throttled: explore/tree/<global|local>"),
-        KeySpec("nav_status", "nav/status", m.NavStatus, "controller",
+        KeySpec("nav_status", "nav/status", m.NavStatus, "controller", scope="robot",
                 description="the base controller's state for the path it follows: idle, following, reached or "
                             "blocked, with the path's sequence number and a reason"),
         KeySpec("pace", "run/pace", m.PaceHold, "any",
@@ -142,20 +162,29 @@ def valid_robot_name(name: str) -> bool:
 
 
 class Keys:
-    """Full key expressions of one robot. Attribute access gives a registered key's full expression."""
+    """Full key expressions of one run, seen from one of its robots (``member``; default: the run's own, a
+    one-robot run). Attribute access gives a registered key's full expression: a ``scope="robot"`` key under
+    the member's name, every other under the run's."""
 
-    def __init__(self, robot: str = "robot0") -> None:
-        if not valid_robot_name(robot):
-            raise ValueError(f"robot name {robot!r} must be letters, digits, '_' or '-'")
+    def __init__(self, robot: str = "robot0", member: str | None = None) -> None:
+        for what, name in (("robot", robot), ("member", member or robot)):
+            if not valid_robot_name(name):
+                raise ValueError(f"{what} name {name!r} must be letters, digits, '_' or '-'")
         self.robot = robot
+        self.member_name = member or robot
         self.prefix = f"{ROOT}/{robot}"
+        self.robot_prefix = f"{ROOT}/{self.member_name}"
 
     def __getattr__(self, name: str) -> str:
         try:
             spec = KEYS[name]
         except KeyError:
             raise AttributeError(f"no key {name!r}; registered keys: {', '.join(KEYS)}") from None
-        return f"{self.prefix}/{spec.path}"
+        return f"{self.robot_prefix if spec.scope == 'robot' else self.prefix}/{spec.path}"
+
+    def member(self, name: str) -> Keys:
+        """The same run's keys seen from its robot ``name``."""
+        return Keys(self.robot, name)
 
     def spec_of(self, key: str) -> KeySpec | None:
         """The registered spec of ``key`` (any robot's; per-service suffixes of log/stats included)."""

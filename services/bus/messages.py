@@ -247,12 +247,15 @@ class ArmStatus(Message):
 
 @dataclass
 class Collision(Message):
-    """Contacts of the robot with the world at one instant; ``count`` contacts, ``bodies`` names the new ones."""
+    """Contacts of the robot with the world at one instant; ``count`` contacts, ``bodies`` names the new ones;
+    ``kind`` what it touched: "world" (walls, furniture), "robot" (another robot of the fleet), "mover" (a
+    person walking) or "door" ("" from an older sim: the world)."""
 
     count: int = integer(0, 0, 1 << 20)
     bodies: str = string()
     x: float = num()
     y: float = num()
+    kind: str = string("", choices=("", "world", "robot", "mover", "door"))
 
 
 @dataclass
@@ -443,7 +446,10 @@ class PlanRequest(Message):
     (0 = the planner's newest map): the planner waits, briefly, until its own copy is at least that recent, and
     plans on the map as of that stamp, so both judge the same map;
     ``inflation`` [m]: the robot's inflation for this request (0 = the service's; an explorer's escape from a
-    pocket uses a smaller one)."""
+    pocket uses a smaller one);
+    ``robot``: who asks (a fleet's robots share one planner, which keeps each robot's latest plan to repair);
+    ``repair``: the robot's path is blocked: repair its latest plan (Dynamic RRT: cut what the new map
+    invalidates, rejoin) instead of planning afresh, falling back to a fresh plan when the repair fails."""
 
     start_x: float = num()
     start_y: float = num()
@@ -453,18 +459,24 @@ class PlanRequest(Message):
     time_limit: float = num(0.0, 0.0, 3600.0, "s")
     map_stamp_ns: int = integer()
     inflation: float = num(0.0, 0.0, 100.0, "m")
+    robot: str = string("", max_len=64)
+    repair: bool = False
 
 
 @dataclass
 class PlanReply(Message):
     """A planned path (k, 2) [m] (smoothed), its length [m], the raw planner path's length, and how long
-    planning took [s]; failures come back as :class:`ErrorReply` with the reason."""
+    planning took [s]; failures come back as :class:`ErrorReply` with the reason. ``repaired``: the path is
+    the robot's previous plan repaired (a repair request), not a fresh one; ``fresh_plan_time_s`` [s]: what a
+    fresh plan of the same request took, when the planner measured it for comparison (0: not measured)."""
 
     planner: str = string("", max_len=64)
     length: float = num(0.0, 0.0, 1e7, "m")
     raw_length: float = num(0.0, 0.0, 1e7, "m")
     plan_time_s: float = num(0.0, 0.0, DURATION_LIMIT_S, "s")
     path: NDArray[np.float64] = array((-1, 2))
+    repaired: bool = False
+    fresh_plan_time_s: float = num(0.0, 0.0, DURATION_LIMIT_S, "s")
 
     def rules(self) -> None:
         if not 1 <= self.path.shape[0] <= MAX_POINTS:

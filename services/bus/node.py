@@ -142,7 +142,7 @@ class Node:
         self.bus = bus or BusConfig.from_env()
         if self.bus.keys is not None and not self.bus.identity:
             self.bus = replace(self.bus, identity=service)  # a service shows its own certificate
-        self.keys = Keys(self.bus.robot)
+        self.keys = Keys(self.bus.robot, self.bus.member or None)
         self.impl = impl
         self.instance = instance or os.environ.get(INSTANCE_ENV) or new_instance_id()
         self.log = setup_logging(service)

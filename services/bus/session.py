@@ -64,6 +64,7 @@ class BusConfig:
     """Where a process meets the others. ``listen``/``connect`` are Zenoh endpoints."""
 
     robot: str = "robot0"
+    member: str = ""  # the fleet robot a per-robot process serves ("" the run's own; SAPLING_MEMBER)
     listen: tuple[str, ...] = ("tcp/127.0.0.1:0",)
     connect: tuple[str, ...] = (DEFAULT_ENDPOINT,)
     config_file: Path | None = None
@@ -83,12 +84,15 @@ class BusConfig:
 
     @classmethod
     def from_env(cls, env: dict[str, str] | None = None) -> BusConfig:
-        """Defaults overridden by SAPLING_ROBOT, SAPLING_ZENOH_LISTEN, SAPLING_ZENOH_CONNECT, SAPLING_ZENOH_CONFIG,
-        SAPLING_MAX_PAYLOAD, SAPLING_KEYS, SAPLING_IDENTITY, SAPLING_ZENOH_MODE, SAPLING_ZENOH_WAIT."""
+        """Defaults overridden by SAPLING_ROBOT, SAPLING_MEMBER, SAPLING_ZENOH_LISTEN, SAPLING_ZENOH_CONNECT,
+        SAPLING_ZENOH_CONFIG, SAPLING_MAX_PAYLOAD, SAPLING_KEYS, SAPLING_IDENTITY, SAPLING_ZENOH_MODE,
+        SAPLING_ZENOH_WAIT."""
         env = dict(os.environ if env is None else env)
         cfg = cls()
         if env.get("SAPLING_ROBOT"):
             cfg = replace(cfg, robot=env["SAPLING_ROBOT"])
+        if env.get("SAPLING_MEMBER"):
+            cfg = replace(cfg, member=env["SAPLING_MEMBER"])
         if env.get("SAPLING_ZENOH_LISTEN"):
             cfg = replace(cfg, listen=_split(env["SAPLING_ZENOH_LISTEN"]))
         if env.get("SAPLING_ZENOH_CONNECT"):
@@ -127,6 +131,8 @@ class BusConfig:
         """Environment variables that give a child process this same config."""
         out = {"SAPLING_ROBOT": self.robot, "SAPLING_ZENOH_LISTEN": ",".join(self.listen),
                "SAPLING_ZENOH_CONNECT": ",".join(self.connect)}
+        if self.member:
+            out["SAPLING_MEMBER"] = self.member
         if self.config_file:
             out["SAPLING_ZENOH_CONFIG"] = str(self.config_file)
         if self.payload_limits:

@@ -84,18 +84,20 @@ class ArmStatus(_message.Message):
     def __init__(self, timestamp: _Optional[_Union[_timestamp_pb2.Timestamp, _Mapping]] = ..., state: _Optional[_Union[ArmStatus.State, str]] = ..., trajectory_seq: _Optional[int] = ..., duration_s: _Optional[float] = ..., tracking_error_max_rad: _Optional[float] = ..., tracking_error_rms_rad: _Optional[float] = ..., final_error_rad: _Optional[float] = ...) -> None: ...
 
 class Collision(_message.Message):
-    __slots__ = ("timestamp", "count", "bodies", "x", "y")
+    __slots__ = ("timestamp", "count", "bodies", "x", "y", "kind")
     TIMESTAMP_FIELD_NUMBER: _ClassVar[int]
     COUNT_FIELD_NUMBER: _ClassVar[int]
     BODIES_FIELD_NUMBER: _ClassVar[int]
     X_FIELD_NUMBER: _ClassVar[int]
     Y_FIELD_NUMBER: _ClassVar[int]
+    KIND_FIELD_NUMBER: _ClassVar[int]
     timestamp: _timestamp_pb2.Timestamp
     count: int
     bodies: str
     x: float
     y: float
-    def __init__(self, timestamp: _Optional[_Union[_timestamp_pb2.Timestamp, _Mapping]] = ..., count: _Optional[int] = ..., bodies: _Optional[str] = ..., x: _Optional[float] = ..., y: _Optional[float] = ...) -> None: ...
+    kind: str
+    def __init__(self, timestamp: _Optional[_Union[_timestamp_pb2.Timestamp, _Mapping]] = ..., count: _Optional[int] = ..., bodies: _Optional[str] = ..., x: _Optional[float] = ..., y: _Optional[float] = ..., kind: _Optional[str] = ...) -> None: ...
 
 class GridUpdate(_message.Message):
     __slots__ = ("timestamp", "resolution", "origin_x", "origin_y", "width", "height", "row0", "col0", "rows", "cols", "data")
@@ -158,7 +160,7 @@ class NavStatus(_message.Message):
     def __init__(self, timestamp: _Optional[_Union[_timestamp_pb2.Timestamp, _Mapping]] = ..., state: _Optional[_Union[NavStatus.State, str]] = ..., path_seq: _Optional[int] = ..., reason: _Optional[str] = ...) -> None: ...
 
 class PlanRequest(_message.Message):
-    __slots__ = ("timestamp", "start_x", "start_y", "goal_x", "goal_y", "planner", "time_limit", "map_stamp_ns", "inflation")
+    __slots__ = ("timestamp", "start_x", "start_y", "goal_x", "goal_y", "planner", "time_limit", "map_stamp_ns", "inflation", "robot", "repair")
     TIMESTAMP_FIELD_NUMBER: _ClassVar[int]
     START_X_FIELD_NUMBER: _ClassVar[int]
     START_Y_FIELD_NUMBER: _ClassVar[int]
@@ -168,6 +170,8 @@ class PlanRequest(_message.Message):
     TIME_LIMIT_FIELD_NUMBER: _ClassVar[int]
     MAP_STAMP_NS_FIELD_NUMBER: _ClassVar[int]
     INFLATION_FIELD_NUMBER: _ClassVar[int]
+    ROBOT_FIELD_NUMBER: _ClassVar[int]
+    REPAIR_FIELD_NUMBER: _ClassVar[int]
     timestamp: _timestamp_pb2.Timestamp
     start_x: float
     start_y: float
@@ -177,23 +181,29 @@ class PlanRequest(_message.Message):
     time_limit: float
     map_stamp_ns: int
     inflation: float
-    def __init__(self, timestamp: _Optional[_Union[_timestamp_pb2.Timestamp, _Mapping]] = ..., start_x: _Optional[float] = ..., start_y: _Optional[float] = ..., goal_x: _Optional[float] = ..., goal_y: _Optional[float] = ..., planner: _Optional[str] = ..., time_limit: _Optional[float] = ..., map_stamp_ns: _Optional[int] = ..., inflation: _Optional[float] = ...) -> None: ...
+    robot: str
+    repair: bool
+    def __init__(self, timestamp: _Optional[_Union[_timestamp_pb2.Timestamp, _Mapping]] = ..., start_x: _Optional[float] = ..., start_y: _Optional[float] = ..., goal_x: _Optional[float] = ..., goal_y: _Optional[float] = ..., planner: _Optional[str] = ..., time_limit: _Optional[float] = ..., map_stamp_ns: _Optional[int] = ..., inflation: _Optional[float] = ..., robot: _Optional[str] = ..., repair: bool = ...) -> None: ...
 
 class PlanReply(_message.Message):
-    __slots__ = ("timestamp", "planner", "length", "raw_length", "plan_time_s", "path")
+    __slots__ = ("timestamp", "planner", "length", "raw_length", "plan_time_s", "path", "repaired", "fresh_plan_time_s")
     TIMESTAMP_FIELD_NUMBER: _ClassVar[int]
     PLANNER_FIELD_NUMBER: _ClassVar[int]
     LENGTH_FIELD_NUMBER: _ClassVar[int]
     RAW_LENGTH_FIELD_NUMBER: _ClassVar[int]
     PLAN_TIME_S_FIELD_NUMBER: _ClassVar[int]
     PATH_FIELD_NUMBER: _ClassVar[int]
+    REPAIRED_FIELD_NUMBER: _ClassVar[int]
+    FRESH_PLAN_TIME_S_FIELD_NUMBER: _ClassVar[int]
     timestamp: _timestamp_pb2.Timestamp
     planner: str
     length: float
     raw_length: float
     plan_time_s: float
     path: _containers.RepeatedScalarFieldContainer[float]
-    def __init__(self, timestamp: _Optional[_Union[_timestamp_pb2.Timestamp, _Mapping]] = ..., planner: _Optional[str] = ..., length: _Optional[float] = ..., raw_length: _Optional[float] = ..., plan_time_s: _Optional[float] = ..., path: _Optional[_Iterable[float]] = ...) -> None: ...
+    repaired: bool
+    fresh_plan_time_s: float
+    def __init__(self, timestamp: _Optional[_Union[_timestamp_pb2.Timestamp, _Mapping]] = ..., planner: _Optional[str] = ..., length: _Optional[float] = ..., raw_length: _Optional[float] = ..., plan_time_s: _Optional[float] = ..., path: _Optional[_Iterable[float]] = ..., repaired: bool = ..., fresh_plan_time_s: _Optional[float] = ...) -> None: ...
 
 class MapRequest(_message.Message):
     __slots__ = ("timestamp",)
