@@ -23,9 +23,11 @@ from pathlib import Path
 
 import numpy as np
 
+from sim.errors import WorldError
 from sim.robot.lidar import Lidar
-from sim.simulation import Simulation
+from sim.simulation import Contact, Simulation
 from sim.worlds import resolve_world, world_spec
+from sim.worlds.fleet import FLEET_SPACING, check_starts, fleet_starts, parse_starts
 from sim.worlds.task_obstacles import add_task_obstacles, place_task_obstacles
 
 from .bus import BoundedQueue, BusConfig, Node, add_bus_arguments
@@ -52,8 +54,13 @@ class SimService:
     def __init__(self, node: Node, sim: Simulation, world_msg: m.WorldInfo, *, chunk_s: float = 0.01,
                  clock_hz: float = 50.0, odom_hz: float = 50.0, scan_hz: float = 10.0, joints_hz: float = 50.0,
                  truth_hz: float = 10.0, world_period_s: float = 2.0, max_lag_s: float = 0.15,
-                 task_obstacles: tuple = ()) -> None:
+                 task_obstacles: tuple = (), names: list[str] | None = None) -> None:
         self.node = node
+        # the bus name of each robot of the sim's fleet (robot 0: the run's own), and its keys
+        self.names = names or [node.keys.member_name]
+        if len(self.names) != len(sim.robots):
+            raise ValueError(f"{len(self.names)} robot name(s) for the {len(sim.robots)} robot(s) of the model")
+        self.robot_keys = [node.keys.member(name) for name in self.names]
         self.task_obstacles = task_obstacles  # the arm scene's (rrtcore.arm.obstacles), bodies of sim's model
         self.task_edges: np.ndarray | None = None  # (n, 2, 3) [m] their world-frame edges once placed
         self.sim = sim
@@ -74,8 +81,9 @@ class SimService:
         # closed-loop pacing: while a controller is talking, the sim runs at most max_lag ahead of the
         # sim time its latest command answered (a command is stamped with the odometry it reacts to)
         self.max_lag_ns = int(max_lag_s * 1e9)
-        self.last_cmd_stamp = 0
-        self.last_cmd_wall = -math.inf
+        n = len(self.names)
+        self.last_cmd_stamp = [0] * n  # per robot: the stamp its controller's latest command answered
+        self.last_cmd_wall = [-math.inf] * n  # ... and when it came
         self.lag_waits = 0
         self.clock_sent_wall = -math.inf  # monotonic time the clock was last published
         # other deciders (the explorer) pace the sim the same way through run/pace/<service>
@@ -83,24 +91,33 @@ class SimService:
         self.pace_limit: tuple[int, float] = (0, -math.inf)  # (sim ns the sim may not pass, wall time heard)
         self.released_heard = -math.inf  # the wall time heard of the last hold let go for silence
         self.collisions = 0  # contact events (a new touch), not steps in contact
+        self.collisions_by_kind: dict[str, int] = {}  # world, robot, mover, door -> contact events
+        self.collisions_by_robot = [0] * n
         self._touching: set[tuple[str, str]] = set()
         self.scan_ms: list[float] = []
         self.arm_runs: list[dict] = []  # per executed arm trajectory: duration and tracking error
         self._arm: dict | None = None  # the running trajectory's tracking record
 
     # -- inputs -----------------------------------------------------------------------------------
-    def on_command(self, msg: m.Message) -> None:
-        """Zenoh callback for base and arm commands: queue only."""
+    def on_command(self, msg: m.Message, robot: int = 0) -> None:
+        """Zenoh callback for base and arm commands (of the fleet's robot ``robot``): queue only."""
         size = msg.q.nbytes * 3 if isinstance(msg, m.ArmTrajectory) else 64
-        if not self.inbox.put(msg, size):
+        if not self.inbox.put((robot, msg), size):
             self.node.note_dropped()
+
+    def subscribe_commands(self) -> None:
+        """Every robot's base and arm commands (``cmd/base``, ``cmd/arm`` under its name)."""
+        for i, keys in enumerate(self.robot_keys):
+            self.node.subscribe(keys.cmd_base, m.BaseCommand, lambda msg, i=i: self.on_command(msg, i))
+            self.node.subscribe(keys.cmd_arm, m.ArmTrajectory, lambda msg, i=i: self.on_command(msg, i))
 
     def apply_commands(self) -> None:
         """Apply the queued commands (stepping thread)."""
-        while (msg := self.inbox.get_nowait()) is not None:
+        while (item := self.inbox.get_nowait()) is not None:
+            robot, msg = item
             if isinstance(msg, m.BaseCommand):
                 try:
-                    clamped = self.sim.command_base(msg.vx, msg.vy, msg.wz)
+                    clamped = self.sim.command_base(msg.vx, msg.vy, msg.wz, robot)
                 except ValueError as exc:  # defence in depth: the bus checks first
                     self.commands_refused += 1
                     self.node.warn(f"refused a base command: {exc} ({self.commands_refused} refused so far)")
@@ -110,9 +127,14 @@ class SimService:
                     if self.commands_clamped == 1 or self.commands_clamped % 100 == 0:
                         self.node.warn(f"a base command ({msg.vx:g}, {msg.vy:g}, {msg.wz:g}) exceeded the base's "
                                        f"limits and was clipped ({self.commands_clamped} so far)")
-                self.last_cmd_stamp = max(self.last_cmd_stamp, msg.stamp_ns)
-                self.last_cmd_wall = time.monotonic()
+                self.last_cmd_stamp[robot] = max(self.last_cmd_stamp[robot], msg.stamp_ns)
+                self.last_cmd_wall[robot] = time.monotonic()
             elif isinstance(msg, m.ArmTrajectory):
+                if robot != 0:
+                    self.commands_refused += 1
+                    self.node.warn(f"refused an arm trajectory for {self.names[robot]}: the arm task is the first "
+                                   "robot's")
+                    continue
                 try:
                     self.sim.command_arm(msg.t, msg.q, msg.qd if msg.qd.shape == msg.q.shape else None)
                 except ValueError as exc:
@@ -164,26 +186,29 @@ class SimService:
         if self._due("clock", now):
             node.publish("clock", m.Clock(stamp_ns=now))
             self.clock_sent_wall = time.monotonic()
-        if self._due("odom", now):
-            x, y, yaw = sim.base_pose()
-            vx, vy, wz = sim.base_twist()
-            node.publish("odom", m.Odometry(stamp_ns=now, x=x, y=y, yaw=yaw, vx=vx, vy=vy, wz=wz))
-        if self._due("ground_truth", now):
-            x, y, yaw = sim.base_pose()
-            node.publish("ground_truth", m.Pose2D(stamp_ns=now, x=x, y=y, yaw=yaw))
-        if self._due("joint_states", now):
-            q, qd = sim.joint_state()
-            node.publish("joint_states", m.JointState(stamp_ns=now, position=q, velocity=qd))
-        if self._due("scan", now) and sim.lidar is not None:
-            t0 = time.perf_counter()
-            ranges = sim.scan()
-            self.scan_ms.append((time.perf_counter() - t0) * 1e3)
-            node.timing("lidar_scan", self.scan_ms[-1] / 1e3)
-            lx, ly, lyaw = sim.lidar_pose()
-            lid = sim.lidar
-            node.publish("scan", m.LaserScan(stamp_ns=now, angle_min=lid.angle_min,
-                                             angle_increment=lid.angle_increment, sensor_x=lx, sensor_y=ly,
-                                             sensor_yaw=lyaw, ranges=ranges))
+        odom, truth, joints = self._due("odom", now), self._due("ground_truth", now), self._due("joint_states", now)
+        scan = self._due("scan", now)
+        for i, keys in enumerate(self.robot_keys):
+            if odom:
+                x, y, yaw = sim.base_pose(i)
+                vx, vy, wz = sim.base_twist(i)
+                node.publish(keys.odom, m.Odometry(stamp_ns=now, x=x, y=y, yaw=yaw, vx=vx, vy=vy, wz=wz))
+            if truth:
+                x, y, yaw = sim.base_pose(i)
+                node.publish(keys.ground_truth, m.Pose2D(stamp_ns=now, x=x, y=y, yaw=yaw))
+            if joints:
+                q, qd = sim.joint_state(i)
+                node.publish(keys.joint_states, m.JointState(stamp_ns=now, position=q, velocity=qd))
+            lid = sim.robots[i].lidar
+            if scan and lid is not None:
+                t0 = time.perf_counter()
+                ranges = sim.scan(i)
+                self.scan_ms.append((time.perf_counter() - t0) * 1e3)
+                node.timing("lidar_scan", self.scan_ms[-1] / 1e3)
+                lx, ly, lyaw = sim.lidar_pose(i)
+                node.publish(keys.scan, m.LaserScan(stamp_ns=now, angle_min=lid.angle_min,
+                                                    angle_increment=lid.angle_increment, sensor_x=lx, sensor_y=ly,
+                                                    sensor_yaw=lyaw, ranges=ranges))
         if self._due("world", now):
             self.world_msg.stamp_ns, self.world_msg.seq = now, 0
             node.publish("world", self.world_msg)
@@ -191,17 +216,35 @@ class SimService:
                 node.publish("arm_obstacles", m.TreeEdges(segments=self.task_edges))
 
     def check_contacts(self) -> None:
+        """Count and report every new touch: per robot, and by kind (the world, another robot, a mover, a door)."""
         contacts = self.sim.contacts()
         pairs = {(c.robot_geom, c.world_geom) for c in contacts}
         new = pairs - self._touching
         self._touching = pairs
-        if new:
-            self.collisions += len(new)
-            c = contacts[0]
-            names = ", ".join(f"{r}-{w}" for r, w in sorted(new))
-            self.node.publish("collisions", m.Collision(count=len(contacts), bodies=names, x=c.position[0],
-                                                        y=c.position[1]))
-            self.node.warn(f"collision: {names} at ({c.position[0]:.2f}, {c.position[1]:.2f})")
+        if not new:
+            return
+        self.collisions += len(new)
+        for c in contacts:
+            if (c.robot_geom, c.world_geom) not in new:
+                continue
+            kind = contact_kind(c)
+            self.collisions_by_kind[kind] = self.collisions_by_kind.get(kind, 0) + 1
+            robots = [c.robot] if c.other < 0 else [c.robot, c.other]
+            for r in robots:
+                self.collisions_by_robot[r] += 1
+                self.node.publish(self.robot_keys[r].collisions, m.Collision(
+                    count=len(contacts), bodies=f"{c.robot_geom}-{c.world_geom}", x=c.position[0], y=c.position[1],
+                    kind=kind))
+            who = " and ".join(self.names[r] for r in robots)
+            self.node.warn(f"collision ({kind}) of {who}: {c.robot_geom}-{c.world_geom} at ({c.position[0]:.2f}, "
+                           f"{c.position[1]:.2f})")
+
+    def controller_behind(self) -> bool:
+        """Whether a robot's controller that is talking (a command within ``CONTROLLER_SILENCE_S`` of wall time)
+        answered a sim time more than ``max_lag`` behind: the sim waits for it."""
+        wall, now = time.monotonic(), self.sim.time_ns
+        return any(wall - heard < CONTROLLER_SILENCE_S and now - stamp > self.max_lag_ns
+                   for stamp, heard in zip(self.last_cmd_stamp, self.last_cmd_wall, strict=True))
 
     def on_pace(self, msg: m.PaceHold) -> None:
         """A decider says which sim time it has caught up with (stamp) and how far ahead the sim may run."""
@@ -244,8 +287,7 @@ class SimService:
                 self.released_heard = self.pace_limit[1]  # once per hold let go
                 self.node.warn(f"the pace hold at {self.pace_limit[0] / 1e9:.1f} s of sim time was not repeated for "
                                f"{silent:.1f} s of wall time: running on without it")
-            if paced or (time.monotonic() - self.last_cmd_wall < CONTROLLER_SILENCE_S
-                         and self.sim.time_ns - self.last_cmd_stamp > self.max_lag_ns):
+            if paced or self.controller_behind():
                 self.lag_waits += 1
                 if time.monotonic() - self.clock_sent_wall > HELD_CLOCK_S:
                     # a held sim still says what time it is: a decider (re)started meanwhile learns it, and its
@@ -266,9 +308,34 @@ class SimService:
                     time.sleep(ahead)
 
 
+def contact_kind(contact: Contact) -> str:
+    """What a robot touched: "robot" (another of the fleet), "mover", "door" or "world" (by the geom's name)."""
+    if contact.other >= 0:
+        return "robot"
+    for kind in ("mover", "door"):
+        if contact.world_geom.startswith(f"{kind}_"):
+            return kind
+    return "world"
+
+
 def world_info(world) -> m.WorldInfo:
     """The WorldInfo message of a world."""
     return m.WorldInfo(name=world.name, boxes=np.asarray(world.boxes, dtype=float))
+
+
+def fleet_start_poses(world, start: tuple, n: int, text: str = "") -> list[tuple[float, float, float]]:
+    """The fleet's start poses: ``text`` (``X,Y,YAW;...``, one per robot) or ``start`` then free cells near it;
+    raises ValueError / WorldError saying what is wrong."""
+    if text:
+        starts = parse_starts(text)
+        if len(starts) != n:
+            raise ValueError(f"--starts gives {len(starts)} pose(s) for {n} robot(s)")
+    else:
+        starts = [tuple(start), *fleet_starts(world, n)[1:]] if n > 1 else [tuple(start)]
+    problems = check_starts(world, starts) if n > 1 else []
+    if problems:
+        raise ValueError("; ".join(problems))
+    return starts
 
 
 def parse_speed(text: str) -> float | None:
@@ -297,6 +364,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--arm-task", default="none", metavar="SCENE",
                    help="the arm scene whose obstacles become bodies of the world when the arm task starts "
                         "(default none)")
+    p.add_argument("--robots", default="", metavar="NAME,NAME,...",
+                   help="the fleet's robots, by their bus names (default: the run's robot alone); each gets its own "
+                        "odometry, scan, commands and collisions under sapling/<name>/")
+    p.add_argument("--starts", default="", metavar="X,Y,YAW;X,Y,YAW;...",
+                   help="every robot's start pose (default: --start, or the world's, for the first robot, then free "
+                        f"cells near it at least {FLEET_SPACING:g} m apart)")
     p.add_argument("--no-wait", action="store_true",
                    help="step at once instead of waiting for the supervisor's 'running' (for standalone use)")
     add_bus_arguments(p)
@@ -304,32 +377,46 @@ def main(argv: list[str] | None = None) -> int:
     speed = parse_speed(args.speed)
     world = resolve_world(args.world)
     start = tuple(float(v) for v in args.start.split(",")) if args.start else world.start
+    names = [n for n in args.robots.split(",") if n]
+    try:
+        starts = fleet_start_poses(world, start, max(1, len(names)), args.starts)
+    except (ValueError, WorldError) as exc:
+        p.error(str(exc))
     obstacles: tuple = ()
     if args.arm_task not in ("", "none"):
         from rrtcore.arm.scene import resolve_arm_scene
 
         obstacles = resolve_arm_scene(args.arm_task).obstacles
-    spec = world_spec(world)
+    spec = world_spec(world, robots=len(starts))
     add_task_obstacles(spec, obstacles)
-    sim = Simulation(spec, start, lambda model: Lidar(model, n_beams=args.beams, max_range=args.range,
-                                                      noise_std=args.noise, rng=args.seed))
+
+    def lidar(model, idx):  # each robot's own, passing through its own base body (a fleet robot's shell)
+        return Lidar(model, model.site(idx.lidar_site).name, n_beams=args.beams, max_range=args.range,
+                     noise_std=args.noise, exclude_body=idx.base_body, rng=args.seed + idx.base_body)
+
+    sim = Simulation(spec, lidar_factory=lidar, starts=starts)
     with Node("sim", BusConfig.from_args(args), impl="mujoco") as node:
         service = SimService(node, sim, world_info(world), task_obstacles=obstacles, scan_hz=args.scan_hz,
-                             odom_hz=args.odom_hz,
-                             joints_hz=args.odom_hz)
-        node.subscribe("cmd_base", m.BaseCommand, service.on_command)
-        node.subscribe("cmd_arm", m.ArmTrajectory, service.on_command)
+                             odom_hz=args.odom_hz, joints_hz=args.odom_hz, names=names or None)
+        service.subscribe_commands()
         node.subscribe("run_state", m.RunState, service.on_run_state)
         node.subscribe(node.keys.of("pace", "**"), m.PaceHold, service.on_pace)
         if args.no_wait:
             service.running.set()
         node.ready()
-        node.info(f"world {world.name}: {world.describe()}; start {start}; speed {args.speed}")
+        node.info(f"world {world.name}: {world.describe()}; "
+                  + (f"start {start}" if len(starts) == 1 else
+                     "robots " + ", ".join(f"{n} at {p}" for n, p in zip(service.names, starts, strict=True)))
+                  + f"; speed {args.speed}")
         service.run(speed, args.max_sim_time)
         stepping = service.stepping_wall[1] - service.stepping_wall[0]
         write_service_metrics(args.run_dir, "sim", {
             "world": world.name, "sim_time_s": sim.time, "stepping_wall_time_s": stepping,
             "real_time_factor": sim.time / stepping if stepping > 0 else math.nan, "collisions": service.collisions,
+            "collisions_by_kind": service.collisions_by_kind,
+            "robot_robot_collisions": service.collisions_by_kind.get("robot", 0),
+            "robots": [{"name": n, "start": list(p), "collisions": c} for n, p, c in
+                       zip(service.names, starts, service.collisions_by_robot, strict=True)],
             "scan_ms_median": float(np.median(service.scan_ms)) if service.scan_ms else None,
             "waits_for_controller": service.lag_waits, "arm_trajectories": service.arm_runs,
             "commands_refused": service.commands_refused, "commands_clamped": service.commands_clamped,

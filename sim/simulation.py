@@ -1,4 +1,5 @@
-"""The stepping loop: one MuJoCo model of a world with the robot, driven by base and arm commands.
+"""The stepping loop: one MuJoCo model of a world with the robot (or a fleet of them), driven by base and arm
+commands.
 
 No bus here: the sim service wires this object to Zenoh. Time is sim time; the caller decides how
 fast to step it (real time, a factor, or as fast as possible).
@@ -7,8 +8,8 @@ fast to step it (real time, a factor, or as fast as possible).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
 from typing import Protocol
 
 import mujoco
@@ -25,9 +26,9 @@ from .robot.constants import (
     BASE_VELOCITY_LIMITS,
     ROBOT_GEOM_GROUP,
 )
-from .robot.model import RobotIndices, base_twist_to_ctrl
+from .robot.model import RobotIndices, base_twist_to_ctrl, fleet_prefix, fleet_size
 
-__all__ = ["CMD_TIMEOUT_S", "Contact", "Scanner", "Simulation"]
+__all__ = ["CMD_TIMEOUT_S", "Contact", "RobotState", "Scanner", "Simulation"]
 
 #: A base command older than this (sim time) is dropped and the base brakes to a stop.
 CMD_TIMEOUT_S = 0.5
@@ -44,57 +45,86 @@ class Scanner(Protocol):
 
 @dataclass(frozen=True)
 class Contact:
-    """A contact between a robot geom and a world geom (the floor excluded)."""
+    """A contact between a robot geom and a world geom (the floor excluded), or between two robots of a fleet
+    (``other`` >= 0: ``world_geom`` is then the other robot's geom)."""
 
     robot_geom: str
     world_geom: str
     position: tuple[float, float, float]
     depth: float  # penetration [m] (> 0 when the geoms overlap)
+    robot: int = 0  # the fleet index of the robot whose geom ``robot_geom`` is
+    other: int = -1  # the other robot's fleet index, -1: the world
+
+
+@dataclass
+class RobotState:
+    """One robot of the simulation: where it lives in the model, its lidar and its command state."""
+
+    index: int
+    idx: RobotIndices
+    lidar: Scanner | None = None
+    cmd: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))  # body-frame twist asked for
+    cmd_time: float = -math.inf
+    applied: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))  # being applied (accel limited)
+    traj: tuple[float, NDArray[np.float64], NDArray[np.float64]] | None = None
+    traj_qd: NDArray[np.float64] | None = None  # (n, 6) [rad/s] for the velocity feedforward
 
 
 class Simulation:
-    """A world with the robot. ``model``: the world with the robot as a ``mujoco.MjSpec``
-    (:func:`sim.worlds.world_spec`), a compiled ``mujoco.MjModel``, or MJCF text.
+    """A world with one robot or a fleet. ``model``: the world with the robot(s) as a ``mujoco.MjSpec``
+    (:func:`sim.worlds.world_spec`, ``robots=N`` for a fleet), a compiled ``mujoco.MjModel``, or MJCF text.
+
+    Every per-robot method takes ``robot`` (the index in the fleet, default 0: a one-robot sim's only one).
 
     Args:
-        start: initial base pose (x [m], y [m], yaw [rad]).
-        lidar_factory: builds the lidar from the compiled model (optional).
+        start: initial base pose (x [m], y [m], yaw [rad]) of robot 0.
+        lidar_factory: builds a robot's lidar from the compiled model and the robot's indices (optional).
         floor_geom: the floor's geom name, ignored in contact reports.
+        starts: every robot's initial pose (a fleet's; overrides ``start``), one per robot of the model.
     """
 
     def __init__(self, model: mujoco.MjSpec | mujoco.MjModel | str, start: tuple[float, float, float] = (0.0, 0.0, 0.0),
-                 lidar_factory: Callable[[mujoco.MjModel], Scanner] | None = None,
-                 floor_geom: str = "floor") -> None:
+                 lidar_factory: Callable[[mujoco.MjModel, RobotIndices], Scanner] | None = None,
+                 floor_geom: str = "floor", starts: Sequence[tuple[float, float, float]] | None = None) -> None:
         if isinstance(model, mujoco.MjSpec):
             model = model.compile()
         elif isinstance(model, str):
             model = mujoco.MjModel.from_xml_string(model)
         self.model: mujoco.MjModel = model
         self.data = mujoco.MjData(self.model)
-        self.idx = RobotIndices.from_model(self.model)
+        n = fleet_size(self.model)
+        starts = list(starts) if starts is not None else [start]
+        if len(starts) != n:
+            raise ValueError(f"the model holds {n} robot(s) but {len(starts)} start pose(s) were given")
+        self.robots: list[RobotState] = []
+        for i in range(n):
+            idx = RobotIndices.from_model(self.model, fleet_prefix(i))
+            self.robots.append(RobotState(i, idx, lidar_factory(self.model, idx) if lidar_factory else None))
+        self.idx = self.robots[0].idx
+        self.lidar = self.robots[0].lidar
         self.dt = float(self.model.opt.timestep)
-        self.lidar = lidar_factory(self.model) if lidar_factory is not None else None
         self._floor = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, floor_geom)
         self._robot_geom = self.model.geom_group == ROBOT_GEOM_GROUP  # (ngeom,) bool
-        self._cmd = np.zeros(3)  # body-frame twist asked for
-        self._cmd_time = -math.inf
-        self._applied = np.zeros(3)  # body-frame twist being applied (acceleration limited)
-        self._traj: tuple[float, NDArray[np.float64], NDArray[np.float64]] | None = None
-        self._traj_qd: NDArray[np.float64] | None = None  # (n, 6) [rad/s] for the velocity feedforward
-        self.reset(start)
+        roots = {r.idx.base_body: r.index for r in self.robots}
+        # (ngeom,) the fleet index of the robot a geom belongs to, -1 for the world's
+        self._geom_robot = np.array([roots.get(int(self.model.body_rootid[b]), -1) for b in self.model.geom_bodyid])
+        self.reset(starts)
 
     # -- state ------------------------------------------------------------------------------------
-    def reset(self, start: tuple[float, float, float]) -> None:
-        """Put the base at ``start`` with the arm stowed (``ARM_STOW``), at rest, time 0."""
+    def reset(self, start: tuple[float, float, float] | Sequence[tuple[float, float, float]]) -> None:
+        """Put the base(s) at ``start`` (one pose for robot 0, or one per robot) with the arm stowed
+        (``ARM_STOW``), at rest, time 0."""
+        starts = [start] if np.ndim(start) == 1 else list(start)  # type: ignore[list-item]
         mujoco.mj_resetData(self.model, self.data)
-        self.data.qpos[self.idx.base_qpos] = start
-        self.data.qpos[self.idx.arm_qpos] = ARM_STOW
-        self.data.ctrl[self.idx.arm_ctrl] = ARM_STOW
+        for r, pose in zip(self.robots, starts, strict=False):
+            self.data.qpos[r.idx.base_qpos] = pose
+            self.data.qpos[r.idx.arm_qpos] = ARM_STOW
+            self.data.ctrl[r.idx.arm_ctrl] = ARM_STOW
+            r.cmd[:] = 0.0
+            r.applied[:] = 0.0
+            r.cmd_time = -math.inf
+            r.traj = None
         mujoco.mj_forward(self.model, self.data)
-        self._cmd[:] = 0.0
-        self._applied[:] = 0.0
-        self._cmd_time = -math.inf
-        self._traj = None
 
     @property
     def time(self) -> float:
@@ -106,30 +136,33 @@ class Simulation:
         """Sim time [ns]."""
         return round(self.data.time * 1e9)
 
-    def base_pose(self) -> tuple[float, float, float]:
+    def base_pose(self, robot: int = 0) -> tuple[float, float, float]:
         """(x [m], y [m], yaw [rad]) of the base in the world."""
-        x, y, yaw = self.data.qpos[self.idx.base_qpos]
+        x, y, yaw = self.data.qpos[self.robots[robot].idx.base_qpos]
         return float(x), float(y), float(math.atan2(math.sin(yaw), math.cos(yaw)))
 
-    def base_twist(self) -> tuple[float, float, float]:
+    def base_twist(self, robot: int = 0) -> tuple[float, float, float]:
         """Body-frame velocity (vx [m/s], vy [m/s], wz [rad/s]) of the base."""
-        vxw, vyw, wz = self.data.qvel[self.idx.base_dof]
-        yaw = float(self.data.qpos[self.idx.base_qpos[2]])
+        idx = self.robots[robot].idx
+        vxw, vyw, wz = self.data.qvel[idx.base_dof]
+        yaw = float(self.data.qpos[idx.base_qpos[2]])
         c, s = math.cos(yaw), math.sin(yaw)
         return float(c * vxw + s * vyw), float(-s * vxw + c * vyw), float(wz)
 
-    def joint_state(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    def joint_state(self, robot: int = 0) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Arm joint positions [rad] and velocities [rad/s], (6,) each."""
-        return self.data.qpos[self.idx.arm_qpos].copy(), self.data.qvel[self.idx.arm_dof].copy()
+        idx = self.robots[robot].idx
+        return self.data.qpos[idx.arm_qpos].copy(), self.data.qvel[idx.arm_dof].copy()
 
-    def lidar_pose(self) -> tuple[float, float, float]:
+    def lidar_pose(self, robot: int = 0) -> tuple[float, float, float]:
         """World (x, y, yaw) of the lidar site."""
-        pos = self.data.site_xpos[self.idx.lidar_site]
-        mat = self.data.site_xmat[self.idx.lidar_site].reshape(3, 3)
+        site = self.robots[robot].idx.lidar_site
+        pos = self.data.site_xpos[site]
+        mat = self.data.site_xmat[site].reshape(3, 3)
         return float(pos[0]), float(pos[1]), float(math.atan2(mat[1, 0], mat[0, 0]))
 
     # -- commands ---------------------------------------------------------------------------------
-    def command_base(self, vx: float, vy: float, wz: float) -> bool:
+    def command_base(self, vx: float, vy: float, wz: float, robot: int = 0) -> bool:
         """Body-frame velocity command, clipped to the base limits; expires after CMD_TIMEOUT_S of sim time.
         Returns True when the command exceeded the limits and was clipped. Raises ValueError for a non-finite
         command (the base keeps the last valid one: a nan must never reach the physics)."""
@@ -137,12 +170,13 @@ class Simulation:
         if not np.all(np.isfinite(cmd)):
             raise ValueError(f"base command ({vx}, {vy}, {wz}) is not finite")
         clipped = np.clip(cmd, -BASE_VELOCITY_LIMITS, BASE_VELOCITY_LIMITS)
-        self._cmd[:] = clipped
-        self._cmd_time = self.time
+        r = self.robots[robot]
+        r.cmd[:] = clipped
+        r.cmd_time = self.time
         return bool(np.any(clipped != cmd))
 
-    def command_arm(self, t: NDArray[np.float64], q: NDArray[np.float64], qd: NDArray[np.float64] | None = None
-                    ) -> None:
+    def command_arm(self, t: NDArray[np.float64], q: NDArray[np.float64], qd: NDArray[np.float64] | None = None,
+                    robot: int = 0) -> None:
         """Follow a timed joint trajectory ``q`` (n, 6) at times ``t`` (n,) [s from now] (linear between
         samples, held at the end). With the velocities ``qd`` (n, 6) [rad/s] the servo gets a velocity
         feedforward: a position servo with damping ``ARM_KV`` lags ``ARM_KV / ARM_KP * qd`` behind a moving
@@ -159,66 +193,76 @@ class Simulation:
         qd_arr = None if qd is None else np.asarray(qd, dtype=float)
         if qd_arr is not None and (qd_arr.shape != q.shape or not np.all(np.isfinite(qd_arr))):
             raise ValueError(f"arm trajectory velocities need shape {q.shape} and finite values, got {qd_arr.shape}")
-        self._traj = (self.time, t, q)
-        self._traj_qd = qd_arr
+        r = self.robots[robot]
+        r.traj = (self.time, t, q)
+        r.traj_qd = qd_arr
 
-    def arm_busy(self) -> bool:
+    def arm_busy(self, robot: int = 0) -> bool:
         """True while an arm trajectory is still running."""
-        return self._traj is not None and self.time - self._traj[0] <= self._traj[1][-1]
+        traj = self.robots[robot].traj
+        return traj is not None and self.time - traj[0] <= traj[1][-1]
 
-    def arm_reference(self) -> NDArray[np.float64] | None:
+    def arm_reference(self, robot: int = 0) -> NDArray[np.float64] | None:
         """(6,) [rad] where the running arm trajectory wants the joints now (None without a trajectory)."""
-        if self._traj is None:
+        traj = self.robots[robot].traj
+        if traj is None:
             return None
-        t0, t, q = self._traj
+        t0, t, q = traj
         s = self.time - t0
         return np.array([np.interp(s, t, q[:, j]) for j in range(6)])
 
-    def arm_tracking_error(self) -> float | None:
+    def arm_tracking_error(self, robot: int = 0) -> float | None:
         """[rad] the largest joint deviation from the trajectory's reference now (None without one)."""
-        ref = self.arm_reference()
-        return None if ref is None else float(np.max(np.abs(self.joint_state()[0] - ref)))
+        ref = self.arm_reference(robot)
+        return None if ref is None else float(np.max(np.abs(self.joint_state(robot)[0] - ref)))
 
     # -- stepping ---------------------------------------------------------------------------------
     def step(self, n: int = 1) -> None:
         """Advance ``n`` physics steps, applying the commands."""
         for _ in range(n):
-            self._apply_commands()
+            for r in self.robots:
+                self._apply_commands(r)
             mujoco.mj_step(self.model, self.data)
 
-    def _apply_commands(self) -> None:
-        target = self._cmd if self.time - self._cmd_time <= CMD_TIMEOUT_S else np.zeros(3)
-        dv = np.clip(target - self._applied, -BASE_ACCEL_LIMITS * self.dt, BASE_ACCEL_LIMITS * self.dt)
-        self._applied += dv
-        yaw = float(self.data.qpos[self.idx.base_qpos[2]])
-        self.data.ctrl[self.idx.base_ctrl] = base_twist_to_ctrl(self._applied, yaw)
-        if self._traj is not None:
-            ref = self.arm_reference()
-            if self._traj_qd is not None:
-                t0, t, _ = self._traj
+    def _apply_commands(self, r: RobotState) -> None:
+        target = r.cmd if self.time - r.cmd_time <= CMD_TIMEOUT_S else np.zeros(3)
+        dv = np.clip(target - r.applied, -BASE_ACCEL_LIMITS * self.dt, BASE_ACCEL_LIMITS * self.dt)
+        r.applied += dv
+        yaw = float(self.data.qpos[r.idx.base_qpos[2]])
+        self.data.ctrl[r.idx.base_ctrl] = base_twist_to_ctrl(r.applied, yaw)
+        if r.traj is not None:
+            ref = self.arm_reference(r.index)
+            if r.traj_qd is not None:
+                t0, t, _ = r.traj
                 s = self.time - t0
-                qd_ref = np.array([np.interp(s, t, self._traj_qd[:, j]) for j in range(6)])
+                qd_ref = np.array([np.interp(s, t, r.traj_qd[:, j]) for j in range(6)])
                 ref = ref + (ARM_KV / ARM_KP) * qd_ref
-            self.data.ctrl[self.idx.arm_ctrl] = ref
+            self.data.ctrl[r.idx.arm_ctrl] = ref
 
-    def scan(self) -> NDArray[np.float32]:
-        """A lidar scan at the current state (needs a lidar)."""
-        if self.lidar is None:
+    def scan(self, robot: int = 0) -> NDArray[np.float32]:
+        """A lidar scan of robot ``robot`` at the current state (needs a lidar)."""
+        lidar = self.robots[robot].lidar
+        if lidar is None:
             raise RuntimeError("this simulation has no lidar")
-        return self.lidar.scan(self.data)
+        return lidar.scan(self.data)
 
     def contacts(self) -> list[Contact]:
-        """Contacts of robot geoms with world geoms (not the floor) at the current state."""
+        """Contacts of robot geoms with world geoms (not the floor), and between two robots of a fleet, at the
+        current state."""
         out = []
         model, data = self.model, self.data
         for i in range(data.ncon):
             c = data.contact[i]
             g1, g2 = int(c.geom1), int(c.geom2)
-            r1, r2 = self._robot_geom[g1], self._robot_geom[g2]
-            if r1 == r2 or self._floor in (g1, g2):
+            if self._floor in (g1, g2):
                 continue
-            robot, world = (g1, g2) if r1 else (g2, g1)
+            o1, o2 = int(self._geom_robot[g1]), int(self._geom_robot[g2])
+            if o1 == o2:  # the world with itself, or a robot with itself
+                continue
+            robot, world = (g1, g2) if o1 >= 0 and (o2 < 0 or o1 < o2) else (g2, g1)
+            other = int(self._geom_robot[world])
             out.append(Contact(mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, robot) or f"geom{robot}",
                                mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, world) or f"geom{world}",
-                               tuple(float(v) for v in c.pos), float(-c.dist)))
+                               tuple(float(v) for v in c.pos), float(-c.dist), int(self._geom_robot[robot]),
+                               other))
         return out

@@ -66,16 +66,22 @@ from .constants import (
 )
 
 __all__ = [
+    "FLEET_CONTYPE",
+    "FLEET_SHELL_GROUP",
     "INTEGRATORS",
     "BaseGains",
     "LinkShape",
     "RobotIndices",
+    "add_fleet_robot",
     "base_actuator_gains",
     "base_twist_to_ctrl",
     "build_pinocchio_model",
     "export_urdf",
+    "fleet_prefix",
+    "fleet_size",
     "link_inertia",
     "link_shapes",
+    "mark_fleet_robot",
     "robot_actuators_xml",
     "robot_body_xml",
     "robot_mjcf",
@@ -302,16 +308,17 @@ class RobotIndices:
     lidar_site: int
 
     @classmethod
-    def from_model(cls, model: mujoco.MjModel) -> RobotIndices:
-        """Look every robot name up in ``model``; a missing name raises KeyError naming it."""
+    def from_model(cls, model: mujoco.MjModel, prefix: str = "") -> RobotIndices:
+        """Look every robot name up in ``model`` (with ``prefix``: a fleet's robot, :func:`fleet_prefix`); a
+        missing name raises KeyError naming it."""
 
         def arr(values: list[int]) -> NDArray[np.int64]:
             return np.array(values, dtype=np.int64)
 
-        joints = [model.joint(n) for n in (*NAMES.base_joints, *NAMES.arm_joints)]
+        joints = [model.joint(prefix + n) for n in (*NAMES.base_joints, *NAMES.arm_joints)]
         qpos = [int(j.qposadr[0]) for j in joints]
         dof = [int(j.dofadr[0]) for j in joints]
-        ctrl = [model.actuator(n).id for n in (*NAMES.base_actuators, *NAMES.arm_actuators)]
+        ctrl = [model.actuator(prefix + n).id for n in (*NAMES.base_actuators, *NAMES.arm_actuators)]
         return cls(
             base_qpos=arr(qpos[:3]),
             base_dof=arr(dof[:3]),
@@ -319,8 +326,52 @@ class RobotIndices:
             arm_qpos=arr(qpos[3:]),
             arm_dof=arr(dof[3:]),
             arm_ctrl=arr(ctrl[3:]),
-            base_body=model.body(NAMES.base_body).id,
-            arm_base_body=model.body(NAMES.arm_links[0]).id,
-            ee_site=model.site(NAMES.ee_site).id,
-            lidar_site=model.site(NAMES.lidar_site).id,
+            base_body=model.body(prefix + NAMES.base_body).id,
+            arm_base_body=model.body(prefix + NAMES.arm_links[0]).id,
+            ee_site=model.site(prefix + NAMES.ee_site).id,
+            lidar_site=model.site(prefix + NAMES.lidar_site).id,
         )
+
+
+def fleet_prefix(index: int) -> str:
+    """The MuJoCo name prefix of a fleet's robot ``index``: "" for the first (the one-robot model's names),
+    ``robot<i>/`` for the others."""
+    return "" if index == 0 else f"robot{index}/"
+
+
+def fleet_size(model: mujoco.MjModel) -> int:
+    """How many robots ``model`` holds (robot 0 unprefixed, then ``robot1/``, ``robot2/``, ...)."""
+    n = 1
+    while mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, fleet_prefix(n) + NAMES.base_body) >= 0:
+        n += 1
+    return n
+
+
+FLEET_CONTYPE = 4
+"""The contype/conaffinity bit a fleet's base boxes add: robots' bases touch each other (a robot-robot
+collision is a contact), while each robot still never touches itself (its arm has contype 2, conaffinity 1)."""
+FLEET_SHELL_GROUP = 3
+"""Geom group of a fleet robot's *shell*: a box around its base at the lidar's height that the other robots'
+lidars see (every lidar skips the robot group, its own robot included, and its own base body; without the
+shell a robot would be invisible to the others). No contacts (contype 0), invisible (alpha 0)."""
+
+
+def add_fleet_robot(spec: mujoco.MjSpec, index: int) -> None:
+    """Give ``spec`` (a world with robot 0, :func:`sim.worlds.world_spec`) its robot ``index`` >= 1, with the
+    :func:`fleet_prefix` names; call :func:`mark_fleet_robot` on every robot once all are in."""
+    child = robot_spec(floor=False, timestep=spec.option.timestep)
+    spec.attach(child, prefix=fleet_prefix(index), frame=spec.worldbody.add_frame())
+
+
+def mark_fleet_robot(spec: mujoco.MjSpec, index: int) -> None:
+    """Make robot ``index`` of a fleet visible to the others' lidars and able to touch their bases
+    (:data:`FLEET_CONTYPE`, :data:`FLEET_SHELL_GROUP`)."""
+    from .constants import LIDAR_MOUNT_POS
+
+    prefix = fleet_prefix(index)
+    box = spec.geom(prefix + NAMES.base_geom)
+    box.contype, box.conaffinity = ROBOT_CONTYPE | FLEET_CONTYPE, ROBOT_CONAFFINITY | FLEET_CONTYPE
+    base = spec.body(prefix + NAMES.base_body)
+    base.add_geom(name=prefix + "lidar_shell", type=mujoco.mjtGeom.mjGEOM_BOX,  # the box's footprint (half sizes)
+                  pos=[box.pos[0], box.pos[1], float(LIDAR_MOUNT_POS[2])], size=[box.size[0], box.size[1], 0.05],
+                  group=FLEET_SHELL_GROUP, contype=0, conaffinity=0, rgba=[0.2, 0.2, 0.2, 0.05])

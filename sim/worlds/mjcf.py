@@ -9,7 +9,7 @@ import xml.etree.ElementTree as ET
 import mujoco
 
 from ..robot.constants import TUNED_INTEGRATOR, TUNED_TIMESTEP, WORLD_GEOM_GROUP
-from ..robot.model import INTEGRATORS, robot_spec
+from ..robot.model import INTEGRATORS, add_fleet_robot, mark_fleet_robot, robot_spec
 from .constants import WALL_LABEL
 from .world import World
 
@@ -32,14 +32,19 @@ _OTHER_RGBA = (0.6, 0.6, 0.6, 1.0)
 
 
 def world_spec(world: World, robot: bool = True, *, timestep: float = TUNED_TIMESTEP,
-               integrator: str = TUNED_INTEGRATOR) -> mujoco.MjSpec:
+               integrator: str = TUNED_INTEGRATOR, robots: int = 1) -> mujoco.MjSpec:
     """A ``mujoco.MjSpec`` (radians) of ``world``: a floor, its boxes as static geoms, lights, and the robot
     (:func:`sim.robot.model.robot_spec`) unless ``robot`` is False.
 
     Every world geom is in geom group ``WORLD_GEOM_GROUP`` (0) with MuJoCo's default contype/conaffinity
     (1/1); boxes are named ``<label>_<index>`` (``wall_0``, ``table_31``, ...) and the floor ``floor``.
     timestep [s]; integrator: a MuJoCo integrator name. ``world_spec(world).compile()`` gives the ``MjModel``.
+    ``robots`` > 1: a fleet; robot ``i`` >= 1 has the names of robot 0 prefixed ``robot<i>/``
+    (:func:`sim.robot.model.fleet_prefix`), every robot's base touches the others' and their lidars see each other
+    (:func:`sim.robot.model.mark_fleet_robot`).
     """
+    if robots < 1 or (robots > 1 and not robot):
+        raise ValueError(f"world_spec: robots must be >= 1 (and needs robot=True for more than one), got {robots}")
     if robot:
         spec = robot_spec(floor=False, timestep=timestep, integrator=integrator)
     else:  # the same options, without the robot
@@ -71,6 +76,11 @@ def world_spec(world: World, robot: bool = True, *, timestep: float = TUNED_TIME
     for i, ((bx, by, bz, sx, sy, sz), lab) in enumerate(zip(world.boxes.tolist(), world.labels, strict=True)):
         body.add_geom(name=f"{lab}_{i}", type=mujoco.mjtGeom.mjGEOM_BOX, pos=[bx, by, bz],
                       size=[sx / 2, sy / 2, sz / 2], group=WORLD_GEOM_GROUP, rgba=list(_RGBA.get(lab, _OTHER_RGBA)))
+    if robots > 1:
+        for i in range(1, robots):
+            add_fleet_robot(spec, i)
+        for i in range(robots):
+            mark_fleet_robot(spec, i)
     return spec
 
 

@@ -46,7 +46,7 @@ def test_arm_follows_a_timed_trajectory(world_xml: mujoco.MjSpec) -> None:
 
 def test_driving_into_a_wall_is_reported_as_a_contact(world_xml: mujoco.MjSpec) -> None:
     world = resolve_world("default")
-    sim = Simulation(world_xml, world.start, Lidar)
+    sim = Simulation(world_xml, world.start, lambda model, _idx: Lidar(model))
     ahead = float(sim.scan()[np.argmin(np.abs(sim.lidar.angles))])  # distance to what is straight ahead
     assert np.isfinite(ahead)
     contacts = []

@@ -27,7 +27,7 @@ def test_points_near_path_against_brute_force() -> None:
 
 def test_follows_the_default_worlds_tour_as_a_path_in_mujoco() -> None:
     world = resolve_world("default")
-    sim = Simulation(world_spec(world), world.start, Lidar)
+    sim = Simulation(world_spec(world), world.start, lambda model, _idx: Lidar(model))
     path = np.vstack([np.array(world.start[:2]), np.asarray(world.tour[:12])])
     follower = PathFollower(path)
     state = None
@@ -170,7 +170,7 @@ def test_a_path_that_turns_back_in_a_doorway_does_not_swing_a_corner_into_the_ja
     its west jamb; at the door a new path sends it back north-west. Turning at the full rate while it drove
     back out of the doorway swung a corner into the jamb (wall_13, whose end is at x = 21.655)."""
     world = resolve_world("office")
-    sim = Simulation(world_spec(world), (22.02, 6.8, -1.26), Lidar)
+    sim = Simulation(world_spec(world), (22.02, 6.8, -1.26), lambda model, _idx: Lidar(model))
     follower = PathFollower([[22.02, 6.8], [22.05, 5.0], [22.1, 4.0]])
     new_path = [[22.08, 6.23], [21.86, 6.46], [18.3, 7.59], [18.15, 7.73], [17.65, 8.39]]
     switched = []
@@ -208,7 +208,7 @@ def test_the_base_stops_before_it_touches_furniture_seen_late(case: str) -> None
     limit from the gap ahead slows it first)."""
     start, path = LATE_FURNITURE[case]
     world = resolve_world("default")
-    sim = Simulation(world_spec(world), start, Lidar)
+    sim = Simulation(world_spec(world), start, lambda model, _idx: Lidar(model))
     out, contacts = _drive(sim, PathFollower(path), 15.0)
     assert not contacts, contacts[0]
     assert out is not None and out.state in ("reached", "blocked"), out
