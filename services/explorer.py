@@ -34,17 +34,18 @@ from rrtcore.exploration import Assigner, AssignerOptions
 from rrtcore.exploration.coverage import CoverageMeter, first_time_at
 from rrtcore.exploration.explorer import Explorer, ExplorerOptions
 from rrtcore.exploration.explorer_io import NavStatus, PlanReply, PlanRequest, StampedMap
+from rrtcore.exploration.fleet import Fleet
 from sim.worlds import resolve_world
 from sim.worlds.constants import BASE_INFLATION, ESCAPE_INFLATION, GOAL_SNAP
 
 from .arm_task import ArmTaskPhase
-from .bus import BusConfig, Node, RequestError, add_bus_arguments
+from .bus import BusConfig, Keys, Node, RequestError, add_bus_arguments, robot_names
 from .bus import messages as m
 from .bus.node import DEFAULT_PACE_LEAD_S, PACE_CYCLE_S, PACE_HEARTBEAT_S
 from .grid_mirror import LiveMap
 from .runinfo import write_service_metrics
 
-__all__ = ["BusPort", "CoverageMeter", "ExplorerNode", "main"]
+__all__ = ["BusPort", "CoverageMeter", "Crew", "ExplorerNode", "main"]
 
 CYCLE_NS = round(PACE_CYCLE_S * 1e9)
 #: Each assigner's information gain (``--gain-mode``, and its radius), lambda (``--gain-weight``) and switch
@@ -72,8 +73,10 @@ class BusPort:
     ``sapling swap global_planner IMPL`` takes effect (a request naming one overrides the service's). The
     planners that answered are counted in :attr:`planners` (name -> plans), the last in :attr:`planner`."""
 
-    def __init__(self, node: Node, live_map: LiveMap, planner: str) -> None:
+    def __init__(self, node: Node, live_map: LiveMap, planner: str, keys: Keys | None = None) -> None:
         self.node, self.map = node, live_map
+        self.keys = keys or node.keys  # the robot's keys (a fleet's member: its own path, goal, clusters)
+        self.robot = self.keys.member_name
         self.planner = planner  # the one the run started with, until a plan says which answered
         self.planners: dict[str, int] = {}
         self.replied: Callable[[PlanReply], None] | None = None  # set by the owner: where replies go
@@ -94,7 +97,8 @@ class BusPort:
             reply = self.node.request("plan", m.PlanRequest(start_x=request.start[0], start_y=request.start[1],
                                                             goal_x=request.goal[0], goal_y=request.goal[1],
                                                             map_stamp_ns=request.map_stamp_ns,
-                                                            inflation=request.inflation), timeout_s=10.0)
+                                                            inflation=request.inflation, robot=self.robot),
+                                     timeout_s=10.0)
         except RequestError as exc:
             return PlanReply(request.id, error=str(exc))
         if reply.planner:
@@ -104,20 +108,25 @@ class BusPort:
 
     def send_path(self, points: np.ndarray) -> int:
         path = m.Path(points=points)
-        self.node.publish("path", path)
+        self.node.publish(self.keys.path, path)
         return path.seq
 
     def publish_goal(self, goal: tuple[float, float]) -> None:
-        self.node.publish("goal", m.Pose2D(x=float(goal[0]), y=float(goal[1])))
+        self.node.publish(self.keys.goal, m.Pose2D(x=float(goal[0]), y=float(goal[1])))
 
     def publish_clusters(self, centres: np.ndarray, gains: np.ndarray) -> None:
-        self.node.publish("clusters", m.Points(points=centres, values=gains))
+        self.node.publish(self.keys.clusters, m.Points(points=centres, values=gains))
+
+    def _said(self, text: str) -> str:
+        return text if self.keys.member_name == self.keys.robot and not self.fleet else f"{self.robot}: {text}"
+
+    fleet = False  # set for a fleet's members: their log lines name the robot
 
     def info(self, text: str) -> None:
-        self.node.info(text)
+        self.node.info(self._said(text))
 
     def warn(self, text: str) -> None:
-        self.node.warn(text)
+        self.node.warn(self._said(text))
 
 
 class ExplorerNode:
@@ -126,10 +135,11 @@ class ExplorerNode:
     and ``map`` and plans with :meth:`plan_to` / watches :meth:`nav_state`."""
 
     def __init__(self, node: Node, assigner: Assigner, planner: str, meter: CoverageMeter,
-                 inflation: float = BASE_INFLATION) -> None:
+                 inflation: float = BASE_INFLATION, live_map: LiveMap | None = None, keys: Keys | None = None) -> None:
         self.node = node
-        self.map = LiveMap()
-        self.port = BusPort(node, self.map, planner)
+        self.map = live_map or LiveMap()
+        self.port = BusPort(node, self.map, planner, keys)
+        self.name = self.port.robot
         self.core = Explorer(assigner, meter, self.port,
                              ExplorerOptions(inflation=inflation, goal_snap=GOAL_SNAP,
                                              escape_inflation=ESCAPE_INFLATION))
@@ -223,21 +233,62 @@ def run_failure(reason: str, coverage: float, until_coverage: float, arm_outcome
     return "; ".join(why)
 
 
-def publish_progress(node: Node, ex: ExplorerNode, reason: str | None, arm: ArmTaskPhase | None,
+def publish_progress(node: Node, crew: Crew, reason: str | None, arm: ArmTaskPhase | None,
                      arm_outcome: str | None) -> None:
-    """The scenario's progress (run/progress): phase, coverage, goals, plans, distance, and a line of detail."""
+    """The scenario's progress (run/progress): phase, coverage, goals, plans, distance, and a line of detail
+    (every robot's goal, in a fleet)."""
     if reason is None:
-        phase, detail = "exploring", (f"goal ({ex.goal[0]:.2f}, {ex.goal[1]:.2f})" if ex.goal is not None else "")
+        goals = [(ex.name, ex.goal) for ex in crew.members]
+        detail = ", ".join((f"{name} " if len(goals) > 1 else "") + f"goal ({g[0]:.2f}, {g[1]:.2f})"
+                           for name, g in goals if g is not None)
+        phase = "exploring"
     elif arm is not None and arm_outcome is None:
         phase = "returning" if arm.state in ("start", "driving") else "arm task"
         detail = f"arm task {arm.state}"
     else:
         phase, detail = "done", reason if arm_outcome is None else f"{reason}; arm task {arm_outcome}"
-    st = ex.stats
-    node.publish("progress", m.Progress(phase=phase, coverage=min(max(ex.curve[-1][1] if ex.curve else 0.0, 0.0), 1.0),
+    st = crew.fleet.stats
+    curve = crew.fleet.curve
+    node.publish("progress", m.Progress(phase=phase, coverage=min(max(curve[-1][1] if curve else 0.0, 0.0), 1.0),
                                         goals_reached=st["goals_reached"], goals_assigned=st["goals_assigned"],
                                         plan_requests=st["plan_requests"], plan_failures=st["plan_failures"],
-                                        distance_m=ex.distance, detail=detail[:4000]))
+                                        distance_m=crew.fleet.distance, detail=detail[:4000]))
+
+
+class Crew:
+    """The explorer process's robots: one :class:`ExplorerNode` per robot of the fleet (one for a robot alone)
+    on one shared live map, and the :class:`~rrtcore.exploration.fleet.Fleet` that cycles them. Every frontier
+    point any detector finds goes to every robot's assigner; each robot's odometry and controller status go to
+    its own lifecycle."""
+
+    def __init__(self, node: Node, names: list[str], options: AssignerOptions, planner: str, meter: CoverageMeter,
+                 inflation: float, coordinated: bool) -> None:
+        self.map = LiveMap()
+        self.members = [ExplorerNode(node, Assigner(options), planner, meter, inflation, self.map,
+                                     node.keys.member(name)) for name in names]
+        for ex in self.members:
+            ex.port.fleet = len(names) > 1
+        self.fleet = Fleet([ex.core for ex in self.members], names, coordinated)
+
+    def attach(self, node: Node) -> None:
+        """The map, every detector's frontiers, each robot's odometry and controller status."""
+        self.map.attach(node)
+        prefixes = {node.keys.of("frontiers", "**")} | {ex.port.keys.of("frontiers", "**") for ex in self.members}
+        for key in sorted(prefixes):
+            node.subscribe(key, m.Points, self.on_points)
+        for ex in self.members:
+            node.subscribe(ex.port.keys.odom, m.Odometry, ex.on_odom)
+            node.subscribe(ex.port.keys.nav_status, m.NavStatus, ex.on_nav)
+
+    def on_points(self, msg: m.Points) -> None:
+        for ex in self.members:
+            ex.on_points(msg)
+
+    def robots_report(self) -> list[dict]:
+        """Per robot: name, distance, goals reached, plan requests and failures (explore.json's ``robots``)."""
+        return [{"name": ex.name, "distance_m": round(ex.distance, 3), "goals_reached": ex.stats["goals_reached"],
+                 "goals_assigned": ex.stats["goals_assigned"], "plan_requests": ex.stats["plan_requests"],
+                 "plan_failures": ex.stats["plan_failures"]} for ex in self.members]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -282,6 +333,11 @@ def main(argv: list[str] | None = None) -> int:
                         f"default {DEFAULT_PACE_LEAD_S:g}). 1 is lock-step: the world waits for each decision, so the "
                         f"figures do not depend on how fast the machine decides; 2 lets the robot drive on while the "
                         f"next decision and its plan are made, as it would in real time")
+    p.add_argument("--robots", default="", metavar="NAME,NAME,...",
+                   help="the fleet whose goals this explorer assigns (default: the run's robot alone)")
+    p.add_argument("--coordination", default="fleet", choices=["fleet", "none"],
+                   help="a fleet's robots are told each other's goals and discount frontiers already claimed "
+                        "(fleet, default), or each decides alone (none: the uncoordinated baseline)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--run-dir", type=Path, default=None, help="write metrics/explore.json here")
     add_bus_arguments(p)
@@ -296,11 +352,17 @@ def main(argv: list[str] | None = None) -> int:
     world = resolve_world(args.world)
     meter = CoverageMeter(world, world.start[:2], args.inflation)
     with Node("explorer", BusConfig.from_args(args), impl=args.assigner) as node:
-        ex = ExplorerNode(node, Assigner(options), args.planner, meter, args.inflation)
-        ex.map.attach(node)
-        node.subscribe(node.keys.of("frontiers", "**"), m.Points, ex.on_points)
-        node.subscribe("odom", m.Odometry, ex.on_odom)
-        node.subscribe("nav_status", m.NavStatus, ex.on_nav)
+        try:
+            names = robot_names(args.robots, node.keys)
+        except ValueError as exc:
+            p.error(f"--robots: {exc}")
+        crew = Crew(node, names, options, args.planner, meter, args.inflation, args.coordination == "fleet")
+        crew.attach(node)
+        ex = crew.members[0]  # the arm task's robot
+        if len(names) > 1:
+            node.info(f"a fleet of {len(names)}: {', '.join(names)}; "
+                      + ("goals coordinated (claims discounted)" if args.coordination == "fleet" else
+                         "no coordination: every robot decides alone"))
         # the hold stands before this process says it is ready: the supervisor starts the sim stepping once every
         # service is, and a hold sent after that reached the sim 0.3 s late, 13 s of sim time at --speed max with
         # the robot standing still. It is repeated until the sim's clock (published at t = 0 until the run starts)
@@ -327,10 +389,11 @@ def main(argv: list[str] | None = None) -> int:
                 continue
             if now >= next_cycle and now > 0:
                 next_cycle = now + CYCLE_NS
-                publish_progress(node, ex, reason, arm, arm_outcome)
+                publish_progress(node, crew, reason, arm, arm_outcome)
                 if reason is None:
-                    reason = ex.cycle(now / 1e9)
-                    cov = ex.curve[-1][1] if ex.curve else 0.0
+                    reason = crew.fleet.cycle(now / 1e9)
+                    curve = crew.fleet.curve
+                    cov = curve[-1][1] if curve else 0.0
                     if reason is None and cov >= args.until_coverage:
                         reason = f"coverage {cov:.3f} reached the target {args.until_coverage:g}"
                     if reason is not None:
@@ -342,22 +405,30 @@ def main(argv: list[str] | None = None) -> int:
             node.stopping.wait(0.01)
         if reason is None:
             return 0
-        node.publish("path", m.Path(points=np.zeros((0, 3))))  # the controller stops the base
+        for member in crew.members:  # every robot's controller stops its base
+            node.publish(member.port.keys.path, m.Path(points=np.zeros((0, 3))))
         if arm is not None:
             node.info(f"arm task: {arm_outcome}")
-        publish_progress(node, ex, reason, arm, arm_outcome)
-        curve = ex.curve
+        publish_progress(node, crew, reason, arm, arm_outcome)
+        curve = crew.fleet.curve
+        stats = crew.fleet.stats
         failure = run_failure(reason, curve[-1][1] if curve else 0.0, args.until_coverage, arm_outcome)
+        planners: dict[str, int] = {}
+        for member in crew.members:
+            for k, v in member.port.planners.items():
+                planners[k] = planners.get(k, 0) + v
         write_service_metrics(args.run_dir, "explore", {
             "world": world.name, "assigner": args.assigner, "planner": ex.port.planner,
-            "plans_by_planner": ex.port.planners, "seed": args.seed,
+            "plans_by_planner": planners, "seed": args.seed,
             "min_gain": args.min_gain, "done_reason": reason, "final_coverage": curve[-1][1] if curve else 0.0,
             "t90_s": first_time_at(curve, 0.90), "t95_s": first_time_at(curve, 0.95),
             "sim_time_s": (explore_end_ns or node.now_ns()) / 1e9,
-            "distance_m": ex.distance, **ex.stats, "outcome": "failed" if failure else "succeeded",
+            "distance_m": crew.fleet.distance, **stats, "outcome": "failed" if failure else "succeeded",
             "failure": failure, "coverage_curve": curve,
+            "coordination": args.coordination if len(names) > 1 else "none",
+            "robots": crew.robots_report(),
             **({"arm_task": arm.report} if arm is not None else {})})
-        node.info(json.dumps({k: v for k, v in ex.stats.items()}))
+        node.info(json.dumps(stats))
     return 0
 
 

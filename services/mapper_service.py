@@ -18,7 +18,7 @@ import numpy as np
 from sim.mapping import OccupancyMapper, map_accuracy
 from sim.robot.constants import LIDAR_MAX_RANGE
 
-from .bus import BusConfig, Node, add_bus_arguments
+from .bus import BusConfig, Node, add_bus_arguments, robot_names
 from .bus import messages as m
 from .bus.keys import KEYS
 from .runinfo import write_service_metrics
@@ -109,6 +109,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--max-range", type=float, default=LIDAR_MAX_RANGE,
                    help=f"how far a beam with no return clears the map [m] (default {LIDAR_MAX_RANGE:g}: the lidar's "
                         "range, sim.robot.constants.LIDAR_MAX_RANGE)")
+    p.add_argument("--robots", default="", metavar="NAME,NAME,...",
+                   help="the fleet whose scans make the one map (default: the run's robot alone); the robots' start "
+                        "poses are known to the sim, so their scans share one frame (no map merging)")
     add_bus_arguments(p)
     args = p.parse_args(argv)
     w, h = (float(v) for v in args.size.split(","))
@@ -117,7 +120,8 @@ def main(argv: list[str] | None = None) -> int:
         mapper = OccupancyMapper(resolution=args.resolution, size_m=(w, h), max_range=args.max_range,
                                  max_cells=node.limit_of(KEYS["map"]))
         service = MapperService(node, mapper, args.full_period)
-        node.subscribe("scan", m.LaserScan, service.on_scan)
+        for name in robot_names(args.robots, node.keys):  # a fleet's scans all go into the one map
+            node.subscribe(node.keys.member(name).scan, m.LaserScan, service.on_scan)
         node.serve("map", service.on_map_request)
         node.ready()
         node.spin()

@@ -30,7 +30,7 @@ from sim.worlds import resolve_world, world_spec
 from sim.worlds.fleet import FLEET_SPACING, check_starts, fleet_starts, parse_starts
 from sim.worlds.task_obstacles import add_task_obstacles, place_task_obstacles
 
-from .bus import BoundedQueue, BusConfig, Node, add_bus_arguments
+from .bus import BoundedQueue, BusConfig, Node, add_bus_arguments, robot_names
 from .bus import messages as m
 from .runinfo import write_service_metrics
 
@@ -377,7 +377,10 @@ def main(argv: list[str] | None = None) -> int:
     speed = parse_speed(args.speed)
     world = resolve_world(args.world)
     start = tuple(float(v) for v in args.start.split(",")) if args.start else world.start
-    names = [n for n in args.robots.split(",") if n]
+    try:
+        names = robot_names(args.robots) if args.robots else []
+    except ValueError as exc:
+        p.error(f"--robots: {exc}")
     try:
         starts = fleet_start_poses(world, start, max(1, len(names)), args.starts)
     except (ValueError, WorldError) as exc:

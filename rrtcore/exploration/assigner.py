@@ -20,6 +20,10 @@ cluster to a cell where the robot fits, scores the candidates and picks a goal:
    ``nearest``; with ``cost_mode="tour"`` revenue's cost is the travel of the whole round that starts with the
    goal (:mod:`~rrtcore.exploration.tour`).
 
+In a fleet, each robot has its own assigner and is told the other robots' goals (:meth:`Assigner.set_claims`):
+a candidate near one of them is discounted (``claim_radius``, Burgard et al. 2005), so that two robots are not
+sent to the same frontier while another of similar value is left.
+
 A failed goal (:meth:`Assigner.report_result`) is blacklisted until the map around it changes or
 ``blacklist_timeout_s`` passes. Exploration is *done* when ``done_cycles`` decisions in a row found no
 candidate. Every decision says why (:class:`~rrtcore.exploration.decision.Decision`). Grid conventions are
@@ -90,6 +94,33 @@ class Assigner:
         self._s = _State()
         self._blacklist = Blacklist(o.blacklist_radius, o.blacklist_window, o.blacklist_min_change,
                                     o.blacklist_timeout_s, o.max_visits)
+        self._claims = np.empty((0, 2))
+
+    def set_claims(self, goals: ArrayLike) -> None:
+        """The goals (k, 2) [m] the fleet's other robots are headed for (empty: none, a robot alone); the next
+        decisions discount candidates near them (see ``claim_radius``)."""
+        self._claims = np.asarray(goals, dtype=float).reshape(-1, 2)
+
+    def claim_discount(self, goals: ArrayLike) -> NDArray[np.float64]:
+        """(k,) in [0, 1]: how much of each goal (k, 2) [m] another robot's goal already claims (the nearest
+        claim's ``1 - d / claim_radius``, 0 beyond it)."""
+        pts = np.asarray(goals, dtype=float).reshape(-1, 2)
+        if self._claims.shape[0] == 0 or pts.shape[0] == 0:
+            return np.zeros(pts.shape[0])
+        d = np.linalg.norm(pts[:, None, :] - self._claims[None, :, :], axis=2).min(axis=1)
+        return np.clip(1.0 - d / self.options.claim_radius, 0.0, 1.0)
+
+    def _claimed_score(self, gain: NDArray[np.float64], path: NDArray[np.float64], goals: NDArray[np.float64],
+                       robot: NDArray[np.float64], toured: NDArray[np.float64] | None
+                       ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """:func:`score`, with the other robots' claims taken off the revenue."""
+        o = self.options
+        cost, h, revenue = score(o, gain, path, goals, robot, toured)
+        discount = self.claim_discount(goals)
+        if discount.any():
+            worth = o.claim_radius if o.strategy == "nearest" else o.gain_weight * h * gain
+            revenue = revenue - discount * worth
+        return cost, h, revenue
 
     @property
     def pool(self) -> NDArray[np.float64]:
@@ -233,7 +264,7 @@ class Assigner:
             tour = (gk[near], pairwise_travel(free, res, org, gk[near]))
             toured = np.full(path.shape, np.inf)
             toured[near] = open_tour_lengths(path[near], tour[1])
-        cost, h, revenue = score(o, gain, path, gk, robot, toured if tour is not None else None)
+        cost, h, revenue = self._claimed_score(gain, path, gk, robot, toured if tour is not None else None)
         order = np.lexsort((cost, -revenue))  # best revenue first; ties: the cheaper
         cands = tuple(Candidate((float(centres[i, 0]), float(centres[i, 1])), (float(goals[i, 0]), float(goals[i, 1])),
                                 int(sizes[i]), float(gain[j]), float(cost[j]), float(path[j]), float(h[j]),
@@ -327,7 +358,7 @@ class Assigner:
             tc = point_cells(ev.tour[0], res, org)
             seen = np.linalg.norm(ev.tour[0] - cur[0], axis=1) <= o.blacklist_radius  # its own cluster: there
             toured = path + nn_tour_length(field[tc[:, 0], tc[:, 1]], ev.tour[1], seen)
-        cost, h, revenue = score(o, gain, path, cur, ev.robot, toured)
+        cost, h, revenue = self._claimed_score(gain, path, cur, ev.robot, toured)
         was = Candidate((float(cur[0, 0]), float(cur[0, 1])), (float(cur[0, 0]), float(cur[0, 1])), 0,
                         float(gain[0]), float(cost[0]), float(path[0]), float(h[0]), float(revenue[0]))
         # its frontier's candidate this cycle, if any: the goal cell itself can fall inside the newest inflation

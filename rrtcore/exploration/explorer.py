@@ -142,6 +142,14 @@ class Explorer:
         """Whether a plan's reply is still awaited."""
         return self._pending is not None
 
+    @property
+    def target(self) -> tuple[float, float] | None:
+        """Where the robot is headed: its goal, or the goal of the plan it waits for (what a fleet's other robots
+        are told it has claimed)."""
+        if self._pending is not None:
+            return self._pending[0].goal
+        return self.goal
+
     def nav_state(self) -> str:
         """The controller's state for the path sent last ("following" until it says otherwise)."""
         nav = self.nav

@@ -70,6 +70,11 @@ class AssignerOptions:
         switch_margin: [m] of revenue, >= 0: while the robot drives to a goal, :meth:`Assigner.reconsider`
             switches to a candidate whose revenue beats the goal's own (scored from where the robot is now)
             by more than this, as Umari's assigner re-assigns every cycle; None: a goal is kept until it ends.
+        claim_radius: [m], > 0: the reach of another robot's goal (a fleet's coordination,
+            :meth:`Assigner.set_claims`): a candidate at distance d from one is worth ``1 - d / claim_radius``
+            less (Burgard et al. 2005's utility discount: what the other robot will see there, it need not), its
+            revenue reduced by that fraction of its gain term (nearest: by that fraction of this radius, in
+            metres of path). 4 m: about what a robot sees around a goal in a room before walls stop the lidar.
         done_cycles: K >= 1: exploration is done after K decisions in a row without a candidate (15: the
             frontier detectors' trees need a few seconds to reach a far corner of a large map; 5 ended one
             office run at 52%).
@@ -103,6 +108,7 @@ class AssignerOptions:
     max_visits: int | None = 3
     goal_timeout_s: float | None = None
     switch_margin: float | None = None
+    claim_radius: float = 4.0
     done_cycles: int = 15
     max_pool_points: int = 20000
     occupied_threshold: int = 50
@@ -142,7 +148,7 @@ class AssignerOptions:
         for name in ("hysteresis_radius", "robot_radius", "frontier_radius", "snap_margin"):
             number(name, low=0.0, unit=" [m]")
         for name in ("info_radius", "region_radius", "cluster_radius", "snap_radius", "blacklist_radius",
-                     "blacklist_window"):
+                     "blacklist_window", "claim_radius"):
             number(name, low=0.0, strict=True, unit=" [m]")
         number("min_gain", low=0.0, unit=" [m^2]")
         for name in ("blacklist_timeout_s", "goal_timeout_s"):

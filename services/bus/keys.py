@@ -25,7 +25,8 @@ from dataclasses import dataclass
 
 from . import messages as m
 
-__all__ = ["GRID_MAX_BYTES", "KEYS", "QUERIES", "KeySpec", "Keys", "relative", "spec_of", "valid_robot_name"]
+__all__ = ["GRID_MAX_BYTES", "KEYS", "QUERIES", "KeySpec", "Keys", "relative", "robot_names", "spec_of",
+           "valid_robot_name"]
 
 ROOT = "sapling"
 
@@ -213,6 +214,18 @@ class Keys:
     def everything(self) -> str:
         """Wildcard over every key of this robot (what the recorder subscribes to)."""
         return f"{self.prefix}/**"
+
+
+def robot_names(text: str, keys: Keys | None = None) -> list[str]:
+    """A fleet's robot names from ``"robot0,robot1"`` (a service's ``--robots``), each checked; empty text: the
+    run's own robot alone (``keys.robot``). Raises ValueError naming a bad name."""
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    for n in names:
+        if not valid_robot_name(n):
+            raise ValueError(f"robot name {n!r} must be letters, digits, '_' or '-'")
+    if len(set(names)) != len(names):
+        raise ValueError(f"a robot appears twice in {text!r}")
+    return names or [keys.robot if keys is not None else "robot0"]
 
 
 def relative(key: str) -> str:

@@ -138,14 +138,16 @@ class Node:
     def __init__(self, service: str, bus: BusConfig | None = None, *, impl: str = "",
                  instance: str | None = None, stats_period_s: float = 1.0, handle_signals: bool = True,
                  heartbeat_period_s: float = HEARTBEAT_PERIOD_S) -> None:
-        self.service = service
         self.bus = bus or BusConfig.from_env()
+        self.role = service  # what it is (its certificate's identity); ``service``: which one, on the bus
+        # a fleet robot's copy of a per-robot service is <role>-<robot> (the launch file's for_fleet names it)
+        self.service = f"{service}-{self.bus.member}" if self.bus.member else service
         if self.bus.keys is not None and not self.bus.identity:
             self.bus = replace(self.bus, identity=service)  # a service shows its own certificate
         self.keys = Keys(self.bus.robot, self.bus.member or None)
         self.impl = impl
         self.instance = instance or os.environ.get(INSTANCE_ENV) or new_instance_id()
-        self.log = setup_logging(service)
+        self.log = setup_logging(self.service)
         self.stopping = threading.Event()
         self.sim_time_ns = 0
         self.clock_heard = threading.Event()  # set by the first clock message (the sim's routes are up)

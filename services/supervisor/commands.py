@@ -84,6 +84,69 @@ def parse_place(text: str, keys: Path | None) -> dict[str, str]:
     return out
 
 
+def _fleet_args(p: argparse.ArgumentParser, explore: bool = True) -> None:
+    g = p.add_argument_group("a fleet and a changing world")
+    g.add_argument("--robots", type=int, default=1, metavar="N",
+                   help="explore with N robots in one world (default 1): they share one map, and the explorer "
+                        "assigns their goals together; named <robot>, then the next numbers (robot0, robot1, ...)")
+    g.add_argument("--starts", default=None, metavar="X,Y,YAW;X,Y,YAW;...",
+                   help="every robot's start pose (default: --start or the world's for the first, then free places "
+                        "near it at least 1.2 m apart)")
+    if explore:
+        g.add_argument("--coordination", default="fleet", choices=["fleet", "none"],
+                       help="fleet (default): a frontier another robot is headed for is worth less to the others "
+                            "(the utility discount of Burgard et al. 2005); none: every robot runs the assigner alone "
+                            "(the uncoordinated baseline)")
+    g.add_argument("--movers", type=int, default=0, metavar="N",
+                   help="N people walk between random free places at walking speed (default 0)")
+    g.add_argument("--doors", action="store_true", help="some doors close and open during the run")
+
+
+def fleet_names(robot: str, n: int) -> list[str]:
+    """The names of a fleet of ``n`` whose first robot is ``robot``: robot0 -> robot0, robot1, ...; a name
+    without a number -> name, name1, name2, ..."""
+    digits = len(robot) - len(robot.rstrip("0123456789"))
+    if digits:
+        stem, first = robot[:-digits], int(robot[-digits:])
+        return [robot] + [f"{stem}{first + i}" for i in range(1, n)]
+    return [robot] + [f"{robot}{i}" for i in range(1, n)]
+
+
+def _fleet_values(args: argparse.Namespace, world) -> tuple[list[str], list[str], dict[str, str]]:
+    """The fleet's names, each robot's start text, and the launch values of the fleet options."""
+    n = getattr(args, "robots", 1)
+    if not 1 <= n <= 8:
+        raise CommandError(f"--robots must be 1 to 8, got {n}")
+    movers = getattr(args, "movers", 0)
+    if not 0 <= movers <= 50:
+        raise CommandError(f"--movers must be 0 to 50, got {movers}")
+    from sim.errors import WorldError
+    from sim.worlds.fleet import check_starts, fleet_starts, parse_starts
+
+    names = fleet_names(args.robot, n)
+    text = getattr(args, "starts", None)
+    try:
+        if text:
+            poses = parse_starts(text)
+            if len(poses) != n:
+                raise ValueError(f"it gives {len(poses)} pose(s) for --robots {n}")
+        elif n > 1:
+            first = tuple(float(v) for v in args.start.split(",")) if args.start else world.start
+            poses = [first, *fleet_starts(world, n)[1:]]
+        else:
+            poses = []
+    except (ValueError, WorldError) as exc:
+        raise CommandError(f"--starts: {exc}") from None
+    problems = check_starts(world, poses) if poses else []
+    if problems:
+        raise CommandError(f"--starts: {'; '.join(problems)}")
+    starts = [",".join(f"{v:g}" for v in pose) for pose in poses]
+    values = {"robots": ",".join(names), "starts": ";".join(starts), "movers": str(movers),
+              "doors": "1" if getattr(args, "doors", False) else "0",
+              "coordination": getattr(args, "coordination", "fleet")}
+    return names, starts, values
+
+
 def _pace_lead_arg(p: argparse.ArgumentParser) -> None:
     p.add_argument("--pace-lead", type=float, default=DEFAULT_PACE_LEAD_S, metavar="S",
                    help=f"how far [s of sim time] the sim may run past the explorer's latest decision, >= 1 (default "
@@ -160,6 +223,7 @@ def add_up_arguments(p: argparse.ArgumentParser) -> None:
                    help="write the run here (default recordings/<date-time>-<scenario>)")
     p.add_argument("--seed", type=int, default=0, help="random seed of the run")
     p.add_argument("--max-wall-time", type=float, default=None, metavar="S", help="give up after S s of wall time")
+    _fleet_args(p, explore=False)
     add_live_arguments(p)
     _endpoint_args(p)
     _hosts_args(p)
@@ -297,6 +361,12 @@ def _start_run(args: argparse.Namespace, launch_name: str, extra: dict[str, str]
     values = {"world": args.world, "start": _check_start(args.start, world), "speed": _check_speed(args.speed),
               "max_sim_time": f"{args.max_sim_time:g}", "seed": str(args.seed), "robot": args.robot, "live": "",
               **extra}
+    names, starts, fleet = _fleet_values(args, world)
+    values.update(fleet)
+    if len(names) > 1 and not any(s.per_robot for s in launch.services):
+        raise CommandError(f"--robots {len(names)}: the launch file {launch_path} has no per-robot services "
+                           "(per_robot = true): it runs one robot")
+    launch = launch.for_fleet(names, starts)
     keys = check_trust(args)  # before anything touches the endpoint: a remote one needs keys
     if _port_in_use(args.endpoint):
         raise CommandError(f"{args.endpoint} is in use: another run is going (stop it with 'sapling stop') or pass "
@@ -406,6 +476,7 @@ def add_explore_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--record", type=Path, default=None, metavar="DIR", help="write the run here")
     p.add_argument("--json", type=Path, default=None, metavar="OUT", help="write the exploration figures here")
     p.add_argument("--max-wall-time", type=float, default=None, metavar="S", help="give up after S s of wall time")
+    _fleet_args(p)
     add_live_arguments(p)
     _endpoint_args(p)
     _hosts_args(p)

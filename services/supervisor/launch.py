@@ -21,13 +21,20 @@
                                        #   (it shows as "stalled" after STALL_AFTER_S, 3 s)
     host = "ws"                        # optional: run it on the host whose agent is `sapling agent --name ws`
                                        #   (default: the supervisor's own; `--place ROLE=HOST` overrides)
+    per_robot = true                   # optional: in a fleet run (`--robots N`) one copy per robot, named
+                                       #   `<name>-<robot>`, serving that robot's keys (SAPLING_MEMBER); its
+                                       #   args may use {member} (the robot's name) and {member_start}
+
+Placeholders every run fills: {world} {start} {speed} {max_sim_time} {run_dir} {seed} {robot} (the run's
+namespace) {robots} (the fleet's robot names, comma-separated; the run's robot alone in a one-robot run)
+{starts} (``X,Y,YAW;...``: the fleet's start poses, empty for the default), and the run command's own.
 """
 
 from __future__ import annotations
 
 import re
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -38,7 +45,7 @@ RESTART_POLICIES = ("always", "on-failure", "never")
 ROLES = ("", "scenario")
 _PLACEHOLDER = re.compile(r"\{([a-z_]+)\}")
 _SERVICE_KEYS = {"name", "module", "command", "args", "restart", "ready_timeout_s", "env", "impl", "role",
-                 "grace_s", "wait_ready", "routes", "impls", "heartbeat", "stall_restart_s", "host"}
+                 "grace_s", "wait_ready", "routes", "impls", "heartbeat", "stall_restart_s", "host", "per_robot"}
 STALL_AFTER_S = 3.0
 """[s of wall time] a ready service whose heartbeat is this late shows as ``stalled`` (it beats every 0.5 s)."""
 
@@ -65,9 +72,12 @@ class ServiceSpec:
     heartbeat: bool = True
     stall_restart_s: float = 20.0
     host: str = ""  # "" the supervisor's host, else the name of the agent that runs it
+    per_robot: bool = False  # one copy per robot of a fleet (see LaunchFile.for_fleet)
+    values: dict[str, str] = field(default_factory=dict)  # placeholder values of this copy ({member}, ...)
 
     def fill(self, text: str, values: dict[str, str]) -> str:
-        """``text`` with its ``{placeholders}`` filled from ``values``."""
+        """``text`` with its ``{placeholders}`` filled from ``values`` (this copy's own first)."""
+        values = {**values, **self.values}
         missing = [k for k in _PLACEHOLDER.findall(text) if k not in values]
         if missing:
             raise LaunchError(f"service {self.name}: no value for {{{missing[0]}}} in {text!r}; "
@@ -91,6 +101,23 @@ class LaunchFile:
     name: str
     services: tuple[ServiceSpec, ...]
     source: str
+
+    def for_fleet(self, robots: list[str], starts: list[str] | None = None) -> LaunchFile:
+        """The launch file of a fleet of ``robots`` (their names; ``starts``: each one's ``X,Y,YAW`` or ""):
+        every ``per_robot`` service becomes one copy per robot, ``<name>-<robot>``, whose processes serve that
+        robot's keys (``SAPLING_MEMBER``); a one-robot fleet is the launch file as it is."""
+        if len(robots) <= 1:
+            return self
+        starts = starts or [""] * len(robots)
+        out: list[ServiceSpec] = []
+        for spec in self.services:
+            if not spec.per_robot:
+                out.append(spec)
+                continue
+            for robot, start in zip(robots, starts, strict=True):
+                out.append(replace(spec, name=f"{spec.name}-{robot}", env={**spec.env, "SAPLING_MEMBER": robot},
+                                   values={**spec.values, "member": robot, "member_start": start}))
+        return LaunchFile(self.name, tuple(out), self.source)
 
     def service(self, name: str) -> ServiceSpec:
         for s in self.services:
@@ -178,12 +205,15 @@ def parse_launch(data: dict[str, Any], source: str = "<memory>") -> LaunchFile:
         if not isinstance(stall, int | float) or isinstance(stall, bool) or not stall > STALL_AFTER_S:
             raise _err(source, f"{where}.stall_restart_s", f"must be a number of seconds > {STALL_AFTER_S:g} (a "
                                                            f"service shows as stalled after that), got {stall!r}")
+        per_robot = item.get("per_robot", False)
+        if not isinstance(per_robot, bool):
+            raise _err(source, f"{where}.per_robot", f"must be true or false, got {per_robot!r}")
         host = item.get("host", "")
         if not isinstance(host, str) or (host and not re.fullmatch(r"[A-Za-z0-9_\-]+", host)):
             raise _err(source, f"{where}.host", f"must be a host name (letters, digits, '_' or '-'), got {host!r}")
         services.append(ServiceSpec(name, command, restart, float(timeout), {k: str(v) for k, v in env.items()},
                                     str(item.get("impl", "")), role, float(grace), bool(item.get("wait_ready", True)),
-                                    routes, impls, heartbeat, float(stall), host))
+                                    routes, impls, heartbeat, float(stall), host, per_robot))
     return LaunchFile(str(run.get("name", Path(source).stem)), tuple(services), source)
 
 

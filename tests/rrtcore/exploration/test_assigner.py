@@ -788,3 +788,31 @@ def test_escape_target_leads_a_trapped_robot_out_through_a_door_too_narrow_for_t
     assert escape_target(sealed, res, (0, 0), (1.2, 1.4), 0.45, 0.40) is None  # no way out at any inflation
     narrow = _pocket_world(gap_cells=14)  # 0.75 m: too narrow at 0.40 as well
     assert escape_target(narrow, res, (0, 0), (1.2, 1.4), 0.45, 0.40) is None
+
+
+# -- a fleet's coordination --------------------------------------------------------------------------------
+@pytest.mark.parametrize("strategy", ["revenue", "umari", "nearest"])
+def test_two_robots_are_not_sent_to_the_same_frontier_when_another_of_similar_value_exists(strategy: str) -> None:
+    """Both robots stand nearer the right frontier; alone, each would take it. With the first robot's goal
+    claimed, the second takes the left one (similar gain), for every strategy."""
+    g = two_frontier_map((1, 59), (1, 59))
+    first, second = centre(30, 62), centre(25, 60)
+    opts = AssignerOptions(strategy=strategy, hysteresis_radius=0.0, gain_mode="area", info_radius=1.0)
+    a = Assigner(opts).decide(g, RES, ORIGIN, first, left_right_points(), 0.0)
+    assert a.goal is not None and a.goal[0] > 7.0, a.reason
+    alone = Assigner(opts).decide(g, RES, ORIGIN, second, left_right_points(), 0.0)
+    assert alone.goal is not None and alone.goal[0] > 7.0, alone.reason  # uncoordinated: the same frontier
+    b = Assigner(opts)
+    b.set_claims([a.goal])
+    d = b.decide(g, RES, ORIGIN, second, left_right_points(), 0.0)
+    assert d.goal is not None and d.goal[0] < 3.0, d.reason
+    assert b.claim_discount([a.goal])[0] == pytest.approx(1.0)
+    assert b.claim_discount([(a.goal[0] + opts.claim_radius, a.goal[1])])[0] == pytest.approx(0.0)
+
+
+def test_a_claim_only_discounts_so_a_robot_still_goes_where_all_that_is_left_is_claimed() -> None:
+    g = two_frontier_map((1, 59), (1, 2))  # only the left frontier has anything to see
+    b = Assigner(AssignerOptions(hysteresis_radius=0.0, min_gain=0.05))
+    b.set_claims([centre(30, 21)])
+    d = b.decide(g, RES, ORIGIN, centre(30, 50), left_right_points(), 0.0)
+    assert d.goal is not None and d.goal[0] < 3.0, d.reason
