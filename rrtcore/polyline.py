@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["arc_lengths", "point_at", "points_at"]
+__all__ = ["arc_lengths", "point_at", "points_at", "project"]
 
 
 def arc_lengths(path: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -38,3 +38,19 @@ def points_at(path: NDArray[np.float64], cum: NDArray[np.float64], s: NDArray[np
     seg = cum[i + 1] - cum[i]
     u = np.where(seg > 0, (s - cum[i]) / np.where(seg > 0, seg, 1.0), 0.0)
     return path[i] + u[:, None] * (path[i + 1] - path[i])
+
+
+def project(path: NDArray[np.float64], cum: NDArray[np.float64], p: NDArray[np.float64],
+            s_max: float = np.inf) -> tuple[float, NDArray[np.float64]]:
+    """Arc length and position of the point of ``path`` (k >= 2 vertices) closest to ``p`` among those at most
+    ``s_max`` along it."""
+    a, b = path[:-1], path[1:]
+    d = b - a
+    dd = (d * d).sum(axis=1)
+    length = np.sqrt(dd)
+    t = np.clip(((p - a) * d).sum(axis=1) / np.maximum(dd, 1e-18), 0.0, 1.0)
+    t = np.minimum(t, np.clip((s_max - cum[:-1]) / np.maximum(length, 1e-18), 0.0, 1.0))
+    q = a + t[:, None] * d
+    dist = np.where(cum[:-1] <= s_max, np.linalg.norm(q - p, axis=1), np.inf)
+    k = int(np.argmin(dist))
+    return float(cum[k] + t[k] * length[k]), q[k]

@@ -15,28 +15,13 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .collision import CollisionChecker
-from .polyline import arc_lengths
+from .polyline import arc_lengths, project
 from .smoothing import greedy_shortcut
 
 __all__ = ["REJOIN_TOLERANCE", "rejoin_path"]
 
 REJOIN_TOLERANCE = 0.05
 """[m] a robot this close to the new path's start needs no join."""
-
-
-def _project(path: NDArray[np.float64], cum: NDArray[np.float64], p: NDArray[np.float64],
-             s_max: float = np.inf) -> tuple[float, NDArray[np.float64]]:
-    """Arc length and position of the point of ``path`` closest to ``p`` among those at most ``s_max``."""
-    a, b = path[:-1], path[1:]
-    d = b - a
-    dd = (d * d).sum(axis=1)
-    length = np.sqrt(dd)
-    t = np.clip(((p - a) * d).sum(axis=1) / np.maximum(dd, 1e-18), 0.0, 1.0)
-    t = np.minimum(t, np.clip((s_max - cum[:-1]) / np.maximum(length, 1e-18), 0.0, 1.0))
-    q = a + t[:, None] * d
-    dist = np.where(cum[:-1] <= s_max, np.linalg.norm(q - p, axis=1), np.inf)
-    k = int(np.argmin(dist))
-    return float(cum[k] + t[k] * length[k]), q[k]
 
 
 def rejoin_path(robot: ArrayLike, followed: ArrayLike, new_path: ArrayLike, checker: CollisionChecker,
@@ -61,8 +46,8 @@ def rejoin_path(robot: ArrayLike, followed: ArrayLike, new_path: ArrayLike, chec
     way = [p]
     if old.shape[0] >= 2:
         cum = arc_lengths(old)
-        s_robot, q_robot = _project(old, cum, p)
-        s_asked, q_asked = _project(old, cum, new[0], s_max=s_robot)
+        s_robot, q_robot = project(old, cum, p)
+        s_asked, q_asked = project(old, cum, new[0], s_max=s_robot)
         inner = old[1:-1][(cum[1:-1] > s_asked) & (cum[1:-1] < s_robot)]
         way += [q_robot, *inner[::-1], q_asked]
     joined = np.vstack([*way, new])

@@ -9,6 +9,7 @@ accuracy against the ground truth in ``DIR/metrics/mapper.json``.
 from __future__ import annotations
 
 import argparse
+import math
 import threading
 import time
 from pathlib import Path
@@ -26,11 +27,20 @@ from .runinfo import write_service_metrics
 __all__ = ["MapperService", "main"]
 
 
+ROBOT_FILTER_RADIUS = 0.45
+"""[m] in a fleet, a return this close to another robot's centre is that robot (its base's half diagonal is 0.32
+m), not the building: the beam is left out of the map (the robots are not obstacles of the shared map, where
+every robot would find the others' cells blocked around its own start; they see each other in their scans,
+and their controllers stop for each other)."""
+
+
 class MapperService:
     """Wires an :class:`OccupancyMapper` to the bus (the core has no idea there is one)."""
 
     def __init__(self, node: Node, mapper: OccupancyMapper, full_period_s: float) -> None:
         self.node = node
+        self.robots: dict[str, tuple[float, float]] = {}  # a fleet's robots where their odometry last put them
+        self.robot_returns = 0  # beams left out: they hit another robot
         self.mapper = mapper
         self.full_period_ns = int(full_period_s * 1e9)
         self._last_full_ns = -(1 << 62)
@@ -44,10 +54,36 @@ class MapperService:
             self._angles = (*key, msg.angle_min + msg.angle_increment * np.arange(key[2]))
         return self._angles[3]
 
+    def on_odom(self, robot: str, msg: m.Odometry) -> None:
+        self.robots[robot] = (msg.x, msg.y)
+
+    def without_robots(self, msg: m.LaserScan, angles: np.ndarray) -> np.ndarray:
+        """The scan's ranges with every return near another robot of the fleet set to -inf (skipped)."""
+        r = msg.ranges
+        if len(self.robots) < 2:
+            return r
+        ok = np.isfinite(r)
+        if not ok.any():
+            return r
+        a = angles + msg.sensor_yaw
+        hits = np.column_stack([msg.sensor_x + r * np.cos(a), msg.sensor_y + r * np.sin(a)])
+        others = np.array([p for p in self.robots.values()
+                           if math.hypot(p[0] - msg.sensor_x, p[1] - msg.sensor_y) > ROBOT_FILTER_RADIUS])
+        if others.size == 0:
+            return r
+        near = ok & (np.linalg.norm(hits[:, None, :] - others[None, :, :], axis=2).min(axis=1) < ROBOT_FILTER_RADIUS)
+        if not near.any():
+            return r
+        self.robot_returns += int(near.sum())
+        out = np.array(r, dtype=np.float32, copy=True)
+        out[near] = -np.inf
+        return out
+
     def on_scan(self, msg: m.LaserScan) -> None:
         with self._lock:
             t0 = time.perf_counter()
-            info = self.mapper.integrate(msg.ranges, self._beam_angles(msg),
+            angles = self._beam_angles(msg)
+            info = self.mapper.integrate(self.without_robots(msg, angles), angles,
                                          (msg.sensor_x, msg.sensor_y, msg.sensor_yaw))  # REP 117 ranges
             self.scan_times.append(time.perf_counter() - t0)
             self.node.timing("integrate", self.scan_times[-1])
@@ -87,7 +123,7 @@ class MapperService:
         data = {"scans": self.mapper.scans, "resolution": meta.resolution, "width": meta.width,
                 "height": meta.height, "map_file": str(yaml_path) if yaml_path else None,
                 "integrate_ms_median": float(np.median(self.scan_times) * 1e3) if self.scan_times else None,
-                "observed_cells": int((grid >= 0).sum())}
+                "observed_cells": int((grid >= 0).sum()), "robot_returns_left_out": self.robot_returns}
         if world:
             from sim.worlds import resolve_world
 
@@ -120,8 +156,11 @@ def main(argv: list[str] | None = None) -> int:
         mapper = OccupancyMapper(resolution=args.resolution, size_m=(w, h), max_range=args.max_range,
                                  max_cells=node.limit_of(KEYS["map"]))
         service = MapperService(node, mapper, args.full_period)
-        for name in robot_names(args.robots, node.keys):  # a fleet's scans all go into the one map
+        names = robot_names(args.robots, node.keys)
+        for name in names:  # a fleet's scans all go into the one map
             node.subscribe(node.keys.member(name).scan, m.LaserScan, service.on_scan)
+            if len(names) > 1:
+                node.subscribe(node.keys.member(name).odom, m.Odometry, lambda msg, n=name: service.on_odom(n, msg))
         node.serve("map", service.on_map_request)
         node.ready()
         node.spin()

@@ -34,6 +34,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..grid import OccupancyGridChecker
+from ..polyline import arc_lengths, points_at, project
 from ..rejoin import REJOIN_TOLERANCE, rejoin_path
 from ..validate import check_integer, check_number
 from .assigner import Assigner
@@ -114,6 +115,8 @@ class Explorer:
         self._replies: list[PlanReply] = []
         self._pending: tuple[PlanRequest, float, Callable[[bool], None] | None] | None = None
         self._next_id = 1
+        self.paused_until_s = -math.inf  # a fleet's robot yielding to another: no decision until then
+        self.pause_why = ""
 
     # -- inputs (any thread) ----------------------------------------------------------------------------
     def add_points(self, points: ArrayLike) -> None:
@@ -225,6 +228,61 @@ class Explorer:
         o = self.options
         return reachable_within(*snap, self.pose[:2], goal, o.inflation, o.goal_snap), stamp_ns
 
+    # -- yielding (a fleet's robots, :mod:`~rrtcore.exploration.fleet`) -----------------------------------
+    @property
+    def paused(self) -> bool:
+        """Whether the robot is yielding to another (its lifecycle waits: no replan, no new goal)."""
+        return self.paused_until_s > -math.inf
+
+    def pause(self, now_s: float, until_s: float, why: str) -> None:
+        """Wait until ``until_s`` [s of sim time] (or :meth:`resume`) instead of handling a blocked path: another
+        robot is in the way, and will move on. The goal's time budget is extended by the wait."""
+        if not self.paused:
+            self.port.info(f"yielding: {why}")
+        self.goal_deadline_s += max(0.0, until_s - max(now_s, self.paused_until_s))
+        self.paused_until_s, self.pause_why = until_s, why
+
+    def resume(self, why: str) -> None:
+        """Stop yielding: follow the rest of the path sent last, from where the robot is."""
+        if not self.paused:
+            return
+        self.paused_until_s, self.pause_why = -math.inf, ""
+        rest = self.remaining_path()
+        if rest is not None and self.goal is not None:
+            self.port.info(f"resuming the path to ({self.goal[0]:.2f}, {self.goal[1]:.2f}): {why}")
+            self._send_path(rest)
+
+    def remaining_path(self) -> NDArray[np.float64] | None:
+        """The rest of the path sent last, from the robot's position on (None without a path or a pose)."""
+        if self.followed is None or self.pose is None or self.followed.shape[0] == 0:
+            return None
+        pts, here = self.followed, np.asarray(self.pose[:2], dtype=float)
+        if pts.shape[0] < 2:
+            return np.vstack([here, pts])
+        cum = arc_lengths(pts)
+        s, _ = project(pts, cum, here)
+        return np.vstack([here[None, :], pts[cum > s + 1e-9]])
+
+    def back_off(self, distance: float, now_s: float, until_s: float, why: str) -> bool:
+        """Make way: drive ``distance`` [m] back along the path it came (known free), then wait until
+        ``until_s`` (or :meth:`resume`); False when there is less than 0.3 m of way back to take."""
+        if self.followed is None or self.pose is None or self.followed.shape[0] < 2:
+            return False
+        pts, here = self.followed, np.asarray(self.pose[:2], dtype=float)
+        cum = arc_lengths(pts)
+        s, _ = project(pts, cum, here)
+        end = max(0.0, s - distance)
+        if s - end < 0.3:
+            return False
+        arcs = np.concatenate([[s], cum[(cum < s) & (cum > end)][::-1], [end]])
+        back = np.vstack([here[None, :], points_at(pts, cum, arcs)])
+        followed = self.followed
+        self.pause(now_s, until_s, why)
+        self.port.info(f"backing off {s - end:.2f} m to make way: {why}")
+        self.path_seq = self.port.send_path(back)
+        self.followed = followed  # resume() goes on along the path to the goal
+        return True
+
     # -- the cycle ---------------------------------------------------------------------------------------
     def apply_replies(self) -> None:
         """Apply the plan replies handed in since the last call (``cycle`` does it first; call it where plans
@@ -241,6 +299,11 @@ class Explorer:
         cov = 0.0 if got is None else self.meter.coverage(*got[0])
         self.curve.append([round(now_s, 3), round(cov, 5)])
         if got is None or self.pose is None or self.planning:
+            return None
+        if self.paused:
+            if now_s < self.paused_until_s:
+                return None
+            self.resume(f"waited until {self.paused_until_s:.1f} s")
             return None
         (grid, res, origin), stamp_ns = got
         min_gain = self.assigner.options.min_gain
