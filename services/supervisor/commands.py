@@ -482,6 +482,34 @@ def add_explore_arguments(p: argparse.ArgumentParser) -> None:
     _hosts_args(p)
 
 
+def _metrics(folder: Path, name: str) -> dict:
+    try:
+        return json.loads((folder / f"{name}.json").read_text())
+    except (OSError, ValueError):
+        return {}
+
+
+def fleet_figures(doc: dict, metrics: Path) -> dict:
+    """explore.json with the sim's and the planner's figures: ``collisions`` (every contact of every robot),
+    ``robot_robot_collisions``, ``mover_collisions``, each robot's start and collisions in ``robots``, and the
+    planner's repairs (``plan_repairs``, ``repair_time_median_s``, ``fresh_plan_time_median_s``)."""
+    sim, planner = _metrics(metrics, "sim"), _metrics(metrics, "global_planner")
+    kinds = sim.get("collisions_by_kind") or {}
+    doc["collisions"] = sim.get("collisions")
+    doc["robot_robot_collisions"] = kinds.get("robot", 0) if sim else None
+    doc["mover_collisions"] = kinds.get("mover", 0) if sim else None
+    doc["door_collisions"] = kinds.get("door", 0) if sim else None
+    by_name = {r.get("name"): r for r in sim.get("robots") or []}
+    for robot in doc.get("robots") or []:
+        there = by_name.get(robot["name"], {})
+        robot["start"] = there.get("start")
+        robot["collisions"] = there.get("collisions")
+    for key in ("plan_repairs", "repair_requests", "repair_failures", "repair_time_median_s",
+                "fresh_plan_time_median_s"):
+        doc[key] = planner.get(key)
+    return doc
+
+
 def run_explore(args: argparse.Namespace) -> int:
     """Explore a world headless through the supervisor, until done, covered, or out of time."""
     if not 0.0 < args.until_coverage <= 1.0:
@@ -494,9 +522,7 @@ def run_explore(args: argparse.Namespace) -> int:
     if not piece.exists():
         print("[sapling] the explorer wrote no figures (see its log)", file=sys.stderr)
         return code or 1
-    doc = json.loads(piece.read_text())
-    sim = run_dir / "metrics" / "sim.json"
-    doc["collisions"] = json.loads(sim.read_text()).get("collisions") if sim.exists() else None
+    doc = fleet_figures(json.loads(piece.read_text()), run_dir / "metrics")
     doc["wall_time_s"] = sup.wall_time_s()  # the run's, as in metrics.json and status.json
     print(f"[sapling] {doc['done_reason']}; coverage {doc['final_coverage']:.3f} at {doc['sim_time_s']:.0f} s of sim "
           f"time; goals {doc['goals_reached']}/{doc['goals_assigned']}, plan failures {doc['plan_failures']}")
