@@ -48,6 +48,10 @@ from .runinfo import write_service_metrics
 __all__ = ["BusPort", "CoverageMeter", "Crew", "ExplorerNode", "main"]
 
 CYCLE_NS = round(PACE_CYCLE_S * 1e9)
+PLAN_TIMEOUT_S = 30.0
+"""[s of wall time] a plan request's wait for its reply. The planner answers one request at a time within 2 s of
+wall time (its budget, retry included, on a loaded machine); a fleet's robots queue behind each other (three
+robots asking at once on a machine loaded 9-fold timed out at 10 s)."""
 #: Each assigner's information gain (``--gain-mode``, and its radius), lambda (``--gain-weight``) and switch
 #: margin (``--switch-margin``): revenue weighs the unknown area a goal sees by ray casting out to 3 m (up to
 #: about 28 m^2), 1 m of travel per m^2 (the region gain, a flood fill from what it sees within 1 m, was 30%
@@ -98,7 +102,7 @@ class BusPort:
                                                             goal_x=request.goal[0], goal_y=request.goal[1],
                                                             map_stamp_ns=request.map_stamp_ns,
                                                             inflation=request.inflation, robot=self.robot),
-                                     timeout_s=10.0)
+                                     timeout_s=PLAN_TIMEOUT_S)
         except RequestError as exc:
             return PlanReply(request.id, error=str(exc))
         if reply.planner:
