@@ -288,6 +288,11 @@ class Crew:
         for ex in self.members:
             ex.on_points(msg)
 
+    @property
+    def planning(self) -> bool:
+        """Whether a robot waits for a plan's reply."""
+        return any(ex.core.planning for ex in self.members)
+
     def robots_report(self) -> list[dict]:
         """Per robot: name, distance, goals reached, plan requests and failures (explore.json's ``robots``)."""
         return [{"name": ex.name, "distance_m": round(ex.distance, 3), "goals_reached": ex.stats["goals_reached"],
@@ -405,7 +410,8 @@ def main(argv: list[str] | None = None) -> int:
                         node.info(f"exploration ended: {reason}")
                 else:
                     arm_outcome = arm.step(now / 1e9)
-                node.hold_sim(now, args.pace_lead)  # the sim runs on to the next cycle (and lead - 1 s past it)
+                if not crew.planning:  # lock-step: the world also waits for the plans asked for (a fleet's queue)
+                    node.hold_sim(now, args.pace_lead)  # the sim runs on to the next cycle (and lead - 1 s past it)
             node.stopping.wait(0.01)
         if reason is None:
             return 0
