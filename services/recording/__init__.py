@@ -3,9 +3,9 @@ and replay of a recording onto the bus.
 
 ``McapSegments`` and ``RerunWriter`` are plain objects; ``RecordingSink`` queues samples, checks them and
 writes both from one thread (the core of ``services.recorder``); :mod:`.recover` closes what a crash or a full
-disk left; :mod:`.live` says where a recording also streams. Reading back lives in :mod:`.replay`. The names
-below are imported on first use, so that importing a light module of this package (``.live``, ``.recover``)
-does not import Rerun.
+disk left; :mod:`.live` says where a recording also streams; :mod:`.fleet` where each robot of a fleet is
+drawn. Reading back lives in :mod:`.replay`. The names below are imported on first use, so that importing a
+light module of this package (``.live``, ``.recover``, ``.fleet``) does not import Rerun.
 """
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ import importlib
 from typing import Any
 
 __all__ = [
+    "FleetLayout",
     "GridMirror",
     "LiveStream",
     "McapSegments",
@@ -26,7 +27,8 @@ __all__ = [
     "segment_paths",
 ]
 
-_WHERE = {"GridMirror": "..grid_mirror", "occupancy_to_grey": "..grid_mirror", "LiveStream": ".live",
+_WHERE = {"FleetLayout": ".fleet", "GridMirror": "..grid_mirror", "occupancy_to_grey": "..grid_mirror",
+          "LiveStream": ".live",
           "McapSegments": ".mcap_writer", "segment_paths": ".mcap_writer", "RerunWriter": ".rerun_writer",
           "RobotModel": ".rerun_writer", "make_blueprint": ".rerun_writer", "RecordingSink": ".sink",
           "SinkCounts": ".sink"}

@@ -17,7 +17,7 @@ import shutil
 import threading
 import time
 import traceback
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -92,12 +92,14 @@ class RecordingSink:
     both files. ``gate`` checks each sample (the node's gate: size, header, type, fields, stamp) and raises
     ``DecodeError`` for a bad one, which goes to ``on_reject(key, error)``. ``report(level, text)`` (level
     "info", "warn" or "error") receives what went wrong. ``on_state(sink)`` is called when the state changes.
+    ``robots``: the fleet's names, in order, for the Rerun view (None or one name: a one-robot recording).
     """
 
     def __init__(self, out_dir: Path, gate: Gate, *, run_name: str | None = None, flush_every_s: float = 1.0,
                  max_queue: int = 50_000, max_queue_bytes: int = 128 << 20, grid_period_s: float = 0.5,
                  batch: int = 256, segment_s: float = 60.0, segment_bytes: int = 256 << 20,
                  disk_reserve_bytes: int = DISK_RESERVE_BYTES, live: LiveStream | None = None,
+                 robots: Sequence[str] | None = None,
                  report: Callable[[str, str], None] | None = None,
                  on_reject: Callable[[str, m.DecodeError], None] | None = None,
                  on_state: Callable[[RecordingSink], None] | None = None) -> None:
@@ -122,7 +124,8 @@ class RecordingSink:
         self._limiter = _Limiter()
         self._queue: BoundedQueue[tuple[str, bytes, str | None, bytes | None, int]] = BoundedQueue(
             max_queue, max_queue_bytes)
-        self.rerun = RerunWriter(self.rrd_path, run_name=self.run_name, grid_period_s=grid_period_s, live=live)
+        self.rerun = RerunWriter(self.rrd_path, run_name=self.run_name, grid_period_s=grid_period_s, live=live,
+                                 robots=robots)
         self.mcap = McapSegments(self.out_dir, segment_s=segment_s, segment_bytes=segment_bytes,
                                  metadata={"run_name": self.run_name, "started_unix_ns": str(time.time_ns())})
         self._thread: threading.Thread | None = None
