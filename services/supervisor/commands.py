@@ -296,7 +296,7 @@ def _start_run(args: argparse.Namespace, launch_name: str, extra: dict[str, str]
         raise CommandError(f"--max-wall-time must be a positive number of seconds, got {args.max_wall_time:g}")
     values = {"world": args.world, "start": _check_start(args.start, world), "speed": _check_speed(args.speed),
               "max_sim_time": f"{args.max_sim_time:g}", "seed": str(args.seed), "robot": args.robot, "live": "",
-              **extra}
+              "robots": args.robot, **extra}  # robots: the fleet's names, comma-separated (the lead's fleet sets it)
     keys = check_trust(args)  # before anything touches the endpoint: a remote one needs keys
     if _port_in_use(args.endpoint):
         raise CommandError(f"{args.endpoint} is in use: another run is going (stop it with 'sapling stop') or pass "
