@@ -627,14 +627,13 @@ class RerunWriter:
             self._rec.log(_entity(mp, name), rr.Clear(recursive=False))
             self._rec.log(_entity(wd, name), rr.Clear(recursive=False))
             return
-        label = name.rsplit("/", 1)[-1]
-        radius = 0.03
-        if bot is not None and bot.in_fleet:
-            label = f"{bot.name} {label}"
+        radius, labels = 0.03, {"labels": [name.rsplit("/", 1)[-1]]}
+        if bot is not None and bot.in_fleet:  # the robot's name on its footprint says whose: no label here
+            labels = {}
             if "planned" in name:
                 color, radius = bot.rgba(110), 0.05  # a wide faint band under the followed path
         self._rec.log(_entity(mp, name), rr.LineStrips2D([pts[:, :2]], colors=[color], radii=radius,
-                                                         labels=[label], draw_order=35))
+                                                         draw_order=35, **labels))
         flat = pts.shape[1] < 3 or not bool(np.any(pts[:, 2]))  # a base path lies on the floor: lift it to show
         xyz = np.column_stack([pts[:, :2], np.full(len(pts), 0.02)]) if flat else pts[:, :3]
         self._rec.log(_entity(wd, name), rr.LineStrips3D([xyz], colors=[color], radii=0.02))

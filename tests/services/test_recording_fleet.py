@@ -21,6 +21,7 @@ from services.recording import RecordingSink, RerunWriter
 from services.recording.fleet import FLEET_COLORS, FleetLayout, robot_of
 from services.recording.replay import list_channels
 
+from .fleet_scene import ROBOTS, fleet_scene, write_scene
 from .test_recorder import Recorder, Watch, rerun_cli, standard_read
 
 FLEET = ("robot0", "robot1", "robot2")
@@ -250,3 +251,13 @@ def test_the_recorder_process_records_every_robot_of_its_fleet(bus_pair, tmp_pat
         assert colors is not None and rgb(colors[0]) == FLEET_COLORS[i], name
     assert f"/map/world/robots/{run}-x/robot" not in found
 
+
+
+def test_the_fleet_scene_of_the_screenshot_records(tmp_path) -> None:
+    """``python -m tests.services.fleet_scene`` (what made docs/fleet-recording.png) still records cleanly."""
+    sink = write_scene(tmp_path)
+    assert sink.counts.written == len(fleet_scene()) and sink.counts.write_errors == 0
+    found = rows(tmp_path / "run.rrd")
+    for name in ROBOTS:
+        assert len(last(found, f"/map/world/robots/{name}/trail", "LineStrips2D:strips")[0]) > 20
+    assert "/map/world/doors" in found and "/world/movers" in found and "/map/world/grid" in found
