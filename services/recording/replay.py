@@ -3,10 +3,12 @@ recorder), and replay the bus messages onto the bus with their original timing.
 
     sapling replay recordings/run1 --speed 2 --as-robot robot1 --endpoint tcp/127.0.0.1:7447
     sapling replay recordings/run1/run-000.mcap --key scan --key map/full --start 10 --end 60 --loop
+    sapling replay recordings/fleet1 --as-robot robot0=r10,robot1=r11       # a fleet's: rename each robot
 
 A recording is a run directory (its ``run-NNN.mcap`` segments, in order) or MCAP files. Each message is put
 back on its recorded key with its recorded payload and Zenoh encoding, and a fresh Sapling header (sequence
-number and checksum) rebuilt from the file.
+number and checksum) rebuilt from the file. A fleet's recording holds several robot namespaces
+(``sapling/<name>/...``); each replays under its own name, or renamed one by one (``--as-robot OLD=NEW,...``).
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ import argparse
 import sys
 import threading
 import time
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import NamedTuple
@@ -35,7 +37,8 @@ from .mcap_writer import PROTOBUF, segment_paths
 from .recover import mcap_state
 
 __all__ = ["ChannelInfo", "ReadReport", "RecordedMessage", "ReplayError", "ReplayResult", "add_arguments",
-           "iter_messages", "list_channels", "main", "recording_files", "replay", "run"]
+           "iter_messages", "list_channels", "main", "parse_as_robot", "recording_files", "replay",
+           "robot_namespaces", "run"]
 
 
 class ReplayError(ValueError):
@@ -209,34 +212,76 @@ def _matcher(keys: Iterable[str] | None, topics: list[str]):
     return lambda key: any(t(key) for t in tests)
 
 
-def _retarget(key: str, robot: str | None) -> str:
-    if robot is None:
-        return key
+def _retarget(key: str, renames: Mapping[str, str]) -> str:
     parts = key.split("/")
-    if len(parts) > 2 and parts[0] == ROOT:
-        return "/".join([ROOT, robot, *parts[2:]])
+    if len(parts) > 2 and parts[0] == ROOT and parts[1] in renames:
+        return "/".join([ROOT, renames[parts[1]], *parts[2:]])
     return key
 
 
+def robot_namespaces(topics: Iterable[str]) -> list[str]:
+    """The robot namespaces of recorded keys (``sapling/<name>/...``), sorted: one for a one-robot run, the
+    run's and each robot's for a fleet."""
+    return sorted({t.split("/")[1] for t in topics if t.startswith(ROOT + "/") and t.count("/") >= 2})
+
+
+def _renames(robot: str | Mapping[str, str] | None, topics: list[str]) -> dict[str, str]:
+    """``robot`` as {recorded namespace: new name}: one name re-prefixes a one-namespace recording; a mapping
+    renames the namespaces it names (the others keep theirs). Raises ReplayError when one name would merge a
+    fleet's namespaces, or for a name that is not a recorded namespace or not a valid robot name."""
+    if robot is None:
+        return {}
+    spaces = robot_namespaces(topics)
+    if isinstance(robot, str):
+        if len(spaces) > 1:
+            pairs = ",".join(f"{ns}=NEW{i}" for i, ns in enumerate(spaces))
+            raise ReplayError(f"the recording holds {len(spaces)} robot namespaces ({', '.join(spaces)}): one "
+                              f"--as-robot {robot} would merge them; rename each instead: --as-robot {pairs}")
+        renames = dict.fromkeys(spaces, robot)
+    else:
+        renames = dict(robot)
+        unknown = sorted(set(renames) - set(spaces))
+        if unknown:
+            raise ReplayError(f"--as-robot renames {unknown[0]!r}, which is not in the recording; its robot "
+                              f"namespaces: {', '.join(spaces) or 'none'}")
+    for new in renames.values():
+        if not valid_robot_name(new):
+            raise ReplayError(f"robot name {new!r} must be letters, digits, '_' or '-'")
+    return renames
+
+
+def parse_as_robot(value: str | None) -> str | dict[str, str] | None:
+    """``--as-robot`` as :func:`replay` takes it: ``NAME`` (one name) or ``OLD=NEW,OLD=NEW`` (a mapping)."""
+    if value is None or "=" not in value:
+        return value
+    pairs = [p.strip() for p in value.split(",") if p.strip()]
+    bad = [p for p in pairs if p.count("=") != 1 or not all(p.split("="))]
+    if bad:
+        raise ReplayError(f"--as-robot {value!r}: {bad[0]!r} is not OLD=NEW (e.g. robot1=r11)")
+    return dict(p.split("=") for p in pairs)  # type: ignore[misc]
+
+
 def replay(path: Path | str, bus: BusConfig | zenoh.Session, speed: float | None = 1.0,
-           keys: Iterable[str] | None = None, *, robot: str | None = None, start_s: float | None = None,
-           end_s: float | None = None, loop: bool = False, wait_for_subscribers_s: float = 2.0,
-           stop: threading.Event | None = None) -> ReplayResult:
+           keys: Iterable[str] | None = None, *, robot: str | Mapping[str, str] | None = None,
+           start_s: float | None = None, end_s: float | None = None, loop: bool = False,
+           wait_for_subscribers_s: float = 2.0, stop: threading.Event | None = None) -> ReplayResult:
     """Put the bus messages of a recording back onto the bus, under their recorded keys.
 
     ``speed``: 1.0 replays with the recorded timing (log times), 2.0 twice as fast, None as fast as possible.
     ``keys``: only these (see :func:`_matcher`). ``robot``: re-prefix every ``sapling/<r>/...`` key to
-    ``sapling/<robot>/...``. ``start_s``/``end_s``: only messages stamped in that sim-time window [s].
-    ``loop``: start over at the end until ``stop``. Waits up to ``wait_for_subscribers_s`` for a subscriber
-    of the first key before sending (``heard`` in the result says whether one came). Payloads go out byte for
-    byte as recorded."""
+    ``sapling/<robot>/...`` (a recording of one namespace), or ``{old: new}``: rename those namespaces (a
+    fleet's: one name would merge its robots, a ReplayError says so). ``start_s``/``end_s``: only messages
+    stamped in that sim-time window [s]. ``loop``: start over at the end until ``stop``. Waits up to
+    ``wait_for_subscribers_s`` for a subscriber of the first key before sending (``heard`` in the result says
+    whether one came). Payloads go out byte for byte as recorded."""
     if speed is not None and not speed > 0:
         raise ReplayError(f"speed must be > 0 (or None for as fast as possible); got {speed}")
-    if robot is not None and not valid_robot_name(robot):
+    if isinstance(robot, str) and not valid_robot_name(robot):
         raise ReplayError(f"robot name {robot!r} must be letters, digits, '_' or '-'")
     if start_s is not None and end_s is not None and end_s < start_s:
         raise ReplayError(f"--end {end_s:g} is before --start {start_s:g}")
     topics = sorted({c.topic for c in list_channels(path) if c.encoding == PROTOBUF})
+    renames = _renames(robot, topics)
     match = _matcher(keys, topics)
     stop = stop or threading.Event()
     own = isinstance(bus, BusConfig)
@@ -262,7 +307,7 @@ def replay(path: Path | str, bus: BusConfig | zenoh.Session, speed: float | None
                 if (lo is not None and rec.publish_time_ns < lo) or (hi is not None and rec.publish_time_ns > hi):
                     skipped += 1
                     continue
-                key = _retarget(rec.metadata.get("zenoh_key", rec.topic), robot)
+                key = _retarget(rec.metadata.get("zenoh_key", rec.topic), renames)
                 pub = publishers.get(key)
                 if pub is None:
                     pub = publishers[key] = session.declare_publisher(
@@ -311,7 +356,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--start", type=float, default=None, metavar="S", help="from this sim time [s] on")
     parser.add_argument("--end", type=float, default=None, metavar="S", help="up to this sim time [s]")
     parser.add_argument("--loop", action="store_true", help="start over at the end, until Ctrl-C")
-    parser.add_argument("--as-robot", default=None, metavar="NAME", help="re-prefix the keys to sapling/NAME/...")
+    parser.add_argument("--as-robot", default=None, metavar="NAME|OLD=NEW,...",
+                        help="re-prefix the keys to sapling/NAME/...; a fleet's recording: rename each robot's "
+                             "namespace (OLD=NEW, comma-separated; the others keep theirs)")
     parser.add_argument("--endpoint", default=DEFAULT_ENDPOINT,
                         help=f"the run to replay into: where its supervisor listens (default {DEFAULT_ENDPOINT})")
     parser.add_argument("--robot", default=None, help=argparse.SUPPRESS)
@@ -331,7 +378,8 @@ def run(args: argparse.Namespace) -> int:
             if value is not None and not value >= 0:
                 raise ReplayError(f"--{name} must be a sim time >= 0 s, got {value}")
         bus = BusConfig(robot=args.robot or "robot0", listen=(), connect=(args.endpoint,), mode="client")
-        result = replay(args.recording, bus, speed=args.speed or None, keys=args.keys, robot=args.as_robot,
+        result = replay(args.recording, bus, speed=args.speed or None, keys=args.keys,
+                        robot=parse_as_robot(args.as_robot),
                         start_s=args.start, end_s=args.end, loop=args.loop)
     except ReplayError as exc:
         print(f"sapling replay: error: {exc}", file=sys.stderr)

@@ -19,7 +19,7 @@ from services.recorder import fleet_names, namespaces
 from services.recorder import main as recorder_main
 from services.recording import RecordingSink, RerunWriter
 from services.recording.fleet import FLEET_COLORS, FleetLayout, robot_of
-from services.recording.replay import list_channels
+from services.recording.replay import ReplayError, list_channels, parse_as_robot, replay, robot_namespaces
 
 from .fleet_scene import ROBOTS, fleet_scene, write_scene
 from .test_recorder import Recorder, Watch, rerun_cli, standard_read
@@ -261,3 +261,30 @@ def test_the_fleet_scene_of_the_screenshot_records(tmp_path) -> None:
     for name in ROBOTS:
         assert len(last(found, f"/map/world/robots/{name}/trail", "LineStrips2D:strips")[0]) > 20
     assert "/map/world/doors" in found and "/world/movers" in found and "/map/world/grid" in found
+
+
+def test_a_fleet_recording_replays_each_robot_under_its_own_or_a_new_name(bus_pair, tmp_path, wait_for) -> None:
+    listen_cfg, connect_cfg = bus_pair
+    items = fleet_messages()
+    record_with_sink(tmp_path, items, FLEET)
+    assert robot_namespaces(c.topic for c in list_channels(tmp_path)) == list(FLEET)
+    got: list[str] = []
+    with Node("listener", listen_cfg, handle_signals=False) as node:
+        node.subscribe_checked("sapling/*/sim/odom", None, lambda k, _msg, _p: got.append(k))
+        result = replay(tmp_path, connect_cfg, speed=None, keys=["odom"])
+        assert result.complete and result.heard and result.sent == 45 and result.skipped == len(items) - 45
+        assert wait_for(lambda: len(got) == 45)
+        assert {k: got.count(k) for k in set(got)} == {f"sapling/{n}/sim/odom": 15 for n in FLEET}
+        got.clear()
+        result = replay(tmp_path, connect_cfg, speed=None, keys=["odom"], robot={"robot1": "r11"})
+        assert result.sent == 45 and wait_for(lambda: len(got) == 45)
+        assert {k: got.count(k) for k in set(got)} == {"sapling/robot0/sim/odom": 15, "sapling/r11/sim/odom": 15,
+                                                       "sapling/robot2/sim/odom": 15}
+    with pytest.raises(ReplayError, match=r"holds 3 robot namespaces \(robot0, robot1, robot2\): one --as-robot x "
+                                          r"would merge them; rename each instead: --as-robot robot0=NEW0,"):
+        replay(tmp_path, connect_cfg, robot="x")
+    with pytest.raises(ReplayError, match=r"--as-robot renames 'robot7', which is not in the recording"):
+        replay(tmp_path, connect_cfg, robot={"robot7": "r"})
+    assert parse_as_robot("robot0=a, robot1=b") == {"robot0": "a", "robot1": "b"} and parse_as_robot("x") == "x"
+    with pytest.raises(ReplayError, match=r"'robot1' is not OLD=NEW"):
+        parse_as_robot("robot0=a,robot1")
