@@ -288,3 +288,32 @@ def test_a_fleet_recording_replays_each_robot_under_its_own_or_a_new_name(bus_pa
     assert parse_as_robot("robot0=a, robot1=b") == {"robot0": "a", "robot1": "b"} and parse_as_robot("x") == "x"
     with pytest.raises(ReplayError, match=r"'robot1' is not OLD=NEW"):
         parse_as_robot("robot0=a,robot1")
+
+
+def blueprint_views(rrd: Path) -> dict[str, tuple[str, str, list[str]]]:
+    """The views of a recording's blueprint: {name: (kind, origin, contents queries)}."""
+    reader = RrdReader(str(rrd))
+    parts: dict[str, dict[str, Any]] = {}
+    for chunk in reader.stream(store=reader.blueprints()[0]):
+        if not chunk.entity_path.startswith("/view/"):
+            continue
+        view = chunk.entity_path.split("/")[2]
+        batch = chunk.to_record_batch()
+        for row in batch.select([n for n in batch.schema.names if ":" in n]).to_pylist():
+            parts.setdefault(view, {}).update({k: v for k, v in row.items() if v is not None})
+    return {p["ViewBlueprint:display_name"][0]: (p["ViewBlueprint:class_identifier"][0],  # /view/<id>/ViewContents
+                                                 p["ViewBlueprint:space_origin"][0], p.get("ViewContents:query", []))
+            for p in parts.values() if "ViewBlueprint:display_name" in p}
+
+
+def test_the_fleet_blueprint_shows_every_robot(tmp_path) -> None:
+    record_with_sink(tmp_path / "fleet", fleet_messages(), FLEET)
+    views = blueprint_views(tmp_path / "fleet" / "run.rrd")
+    assert views["map"] == ("2D", "map", ["$origin/**"])  # the whole map subtree: every robot's trail, path, goal
+    assert views["3D scene"][:2] == ("3D", "world")
+    for title, path in (("distance [m]", "distance_m"), ("base command", "commands/base"), ("arm q [rad]", "arm/q")):
+        assert views[title] == ("TimeSeries", "fleet", [f"+ /fleet/{n}/{path}" for n in FLEET]), title
+    assert views["fleet coverage"][1] == "metrics"
+    record_with_sink(tmp_path / "one", fleet_messages(robots=("robot0",)), ("robot0",))
+    one = blueprint_views(tmp_path / "one" / "run.rrd")
+    assert one["coverage"][1] == "metrics" and one["arm q [rad]"][1] == "arm/q" and "distance [m]" not in one
