@@ -15,11 +15,12 @@ from rerun.chunk import RrdReader
 
 from services.bus import Keys, Node, wire
 from services.bus import messages as m
-from services.recorder import fleet_names, namespaces
+from services.recorder import build_parser, fleet_names, namespaces
 from services.recorder import main as recorder_main
 from services.recording import RecordingSink, RerunWriter
 from services.recording.fleet import FLEET_COLORS, FleetLayout, robot_of
 from services.recording.replay import ReplayError, list_channels, parse_as_robot, replay, robot_namespaces
+from services.supervisor import load_launch, shipped_launch
 
 from .fleet_scene import ROBOTS, fleet_scene, write_scene
 from .test_recorder import Recorder, Watch, rerun_cli, standard_read
@@ -317,3 +318,11 @@ def test_the_fleet_blueprint_shows_every_robot(tmp_path) -> None:
     record_with_sink(tmp_path / "one", fleet_messages(robots=("robot0",)), ("robot0",))
     one = blueprint_views(tmp_path / "one" / "run.rrd")
     assert one["coverage"][1] == "metrics" and one["arm q [rad]"][1] == "arm/q" and "distance [m]" not in one
+
+
+@pytest.mark.parametrize("name", ["explore", "main", "tour"])
+def test_shipped_launch_files_pass_the_fleet_to_the_recorder(name: str) -> None:
+    recorder = load_launch(shipped_launch(name)).service("recorder")
+    argv = recorder.argv({"python": "python", "run_dir": "/tmp/run", "live": "", "robots": "robot0,robot1"})
+    args = build_parser().parse_args(argv[3:])  # after "python -m services.recorder"
+    assert args.robots == "robot0,robot1" and fleet_names("robot0", args.robots) == ["robot0", "robot1"]
