@@ -1,17 +1,16 @@
-"""The recorder process: every message on the robot's keys into MCAP segments and a Rerun recording.
+"""The recorder process: every message on the run's keys (and its fleet's) into MCAP segments and a Rerun recording.
 
     python -m services.recorder --out recordings/run1 [--robots robot0,robot1] [--flush-every 1.0] [bus options]
 
 A thin wiring of :class:`services.recording.RecordingSink` to the bus: one subscriber on the run's namespace
 ``sapling/<run>/**`` and one on each other robot's of the fleet (``--robots``: ``sapling/<name>/**``) hand every
-sample to the sink's queue (bounded in messages and bytes); the sink's
-writer thread passes each through the node's gate (size, header, type, fields, stamp: a rejected payload is
-counted per key and reason and never recorded), writes ``OUT/run-NNN.mcap`` (each bus message once, as
-published) and ``OUT/run.rrd``, and flushes both every ``--flush-every`` seconds, so a recorder killed with
-SIGKILL loses at most that much. When it starts it first closes what a killed predecessor left unfinished
-(:mod:`services.recording.recover`). A full or failing disk stops the recording, never the run: the state
-goes out on ``rec/status`` (the supervisor's summary says when and why). SIGTERM/SIGINT drain the queue and
-close both files.
+sample to the sink's queue (bounded in messages and bytes); the sink's writer thread passes each through the node's
+gate (size, header, type, fields, stamp: a rejected payload is counted per key and reason and never recorded),
+writes ``OUT/run-NNN.mcap`` (each bus message once, as published) and ``OUT/run.rrd``, and flushes both every
+``--flush-every`` seconds, so a recorder killed with SIGKILL loses at most that much. When it starts it first
+closes what a killed predecessor left unfinished (:mod:`services.recording.recover`). A full or failing disk stops
+the recording, never the run: the state goes out on ``rec/status`` (the supervisor's summary says when and why).
+SIGTERM/SIGINT drain the queue and close both files.
 """
 
 from __future__ import annotations
