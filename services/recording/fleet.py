@@ -16,7 +16,9 @@ commands, path, goal, frontiers, ...):
       log/nav/status             ->  log/<name>/nav/status
 
   every robot of the fleet, the run's own included; a robot the recorder was not told about gets the next
-  colour when its first message comes.
+  colour when its first message comes. A fleet recording also has two series of each robot's own:
+  ``fleet/<name>/distance_m`` (summed from its odometry) and ``fleet/<name>/nav_state`` (0 idle, 1 following,
+  2 reached, 3 blocked).
 
 Everything else (the map, walls, movers, doors, logs, stats, the run's progress) is one for the run and keeps
 its path. Colours: :data:`FLEET_COLORS` in the fleet's order; the first robot keeps the one-robot orange.
