@@ -293,6 +293,11 @@ class Crew:
         """Whether a robot waits for a plan's reply."""
         return any(ex.core.planning for ex in self.members)
 
+    def apply_replies(self) -> None:
+        """Apply the plan replies that came since the last cycle (between cycles: the sim waits for them)."""
+        for ex in self.members:
+            ex.apply_replies()
+
     def robots_report(self) -> list[dict]:
         """Per robot: name, distance, goals reached, plan requests and failures (explore.json's ``robots``)."""
         return [{"name": ex.name, "distance_m": round(ex.distance, 3), "goals_reached": ex.stats["goals_reached"],
@@ -385,6 +390,7 @@ def main(argv: list[str] | None = None) -> int:
         arm_outcome = None
         explore_end_ns = 0
         next_cycle = 0
+        held_back: int | None = None  # a cycle's stamp whose hold waits for the replies to its plan requests
         while not node.stopping.is_set() and (reason is None or (arm is not None and arm_outcome is None)):
             now = node.now_ns()
             if now / 1e9 >= args.max_sim_time:  # the sim holds still there: no next cycle would come
@@ -410,8 +416,15 @@ def main(argv: list[str] | None = None) -> int:
                         node.info(f"exploration ended: {reason}")
                 else:
                     arm_outcome = arm.step(now / 1e9)
-                if not crew.planning:  # lock-step: the world also waits for the plans asked for (a fleet's queue)
+                if crew.planning:  # lock-step: the world also waits for the plans asked for (a fleet's queue)
+                    held_back = now
+                else:
                     node.hold_sim(now, args.pace_lead)  # the sim runs on to the next cycle (and lead - 1 s past it)
+            elif held_back is not None:  # the plans came: they take effect now, and the sim goes on
+                crew.apply_replies()
+                if not crew.planning:
+                    node.hold_sim(held_back, args.pace_lead)
+                    held_back = None
             node.stopping.wait(0.01)
         if reason is None:
             return 0
