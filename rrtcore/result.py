@@ -3,9 +3,13 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
+
+if TYPE_CHECKING:
+    from .tree import Tree
 
 __all__ = ["REPAIR_STAGES", "PlanResult", "path_length"]
 
@@ -33,6 +37,9 @@ class PlanResult:
     on the changed world), ``final_path`` (valid in the changed world), ``replan_needed``, and
     ``repair_stage``: how the repair rejoined the trees (``"edge"``: one free edge, ``"waypoint"``: one or
     two waypoints, ``"regrowth"``: RRT-Connect iterations; None when the first path survived).
+    trees: the search trees as the run left them, only when the options asked for them (``keep_trees``: a
+    grid plan keeps them to repair later, :mod:`rrtcore.grid_repair`); empty otherwise, and always for the
+    compiled planners, which keep their trees in arrays.
     """
 
     planner: str
@@ -51,6 +58,7 @@ class PlanResult:
     replan_needed: bool | None = None
     repair_stage: str | None = None
     extra: dict[str, float] = field(default_factory=dict)
+    trees: tuple[Tree, ...] = ()
 
     @property
     def path_length(self) -> float:

@@ -6,7 +6,7 @@
 3. If the first path survived, it is kept. Otherwise the part of the old tree cut off beyond the last
    blocked edge of the path, which still reaches the goal along the old path, is re-rooted at the goal
    (Ferguson's goal-rooted tree), and the two trees are rejoined in the changed world
-   (``Problem.changed_checker``), cheapest attempt first (:func:`_rejoin`):
+   (``Problem.changed_checker``), cheapest attempt first (:func:`rejoin_trees`):
    a. one free edge between them (one batched check over the node pairs, for coarse trees);
    b. ``PRE_JOIN`` RRT-Connect iterations (a local detour is often found in a few);
    c. one random waypoint that both trees see, or else two waypoints, one seen by each tree, joined by
@@ -18,6 +18,9 @@
    Removed nodes leave the nearest-neighbour index, so queries cost what the living tree costs.
 The result reports the repair time and, for comparison, the time of a fresh plan from scratch with
 the same RRT options on the changed world.
+
+The running global planner repairs with the same pieces (:func:`goal_rooted_tree`, :func:`rejoin_trees`) on
+a changed occupancy grid: :mod:`rrtcore.grid_repair`.
 """
 
 from __future__ import annotations
@@ -28,6 +31,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import breadth_first_order
 from scipy.spatial.distance import cdist
 
 from ..errors import PlannerError
@@ -39,7 +44,7 @@ from .base import Budget, as_rng, check_fraction, check_positive, resolve_step
 from .rrt import RRTOptions, finish_path, grow_rrt
 from .rrt_connect import join_trees
 
-__all__ = ["DynamicRRTOptions", "plan_dynamic_rrt"]
+__all__ = ["DynamicRRTOptions", "goal_rooted_tree", "plan_dynamic_rrt", "rejoin_trees", "tree_edges"]
 
 #: The repair regrows with the classic EXTEND (RRT-Connect's ``partial = 0``): nodes placed short of a
 #: contact crowd the cut and slowed the regrowth (repair/fresh 0.31 vs 0.23 on seed_2d_dynamic at 1 m).
@@ -84,45 +89,42 @@ def _blocked_edges(tree: Tree, added) -> tuple[int, set[int]]:
     return int(child.size), set(child[blocked].tolist())
 
 
-def _goal_tree(tree: Tree, chain: list[int], blocked: set[int], goal: np.ndarray, leg: float | None) -> Tree:
-    """The part of the old tree that still reaches the goal, re-rooted at the goal.
+def tree_edges(tree: Tree, blocked: set[int] | None = None) -> NDArray[np.intp]:
+    """(m, 2) the living tree's edges (parent, child), without those into ``blocked`` nodes."""
+    child = np.flatnonzero(tree.alive[: tree.n] & (tree.parent[: tree.n] >= 0))
+    if blocked:
+        child = child[~np.isin(child, np.fromiter(blocked, dtype=np.intp, count=len(blocked)))]
+    return np.column_stack([tree.parent[child], child]).astype(np.intp).reshape(-1, 2)
 
-    ``chain``: the old solution's nodes, start first. The subtree below the last blocked edge on it is
-    cut off from the start but still connected to the goal through the old path; every node of it that
-    is joined to that path without crossing a blocked edge is kept, so the repair reuses the whole
-    explored region beyond the obstacle, not only the path (the goal-rooted tree of Ferguson's DRRT).
-    ``leg``: length of the old path's last leg from its last node to the goal (0: the path ends at that
-    node, which is then the root); None when the appeared obstacles block that leg.
+
+def goal_rooted_tree(points: NDArray[np.float64], edges: NDArray[np.intp], last: int, goal: NDArray[np.float64],
+                     leg: float | None, on_event: OnTreeEvent | None = None) -> Tree:
+    """The part of an old search graph that still reaches the goal, as a tree rooted at the goal.
+
+    points: (n, d) the old nodes; edges: (m, 2) node pairs, the old edges the changed world leaves free (either
+    direction; duplicates allowed); last: the old solution's last node. Every node joined to ``last`` by free
+    edges is kept, re-rooted there breadth first, so a repair reuses the whole explored region that still
+    reaches the goal, not only the path (the goal-rooted tree of Ferguson's DRRT). For a start-rooted tree
+    whose solution is cut, that is the subtree below the last blocked edge on the path, without the branches
+    below other blocked edges. ``leg``: length of the old path's last leg from ``last`` to ``goal`` (0: the
+    path ends at that node, which is then the root); None when that leg is blocked (nothing of the old graph
+    reaches the goal: the tree is the goal alone).
     """
-    cut = max((k for k, i in enumerate(chain) if i in blocked), default=None)
-    pts = tree.points
-    last = chain[-1]
-    root = pts[last] if leg == 0 else goal
-    goal_tree = Tree(root.astype(float), tree_id=1, on_event=tree.on_event)
-    if cut is None or leg is None:  # nothing of the old tree reaches the goal any more
+    root = points[last] if leg == 0 else goal
+    goal_tree = Tree(np.asarray(root, dtype=float).copy(), tree_id=1, on_event=on_event)
+    if leg is None:
         return goal_tree
-    members: set[int] = set()
-    stack = [chain[cut]]
-    while stack:  # the orphan subtree, without the branches below other blocked edges
-        i = stack.pop()
-        members.add(i)
-        stack.extend(c for c in tree.children[i] if c not in blocked)
-    if last not in members:
-        return goal_tree
-    adjacency: dict[int, list[int]] = {i: [] for i in members}
-    for i in members:
-        p = int(tree.parent[i])
-        if p in members:
-            adjacency[i].append(p)
-            adjacency[p].append(i)
-    # breadth first from the old path's end, re-rooting the subtree there
-    new_id = {last: goal_tree.add(pts[last].copy(), 0, leg) if leg > 0 else 0}
-    queue = [last]
-    for i in queue:
-        for j in adjacency[i]:
-            if j not in new_id:
-                new_id[j] = goal_tree.add(pts[j].copy(), new_id[i], math.dist(pts[j], pts[i]))
-                queue.append(j)
+    n = points.shape[0]
+    if edges.shape[0]:
+        graph = coo_matrix((np.ones(edges.shape[0]), (edges[:, 0], edges[:, 1])), shape=(n, n)).tocsr()
+        order, pred = breadth_first_order(graph, last, directed=False, return_predecessors=True)
+    else:
+        order, pred = np.array([last]), np.full(n, -1)
+    new_id = np.full(n, -1, dtype=np.intp)
+    new_id[last] = goal_tree.add(points[last].copy(), 0, leg) if leg > 0 else 0
+    for i in order[1:].tolist():
+        p = int(pred[i])
+        new_id[i] = goal_tree.add(points[i].copy(), int(new_id[p]), math.dist(points[i], points[p]))
     return goal_tree
 
 
@@ -225,9 +227,9 @@ def _via_bridge(start_tree: Tree, goal_tree: Tree, checker, bounds: NDArray[np.f
     return _path_through(start_tree, int(a[rows[ja[i], i]]), goal_tree, int(rows[jb[j], j] - a.size), w[i], w[j])
 
 
-def _rejoin(start_tree: Tree, goal_tree: Tree, problem: Problem, step: float, greedy: float,
-            rng: np.random.Generator, budget: Budget,
-            max_iter: int) -> tuple[NDArray[np.float64] | None, int, str]:
+def rejoin_trees(start_tree: Tree, goal_tree: Tree, problem: Problem, step: float, greedy: float,
+                 rng: np.random.Generator, budget: Budget,
+                 max_iter: int) -> tuple[NDArray[np.float64] | None, int, str]:
     """Join the cut start tree to the goal tree in the changed world; (path, RRT-Connect iterations, the
     stage that joined them: ``edge``, ``waypoint`` or ``regrowth``).
 
@@ -294,7 +296,8 @@ def plan_dynamic_rrt(problem: Problem, options: DynamicRRTOptions | None = None,
             if tree.alive[i]:
                 removed.extend(tree.remove_subtree(i))
     else:
-        goal_tree = _goal_tree(tree, chain, blocked, problem.goal, leg if last_leg_ok else None)
+        goal_tree = goal_rooted_tree(tree.points, tree_edges(tree, blocked), chain[-1], problem.goal,
+                                     leg if last_leg_ok else None, tree.on_event)
         for i in blocked:
             if tree.alive[i]:
                 removed.extend(tree.remove_subtree(i))
@@ -302,8 +305,8 @@ def plan_dynamic_rrt(problem: Problem, options: DynamicRRTOptions | None = None,
         changed_problem = Problem(changed, problem.bounds, problem.start, problem.goal, problem.goal_tolerance,
                                   name=problem.name)
         step = resolve_step(options.step, problem)
-        final, it2, stage = _rejoin(tree, goal_tree, changed_problem, step, options.greedy, rng, repair_budget,
-                                    options.max_iter)
+        final, it2, stage = rejoin_trees(tree, goal_tree, changed_problem, step, options.greedy, rng,
+                                         repair_budget, options.max_iter)
         if final is None:
             elapsed = budget.elapsed()
             return PlanResult("dynamic_rrt", False, f"repair failed: {repair_budget.reason(it2)}", first_path,

@@ -28,7 +28,7 @@ class InformedRRTStarOptions:
     """Options of :func:`plan_informed_rrt_star` (as :class:`RRTStarOptions`, plus pruning).
 
     Defaults to a 2 s time budget and no node budget. prune_ratio: prune when the best cost falls by
-    this fraction since the last prune (0 disables pruning). backend: as :class:`RRTStarOptions`.
+    this fraction since the last prune (0 disables pruning). backend, keep_trees: as :class:`RRTStarOptions`.
     """
 
     step: float | None = None
@@ -40,6 +40,7 @@ class InformedRRTStarOptions:
     rewire_factor: float = 1.5
     prune_ratio: float = 0.01
     backend: str = "auto"
+    keep_trees: bool = False
 
     def __post_init__(self) -> None:
         check_backend(self.backend)
@@ -57,7 +58,8 @@ class InformedRRTStarOptions:
     def as_rrt_star(self) -> RRTStarOptions:
         return RRTStarOptions(step=self.step, goal_bias=self.goal_bias, max_nodes=self.max_nodes,
                               time_limit=self.time_limit, max_iter=self.max_iter, neighbours=self.neighbours,
-                              rewire_factor=self.rewire_factor, backend=self.backend)
+                              rewire_factor=self.rewire_factor, backend=self.backend,
+                              keep_trees=self.keep_trees)
 
 
 class _InformedSearch(RRTStarSearch):

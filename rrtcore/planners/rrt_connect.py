@@ -52,6 +52,7 @@ class RRTConnectOptions:
     partial_min: ... but only when that node is at least this many steps from its parent, in [0, 1].
     backend: ``"auto"`` (the compiled loop where the problem allows it, unless ``RRTCORE_BACKEND=reference``),
         ``"compiled"`` (an error where it cannot run) or ``"reference"`` (the numpy loop below).
+    keep_trees: return both trees (start's, goal's) in ``PlanResult.trees`` (reference loop only).
     """
 
     step: float | None = None
@@ -61,6 +62,7 @@ class RRTConnectOptions:
     partial: float = PARTIAL
     partial_min: float = PARTIAL_MIN
     backend: str = "auto"
+    keep_trees: bool = False
 
     def __post_init__(self) -> None:
         check_backend(self.backend)
@@ -159,7 +161,8 @@ def plan_rrt_connect(problem: Problem, options: RRTConnectOptions | None = None,
     if path is None:
         return PlanResult("rrt_connect", False, f"no solution: {budget.reason(it)}", np.empty((0, problem.dim)),
                           None, elapsed, it, ts.n + tg.n)
-    return PlanResult("rrt_connect", True, "solved", path, elapsed, elapsed, it, ts.n + tg.n)
+    return PlanResult("rrt_connect", True, "solved", path, elapsed, elapsed, it, ts.n + tg.n,
+                      trees=(ts, tg) if options.keep_trees else ())
 
 
 def _plan_compiled(problem: Problem, options: RRTConnectOptions, rng: np.random.Generator) -> PlanResult:

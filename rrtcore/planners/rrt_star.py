@@ -19,6 +19,7 @@ is inside already).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -55,6 +56,7 @@ class RRTStarOptions:
     stop_at_first: stop at the first solution (for comparisons with non-optimising planners).
     backend: ``"auto"`` (the compiled loop where the problem allows it, unless ``RRTCORE_BACKEND=reference``),
         ``"compiled"`` (an error where it cannot run) or ``"reference"`` (the numpy loop).
+    keep_trees: return the search tree in ``PlanResult.trees`` (reference loop only), for a later repair.
     """
 
     step: float | None = None
@@ -66,6 +68,7 @@ class RRTStarOptions:
     rewire_factor: float = 1.5
     stop_at_first: bool = False
     backend: str = "auto"
+    keep_trees: bool = False
 
     def __post_init__(self) -> None:
         check_backend(self.backend)
@@ -311,7 +314,8 @@ class RRTStarSearch:
 
     def _result(self, elapsed: float, it: int, stop: str) -> PlanResult:
         tree = self.tree
-        return self.result_from(tree.path_to, int(tree.alive[: tree.n].sum()), elapsed, it, stop)
+        result = self.result_from(tree.path_to, int(tree.alive[: tree.n].sum()), elapsed, it, stop)
+        return dataclasses.replace(result, trees=(tree,)) if self.options.keep_trees else result
 
     def result_from(self, path_to: Callable[[int], NDArray[np.float64]], nodes: int, elapsed: float, it: int,
                     stop: str) -> PlanResult:
