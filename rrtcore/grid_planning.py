@@ -31,11 +31,12 @@ from .smoothing import smooth_path
 
 __all__ = ["GRID_PLANNERS", "GridPlan", "GridPlanRequest", "plan_on_grid", "wavefront_guide"]
 
-#: Planners the global planner offers, with the options it uses for each.
+#: Planners the global planner offers, with the options it uses for each (every one returns its search trees,
+#: which :func:`rrtcore.grid_repair.keep_plan` keeps for a later repair).
 GRID_PLANNERS: dict[str, dict[str, object]] = {
-    "rrt_star": {"max_nodes": None},  # with the request's time budget
-    "rrt_connect": {},
-    "informed_rrt_star": {"max_nodes": None},
+    "rrt_star": {"max_nodes": None, "keep_trees": True},  # with the request's time budget
+    "rrt_connect": {"keep_trees": True},
+    "informed_rrt_star": {"max_nodes": None, "keep_trees": True},
 }
 
 
@@ -207,7 +208,8 @@ def plan_on_grid(grid: ArrayLike, resolution: float, origin: ArrayLike, request:
                 # the reply still says which planner produced the path
                 fallback = get_planner("rrt_connect")
                 second = fallback.plan(problem, fallback.make_options(
-                    time_limit=request.time_limit, **({"step": request.step} if request.step else {})), rng)
+                    time_limit=request.time_limit, **GRID_PLANNERS["rrt_connect"],
+                    **({"step": request.step} if request.step else {})), rng)
                 if second.success:
                     result, used = second, "rrt_connect"
             if result.success:
