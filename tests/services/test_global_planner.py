@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import contextlib
+import json
 import subprocess
 import sys
 import threading
 import time
+from collections.abc import Iterator
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -39,15 +43,17 @@ def room() -> np.ndarray:
     return g
 
 
-@pytest.fixture
-def planner(bus_pair):
+@contextlib.contextmanager
+def running_planner(bus_pair, *extra: str) -> Iterator[Node]:
+    """A client node and a global planner process (``extra``: more of its arguments) on loopback."""
     server_cfg, client_cfg = bus_pair
     with Node("client", server_cfg, handle_signals=False) as node:
         ready = threading.Event()
         node.subscribe_liveliness(node.keys.alive("global_planner"), lambda _k, present: present and ready.set())
         proc = subprocess.Popen([sys.executable, "-m", "services.global_planner", "--robot", client_cfg.robot,
                                  "--connect", client_cfg.connect[0], "--listen", "tcp/127.0.0.1:0",
-                                 "--time-limit", "0.5"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+                                 "--time-limit", "0.5", *extra], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                text=True)
         try:
             assert ready.wait(30), "the global planner did not come up"
             assert wait_matching(node.session, node.keys.map) and wait_matching(node.session, node.keys.map_update)
@@ -55,6 +61,12 @@ def planner(bus_pair):
         finally:
             proc.terminate()
             proc.wait(10)
+
+
+@pytest.fixture
+def planner(bus_pair):
+    with running_planner(bus_pair) as node:
+        yield node
 
 
 @pytest.mark.slow
@@ -161,3 +173,51 @@ def test_a_request_may_plan_at_a_smaller_inflation(planner: Node) -> None:
     reply = planner.request("plan", req, timeout_s=10)
     checker = OccupancyGridChecker(grid, 0.1, (0.0, 0.0), inflation_radius=0.30)
     assert checker.segments_free(reply.path[:-1], reply.path[1:]).all()
+
+
+@pytest.mark.slow
+def test_a_blocked_robot_gets_its_plan_repaired(bus_pair, tmp_path: Path) -> None:
+    """PlanRequest.repair: the robot's latest plan is repaired on the blocked map (PlanReply.repaired), a fresh
+    plan is timed beside it (fresh_plan_time_s), the path shows on the robot's own key, and the counts reach
+    metrics/global_planner.json at exit."""
+    grid = room()
+    with running_planner(bus_pair, "--run-dir", str(tmp_path)) as planner:
+        shown = []
+        planner.subscribe(planner.keys.member("r1").planned, m.Path, shown.append)
+        planner.publish("map", m.OccupancyGrid(stamp_ns=1_000_000_000, resolution=0.1, data=grid))
+        settle(planner, 1_000_000_000)
+        first = planner.request("plan", m.PlanRequest(start_x=1.0, start_y=1.0, goal_x=8.0, goal_y=1.0, robot="r1"),
+                                timeout_s=10)
+        assert not first.repaired and first.fresh_plan_time_s == 0.0
+        path = np.asarray(first.path)
+        # a person steps onto the path 1.5 m ahead of where the robot has got to
+        cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+        robot, person = (np.array([np.interp(s, cum, path[:, 0]), np.interp(s, cum, path[:, 1])]) for s in (1.0, 2.5))
+        blocked = grid.copy()
+        c, r = (int(v) for v in person / 0.1)
+        blocked[r - 2:r + 3, c - 2:c + 3] = 100
+        planner.publish("map_update", m.GridUpdate(stamp_ns=2_000_000_000, resolution=0.1, width=100, height=60,
+                                                   data=blocked))
+        settle(planner, 2_000_000_000)
+        checker = OccupancyGridChecker(blocked, 0.1, (0.0, 0.0), inflation_radius=0.45)
+        assert not checker.segments_free(path[:-1], path[1:]).all(), "the person must block the first path"
+        ask = m.PlanRequest(start_x=float(robot[0]), start_y=float(robot[1]), goal_x=8.0, goal_y=1.0, robot="r1",
+                            repair=True, map_stamp_ns=2_000_000_000)
+        reply = planner.request("plan", ask, timeout_s=20)
+        assert reply.repaired and reply.fresh_plan_time_s > 0.0
+        assert checker.segments_free(reply.path[:-1], reply.path[1:]).all()
+        np.testing.assert_allclose(reply.path[0], robot)
+        assert np.linalg.norm(reply.path[-1] - [8.0, 1.0]) <= 0.1 + 1e-9
+        # another robot has no plan to repair: a fresh one, and it says so
+        ask.robot = "r2"
+        other = planner.request("plan", ask, timeout_s=20)
+        assert not other.repaired and other.path.shape[0] >= 2
+        deadline = time.monotonic() + 5
+        while len(shown) < 2 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert len(shown) == 2  # r1's two plans on r1's key; r2's went to r2's
+    metrics = json.loads((tmp_path / "metrics" / "global_planner.json").read_text())
+    assert metrics["repair_requests"] == 2 and metrics["plan_repairs"] == 1 and metrics["repair_failures"] == 1
+    assert metrics["repair_time_median_s"] > 0 and metrics["fresh_plan_time_median_s"] > 0
+    # settle's probes count too (and are refused while the map has not arrived)
+    assert metrics["plan_requests"] >= 4 and metrics["plan_failures"] <= metrics["plan_requests"] - 4
