@@ -77,6 +77,8 @@ class BusPort:
         self.planner = planner  # the one the run started with, until a plan says which answered
         self.planners: dict[str, int] = {}
         self.replied: Callable[[PlanReply], None] | None = None  # set by the owner: where replies go
+        self.robot = node.keys.member_name  # who asks: the planner keeps each robot's latest plan to repair
+        self.repairs = {"requests": 0, "repaired": 0, "repair_times": [], "fresh_times": []}
 
     def latest_map(self) -> StampedMap | None:
         return self.map.stamped_snapshot()
@@ -94,9 +96,17 @@ class BusPort:
             reply = self.node.request("plan", m.PlanRequest(start_x=request.start[0], start_y=request.start[1],
                                                             goal_x=request.goal[0], goal_y=request.goal[1],
                                                             map_stamp_ns=request.map_stamp_ns,
-                                                            inflation=request.inflation), timeout_s=10.0)
+                                                            inflation=request.inflation, repair=request.repair,
+                                                            robot=self.robot), timeout_s=10.0)
         except RequestError as exc:
             return PlanReply(request.id, error=str(exc))
+        if request.repair:  # blocked requests: how many the planner repaired, and what that saved
+            self.repairs["requests"] += 1
+            if reply.repaired:
+                self.repairs["repaired"] += 1
+                self.repairs["repair_times"].append(reply.plan_time_s)
+                if reply.fresh_plan_time_s:
+                    self.repairs["fresh_times"].append(reply.fresh_plan_time_s)
         if reply.planner:
             self.planner = reply.planner
             self.planners[reply.planner] = self.planners.get(reply.planner, 0) + 1

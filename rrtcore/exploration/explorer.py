@@ -152,13 +152,15 @@ class Explorer:
         return self.nav.reason if self.nav is not None else ""
 
     def plan_to(self, goal: tuple[float, float], now_s: float, map_stamp_ns: int, inflation: float = 0.0,
-                then: Callable[[bool], None] | None = None) -> bool | None:
+                then: Callable[[bool], None] | None = None, repair: bool = False) -> bool | None:
         """Ask for a path to ``goal`` on the map stamped ``map_stamp_ns`` (the one this explorer judged the goal
         on) at ``inflation`` [m] (0: the planner's own) and, once it comes, send it to the controller; ``then``
-        is called with whether there is a path. Returns that, or None while the reply is awaited."""
+        is called with whether there is a path. ``repair``: the current path is blocked (the planner may repair
+        its latest plan). Returns that, or None while the reply is awaited."""
         x, y, _ = self.pose  # type: ignore[misc]
         self.stats["plan_requests"] += 1
-        request = PlanRequest(self._next_id, (x, y), (float(goal[0]), float(goal[1])), map_stamp_ns, inflation)
+        request = PlanRequest(self._next_id, (x, y), (float(goal[0]), float(goal[1])), map_stamp_ns, inflation,
+                              repair)
         self._next_id += 1
         self._pending = (request, now_s, then)
         reply = self.port.request_plan(request)
@@ -305,7 +307,8 @@ class Explorer:
             self.replanned = True
             self.port.info(f"replanned around a new obstacle: {reason}")
 
-        if not self.replanned and reachable and self.plan_to(goal, now_s, checked_ns, then=replanned) is not False:
+        if (not self.replanned and reachable
+                and self.plan_to(goal, now_s, checked_ns, then=replanned, repair=True) is not False):
             return True
         if self.replanned or not reachable:
             give_up()

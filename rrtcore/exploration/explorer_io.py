@@ -37,13 +37,16 @@ class NavStatus:
 @dataclass(frozen=True)
 class PlanRequest:
     """A path the explorer asks for: from ``start`` to ``goal`` (x, y) [m] on the map stamped ``map_stamp_ns``
-    (the one it judged the goal on), at ``inflation`` [m] (0: the planner's own). ``id`` matches the reply."""
+    (the one it judged the goal on), at ``inflation`` [m] (0: the planner's own). ``id`` matches the reply.
+    ``repair``: the controller found the current path blocked; the planner may repair its latest plan to this goal
+    (Dynamic RRT) instead of planning afresh."""
 
     id: int
     start: tuple[float, float]
     goal: tuple[float, float]
     map_stamp_ns: int
     inflation: float = 0.0
+    repair: bool = False
 
 
 @dataclass(frozen=True)

@@ -126,6 +126,7 @@ def test_a_blocked_goal_is_planned_once_more_then_given_up() -> None:
     ex.set_nav(NavStatus("blocked", ex.path_seq, "obstacle 0.3 m ahead"))
     assert ex.cycle(2.0) is None
     assert ex.goal == goal and ex.replanned and port.requests[-1].start == (3.0, 2.0)
+    assert port.requests[-1].repair and not port.requests[0].repair  # the blocked path's plan may be repaired
     assert port.log[-1] == "replanned around a new obstacle: obstacle 0.3 m ahead"
     ex.set_nav(NavStatus("blocked", ex.path_seq, "still there"))
     ex.cycle(3.0)
