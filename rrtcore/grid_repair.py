@@ -33,6 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .exploration.travel import travel_from_mask
 from .grid import OccupancyGridChecker
 from .grid_planning import GridPlan, GridPlanRequest, _nearest_unblocked, _refuse, _where, wavefront_guide
 from .planners.base import Budget, as_rng, cpu_time_budgets, resolve_step
@@ -156,7 +157,10 @@ def repair_on_grid(previous: KeptPlan, grid: ArrayLike, resolution: float, origi
     plan_start = here if lead_in is None else lead_in
     # one Dijkstra wavefront (about a tenth of a fresh plan's time on the default world): a goal the robot can
     # no longer reach fails at once, not after the budget, and the regrowth samples around the new way
-    guide = wavefront_guide(grid, resolution, origin, plan_start, end, request.inflation)
+    # (on the checker's own unblocked cells, which are the wavefront's, so the map's distance transform runs once)
+    cost = None if request.unknown_is_free else travel_from_mask(
+        ~checker.blocked, resolution, origin, end, request.inflation + 2.0 * resolution)
+    guide = wavefront_guide(grid, resolution, origin, plan_start, end, request.inflation, cost=cost)
     if guide is None:
         return _fail(f"the previous plan's end ({end[0]:.2f}, {end[1]:.2f}) cannot be reached from the start "
                      f"({here[0]:.2f}, {here[1]:.2f}) on the new map: no known-free corridor at least "
