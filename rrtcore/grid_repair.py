@@ -16,8 +16,8 @@ same steps as the scripted experiment :func:`rrtcore.planners.plan_dynamic_rrt`,
    driven along the old path since), and the two are rejoined cheapest first
    (:func:`~rrtcore.planners.dynamic_rrt.rejoin_trees`: one free edge, a few RRT-Connect iterations, one or two
    random waypoints, RRT-Connect until they meet), within :data:`REPAIR_BUDGET` of the request's budget. Like a
-   fresh grid plan, the regrowth samples around the grid wavefront's path (one Dijkstra pass, which also fails a
-   repair at once when the new obstacle closed the only way).
+   fresh grid plan, the regrowth samples around the grid wavefront's path (one Dijkstra pass, run only when the
+   cheap stages failed; it also fails a repair at once when the new obstacle closed the only way).
 4. The path is smoothed like :func:`~rrtcore.grid_planning.plan_on_grid`'s.
 
 A repair that cannot be done says why (another goal, another resolution, the goal now blocked, no join within the
@@ -155,17 +155,25 @@ def repair_on_grid(previous: KeptPlan, grid: ArrayLike, resolution: float, origi
     if why:
         return _fail(f"the previous plan's end is now blocked: {why}", time.perf_counter() - t0)
     plan_start = here if lead_in is None else lead_in
-    # one Dijkstra wavefront (about a tenth of a fresh plan's time on the default world): a goal the robot can
-    # no longer reach fails at once, not after the budget, and the regrowth samples around the new way
-    # (on the checker's own unblocked cells, which are the wavefront's, so the map's distance transform runs once)
-    cost = None if request.unknown_is_free else travel_from_mask(
-        ~checker.blocked, resolution, origin, end, request.inflation + 2.0 * resolution)
-    guide = wavefront_guide(grid, resolution, origin, plan_start, end, request.inflation, cost=cost)
-    if guide is None:
-        return _fail(f"the previous plan's end ({end[0]:.2f}, {end[1]:.2f}) cannot be reached from the start "
-                     f"({here[0]:.2f}, {here[1]:.2f}) on the new map: no known-free corridor at least "
-                     f"{2 * request.inflation:g} m wide connects them", time.perf_counter() - t0)
     rng = as_rng(rng)
+    unreachable: list[str] = []
+
+    def guided() -> Problem | None:
+        # only when the cheap stages failed: one Dijkstra wavefront (about a fifth of a repair on the default
+        # world), on the checker's own unblocked cells (the same cells, so the distance transform runs once). A goal
+        # the robot can no longer reach then fails at once, not after the budget; the regrowth samples around the
+        # new way
+        cost = None if request.unknown_is_free else travel_from_mask(
+            ~checker.blocked, resolution, origin, end, request.inflation + 2.0 * resolution)
+        guide = wavefront_guide(grid, resolution, origin, plan_start, end, request.inflation, cost=cost)
+        if guide is None:
+            unreachable.append(f"the previous plan's end ({end[0]:.2f}, {end[1]:.2f}) cannot be reached from the "
+                               f"start ({here[0]:.2f}, {here[1]:.2f}) on the new map: no known-free corridor at least "
+                               f"{2 * request.inflation:g} m wide connects them")
+            return None
+        return Problem(checker, checker.bounds, plan_start, end, request.goal_tolerance, name="grid repair",
+                       sampling_guide=guide)
+
     clock = cpu_time_budgets(request.wall_factor) if request.cpu_budget else contextlib.nullcontext()
     with clock:
         budget = Budget(REPAIR_MAX_ITER, REPAIR_BUDGET * request.time_limit).start()
@@ -173,11 +181,12 @@ def repair_on_grid(previous: KeptPlan, grid: ArrayLike, resolution: float, origi
         free = checker.segments_free(pts[edges[:, 0]], pts[edges[:, 1]]) if edges.shape[0] else np.empty(0, bool)
         goal_tree = goal_rooted_tree(pts, edges[free], previous.last, end, 0.0)
         start_tree = Tree(plan_start.copy())
-        problem = Problem(checker, checker.bounds, plan_start, end, request.goal_tolerance, name="grid repair",
-                          sampling_guide=guide)
+        problem = Problem(checker, checker.bounds, plan_start, end, request.goal_tolerance, name="grid repair")
         step = resolve_step(request.step, problem)
         path, it, stage = rejoin_trees(start_tree, goal_tree, problem, step, REPAIR_GREEDY, rng, budget,
-                                       REPAIR_MAX_ITER)
+                                       REPAIR_MAX_ITER, regrow=guided)
+    if unreachable:
+        return _fail(unreachable[0], time.perf_counter() - t0)
     cut = int((~free).sum())
     if path is None:
         return _fail(f"the trees did not join within {REPAIR_BUDGET:g} x the budget ({budget.reason(it)}; {cut} of "

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -228,13 +229,15 @@ def _via_bridge(start_tree: Tree, goal_tree: Tree, checker, bounds: NDArray[np.f
 
 
 def rejoin_trees(start_tree: Tree, goal_tree: Tree, problem: Problem, step: float, greedy: float,
-                 rng: np.random.Generator, budget: Budget,
-                 max_iter: int) -> tuple[NDArray[np.float64] | None, int, str]:
+                 rng: np.random.Generator, budget: Budget, max_iter: int,
+                 regrow: Callable[[], Problem | None] | None = None) -> tuple[NDArray[np.float64] | None, int, str]:
     """Join the cut start tree to the goal tree in the changed world; (path, RRT-Connect iterations, the
     stage that joined them: ``edge``, ``waypoint`` or ``regrowth``).
 
     Cheapest first: one free edge between the trees (:func:`_bridge`), ``PRE_JOIN`` RRT-Connect
     iterations, one free waypoint both trees see (:func:`_via_bridge`), then RRT-Connect until they meet.
+    ``regrow``: called once, only when the cheap stages failed, for the problem the regrowth samples (None:
+    give up there, unjoined); the grid repair computes its sampling guide only then.
     """
     checker = problem.checker
     path = _bridge(start_tree, goal_tree, checker)
@@ -247,6 +250,11 @@ def rejoin_trees(start_tree: Tree, goal_tree: Tree, problem: Problem, step: floa
     path = _via_bridge(start_tree, goal_tree, checker, problem.bounds, rng)
     if path is not None:
         return path, it, "waypoint"
+    if regrow is not None:
+        guided = regrow()
+        if guided is None:
+            return None, it, "regrowth"
+        problem = guided
     path, more = join_trees(start_tree, goal_tree, problem, step, greedy, rng, budget,
                             max_iter=max_iter - it, partial=REPAIR_PARTIAL)
     return path, it + more, "regrowth"
