@@ -35,7 +35,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .exploration.travel import travel_from_mask
 from .grid import OccupancyGridChecker
-from .grid_planning import GridPlan, GridPlanRequest, _nearest_unblocked, _refuse, _where, wavefront_guide
+from .grid_planning import GridPlan, GridPlanRequest, _nearest_unblocked, _where, wavefront_guide
 from .planners.base import Budget, as_rng, cpu_time_budgets, resolve_step
 from .planners.dynamic_rrt import goal_rooted_tree, rejoin_trees, tree_edges
 from .problem import Problem
@@ -117,8 +117,8 @@ def keep_plan(plan: GridPlan, request: GridPlanRequest, resolution: float) -> Ke
 
 
 def _fail(text: str, elapsed: float) -> GridPlan:
-    refused = _refuse(f"repair failed: {text}")
-    return GridPlan(False, refused.error, refused.path, refused.raw_path, refused.length, refused.raw_length, elapsed)
+    empty = np.empty((0, 2))
+    return GridPlan(False, f"repair failed: {text}", empty, empty, float("inf"), float("inf"), elapsed)
 
 
 def repair_on_grid(previous: KeptPlan, grid: ArrayLike, resolution: float, origin: ArrayLike, start: ArrayLike,

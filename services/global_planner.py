@@ -112,15 +112,17 @@ class GlobalPlanner:
         plan, fresh_time, fell_back = None, 0.0, ""
         if req.repair:
             plan, fresh_time, fell_back = self._repair(req.robot, grid, res, origin, request)
+        repaired = plan is not None
         if plan is None:
             plan = plan_on_grid(grid, res, origin, request, self.rng)
         if not plan.success:
             self.failures += 1
             self.node.warn(f"plan {route} refused: {plan.error}{late}" + (f"; {fell_back}" if fell_back else ""))
             return m.ErrorReply(reason=plan.error + late)
-        repaired = plan.result is not None and plan.result.planner == "dynamic_rrt"
-        how = (f"repaired {plan.planner}'s plan" if repaired else f"planned with {plan.planner or planner}"
-               + (f" ({fell_back}; planned afresh)" if fell_back else ""))
+        if repaired:
+            how = f"repaired {plan.planner}'s plan"
+        else:
+            how = f"planned with {plan.planner or planner}" + (f" ({fell_back}; planned afresh)" if fell_back else "")
         compared = f"; a fresh plan took {fresh_time:.3f} s" if fresh_time else ""
         self.node.info(f"{how} {route}: {plan.length:.2f} m (raw {plan.raw_length:.2f} m) in {plan.plan_time_s:.3f} s"
                        + compared + (f"; {plan.note}" if plan.note else ""))
@@ -156,6 +158,8 @@ class GlobalPlanner:
             if fresh.success:
                 fresh_time = time.perf_counter() - t0
                 self.fresh_times.append(fresh_time)
+            else:
+                self.node.warn(f"the fresh plan timed beside a repair failed: {fresh.error}")
         return plan, fresh_time, ""
 
     def _keep(self, robot: str, plan: GridPlan, request: GridPlanRequest, res: float) -> None:
