@@ -228,10 +228,22 @@ def test_shipped_launch_files_pass_min_gain_to_the_explorer(name: str) -> None:
     launch = load_launch(shipped_launch(name))
     explorer = next(s for s in launch.services if s.name == "explorer")
     values = {k: "x" for k in ("world", "start", "speed", "seed", "robot", "run_dir", "assigner", "planner",
-                               "arm_task", "scenario", "impl", "python")}
+                               "arm_task", "scenario", "impl", "python", "robots", "coordination", "starts")}
     values.update(max_sim_time="60", until_coverage="1", pace_lead="1", min_gain="2.5")
     argv = explorer.argv(values)
     assert argv[argv.index("--min-gain") + 1] == "2.5"
+
+
+def test_a_fleet_launch_file_runs_each_per_robot_service_once_per_robot() -> None:
+    launch = load_launch(shipped_launch("explore"))
+    assert launch.for_fleet(["robot0"]) is launch  # a robot alone: the launch file as it is
+    fleet = launch.for_fleet(["robot0", "robot1"], ["1,2,0", "3,2,0"])
+    names = [s.name for s in fleet.services]
+    assert {"controller-robot0", "controller-robot1", "frontier_local-robot0", "frontier_local-robot1"} <= set(names)
+    assert "controller" not in names and names.count("sim") == 1 and names.count("explorer") == 1
+    ctl = fleet.service("controller-robot1")
+    assert ctl.env["SAPLING_MEMBER"] == "robot1" and ctl.values["member_start"] == "3,2,0"
+    assert ctl.fill("{member}@{world}", {"world": "w"}) == "robot1@w"
 
 
 @pytest.mark.parametrize(("text", "message"), [
