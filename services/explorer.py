@@ -311,7 +311,8 @@ class Crew:
         """Per robot: name, distance, goals reached, plan requests and failures (explore.json's ``robots``)."""
         return [{"name": ex.name, "distance_m": round(ex.distance, 3), "goals_reached": ex.stats["goals_reached"],
                  "goals_assigned": ex.stats["goals_assigned"], "plan_requests": ex.stats["plan_requests"],
-                 "plan_failures": ex.stats["plan_failures"]} for ex in self.members]
+                 "plan_failures": ex.stats["plan_failures"], "repair_requests": ex.port.repairs["requests"],
+                 "plan_repairs": ex.port.repairs["repaired"]} for ex in self.members]
 
 
 def main(argv: list[str] | None = None) -> int:
