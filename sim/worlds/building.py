@@ -11,12 +11,14 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy.ndimage import distance_transform_edt, label
 
 from ..errors import WorldError
 from .cell_boxes import boxes_from_cells, merge_cells
-from .constants import BUILDING_KINDS, DEFAULT_RESOLUTION, DEFAULT_WALL_HEIGHT, WALL_LABEL
+from .constants import BASE_INFLATION, BUILDING_KINDS, DEFAULT_RESOLUTION, DEFAULT_WALL_HEIGHT, WALL_LABEL
+from .floor_plans import campus_layout, corridors_layout, hall_layout
 from .furniture import place_furniture
-from .layout import LayoutParams, house_layout, office_layout
+from .layout import Layout, LayoutParams, house_layout, office_layout
 from .world import Room, World, tour_violations, unreachable_rooms
 
 __all__ = [
@@ -60,6 +62,42 @@ def _tour(centres: list[tuple[float, float]], links: list[tuple[int, int, tuple[
         if not out or math.dist(out[-1], q) > 1e-9:
             out.append(q)
     return out, visited
+
+
+_CONNECTED_KINDS = ("hall", "corridors", "campus")
+"""Kinds whose free space is one piece at ``BASE_INFLATION`` (:func:`_without_pockets`); house and office
+keep the furniture they always had (a few pockets of 0.01-0.5 m^2 behind it), so that their worlds and
+the benchmarks on them stay as they were."""
+
+
+def _inflated_free(occupied: np.ndarray, res: float) -> np.ndarray:
+    """(rows, cols) bool: cells farther than ``BASE_INFLATION`` from every occupied cell and the raster's edge."""
+    padded = np.pad(occupied, 1, constant_values=True)
+    return distance_transform_edt(~padded)[1:-1, 1:-1] * res > BASE_INFLATION
+
+
+def _without_pockets(layout: Layout, pieces: list[tuple[str, int, int, int, int, float]],
+                     start_xy: tuple[float, float], res: float) -> list[tuple[str, int, int, int, int, float]]:
+    """``pieces`` less those that wall off a pocket: while the free space at ``BASE_INFLATION`` has a part the
+    start's part does not reach, drop the piece nearest to that part. Raises if walls alone make one."""
+    pieces = list(pieces)
+    start = (math.floor(start_xy[1] / res), math.floor(start_xy[0] / res))
+    while True:
+        occupancy = layout.walls.copy()
+        for _, x0, y0, x1, y1, _ in pieces:
+            occupancy[y0:y1, x0:x1] = True
+        labels, n = label(_inflated_free(occupancy, res))
+        if n <= 1 and labels[start]:
+            return pieces
+        home = labels[start]
+        other = np.isin(labels, [k for k in range(1, n + 1) if k != home])
+        rows, cols = np.nonzero(other)
+        if not pieces or not len(rows) or not home:
+            raise WorldError(f"internal error: the walls alone leave {n} parts of free space at "
+                             f"{BASE_INFLATION:g} m inflation")
+        r, c = rows[0], cols[0]
+        gaps = [math.hypot(max(x0 - c, c - x1, 0), max(y0 - r, r - y1, 0)) for _, x0, y0, x1, y1, _ in pieces]
+        pieces.pop(int(np.argmin(gaps)))
 
 
 def generate_building(seed: int | np.random.Generator, kind: str = "house", size: tuple[float, float] = (16.0, 12.0),
@@ -106,7 +144,7 @@ def generate_building(seed: int | np.random.Generator, kind: str = "house", size
     except (TypeError, ValueError):
         raise WorldError(f"generate_building: size must be (w, h) in metres, got {size!r}") from None
     p = LayoutParams.at(float(resolution))
-    min_side = {"house": 3.0, "office": 5.2}[kind]
+    min_side = {"house": 3.0, "office": 5.2, "hall": 8.0, "corridors": 12.0, "campus": 24.0}[kind]
     if not (min_side <= min(w_m, h_m) and max(w_m, h_m) <= 200.0):
         raise WorldError(f"generate_building: size {size!r} is out of range for kind {kind!r}: each side must be "
                          f">= {min_side:g} m and <= 200 m")
@@ -115,10 +153,10 @@ def generate_building(seed: int | np.random.Generator, kind: str = "house", size
 
     if kind == "house":
         layout = house_layout(cols, rows, rng, p)
-    elif cols >= rows:
-        layout = office_layout(cols, rows, rng, p)
     else:
-        layout = office_layout(rows, cols, rng, p).transposed()
+        plan = {"office": office_layout, "hall": hall_layout, "corridors": corridors_layout,
+                "campus": campus_layout}[kind]
+        layout = plan(cols, rows, rng, p) if cols >= rows else plan(rows, cols, rng, p).transposed()
 
     rooms = [Room(n, x0 * p.res, y0 * p.res, x1 * p.res, y1 * p.res) for n, x0, y0, x1, y1 in layout.rooms]
     room_of = np.full(layout.walls.shape, -1, dtype=np.int64)
@@ -129,7 +167,7 @@ def generate_building(seed: int | np.random.Generator, kind: str = "house", size
         return int(room_of[math.floor(q[1] / p.res), math.floor(q[0] / p.res)])
 
     links = []
-    for door in layout.doors:
+    for door in [*layout.doors, *layout.openings]:
         centre, low, high = door.points(p)
         links.append((room_at(low), room_at(high), centre, low, high))
     centres = [r.center for r in rooms]
@@ -138,11 +176,14 @@ def generate_building(seed: int | np.random.Generator, kind: str = "house", size
     else:
         start_xy = (layout.start_cell[0] * p.res, layout.start_cell[1] * p.res)
     tour, visited = _tour(centres, links, layout.start_room, start_xy)
+    tour += [(x * p.res, y * p.res) for x, y in layout.sweep]
     if len(visited) != len(rooms) or min(min(ln[0], ln[1]) for ln in links or [(0, 0)]) < 0:
         raise WorldError(f"generate_building(seed={seed!r}, kind={kind!r}): internal error, the doors do not "
                          f"join all {len(rooms)} rooms")
 
-    pieces = place_furniture(layout, kind, tour, rng, p)
+    pieces = place_furniture(layout, tour, rng, p, pillar_height=float(wall_height))
+    if kind in _CONNECTED_KINDS:
+        pieces = _without_pockets(layout, pieces, start_xy, p.res)
     occupancy = layout.walls.copy()
     for _, x0, y0, x1, y1, _ in pieces:
         occupancy[y0:y1, x0:x1] = True

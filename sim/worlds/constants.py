@@ -45,7 +45,7 @@ map, and explores on from there. At 0.40 an escape path grazed a table whose top
 GOAL_SNAP = 1.0
 """[m] how far the global planner may move a goal that the latest map puts inside the inflation or walls off
 (to the nearest cell the robot can reach); the explorer asks for no plan it sees no such cell for."""
-BUILDING_KINDS = ("house", "office")
+BUILDING_KINDS = ("house", "office", "hall", "corridors", "campus")
 """The kinds :func:`sim.worlds.building.generate_building` makes."""
 DEFAULT_WORLD_YAML = Path(__file__).with_name("default.yaml")
 """The shipped default world (map_server YAML + PGM), written by ``python -m sim.worlds --write-default``."""

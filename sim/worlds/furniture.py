@@ -20,7 +20,12 @@ _FURNITURE: dict[str, tuple[tuple[str, float, float, float, bool], ...]] = {
               ("cabinet", 0.8, 0.5, 0.9, True), ("table", 1.2, 0.8, 0.75, False)),
     "office": (("desk", 1.4, 0.7, 0.75, True), ("shelf", 1.6, 0.4, 0.9, True), ("cabinet", 0.8, 0.5, 0.9, True),
                ("meeting_table", 2.4, 1.2, 0.75, False)),
+    "hall": (("table", 1.6, 0.8, 0.75, False), ("crate", 1.0, 1.0, 0.8, False), ("shelf", 2.0, 0.5, 0.9, True),
+             ("shelf", 1.6, 0.5, 0.9, False), ("bench", 1.8, 0.5, 0.45, False), ("cabinet", 0.8, 0.5, 0.9, True)),
 }
+_CATALOGUE_OF_ROOM = {"room": "house", "office": "office", "hall": "hall"}  # a room's name's first word
+_HALL_AREA_PER_PIECE = 8.0  # [m^2] a hall gets one try at a piece per this much floor (other rooms: 1-3)
+_HALL_GAP = 1.0  # [m] between two pieces in a hall: a gap the robot passes (0.9 m at the inflation) or none
 _FURNITURE_TOUR_GAP = 0.6  # [m] furniture to tour segments (> TOUR_CLEARANCE + the raster check's slack)
 _FURNITURE_GAP = 0.1  # [m] between two pieces
 _FREE_STANDING_GAP = 0.8  # [m] free-standing pieces to the walls
@@ -63,25 +68,43 @@ def _rect_gap(r: tuple[float, float, float, float], s: tuple[float, float, float
     return math.hypot(dx, dy)
 
 
-def place_furniture(layout: Layout, kind: str, tour: list[tuple[float, float]], rng: np.random.Generator,
-                    p: LayoutParams) -> list[tuple[str, int, int, int, int, float]]:
+def place_furniture(layout: Layout, tour: list[tuple[float, float]], rng: np.random.Generator,
+                    p: LayoutParams, pillar_height: float = 1.0) -> list[tuple[str, int, int, int, int, float]]:
     """Furniture pieces (label, x0, y0, x1, y1 cells, height [m]) against walls or free-standing in the rooms,
-    away from the tour, the doors and each other; pieces that do not fit after some tries are skipped."""
-    catalogue = _FURNITURE[kind]
+    away from the tour, the doors and each other; pieces that do not fit after some tries are skipped.
+
+    A room's first word picks its catalogue ("room": a house's, "office", "hall"); corridors get none. The
+    layout's pillars (``pillar_height`` tall) come first, each where it keeps clear of the tour and the doors.
+    A hall gets one try per ``_HALL_AREA_PER_PIECE`` of floor, its pieces ``_HALL_GAP`` apart."""
     pts = np.asarray(tour, dtype=float)
     seg_a, seg_b = pts[:-1], pts[1:]
     res = p.res
     keepouts = []
-    for door in layout.doors:
+    for door in [*layout.doors, *layout.openings]:
         side, depth = _DOOR_KEEPOUT
         lo, hi = door.lo * res - side, door.hi * res + side
         f0, f1 = door.f0 * res - depth, door.f1 * res + depth
         keepouts.append((f0, lo, f1, hi) if door.vertical else (lo, f0, hi, f1))
     placed: list[tuple[str, int, int, int, int, float]] = []
+
+    def clear(rect: tuple[float, float, float, float], gap: float) -> bool:
+        return not (any(_rect_gap(rect, k) <= 0.0 for k in keepouts)
+                    or any(_rect_gap(rect, (q[1] * res, q[2] * res, q[3] * res, q[4] * res)) < gap for q in placed)
+                    or (len(seg_a) and _segments_rect_distance(seg_a, seg_b, rect).min() < _FURNITURE_TOUR_GAP))
+
+    for x0, y0, x1, y1 in layout.pillars:
+        if clear((x0 * res, y0 * res, x1 * res, y1 * res), _HALL_GAP):
+            placed.append(("pillar", x0, y0, x1, y1, float(pillar_height)))
     for name, rx0, ry0, rx1, ry1 in layout.rooms:
-        if name == "corridor":
+        kind = _CATALOGUE_OF_ROOM.get(name.split()[0])
+        if kind is None:  # a corridor
             continue
-        for _ in range(int(rng.integers(1, 4))):
+        catalogue = _FURNITURE[kind]
+        if kind == "hall":
+            tries, piece_gap = round((rx1 - rx0) * (ry1 - ry0) * res**2 / _HALL_AREA_PER_PIECE), _HALL_GAP
+        else:
+            tries, piece_gap = int(rng.integers(1, 4)), _FURNITURE_GAP
+        for _ in range(tries):
             label_, length_m, depth_m, height, against_wall = catalogue[int(rng.integers(len(catalogue)))]
             length, depth = round(length_m / res), round(depth_m / res)
             for _try in range(30):
@@ -106,13 +129,7 @@ def place_furniture(layout: Layout, kind: str, tour: list[tuple[float, float]], 
                     x0 = int(rng.integers(rx0 + gap, rx1 - gap - sx + 1))
                     y0 = int(rng.integers(ry0 + gap, ry1 - gap - sy + 1))
                     x1, y1 = x0 + sx, y0 + sy
-                rect = (x0 * res, y0 * res, x1 * res, y1 * res)
-                if any(_rect_gap(rect, k) <= 0.0 for k in keepouts):
-                    continue
-                if any(_rect_gap(rect, (q[1] * res, q[2] * res, q[3] * res, q[4] * res)) < _FURNITURE_GAP
-                       for q in placed):
-                    continue
-                if len(seg_a) and _segments_rect_distance(seg_a, seg_b, rect).min() < _FURNITURE_TOUR_GAP:
+                if not clear((x0 * res, y0 * res, x1 * res, y1 * res), piece_gap):
                     continue
                 placed.append((label_, x0, y0, x1, y1, height))
                 break

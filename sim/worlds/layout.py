@@ -18,8 +18,11 @@ __all__ = [
     "Door",
     "Layout",
     "LayoutParams",
+    "door_interval",
     "house_layout",
     "office_layout",
+    "outer_walls",
+    "partition",
 ]
 
 
@@ -87,7 +90,13 @@ class Door:
 
 @dataclass
 class Layout:
-    """Walls, rooms and doors in cells; ``walls`` (rows, cols) bool."""
+    """Walls, rooms and doors in cells; ``walls`` (rows, cols) bool.
+
+    ``doors`` are the door gaps in walls (where a door could hang); ``openings`` join two rooms without a
+    door (a corridor running into a cross corridor: a gap as wide as the corridor, or no wall at all,
+    ``f0 == f1``). Both link rooms for the tour. ``pillars`` (x0, y0, x1, y1 cells) are free-standing columns
+    the furniture step places first (where they keep clear of the tour and the doors); ``sweep`` (x, y cells)
+    continues the tour from the start through a room too large to see from its centre (a hall)."""
 
     walls: NDArray[np.bool_]
     rooms: list[tuple[str, int, int, int, int]]  # name, x0, y0, x1, y1 (free interior, half-open)
@@ -95,16 +104,20 @@ class Layout:
     start_room: int
     start_cell: tuple[float, float] | None = None  # (x, y) in cells; None: the start room's centre
     start_yaw: float = 0.0  # [rad]
+    openings: list[Door] = field(default_factory=list)
+    pillars: list[tuple[int, int, int, int]] = field(default_factory=list)
+    sweep: list[tuple[float, float]] = field(default_factory=list)
 
     def transposed(self) -> Layout:
         """The same plan with x and y swapped (an office built along y)."""
         return Layout(self.walls.T.copy(), [(n, y0, x0, y1, x1) for n, x0, y0, x1, y1 in self.rooms],
                       [d.transposed() for d in self.doors], self.start_room,
                       None if self.start_cell is None else (self.start_cell[1], self.start_cell[0]),
-                      0.5 * math.pi - self.start_yaw)
+                      0.5 * math.pi - self.start_yaw, [d.transposed() for d in self.openings],
+                      [(y0, x0, y1, x1) for x0, y0, x1, y1 in self.pillars], [(y, x) for x, y in self.sweep])
 
 
-def _outer_walls(cols: int, rows: int, p: LayoutParams) -> NDArray[np.bool_]:
+def outer_walls(cols: int, rows: int, p: LayoutParams) -> NDArray[np.bool_]:
     walls = np.zeros((rows, cols), dtype=bool)
     t = p.outer
     walls[:t, :] = walls[-t:, :] = True
@@ -142,7 +155,7 @@ def _split(rect: _Rect, vertical: bool, s: int, door: tuple[int, int], p: Layout
     return low, high
 
 
-def _door_interval(a0: int, a1: int, rng: np.random.Generator, p: LayoutParams) -> tuple[int, int]:
+def door_interval(a0: int, a1: int, rng: np.random.Generator, p: LayoutParams) -> tuple[int, int]:
     """A door gap ``[d, d + w)`` inside ``[a0, a1)`` with ``door_margin`` to both ends."""
     w = int(rng.choice(p.door_widths))
     hi = a1 - p.door_margin - w
@@ -156,10 +169,22 @@ def _door_interval(a0: int, a1: int, rng: np.random.Generator, p: LayoutParams) 
 def house_layout(cols: int, rows: int, rng: np.random.Generator, p: LayoutParams) -> Layout:
     """Binary space partition of the interior into rooms; every split wall gets one door, so the rooms
     form a tree joined by doors."""
-    walls = _outer_walls(cols, rows, p)
+    walls = outer_walls(cols, rows, p)
+    leaves, doors = partition(walls, (p.outer, p.outer, cols - p.outer, rows - p.outer), rng, p)
+    leaves.sort(key=lambda r: (r.y0, r.x0))
+    rooms = [(f"room {i}", r.x0, r.y0, r.x1, r.y1) for i, r in enumerate(leaves)]
+    areas = [(r.x1 - r.x0) * (r.y1 - r.y0) for r in leaves]
+    return Layout(walls, rooms, doors, start_room=int(np.argmax(areas)))
+
+
+def partition(walls: NDArray[np.bool_], area: tuple[int, int, int, int], rng: np.random.Generator,
+              p: LayoutParams) -> tuple[list[_Rect], list[Door]]:
+    """Split the free rectangle ``area`` (x0, y0, x1, y1 cells) recursively into rooms of about 12-26 m^2, at
+    least ``min_room`` on a side, drawing the split walls into ``walls``; each split wall gets one door, so
+    the rooms form a tree joined by doors. Returns (the rooms' free rectangles, the doors)."""
     doors: list[Door] = []
     leaves: list[_Rect] = []
-    stack = [_Rect(p.outer, p.outer, cols - p.outer, rows - p.outer)]
+    stack = [_Rect(*area)]
     while stack:
         rect = stack.pop()
         w, h = rect.x1 - rect.x0, rect.y1 - rect.y0
@@ -186,21 +211,18 @@ def house_layout(cols: int, rows: int, rng: np.random.Generator, p: LayoutParams
         central = [s for s in cands if abs(s - mid) <= 0.2 * length]
         s = int(rng.choice(central or cands))
         if vertical:
-            door = _door_interval(rect.y0, rect.y1, rng, p)
+            door = door_interval(rect.y0, rect.y1, rng, p)
             walls[rect.y0:rect.y1, s:s + p.wall] = True
             walls[door[0]:door[1], s:s + p.wall] = False
             doors.append(Door(True, s, s + p.wall, *door))
         else:
-            door = _door_interval(rect.x0, rect.x1, rng, p)
+            door = door_interval(rect.x0, rect.x1, rng, p)
             walls[s:s + p.wall, rect.x0:rect.x1] = True
             walls[s:s + p.wall, door[0]:door[1]] = False
             doors.append(Door(False, s, s + p.wall, *door))
         a, b = _split(rect, vertical, s, door, p)
         stack.extend((b, a))
-    leaves.sort(key=lambda r: (r.y0, r.x0))
-    rooms = [(f"room {i}", r.x0, r.y0, r.x1, r.y1) for i, r in enumerate(leaves)]
-    areas = [(r.x1 - r.x0) * (r.y1 - r.y0) for r in leaves]
-    return Layout(walls, rooms, doors, start_room=int(np.argmax(areas)))
+    return leaves, doors
 
 
 def _band_widths(length: int, rng: np.random.Generator, p: LayoutParams) -> list[int]:
@@ -219,7 +241,7 @@ def _band_widths(length: int, rng: np.random.Generator, p: LayoutParams) -> list
 
 def office_layout(cols: int, rows: int, rng: np.random.Generator, p: LayoutParams) -> Layout:
     """A corridor along x with rows of offices on one or both sides, each with one door onto it."""
-    walls = _outer_walls(cols, rows, p)
+    walls = outer_walls(cols, rows, p)
     x0, x1, y0, y1 = p.outer, cols - p.outer, p.outer, rows - p.outer
     two_bands = (y1 - y0) >= 2 * p.min_room + 2 * p.wall + p.corridor
     c0 = y0 + (y1 - y0 - p.corridor) // 2 if two_bands else y0
@@ -235,7 +257,7 @@ def office_layout(cols: int, rows: int, rng: np.random.Generator, p: LayoutParam
         for w in _band_widths(x1 - x0, rng, p):
             if x + w < x1:
                 walls[b_lo:b_hi, x + w:x + w + p.wall] = True
-            d0, d1 = _door_interval(x, x + w, rng, p)
+            d0, d1 = door_interval(x, x + w, rng, p)
             walls[wall_row:wall_row + p.wall, d0:d1] = False
             doors.append(Door(False, wall_row, wall_row + p.wall, d0, d1))
             rooms.append((f"office {len(rooms) - 1}", x, b_lo, x + w, b_hi))

@@ -43,6 +43,16 @@ WORLDS: dict[str, WorldEntry] = {
                                                                            name="house_large")),
     "office": WorldEntry("24 x 14 m office: corridor with offices on both sides",
                          lambda: generate_building(11, "office", (24.0, 14.0), name="office")),
+    # held out: no assigner was tuned on these three (docs/benchmarks.md, "Assigners on held-out worlds")
+    "hall": WorldEntry("25 x 20 m open hall: rows of pillars, tables, crates, shelves and benches scattered "
+                       "between them, a tour sweeping it lane by lane",
+                       lambda: generate_building(1, "hall", (25.0, 20.0), name="hall")),
+    "corridors": WorldEntry("30 x 20 m long corridors, two 26 m ones with 32 small rooms (2.6-3.6 m wide) beside them, "
+                            "joined by cross corridors at both ends",
+                            lambda: generate_building(1, "corridors", (30.0, 20.0), name="corridors")),
+    "campus": WorldEntry("40 x 30 m campus: a main corridor; south of it a pillared hall and a wing of house "
+                         "rooms, north of it a corridor with offices on both sides (the fleet's large world)",
+                         lambda: generate_building(1, "campus", (40.0, 30.0), name="campus")),
 }
 """Named worlds; :func:`resolve_world` builds (and caches) them."""
 
