@@ -3,8 +3,8 @@
 * :mod:`~.registry`: :data:`WORLDS`, :func:`resolve_world` (``python -m sim.worlds`` describes them);
 * :mod:`~.world`: :class:`World`, :class:`Room`, :func:`tour_violations`, :func:`unreachable_rooms`;
 * :mod:`~.files`: :func:`load_map_server`, :func:`save_map_server` (worlds as ROS map_server files);
-* :mod:`~.building` (with :mod:`~.layout` and :mod:`~.furniture`): :func:`generate_building`,
-  :func:`generate_default` (the procedural generator);
+* :mod:`~.building` (with :mod:`~.layout`, :mod:`~.floor_plans` and :mod:`~.furniture`): :func:`generate_building`,
+  :func:`generate_default` (the procedural generator: houses, offices, a hall, corridors, a campus);
 * :mod:`~.mjcf`: :func:`world_spec` (the world in MuJoCo, with the robot), :func:`world_mjcf` (as text);
 * :mod:`~.cell_boxes`: :func:`merge_cells`, :func:`boxes_from_cells`, :func:`rasterize_boxes`;
 * :mod:`~.tour`: :func:`~.tour.generate_tour` (a tour for a map without one);

@@ -109,6 +109,15 @@ def generate_building(seed: int | np.random.Generator, kind: str = "house", size
       at least 2.6 m on a side; each split wall gets one door, so every room is reachable.
     * ``office``: a 2 m corridor along the longer side with offices 3-5 m wide on one or both sides, each
       with one door onto the corridor.
+    * ``hall``: one open hall, pillars in rows between tour lanes about 4 m apart, tables, crates, shelves
+      and benches scattered 1 m or more apart; the tour sweeps the lanes.
+    * ``corridors``: a corridor along x per 10 m of depth, small rooms (2.6-3.6 m wide) on both sides, cross
+      corridors at both ends.
+    * ``campus`` (at least 24 m on a side): a main corridor, a pillared hall and a wing of house rooms on one
+      side, a corridor with offices on both sides on the other (:mod:`sim.worlds.floor_plans`).
+
+    In the last three the free space is one piece at ``BASE_INFLATION`` (a piece of furniture that walls off
+    a pocket is dropped); the house and office kinds keep their furniture as it always was.
 
     Walls are 0.2 m (outer) and 0.1 m (inner) thick and ``wall_height`` tall; doors are 1.2-1.4 m wide and
     at least 0.6 m from the room's corners; furniture (beds, sofas, shelves, cabinets, tables; desks and

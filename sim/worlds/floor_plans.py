@@ -35,11 +35,13 @@ def _cells(m: float, p: LayoutParams) -> int:
     return round(m / p.res)
 
 
-def _lanes(x0: int, y0: int, x1: int, y1: int, p: LayoutParams) -> list[float]:
+def _lanes(x0: int, y0: int, x1: int, y1: int, p: LayoutParams, odd: bool = False) -> list[float]:
     """Rows (cells) of tour lanes across a hall's free rectangle: about ``_LANE_SPACING`` apart and
-    ``_LANE_MARGIN`` from its walls."""
+    ``_LANE_MARGIN`` from its walls; ``odd``: an odd number of them, so that one runs through the centre."""
     margin = _LANE_MARGIN / p.res
     n = max(2, round((y1 - y0 - 2 * margin) * p.res / _LANE_SPACING) + 1)
+    if odd and n % 2 == 0:
+        n += 1
     return [float(v) for v in np.linspace(y0 + margin, y1 - margin, n)]
 
 
@@ -60,7 +62,7 @@ def hall_layout(cols: int, rows: int, rng: np.random.Generator, p: LayoutParams)
     del rng
     walls = outer_walls(cols, rows, p)
     x0, y0, x1, y1 = p.outer, p.outer, cols - p.outer, rows - p.outer
-    lanes = _lanes(x0, y0, x1, y1, p)
+    lanes = _lanes(x0, y0, x1, y1, p, odd=True)  # the tour passes the hall's centre (unreachable_rooms checks it)
     xa, xb = x0 + _LANE_MARGIN / p.res, x1 - _LANE_MARGIN / p.res
     sweep: list[tuple[float, float]] = []
     for i, y in enumerate(lanes):
@@ -71,14 +73,16 @@ def hall_layout(cols: int, rows: int, rng: np.random.Generator, p: LayoutParams)
 
 
 def _widths(length: int, lo_m: float, hi_m: float, rng: np.random.Generator, p: LayoutParams) -> list[int]:
-    """Widths (cells) of rooms ``lo_m``-``hi_m`` wide filling ``length`` cells with a wall between neighbours
-    (the last takes the rest, at least ``min_room``)."""
+    """Widths (cells) of rooms ``lo_m``-``hi_m`` wide filling ``length`` cells with a wall between neighbours;
+    the last takes the rest: at least ``lo_m``, less than two rooms' width."""
     lo, hi = _cells(lo_m, p), _cells(hi_m, p)
     out: list[int] = []
     rem = length
     while rem > hi:
-        top = min(hi, rem - p.wall - p.min_room)
-        w = int(rng.integers(lo, top + 1)) if top >= lo else (rem - p.wall) // 2
+        top = min(hi, rem - p.wall - lo)
+        if top < lo:
+            break
+        w = int(rng.integers(lo, top + 1))
         out.append(w)
         rem -= w + p.wall
     out.append(rem)
