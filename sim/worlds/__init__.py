@@ -1,7 +1,7 @@
 """Worlds for the simulation, and the front door for everything about them.
 
 * :mod:`~.registry`: :data:`WORLDS`, :func:`resolve_world` (``python -m sim.worlds`` describes them);
-* :mod:`~.world`: :class:`World`, :class:`Room`, :func:`tour_violations`, :func:`unreachable_rooms`;
+* :mod:`~.world`: :class:`World`, :class:`Room`, :class:`Doorway`, :func:`tour_violations`, :func:`unreachable_rooms`;
 * :mod:`~.files`: :func:`load_map_server`, :func:`save_map_server` (worlds as ROS map_server files);
 * :mod:`~.building` (with :mod:`~.layout` and :mod:`~.furniture`): :func:`generate_building`,
   :func:`generate_default` (the procedural generator);
@@ -28,7 +28,7 @@ from .constants import (
 from .files import load_map_server, save_map_server
 from .mjcf import world_mjcf, world_spec
 from .registry import WORLDS, WorldEntry, resolve_world
-from .world import Room, World, tour_violations, unreachable_rooms
+from .world import Doorway, Room, World, tour_violations, unreachable_rooms
 
 __all__ = [
     "BUILDING_KINDS",
@@ -39,6 +39,7 @@ __all__ = [
     "START_CLEARANCE",
     "TOUR_CLEARANCE",
     "WORLDS",
+    "Doorway",
     "Room",
     "World",
     "WorldEntry",

@@ -17,7 +17,7 @@ from .cell_boxes import boxes_from_cells, merge_cells
 from .constants import BUILDING_KINDS, DEFAULT_RESOLUTION, DEFAULT_WALL_HEIGHT, WALL_LABEL
 from .furniture import place_furniture
 from .layout import LayoutParams, house_layout, office_layout
-from .world import Room, World, tour_violations, unreachable_rooms
+from .world import Doorway, Room, World, tour_violations, unreachable_rooms
 
 __all__ = [
     "generate_building",
@@ -78,6 +78,9 @@ def generate_building(seed: int | np.random.Generator, kind: str = "house", size
     clear of the doors. Everything is aligned to the cells, so the boxes cover exactly the raster
     ``[0, w] x [0, h]`` (origin (0, 0)).
 
+    Every door gap is a :class:`~sim.worlds.world.Doorway` of the world (``World.doors``), for
+    :mod:`sim.doors`.
+
     The tour starts at ``start`` (the largest room's centre; in an office the corridor's west end), goes
     depth first through every door (approach point 0.6 m in front of it, its centre, the approach point on
     the other side) to every room's centre. Checked before returning: the tour keeps ``TOUR_CLEARANCE``,
@@ -128,6 +131,10 @@ def generate_building(seed: int | np.random.Generator, kind: str = "house", size
     def room_at(q: tuple[float, float]) -> int:
         return int(room_of[math.floor(q[1] / p.res), math.floor(q[0] / p.res)])
 
+    doorways = []
+    for door in layout.doors:  # jamb to jamb along the wall's centre line
+        across, lo, hi = 0.5 * (door.f0 + door.f1) * p.res, door.lo * p.res, door.hi * p.res
+        doorways.append(Doorway(across, lo, across, hi) if door.vertical else Doorway(lo, across, hi, across))
     links = []
     for door in layout.doors:
         centre, low, high = door.points(p)
@@ -163,6 +170,7 @@ def generate_building(seed: int | np.random.Generator, kind: str = "house", size
         labels=(WALL_LABEL,) * len(wall_boxes) + tuple(q[0] for q in pieces),
         rooms=tuple(rooms),
         wall_height=float(wall_height),
+        doors=tuple(doorways),
         source=f"generate_building(seed={seed!r}, kind={kind!r}, size=({w_m:g}, {h_m:g}))",
     )
     problems = tour_violations(world)

@@ -26,7 +26,7 @@ from ..mapping import files as map_files
 from ..mapping.grid import OCCUPIED
 from .cell_boxes import boxes_from_cells, merge_cells
 from .constants import DEFAULT_WALL_HEIGHT, START_CLEARANCE
-from .world import Room, World, tour_violations
+from .world import Doorway, Room, World, tour_violations
 
 __all__ = [
     "WorldFileError",
@@ -65,7 +65,9 @@ def load_map_server(yaml_path: str | Path) -> World:
 
     Optional Sapling keys (ROS ignores them): ``sapling_name``, ``sapling_wall_height`` [m],
     ``sapling_start: [x, y, yaw]``, ``sapling_tour: [x0, y0, x1, y1, ...]``,
-    ``sapling_rooms: [xmin, ymin, xmax, ymax, ...]``, ``sapling_room_names: [name, ...]``. A given start
+    ``sapling_rooms: [xmin, ymin, xmax, ymax, ...]``, ``sapling_room_names: [name, ...]``,
+    ``sapling_doors: [x0, y0, x1, y1, ...]`` (each doorway as the segment across its opening, jamb to jamb, on
+    the wall's centre line, inside the map; :mod:`sim.doors` closes doors there). A given start
     and tour are checked for clearance (``START_CLEARANCE``, ``TOUR_CLEARANCE``); without a start the
     freest known-free cell is suggested.
 
@@ -97,12 +99,23 @@ def load_map_server(yaml_path: str | Path) -> World:
             raise WorldFileError(f"must list {len(rects)} names, got {names!r}", source=path,
                                  field="sapling_room_names")
         rooms = [Room(str(n), *r) for n, r in zip(names, rects, strict=True)]
+    doorways: list[Doorway] = []
+    if "sapling_doors" in doc:
+        doorways = [Doorway(*d) for d in _pairs(doc["sapling_doors"], 4, path, "sapling_doors")]
+        rows, cols = occupancy.shape
+        x_max, y_max = origin[0] + cols * res, origin[1] + rows * res
+        for i, d in enumerate(doorways):
+            if d.width <= 0.0 or not (origin[0] <= min(d.x0, d.x1) and max(d.x0, d.x1) <= x_max
+                                      and origin[1] <= min(d.y0, d.y1) and max(d.y0, d.y1) <= y_max):
+                raise WorldFileError(f"doorway {i} {tuple(d)} (x0, y0, x1, y1) must have a width > 0 and lie inside "
+                                     f"the map [{origin[0]:g}, {x_max:g}] x [{origin[1]:g}, {y_max:g}]",
+                                     source=path, field="sapling_doors")
 
     def build(start: tuple[float, float, float], tour: list[tuple[float, ...]]) -> World:
         return World(name=name, boxes=boxes_from_cells(merge_cells(occupancy), res, origin, float(height)),
                      occupied=occupancy, resolution=res, origin=origin, start=start,
                      tour=tuple((t[0], t[1]) for t in tour), rooms=tuple(rooms), unknown=unknown,
-                     wall_height=float(height), source=str(path))
+                     wall_height=float(height), doors=tuple(doorways), source=str(path))
 
     tour = _pairs(doc["sapling_tour"], 2, path, "sapling_tour") if "sapling_tour" in doc else []
     if "sapling_start" in doc:
@@ -130,15 +143,16 @@ def _num(v: float) -> str:
 
 def save_map_server(world: World, path_stem: str | Path) -> tuple[Path, Path]:
     """Write ``world`` as ``<path_stem>.yaml`` + ``<path_stem>.pgm`` (:func:`sim.mapping.files.save_map_server`), with
-    the ``sapling_*`` keys for its name, wall height, start, tour and rooms appended to the YAML.
+    the ``sapling_*`` keys for its name, wall height, start, tour, rooms and doorways appended to the YAML.
 
-    :func:`load_map_server` reads back the same raster, start, tour and rooms; the boxes come back as walls
+    :func:`load_map_server` reads back the same raster, start, tour, rooms and doorways; the boxes come back as walls
     ``wall_height`` tall (furniture heights are not stored). Returns (yaml_path, pgm_path).
     """
     yaml_path, pgm_path = map_files.save_map_server(path_stem, world.to_ros_grid(), world.resolution, world.origin)
     lines = [
         "# Sapling keys (ROS map_server ignores them): name, wall height [m], start [x, y, yaw],",
-        "# tour [x0, y0, x1, y1, ...] and rooms [xmin, ymin, xmax, ymax, ...] in metres.",
+        "# tour [x0, y0, x1, y1, ...], rooms [xmin, ymin, xmax, ymax, ...] and doorways [x0, y0, x1, y1, ...]",
+        "# (jamb to jamb) in metres.",
         f"sapling_name: {world.name}",
         f"sapling_wall_height: {_num(world.wall_height)}",
         f"sapling_start: [{', '.join(_num(v) for v in world.start)}]",
@@ -148,6 +162,8 @@ def save_map_server(world: World, path_stem: str | Path) -> tuple[Path, Path]:
     if world.rooms:
         lines.append(f"sapling_rooms: [{', '.join(_num(v) for r in world.rooms for v in r[1:])}]")
         lines.append(f"sapling_room_names: [{', '.join(r.name for r in world.rooms)}]")
+    if world.doors:
+        lines.append(f"sapling_doors: [{', '.join(_num(v) for d in world.doors for v in d)}]")
     with yaml_path.open("a", encoding="utf-8") as f:
         f.write("\n".join(lines) + "\n")
     return yaml_path, pgm_path

@@ -34,6 +34,7 @@ from ..mapping.grid import OCCUPIED
 from .constants import DEFAULT_WALL_HEIGHT, ROBOT_RADIUS, TOUR_CLEARANCE, WALL_LABEL
 
 __all__ = [
+    "Doorway",
     "Room",
     "World",
     "tour_violations",
@@ -65,6 +66,26 @@ class Room(NamedTuple):
         return self.xmin <= x <= self.xmax and self.ymin <= y <= self.ymax
 
 
+class Doorway(NamedTuple):
+    """A doorway: the segment (x0, y0) -> (x1, y1) [m] across the opening, from one jamb to the other, on the
+    wall's centre line (:mod:`sim.doors` closes a door along it)."""
+
+    x0: float
+    y0: float
+    x1: float
+    y1: float
+
+    @property
+    def center(self) -> tuple[float, float]:
+        """(x, y) [m] of the opening's middle."""
+        return (0.5 * (self.x0 + self.x1), 0.5 * (self.y0 + self.y1))
+
+    @property
+    def width(self) -> float:
+        """[m] jamb to jamb."""
+        return math.hypot(self.x1 - self.x0, self.y1 - self.y0)
+
+
 def _ro(arr: NDArray[Any]) -> NDArray[Any]:
     arr.setflags(write=False)
     return arr
@@ -89,6 +110,8 @@ class World:
         unknown: (rows, cols) bool, True where the map file marks the cell unknown (free space in MuJoCo);
             all False for generated worlds. Defaults (an empty array) to all False.
         wall_height: [m] height of extruded walls.
+        doors: the doorways (:class:`Doorway`) a door can close (empty for map files without
+            ``sapling_doors``); each is finite, wider than 0 and inside the raster's bounds.
         source: the file the world was read from, or the generator call that made it.
     """
 
@@ -103,6 +126,7 @@ class World:
     rooms: tuple[Room, ...] = ()
     unknown: NDArray[np.bool_] = field(default_factory=lambda: np.zeros((0, 0), dtype=bool))
     wall_height: float = DEFAULT_WALL_HEIGHT
+    doors: tuple[Doorway, ...] = ()
     source: str = ""
     _checkers: dict[float, OccupancyGridChecker] = field(default_factory=dict, init=False, repr=False)
 
@@ -125,6 +149,14 @@ class World:
         if len(labels) != len(boxes):
             raise WorldError(f"world {self.name!r}: {len(labels)} labels for {len(boxes)} boxes")
         ox, oy = (float(v) for v in self.origin)
+        doors = tuple(Doorway(*(float(v) for v in d)) for d in self.doors)
+        x_max, y_max = ox + occ.shape[1] * res, oy + occ.shape[0] * res
+        for i, d in enumerate(doors):
+            if (not all(math.isfinite(v) for v in d) or d.width <= 0.0
+                    or not (ox <= min(d.x0, d.x1) and max(d.x0, d.x1) <= x_max
+                            and oy <= min(d.y0, d.y1) and max(d.y0, d.y1) <= y_max)):
+                raise WorldError(f"world {self.name!r}: doors[{i}] {tuple(d)} must be a finite segment (x0, y0, x1, "
+                                 f"y1) [m] of width > 0 inside the bounds [{ox:g}, {x_max:g}] x [{oy:g}, {y_max:g}]")
         sx, sy, syaw = (float(v) for v in self.start)
         object.__setattr__(self, "boxes", _ro(boxes))
         object.__setattr__(self, "occupied", _ro(occ))
@@ -135,6 +167,7 @@ class World:
         object.__setattr__(self, "tour", tuple((float(x), float(y)) for x, y in self.tour))
         object.__setattr__(self, "labels", labels)
         object.__setattr__(self, "rooms", tuple(Room(*r) for r in self.rooms))
+        object.__setattr__(self, "doors", doors)
         object.__setattr__(self, "wall_height", float(self.wall_height))
 
     @property

@@ -216,6 +216,11 @@ def test_load_png_and_wall_height(tmp_path: Path) -> None:
     ({"origin": "[1e300, 0.0, 0.0]"}, "origin", "finite numbers of magnitude <= 1e+06"),
     ({"sapling_start": "[1e7, 2.0, 0.0]"}, "sapling_start", "finite numbers of magnitude <= 1e+06"),
     ({"sapling_rooms": "[0, 0, 1, 1]", "sapling_room_names": "[a, b]"}, "sapling_room_names", "must list 1 names"),
+    ({"sapling_doors": "[0.1, 0.1, 0.1]"}, "sapling_doors", "4 per item, got [0.1, 0.1, 0.1]"),
+    ({"sapling_doors": "[-0.9, 2.1, -0.9, 2.1]"}, "sapling_doors", "doorway 0 (-0.9, 2.1, -0.9, 2.1)"),
+    ({"sapling_doors": "[-0.9, 2.1, -0.7, 2.1, -0.9, 2.1, -0.9, 9.0]"}, "sapling_doors",
+     "doorway 1 (-0.9, 2.1, -0.9, 9.0) (x0, y0, x1, y1) must have a width > 0 and lie inside the map [-1, -0.6] x "
+     "[2, 2.4]"),
 ])
 def test_load_errors_name_file_field_value(tmp_path: Path, fields: dict[str, object], field: str,
                                            text: str) -> None:
@@ -262,6 +267,8 @@ def test_save_and_load_round_trip(tmp_path: Path) -> None:
     assert np.allclose(back.tour, world.tour, atol=1e-6)
     assert [r.name for r in back.rooms] == [r.name for r in world.rooms]
     assert np.allclose([r[1:] for r in back.rooms], [r[1:] for r in world.rooms], atol=1e-6)
+    assert len(back.doors) == len(world.doors) > 0
+    assert np.allclose(back.doors, world.doors, atol=1e-6)
     assert np.array_equal(rasterize_boxes(back.boxes, back.shape, back.resolution, back.origin), back.occupied)
 
 
@@ -298,6 +305,18 @@ def test_generated_world_is_consistent_connected_and_toured(kind: str, size: tup
         cx, cy = room.center
         assert labels[int(cy / res), int(cx / res)] == start_label, room
     assert unreachable_rooms(world) == []
+    # every doorway spans a gap of free cells, jamb to jamb, between two wall cells
+    assert len(world.doors) >= len(world.rooms) - 1
+    for d in world.doors:
+        assert 1.2 - 1e-9 <= d.width <= 1.4 + 1e-9
+        cx, cy = d.center
+        assert not occ[int(cy / res), int(cx / res)], d
+        ux, uy = (d.x1 - d.x0) / d.width, (d.y1 - d.y0) / d.width
+        for (x, y), sign in (((d.x0, d.y0), -1), ((d.x1, d.y1), 1)):
+            inside, outside = (x - sign * ux * res / 2, y - sign * uy * res / 2), (x + sign * ux * res / 2,
+                                                                                 y + sign * uy * res / 2)
+            assert not occ[int(inside[1] / res), int(inside[0] / res)]
+            assert occ[int(outside[1] / res), int(outside[0] / res)], d
     # the tour starts at the start, visits every room's centre and keeps its clearance
     assert world.tour[0] == world.start[:2]
     for room in world.rooms:
