@@ -6,7 +6,8 @@
     ├── MappingError              an invalid mapper option, scan or map argument (sim.mapping)
     │   └── MapFileError          a ROS map_server file that cannot be used (sim.mapping.files)
     │       └── WorldFileError    ... when read as a World (sim.worlds.files); also a WorldError
-    └── WorldError                a world that cannot be built, loaded or found (sim.worlds)
+    ├── WorldError                a world that cannot be built, loaded or found (sim.worlds)
+    └── MovingObstacleError       people or doors that cannot be set up (sim.worlds.movers, .doors)
 
 Every message names the bad value (and the file and field, for map files).
 """
@@ -21,9 +22,11 @@ from rrtcore.validate import check_number as _check
 __all__ = [
     "MapFileError",
     "MappingError",
+    "MovingObstacleError",
     "WorldError",
     "WorldFileError",
     "check_number",
+    "check_range",
 ]
 
 
@@ -45,6 +48,11 @@ class WorldError(ValueError):
     """A world cannot be built, loaded or found; the message names the world, file or field and the value."""
 
 
+class MovingObstacleError(ValueError):
+    """People (:mod:`sim.worlds.movers`) or doors (:mod:`sim.worlds.doors`) that cannot be set up: an invalid
+    option, a world without room for them or without doorways; the message names the value and the world."""
+
+
 class WorldFileError(WorldError, MapFileError):
     """A map file (YAML or image) cannot be used: also a :class:`sim.mapping.MapFileError`.
 
@@ -60,3 +68,14 @@ def check_number(owner: str, name: str, value: Any, *, positive: bool = False) -
     (the function or class) and the argument ``name``: rrtcore's rule and wording
     (:func:`rrtcore.validate.check_number`), ``map_accuracy: resolution must be a finite number > 0, got 0``."""
     return _check(value, f"{owner}: {name}", low=0.0 if positive else None, strict=True, error=MappingError)
+
+
+def check_range(owner: str, name: str, value: Any, low: float) -> tuple[float, float]:
+    """``value`` as a (low, high) pair of finite floats, each >= ``low``, low <= high; else
+    :class:`MovingObstacleError` naming ``owner`` and ``name`` (``MoverOptions: speed must be (low, high) ...``)."""
+    if not isinstance(value, tuple | list) or len(value) != 2:
+        raise MovingObstacleError(f"{owner}: {name} must be (low, high), got {value!r}")
+    lo, hi = (_check(v, f"{owner}: {name}", low=low, error=MovingObstacleError) for v in value)
+    if lo > hi:
+        raise MovingObstacleError(f"{owner}: {name} must be (low, high) with low <= high, got {value!r}")
+    return (lo, hi)

@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Protocol
+from typing import TYPE_CHECKING, Literal, Protocol
 
 import mujoco
 import numpy as np
@@ -26,8 +26,17 @@ from .robot.constants import (
     ROBOT_GEOM_GROUP,
 )
 from .robot.model import RobotIndices, base_twist_to_ctrl
+from .worlds.constants import ROBOT_RADIUS
+from .worlds.doors import DOOR_NAME
+from .worlds.movers import MOVER_NAME
 
-__all__ = ["CMD_TIMEOUT_S", "Contact", "Scanner", "Simulation"]
+if TYPE_CHECKING:
+    from .worlds.doors import Doors
+    from .worlds.movers import Movers
+
+__all__ = ["CMD_TIMEOUT_S", "Contact", "ContactKind", "Scanner", "Simulation", "contact_kind"]
+
+ContactKind = Literal["world", "mover", "door"]
 
 #: A base command older than this (sim time) is dropped and the base brakes to a stop.
 CMD_TIMEOUT_S = 0.5
@@ -50,6 +59,17 @@ class Contact:
     world_geom: str
     position: tuple[float, float, float]
     depth: float  # penetration [m] (> 0 when the geoms overlap)
+    kind: ContactKind = "world"  # what the world geom is: contact_kind(world_geom)
+
+
+def contact_kind(world_geom: str) -> ContactKind:
+    """What a world geom is, by its name: ``"mover"`` (a person, ``mover_<i>``: :mod:`sim.worlds.movers`), ``"door"``
+    (``door_<i>``: :mod:`sim.worlds.doors`) or ``"world"`` (walls, furniture, anything else)."""
+    if world_geom.startswith(MOVER_NAME.format("")):
+        return "mover"
+    if world_geom.startswith(DOOR_NAME.format("")):
+        return "door"
+    return "world"
 
 
 class Simulation:
@@ -60,11 +80,15 @@ class Simulation:
         start: initial base pose (x [m], y [m], yaw [rad]).
         lidar_factory: builds the lidar from the compiled model (optional).
         floor_geom: the floor's geom name, ignored in contact reports.
+        movers: people walking in the world (:class:`sim.worlds.movers.Movers`; the model built with
+            :func:`sim.worlds.movers.add_movers`), stepped by :meth:`step`; they yield to the robot.
+        doors: doors closing and opening (:class:`sim.worlds.doors.Doors`; the model built with
+            :func:`sim.worlds.doors.add_doors`), stepped by :meth:`step`; they never close onto the robot or a person.
     """
 
     def __init__(self, model: mujoco.MjSpec | mujoco.MjModel | str, start: tuple[float, float, float] = (0.0, 0.0, 0.0),
                  lidar_factory: Callable[[mujoco.MjModel], Scanner] | None = None,
-                 floor_geom: str = "floor") -> None:
+                 floor_geom: str = "floor", movers: Movers | None = None, doors: Doors | None = None) -> None:
         if isinstance(model, mujoco.MjSpec):
             model = model.compile()
         elif isinstance(model, str):
@@ -81,6 +105,8 @@ class Simulation:
         self._applied = np.zeros(3)  # body-frame twist being applied (acceleration limited)
         self._traj: tuple[float, NDArray[np.float64], NDArray[np.float64]] | None = None
         self._traj_qd: NDArray[np.float64] | None = None  # (n, 6) [rad/s] for the velocity feedforward
+        self.movers = movers
+        self.doors = doors
         self.reset(start)
 
     # -- state ------------------------------------------------------------------------------------
@@ -90,6 +116,10 @@ class Simulation:
         self.data.qpos[self.idx.base_qpos] = start
         self.data.qpos[self.idx.arm_qpos] = ARM_STOW
         self.data.ctrl[self.idx.arm_ctrl] = ARM_STOW
+        if self.movers is not None:
+            self.movers.place(self.model, self.data)
+        if self.doors is not None:
+            self.doors.place(self.model, self.data)
         mujoco.mj_forward(self.model, self.data)
         self._cmd[:] = 0.0
         self._applied[:] = 0.0
@@ -181,10 +211,24 @@ class Simulation:
 
     # -- stepping ---------------------------------------------------------------------------------
     def step(self, n: int = 1) -> None:
-        """Advance ``n`` physics steps, applying the commands."""
+        """Advance ``n`` physics steps, applying the commands. People and doors move once per call, by
+        ``n`` timesteps, before the physics."""
+        if self.movers is not None or self.doors is not None:
+            self._step_moving_obstacles(n * self.dt)
         for _ in range(n):
             self._apply_commands()
             mujoco.mj_step(self.model, self.data)
+
+    def _step_moving_obstacles(self, dt: float) -> None:
+        robot_xy = np.array([self.base_pose()[:2]])  # (1, 2) [m]
+        if self.doors is not None:
+            discs = [np.column_stack([robot_xy, [ROBOT_RADIUS]])]
+            if self.movers is not None:
+                discs.append(np.column_stack([self.movers.positions, self.movers.radii]))
+            self.doors.step(self.model, self.data, dt, np.concatenate(discs))
+        if self.movers is not None:
+            self.movers.step(self.model, self.data, dt, robot_xy,
+                             self.doors.closed_segments() if self.doors is not None else None)
 
     def _apply_commands(self) -> None:
         target = self._cmd if self.time - self._cmd_time <= CMD_TIMEOUT_S else np.zeros(3)
@@ -218,7 +262,7 @@ class Simulation:
             if r1 == r2 or self._floor in (g1, g2):
                 continue
             robot, world = (g1, g2) if r1 else (g2, g1)
+            world_name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, world) or f"geom{world}"
             out.append(Contact(mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, robot) or f"geom{robot}",
-                               mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, world) or f"geom{world}",
-                               tuple(float(v) for v in c.pos), float(-c.dist)))
+                               world_name, tuple(float(v) for v in c.pos), float(-c.dist), contact_kind(world_name)))
         return out

@@ -9,6 +9,8 @@
 * :mod:`~.cell_boxes`: :func:`merge_cells`, :func:`boxes_from_cells`, :func:`rasterize_boxes`;
 * :mod:`~.tour`: :func:`~.tour.generate_tour` (a tour for a map without one);
 * :mod:`~.task_obstacles`: the arm task's obstacles as MuJoCo bodies of the world;
+* :mod:`~.movers`: :func:`add_movers`, :class:`Movers` (people walking through the world, yielding to robots);
+* :mod:`~.doors`: :func:`add_doors`, :class:`Doors` (doors closing and opening on a seeded schedule);
 * :mod:`~.constants`: the clearances, heights, kinds and the default world's file (``default.yaml`` here);
 * :mod:`sim.errors`: :class:`WorldError`, :class:`WorldFileError`.
 """
@@ -25,8 +27,10 @@ from .constants import (
     START_CLEARANCE,
     TOUR_CLEARANCE,
 )
+from .doors import DoorOptions, Doors, add_doors
 from .files import load_map_server, save_map_server
 from .mjcf import world_mjcf, world_spec
+from .movers import MoverOptions, Movers, add_movers
 from .registry import WORLDS, WorldEntry, resolve_world
 from .world import Doorway, Room, World, tour_violations, unreachable_rooms
 
@@ -39,12 +43,18 @@ __all__ = [
     "START_CLEARANCE",
     "TOUR_CLEARANCE",
     "WORLDS",
+    "DoorOptions",
+    "Doors",
     "Doorway",
+    "MoverOptions",
+    "Movers",
     "Room",
     "World",
     "WorldEntry",
     "WorldError",
     "WorldFileError",
+    "add_doors",
+    "add_movers",
     "boxes_from_cells",
     "generate_building",
     "generate_default",

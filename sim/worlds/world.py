@@ -68,7 +68,7 @@ class Room(NamedTuple):
 
 class Doorway(NamedTuple):
     """A doorway: the segment (x0, y0) -> (x1, y1) [m] across the opening, from one jamb to the other, on the
-    wall's centre line (:mod:`sim.doors` closes a door along it)."""
+    wall's centre line (:mod:`sim.worlds.doors` closes a door along it)."""
 
     x0: float
     y0: float

@@ -70,7 +70,8 @@ def test_all_lists_every_public_class_and_function(module_name: str) -> None:
 
 def test_worlds_still_exports_what_it_did() -> None:
     worlds = importlib.import_module("sim.worlds")
-    assert set(WORLDS_ALL) <= set(worlds.__all__) and set(worlds.__all__) - set(WORLDS_ALL) == {"world_spec"}
+    assert set(WORLDS_ALL) <= set(worlds.__all__) and set(worlds.__all__) - set(WORLDS_ALL) == {
+        "world_spec", "Doorway", "MoverOptions", "Movers", "add_movers", "DoorOptions", "Doors", "add_doors"}
     homes = {"World": "sim.worlds.world", "Room": "sim.worlds.world", "tour_violations": "sim.worlds.world",
              "unreachable_rooms": "sim.worlds.world", "load_map_server": "sim.worlds.files",
              "save_map_server": "sim.worlds.files", "generate_building": "sim.worlds.building",
@@ -78,7 +79,9 @@ def test_worlds_still_exports_what_it_did() -> None:
              "merge_cells": "sim.worlds.cell_boxes", "boxes_from_cells": "sim.worlds.cell_boxes",
              "rasterize_boxes": "sim.worlds.cell_boxes", "resolve_world": "sim.worlds.registry",
              "WorldError": "sim.errors", "WorldFileError": "sim.errors", "TOUR_CLEARANCE": "sim.worlds.constants",
-             "DEFAULT_WORLD_YAML": "sim.worlds.constants"}
+             "DEFAULT_WORLD_YAML": "sim.worlds.constants", "Doorway": "sim.worlds.world",
+             "Movers": "sim.worlds.movers", "add_movers": "sim.worlds.movers", "Doors": "sim.worlds.doors",
+             "add_doors": "sim.worlds.doors"}
     for name, home in homes.items():
         assert getattr(worlds, name) is getattr(importlib.import_module(home), name), name
 
@@ -95,9 +98,10 @@ def test_mapping_still_exports_what_it_did() -> None:
 
 
 def test_the_error_tree() -> None:
-    from sim.errors import MapFileError, MappingError, WorldError, WorldFileError
+    from sim.errors import MapFileError, MappingError, MovingObstacleError, WorldError, WorldFileError
 
     assert issubclass(MapFileError, MappingError) and issubclass(MappingError, ValueError)
+    assert issubclass(MovingObstacleError, ValueError) and not issubclass(MovingObstacleError, WorldError)
     assert issubclass(WorldFileError, WorldError) and issubclass(WorldFileError, MapFileError)
     err = WorldFileError("must be > 0", source="map.yaml", field="resolution")
     assert str(err) == "map.yaml: resolution: must be > 0" and (err.source, err.field) == ("map.yaml", "resolution")
