@@ -116,7 +116,7 @@ class Doors:
     Attributes:
         active: indices of the doorways that take part.
         closed: (doorways,) bool, True for the doors closed now.
-        version: counts the changes (a door closed or opened), for publishing on change.
+        version: counts the steps in which a door closed or opened, for publishing on change.
         postponed: closings delayed because something stood in the doorway (counted once per closing).
 
     Raises:
@@ -146,6 +146,7 @@ class Doors:
         self._along = np.array([f[1] for f in frames])  # (n, 2)
         self._width = np.array([f[2] for f in frames])  # (n,)
         self._ids: tuple[int, NDArray[np.int64]] | None = None
+        self._segments: tuple[int, NDArray[np.float64]] = (-1, np.zeros((0, 2, 2)))
 
     def occupied(self, i: int, occupants: NDArray[np.float64]) -> bool:
         """True when a disc of ``occupants`` (k, 3) (x, y, radius [m]) reaches into doorway i grown by
@@ -210,6 +211,10 @@ class Doors:
         data.mocap_pos[mocap, 2] = np.where(self.closed, 0.5 * self.height, DOOR_OPEN_Z)
 
     def closed_segments(self) -> NDArray[np.float64]:
-        """(c, 2, 2) [m] the closed doorways, jamb to jamb (what ``sim/doors`` publishes)."""
-        idx = np.flatnonzero(self.closed)
-        return np.array([[self.doorways[i][:2], self.doorways[i][2:]] for i in idx], dtype=float).reshape(-1, 2, 2)
+        """(c, 2, 2) [m] the closed doorways, jamb to jamb (what ``sim/doors`` publishes); read-only."""
+        if self._segments[0] != self.version:
+            idx = np.flatnonzero(self.closed)
+            segs = np.array([[self.doorways[i][:2], self.doorways[i][2:]] for i in idx], dtype=float).reshape(-1, 2, 2)
+            segs.setflags(write=False)
+            self._segments = (self.version, segs)
+        return self._segments[1]

@@ -122,6 +122,14 @@ def _segment_distance(p: NDArray[np.float64], a: NDArray[np.float64], b: NDArray
     return np.linalg.norm(p - (a + t[:, None] * ab), axis=1)
 
 
+def _point_segments_distance(p: NDArray[np.float64], a: NDArray[np.float64],
+                             b: NDArray[np.float64]) -> NDArray[np.float64]:
+    """(d,) distance [m] of the point p (2,) to the segments a-b, a and b (d, 2)."""
+    ab = b - a
+    t = np.clip(np.einsum("ij,ij->i", p - a, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-12), 0.0, 1.0)
+    return np.linalg.norm(p - (a + t[:, None] * ab), axis=1)
+
+
 class Movers:
     """``n`` people walking through ``world`` (the module docstring).
 
@@ -169,8 +177,8 @@ class Movers:
         self._node = np.full(self._shape, -1, dtype=np.int64)
         self._node[ii, jj] = np.arange(ii.size)
         self._node_cells = (ii, jj)  # the (row, col) of each node
-        self._graphs: dict[tuple[float, ...], tuple[object, NDArray[np.bool_]]] = {}
-        self._door_key: tuple[float, ...] = ()
+        self._graphs: dict[bytes, tuple[object, NDArray[np.bool_]]] = {}  # per set of closed doors
+        self._door_key = b""
         self._doors = np.zeros((0, 2, 2))
         self.pos = self._starts(starts)  # (n, 2) [m]
         self._paths: list[NDArray[np.float64] | None] = [None] * self.n  # remaining waypoints (m, 2) each
@@ -280,9 +288,10 @@ class Movers:
             d_new = math.hypot(rx - nx, ry - ny)
             if d_new < self.options.yield_distance and d_new < math.hypot(rx - px, ry - py):
                 return True
-        for a, b in self._doors:  # into a closed door: its half thickness is well below 0.1 m
-            d_new = _segment_distance(new[None], a, b)[0]
-            if d_new < MOVER_RADIUS + 0.1 and d_new < _segment_distance(self.pos[i][None], a, b)[0]:
+        if len(self._doors):  # into a closed door (its half thickness is well below 0.1 m)
+            a, b = self._doors[:, 0], self._doors[:, 1]
+            d_new, d_now = _point_segments_distance(new, a, b), _point_segments_distance(self.pos[i], a, b)
+            if np.any((d_new < MOVER_RADIUS + 0.1) & (d_new < d_now)):
                 return True
         return False
 
@@ -298,7 +307,7 @@ class Movers:
         robots = [(float(x), float(y)) for x, y in np.asarray(robot_xy, dtype=float).reshape(-1, 2)]
         doors = np.zeros((0, 2, 2)) if closed_doors is None else np.asarray(closed_doors, dtype=float).reshape(-1, 2, 2)
         if len(doors) or len(self._doors):
-            key = tuple(np.round(doors, 3).ravel().tolist())
+            key = doors.tobytes()
             if key != self._door_key:
                 self._door_key, self._doors = key, doors
         opt = self.options
