@@ -16,6 +16,9 @@ Scan integration (:meth:`OccupancyMapper.integrate`):
 * Each cell is updated at most once per scan (a cell crossed by 100 beams gets one ``l_free``); a cell
   both hit and crossed in one scan gets ``l_occ`` only (occupied wins). Values are clamped to
   ``[l_min, l_max]``.
+* What moves away is forgotten: the clamp at ``l_max`` bounds how sure a cell can get, so a cell a person stood
+  in for any number of scans is free again after ``ceil((l_max - logit(free_threshold)) / -l_free)`` scans
+  whose beams cross it (10 with the defaults: 1 s at 10 Hz; ``tests/sim/mapping/test_mapper_clearing.py``).
 * The grid grows when a scan reaches beyond it: it is reallocated with ``grow_margin`` [m] beyond the
   needed extent on the sides that need it; cells keep their world coordinates (``origin`` moves by whole
   cells, and :attr:`UpdateInfo.shift` says by how many).
