@@ -2,12 +2,17 @@
 collisions; takes base velocity commands and timed arm trajectories.
 
     python -m services.sim_service --world NAME|PATH.yaml [--start X,Y,YAW] [--speed F|max] [--run-dir DIR]
-                                   [--arm-task SCENE]
+                                   [--arm-task SCENE] [--movers N] [--doors] [--seed S]
 
 With ``--arm-task`` the arm scene's obstacles are real bodies of the world (:mod:`sim.worlds.task_obstacles`):
 parked until the first arm trajectory arrives, then placed where the scene puts them for the arm as it stands,
 so that the arm touching one is a counted collision; their edges go out on ``sim/arm_obstacles`` for the
 recording.
+
+With ``--movers N`` N people walk through the world (:mod:`sim.worlds.movers`), with ``--doors`` a third of the
+world's doorways close and open (:mod:`sim.worlds.doors`), both seeded by ``--seed``; their positions go out on
+``sim/movers`` (10 Hz) and the closed doors on ``sim/doors`` (1 Hz and at every change). A touch is a collision
+of its kind ("mover", "door", "world").
 
 Sim time is the run's clock: everything is stamped with it. ``--speed 1`` keeps pace with the wall
 clock, ``--speed 4`` runs four times faster, ``--speed max`` as fast as the machine allows.
@@ -23,9 +28,10 @@ from pathlib import Path
 
 import numpy as np
 
+from sim.errors import MovingObstacleError
 from sim.robot.lidar import Lidar
-from sim.simulation import Simulation
-from sim.worlds import resolve_world, world_spec
+from sim.simulation import Simulation, contact_kind
+from sim.worlds import Doors, Movers, add_doors, add_movers, resolve_world, world_spec
 from sim.worlds.task_obstacles import add_task_obstacles, place_task_obstacles
 
 from .bus import BoundedQueue, BusConfig, Node, add_bus_arguments
@@ -62,7 +68,7 @@ class SimService:
         ns = 1e9
         self.periods = {"clock": int(ns / clock_hz), "odom": int(ns / odom_hz), "scan": int(ns / scan_hz),
                         "joint_states": int(ns / joints_hz), "ground_truth": int(ns / truth_hz),
-                        "world": int(world_period_s * ns)}
+                        "world": int(world_period_s * ns), "movers": int(ns / 10.0), "doors": int(ns / 1.0)}
         self.next_due = dict.fromkeys(self.periods, 0)
         # commands arrive on Zenoh's threads; they are queued and applied by the stepping thread only, so
         # a callback never waits for the physics (a blocked callback stalls the session's receive path)
@@ -83,6 +89,8 @@ class SimService:
         self.pace_limit: tuple[int, float] = (0, -math.inf)  # (sim ns the sim may not pass, wall time heard)
         self.released_heard = -math.inf  # the wall time heard of the last hold let go for silence
         self.collisions = 0  # contact events (a new touch), not steps in contact
+        self.collisions_by_kind = {"world": 0, "mover": 0, "door": 0}  # the same, by what was touched
+        self._doors_sent = -1  # the Doors.version last published
         self._touching: set[tuple[str, str]] = set()
         self.scan_ms: list[float] = []
         self.arm_runs: list[dict] = []  # per executed arm trajectory: duration and tracking error
@@ -184,6 +192,11 @@ class SimService:
             node.publish("scan", m.LaserScan(stamp_ns=now, angle_min=lid.angle_min,
                                              angle_increment=lid.angle_increment, sensor_x=lx, sensor_y=ly,
                                              sensor_yaw=lyaw, ranges=ranges))
+        if sim.movers is not None and self._due("movers", now):
+            node.publish("movers", m.Points(stamp_ns=now, points=sim.movers.positions, values=sim.movers.radii))
+        if sim.doors is not None and (self._due("doors", now) or sim.doors.version != self._doors_sent):
+            self._doors_sent = sim.doors.version
+            node.publish("doors", m.TreeEdges(stamp_ns=now, segments=sim.doors.closed_segments()))
         if self._due("world", now):
             self.world_msg.stamp_ns, self.world_msg.seq = now, 0
             node.publish("world", self.world_msg)
@@ -197,11 +210,14 @@ class SimService:
         self._touching = pairs
         if new:
             self.collisions += len(new)
-            c = contacts[0]
-            names = ", ".join(f"{r}-{w}" for r, w in sorted(new))
-            self.node.publish("collisions", m.Collision(count=len(contacts), bodies=names, x=c.position[0],
-                                                        y=c.position[1]))
-            self.node.warn(f"collision: {names} at ({c.position[0]:.2f}, {c.position[1]:.2f})")
+            for kind in sorted({contact_kind(w) for _, w in new}):  # one message per kind of thing touched
+                pairs_of_kind = sorted(pair for pair in new if contact_kind(pair[1]) == kind)
+                self.collisions_by_kind[kind] = self.collisions_by_kind.get(kind, 0) + len(pairs_of_kind)
+                c = next(c for c in contacts if (c.robot_geom, c.world_geom) in pairs_of_kind)
+                names = ", ".join(f"{r}-{w}" for r, w in pairs_of_kind)
+                self.node.publish("collisions", m.Collision(count=len(contacts), bodies=names, x=c.position[0],
+                                                            y=c.position[1], kind=kind))
+                self.node.warn(f"collision with a {kind}: {names} at ({c.position[0]:.2f}, {c.position[1]:.2f})")
 
     def on_pace(self, msg: m.PaceHold) -> None:
         """A decider says which sim time it has caught up with (stamp) and how far ahead the sim may run."""
@@ -292,7 +308,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--beams", type=int, default=360, help="lidar beams (default 360)")
     p.add_argument("--range", type=float, default=8.0, help="lidar range [m] (default 8)")
     p.add_argument("--noise", type=float, default=0.0, help="lidar range noise std [m] (default 0)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the lidar noise")
+    p.add_argument("--seed", type=int, default=0, help="seed of the lidar noise, the people and the doors")
+    p.add_argument("--movers", type=int, default=0, metavar="N", help="people walking through the world (default 0)")
+    p.add_argument("--doors", action="store_true", help="a third of the world's doorways close and open")
     p.add_argument("--run-dir", type=Path, default=None, help="write metrics/sim.json here at exit")
     p.add_argument("--arm-task", default="none", metavar="SCENE",
                    help="the arm scene whose obstacles become bodies of the world when the arm task starts "
@@ -311,8 +329,18 @@ def main(argv: list[str] | None = None) -> int:
         obstacles = resolve_arm_scene(args.arm_task).obstacles
     spec = world_spec(world)
     add_task_obstacles(spec, obstacles)
+    mover_rng, door_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(args.seed).spawn(2))
+    try:
+        movers = Movers(world, args.movers, mover_rng, robot_starts=[start[:2]]) if args.movers else None
+        doors = Doors(world, door_rng) if args.doors else None
+    except MovingObstacleError as exc:  # a negative count, no room for the people, a world without doorways
+        p.error(f"--movers/--doors: {exc}")
+    if movers is not None:
+        add_movers(spec, movers.n)
+    if doors is not None:
+        add_doors(spec, world)
     sim = Simulation(spec, start, lambda model: Lidar(model, n_beams=args.beams, max_range=args.range,
-                                                      noise_std=args.noise, rng=args.seed))
+                                                      noise_std=args.noise, rng=args.seed), movers=movers, doors=doors)
     with Node("sim", BusConfig.from_args(args), impl="mujoco") as node:
         service = SimService(node, sim, world_info(world), task_obstacles=obstacles, scan_hz=args.scan_hz,
                              odom_hz=args.odom_hz,
@@ -325,11 +353,16 @@ def main(argv: list[str] | None = None) -> int:
             service.running.set()
         node.ready()
         node.info(f"world {world.name}: {world.describe()}; start {start}; speed {args.speed}")
+        if movers is not None or doors is not None:
+            node.info(f"{args.movers} people walking; "
+                      + (f"doors {list(doors.active)} of {len(world.doors)} close and open" if doors else "no doors"))
         service.run(speed, args.max_sim_time)
         stepping = service.stepping_wall[1] - service.stepping_wall[0]
         write_service_metrics(args.run_dir, "sim", {
             "world": world.name, "sim_time_s": sim.time, "stepping_wall_time_s": stepping,
             "real_time_factor": sim.time / stepping if stepping > 0 else math.nan, "collisions": service.collisions,
+            "mover_collisions": service.collisions_by_kind["mover"],
+            "door_collisions": service.collisions_by_kind["door"],
             "scan_ms_median": float(np.median(service.scan_ms)) if service.scan_ms else None,
             "waits_for_controller": service.lag_waits, "arm_trajectories": service.arm_runs,
             "commands_refused": service.commands_refused, "commands_clamped": service.commands_clamped,
