@@ -220,12 +220,14 @@ class Simulation:
             mujoco.mj_step(self.model, self.data)
 
     def _step_moving_obstacles(self, dt: float) -> None:
-        robot_xy = np.array([self.base_pose()[:2]])  # (1, 2) [m]
+        robot_xy = self.data.qpos[self.idx.base_qpos[:2]].reshape(1, 2)  # (1, 2) [m]
         if self.doors is not None:
-            discs = [np.column_stack([robot_xy, [ROBOT_RADIUS]])]
-            if self.movers is not None:
-                discs.append(np.column_stack([self.movers.positions, self.movers.radii]))
-            self.doors.step(self.model, self.data, dt, np.concatenate(discs))
+            discs = np.zeros((0, 3))  # (k, 3) x, y, radius [m]: what a closing door must not hit
+            if self.doors.time + dt >= self.doors.next_change:
+                discs = np.array([[robot_xy[0, 0], robot_xy[0, 1], ROBOT_RADIUS]])
+                if self.movers is not None:
+                    discs = np.vstack([discs, np.column_stack([self.movers.positions, self.movers.radii])])
+            self.doors.step(self.model, self.data, dt, discs)
         if self.movers is not None:
             self.movers.step(self.model, self.data, dt, robot_xy,
                              self.doors.closed_segments() if self.doors is not None else None)

@@ -148,6 +148,11 @@ class Doors:
         self._ids: tuple[int, NDArray[np.int64]] | None = None
         self._segments: tuple[int, NDArray[np.float64]] = (-1, np.zeros((0, 2, 2)))
 
+    @property
+    def next_change(self) -> float:
+        """[s of sim time] when the schedule next wants a door to change (a postponed closing: now)."""
+        return float(self._due.min())
+
     def occupied(self, i: int, occupants: NDArray[np.float64]) -> bool:
         """True when a disc of ``occupants`` (k, 3) (x, y, radius [m]) reaches into doorway i grown by
         ``clearance``."""
@@ -164,14 +169,19 @@ class Doors:
         """Advance the schedule by ``dt`` [s] and put the doors where it says (``data.mocap_pos``).
 
         Args:
-            occupants: (k, 3) x, y, radius [m] of everything a door must not close onto (robots, people).
+            occupants: (k, 3) x, y, radius [m] of everything a door must not close onto (robots, people); only
+                looked at when a change is due (``next_change``), so a caller may pass () before then.
 
         Returns:
             True when a door closed or opened.
         """
         self.time += dt
-        discs = np.asarray(occupants, dtype=float).reshape(-1, 3)
         changed = False
+        if self.time < self._due.min():
+            if self._ids is None:
+                self.place(model, data)
+            return changed
+        discs = np.asarray(occupants, dtype=float).reshape(-1, 3)
         for i in self.active:
             if self.time < self._due[i]:
                 continue
