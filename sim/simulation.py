@@ -26,9 +26,9 @@ from .robot.constants import (
     ROBOT_GEOM_GROUP,
 )
 from .robot.model import RobotIndices, base_twist_to_ctrl
-from .worlds.constants import ROBOT_RADIUS
 from .worlds.doors import DOOR_NAME
 from .worlds.movers import MOVER_NAME
+from .worlds.moving import step_moving_obstacles
 
 if TYPE_CHECKING:
     from .worlds.doors import Doors
@@ -214,23 +214,11 @@ class Simulation:
         """Advance ``n`` physics steps, applying the commands. People and doors move once per call, by
         ``n`` timesteps, before the physics."""
         if self.movers is not None or self.doors is not None:
-            self._step_moving_obstacles(n * self.dt)
+            step_moving_obstacles(self.model, self.data, n * self.dt, self.data.qpos[self.idx.base_qpos[:2]],
+                                  self.movers, self.doors)
         for _ in range(n):
             self._apply_commands()
             mujoco.mj_step(self.model, self.data)
-
-    def _step_moving_obstacles(self, dt: float) -> None:
-        robot_xy = self.data.qpos[self.idx.base_qpos[:2]].reshape(1, 2)  # (1, 2) [m]
-        if self.doors is not None:
-            discs = np.zeros((0, 3))  # (k, 3) x, y, radius [m]: what a closing door must not hit
-            if self.doors.time + dt >= self.doors.next_change:
-                discs = np.array([[robot_xy[0, 0], robot_xy[0, 1], ROBOT_RADIUS]])
-                if self.movers is not None:
-                    discs = np.vstack([discs, np.column_stack([self.movers.positions, self.movers.radii])])
-            self.doors.step(self.model, self.data, dt, discs)
-        if self.movers is not None:
-            self.movers.step(self.model, self.data, dt, robot_xy,
-                             self.doors.closed_segments() if self.doors is not None else None)
 
     def _apply_commands(self) -> None:
         target = self._cmd if self.time - self._cmd_time <= CMD_TIMEOUT_S else np.zeros(3)

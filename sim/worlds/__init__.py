@@ -11,6 +11,7 @@
 * :mod:`~.task_obstacles`: the arm task's obstacles as MuJoCo bodies of the world;
 * :mod:`~.movers`: :func:`add_movers`, :class:`Movers` (people walking through the world, yielding to robots);
 * :mod:`~.doors`: :func:`add_doors`, :class:`Doors` (doors closing and opening on a seeded schedule);
+* :mod:`~.moving`: :func:`step_moving_obstacles` (people and doors stepped together, for any number of robots);
 * :mod:`~.constants`: the clearances, heights, kinds and the default world's file (``default.yaml`` here);
 * :mod:`sim.errors`: :class:`WorldError`, :class:`WorldFileError`.
 """
