@@ -15,7 +15,9 @@ How a person walks (:meth:`Movers.step`):
   both of its side cells are free, so the path never cuts a corner) and from every closed door;
 * at a speed drawn per walk in ``speed`` [m/s]; it pauses ``pause_s`` [s] (drawn) at each destination;
 * it yields: it does not step to within ``yield_distance`` (centre to centre) of a robot it is approaching, nor
-  into a closed door; it waits, and after ``give_up_s`` of waiting it walks to a new destination instead.
+  within ``PERSON_SPACING`` of another person it is approaching, nor into a closed door; it waits, and after
+  ``give_up_s`` of waiting for a robot or a door (``PERSON_GIVE_UP_S`` for a person) it walks to a new
+  destination instead, around the robots and people in its way.
 
 Everything random comes from the Generator given to :class:`Movers`: the same seed, world, robot starts and
 robot motion give the same walks.
@@ -46,6 +48,8 @@ __all__ = [
     "MOVER_HEIGHT",
     "MOVER_NAME",
     "MOVER_RADIUS",
+    "PERSON_GIVE_UP_S",
+    "PERSON_SPACING",
     "YIELD_DISTANCE",
     "MoverOptions",
     "Movers",
@@ -59,6 +63,12 @@ MOVER_HEIGHT = 1.7
 YIELD_DISTANCE = 0.9
 """[m] a person does not step to within this distance (its centre to a robot base's centre) of a robot it is
 approaching: the base's half diagonal (0.32 m) plus the person's radius (0.25 m) plus 0.33 m to spare."""
+PERSON_SPACING = 0.7
+"""[m] a person does not step to within this distance (centre to centre) of another person it is approaching: two
+radii (0.5 m) and 0.2 m between them."""
+PERSON_GIVE_UP_S = 1.0
+"""[s] a person waiting for another person walks elsewhere after this long (two facing each other in a doorway
+would otherwise both wait ``give_up_s``)."""
 MOVER_NAME = "mover_{}"
 """Name of person i's mocap body and of its geom."""
 MOVER_CONTYPE = 0
@@ -250,16 +260,17 @@ class Movers:
         i = int(np.clip(math.floor((xy[1] - self.world.origin[1]) / self._cell), 0, self._shape[0] - 1))
         return i, j
 
-    def _new_walk(self, i: int, avoid: Sequence[tuple[float, float]] = ()) -> None:
+    def _new_walk(self, i: int, avoid: Sequence[tuple[float, float, float]] = ()) -> None:
         """Person i walks from where it stands to a new destination (stays put, pausing, when none is reachable),
-        around the robots at ``avoid`` (k, 2) [m] (those it gave up waiting for) when given."""
+        around the discs ``avoid`` (k, 3) x, y, radius [m] (the robots and people it gave up waiting for)."""
         graph, walk = self._graph()
         cell = self._cell_of(self.pos[i])
         if not walk[cell]:
             cell = self._nearest_cell(walk, self.pos[i]) or cell
-        if len(avoid):  # no cell within the yield distance of those robots but the one it stands in
-            d = np.min(np.linalg.norm(self._centres[:, None] - np.asarray(avoid)[None], axis=2), axis=1)
-            near = d < self.options.yield_distance + 0.5 * self._cell
+        if len(avoid):  # no cell within those discs (grown by half a cell) but the one it stands in
+            disc = np.asarray(avoid, dtype=float).reshape(-1, 3)
+            near = np.any(np.linalg.norm(self._centres[:, None] - disc[None, :, :2], axis=2)
+                          < disc[:, 2] + 0.5 * self._cell, axis=1)
             walk = walk.copy()
             walk[self._node_cells[0][near], self._node_cells[1][near]] = False
             walk[cell] = self._walk[cell]
@@ -278,22 +289,28 @@ class Movers:
         chain = [k]
         while chain[-1] != src:
             chain.append(int(pred[chain[-1]]))
-        self._paths[i] = self._centres[chain[::-1]]
+        # from where it stands straight to the next cell (its own cell's centre may lie back towards what it avoids)
+        self._paths[i] = self._centres[chain[::-1][1:]]
         self.speed[i] = self.rng.uniform(*self.options.speed)
 
     # -- stepping -------------------------------------------------------------------------------------
-    def _blocked(self, i: int, new: NDArray[np.float64], robots: list[tuple[float, float]]) -> bool:
+    def _blocked(self, i: int, new: NDArray[np.float64], robots: list[tuple[float, float]]) -> float:
+        """0 when person i may step to ``new``; else how long [s] it waits before it walks elsewhere."""
         (nx, ny), (px, py) = new.tolist(), self.pos[i].tolist()
         for rx, ry in robots:
             d_new = math.hypot(rx - nx, ry - ny)
             if d_new < self.options.yield_distance and d_new < math.hypot(rx - px, ry - py):
-                return True
+                return self.options.give_up_s
         if len(self._doors):  # into a closed door (its half thickness is well below 0.1 m)
             a, b = self._doors[:, 0], self._doors[:, 1]
             d_new, d_now = _point_segments_distance(new, a, b), _point_segments_distance(self.pos[i], a, b)
             if np.any((d_new < MOVER_RADIUS + 0.1) & (d_new < d_now)):
-                return True
-        return False
+                return self.options.give_up_s
+        for j, (qx, qy) in enumerate(self.pos.tolist()):
+            d_new = math.hypot(qx - nx, qy - ny)
+            if j != i and d_new < PERSON_SPACING and d_new < math.hypot(qx - px, qy - py):
+                return PERSON_GIVE_UP_S
+        return 0.0
 
     def step(self, model: mujoco.MjModel, data: mujoco.MjData, dt: float, robot_xy: ArrayLike = (),
              closed_doors: ArrayLike | None = None) -> None:
@@ -319,13 +336,16 @@ class Movers:
                     self._new_walk(i)
                 continue
             new, rest = self._advance(self.pos[i], path, self.speed[i] * dt)
-            if self._blocked(i, new, robots):
+            patience = self._blocked(i, new, robots)
+            if patience > 0.0:
                 self.yields += 1
                 self._waited[i] += dt
-                if self._waited[i] >= opt.give_up_s:
+                if self._waited[i] >= patience:
                     self.give_ups += 1
                     self._waited[i] = 0.0
-                    self._new_walk(i, robots)
+                    discs = [(x, y, opt.yield_distance) for x, y in robots]
+                    discs += [(x, y, PERSON_SPACING) for j, (x, y) in enumerate(self.pos.tolist()) if j != i]
+                    self._new_walk(i, discs)
                 continue
             self._waited[i] = 0.0
             self.pos[i] = new

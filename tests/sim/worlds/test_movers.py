@@ -1,5 +1,6 @@
-"""People walking through a real MuJoCo world (sim.worlds.movers): at walking speed, in free space, yielding to a
-robot in their way without touching it, the same walks for the same seed, seen by the lidar, contacts classified."""
+"""People walking through a real MuJoCo world (sim.worlds.movers): at walking speed, in free space, apart from one
+another, yielding to a robot in their way without touching it, the same walks for the same seed, seen by the
+lidar, contacts classified."""
 
 from __future__ import annotations
 
@@ -14,7 +15,7 @@ from sim.errors import MovingObstacleError
 from sim.robot.lidar import Lidar
 from sim.simulation import Simulation, contact_kind
 from sim.worlds import MoverOptions, Movers, add_movers, resolve_world, world_spec
-from sim.worlds.movers import MOVER_RADIUS, YIELD_DISTANCE
+from sim.worlds.movers import MOVER_RADIUS, PERSON_SPACING, YIELD_DISTANCE
 
 DT = 0.01  # [s] one step of the people, as the sim service steps them (10 ms chunks)
 
@@ -61,6 +62,9 @@ def test_people_walk_at_walking_speed_in_free_space(world, clearance) -> None:
     rows = np.floor((track[..., 1] - world.origin[1]) / res).astype(int)
     margin = clearance[rows, cols] - res / math.sqrt(2.0)  # a point of a cell is at most res/sqrt2 from its centre
     assert margin.min() > MOVER_RADIUS, margin.min()
+    # people keep their distance from one another (they never step closer than PERSON_SPACING)
+    pair = np.linalg.norm(track[:, :, None] - track[:, None], axis=3) + np.eye(3) * 1e9
+    assert pair.min() >= PERSON_SPACING - 1e-9, pair.min()
 
 
 def test_people_are_deterministic_per_seed(world) -> None:
