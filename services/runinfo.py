@@ -62,7 +62,7 @@ def merge_metrics(run_dir: Path, extra: dict[str, Any]) -> Path:
     out["by_service"] = pieces
     # the headline figures, lifted from the pieces that own them
     sim = pieces.get("sim", {})
-    for key in ("sim_time_s", "real_time_factor", "collisions"):
+    for key in ("sim_time_s", "real_time_factor", "collisions", "mover_collisions", "door_collisions"):
         if key in sim:
             out[key] = sim[key]
     if "map_accuracy" in pieces.get("mapper", {}):
