@@ -68,7 +68,7 @@ def test_the_real_lidar_sees_a_person_and_the_map_forgets_it() -> None:
     spec = world_spec(world)
     add_movers(spec, 1)
     movers = Movers(world, 1, 0)
-    sim = Simulation(spec, world.start, Lidar)
+    sim = Simulation(spec, world.start, lambda model, _idx: Lidar(model))
     sx, sy, _ = world.start
     movers.pos[0] = (sx + 1.5, sy + 0.3)
     movers.place(sim.model, sim.data)

@@ -24,8 +24,8 @@ def world():
 def door_sim(world, options: DoorOptions, seed: int = 0, start=None, lidar: bool = False) -> Simulation:
     spec = world_spec(world)
     add_doors(spec, world)
-    return Simulation(spec, world.start if start is None else start, Lidar if lidar else None,
-                      doors=Doors(world, seed, options))
+    factory = (lambda model, _idx: Lidar(model)) if lidar else None
+    return Simulation(spec, world.start if start is None else start, factory, doors=Doors(world, seed, options))
 
 
 def test_doors_close_and_open_on_their_schedule(world) -> None:

@@ -115,7 +115,7 @@ def test_the_lidar_sees_a_person_and_touching_one_is_a_mover_contact(world) -> N
     spec = world_spec(world)
     add_movers(spec, 1)
     movers = Movers(world, 1, 0)
-    sim = Simulation(spec, world.start, Lidar, movers=movers)
+    sim = Simulation(spec, world.start, lambda model, _idx: Lidar(model), movers=movers)
     sx, sy, _ = world.start
     movers.pos[0] = (sx + 2.0, sy)  # 2 m ahead of the base, on the lidar's axis 0
     movers.place(sim.model, sim.data)
