@@ -362,7 +362,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--noise", type=float, default=0.0, help="lidar range noise std [m] (default 0)")
     p.add_argument("--seed", type=int, default=0, help="seed of the lidar noise, the people and the doors")
     p.add_argument("--movers", type=int, default=0, metavar="N", help="people walking through the world (default 0)")
-    p.add_argument("--doors", action="store_true", help="a third of the world's doorways close and open")
+    p.add_argument("--doors", nargs="?", const="1", default="0", choices=("0", "1"), metavar="0|1",
+                   help="a third of the world's doorways close and open (--doors or --doors 1; a launch file passes "
+                        "--doors {doors})")
     p.add_argument("--run-dir", type=Path, default=None, help="write metrics/sim.json here at exit")
     p.add_argument("--arm-task", default="none", metavar="SCENE",
                    help="the arm scene whose obstacles become bodies of the world when the arm task starts "
@@ -399,7 +401,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         movers = (Movers(world, args.movers, mover_rng, robot_starts=[p[:2] for p in starts]) if args.movers
                   else None)
-        doors = Doors(world, door_rng) if args.doors else None
+        doors = Doors(world, door_rng) if args.doors == "1" else None
     except MovingObstacleError as exc:  # a negative count, no room for the people, a world without doorways
         p.error(f"--movers/--doors: {exc}")
     if movers is not None:

@@ -12,6 +12,7 @@ import pytest
 
 from services.bus import BusConfig, Node, free_tcp_endpoint
 from services.bus import messages as m
+from services.supervisor.launch import load_launch, shipped_launch
 from sim.worlds import resolve_world
 from sim.worlds.movers import MOVER_RADIUS
 
@@ -59,7 +60,18 @@ def test_the_sim_publishes_people_and_doors(wait_for, tmp_path) -> None:
 
 def test_a_world_without_room_for_the_people_is_a_clear_error() -> None:
     out = subprocess.run([sys.executable, "-m", "services.sim_service", "--world", "default", "--movers", "500",
-                          "--no-wait"], check=False, capture_output=True, text=True, timeout=60)
+                          "--doors", "0", "--no-wait"], check=False, capture_output=True, text=True, timeout=60)
     assert out.returncode == 2
     assert "--movers/--doors: Movers: world 'default' has room for only" in out.stderr, out.stderr[-2000:]
     assert "Traceback" not in out.stderr
+
+
+@pytest.mark.parametrize("name", ["explore", "main", "tour"])
+def test_shipped_launch_files_pass_movers_and_doors_to_the_sim(name: str) -> None:
+    """`sapling explore/up/tour --movers N --doors` reach the sim's command line ({movers}, {doors} = 1 or 0)."""
+    sim = next(s for s in load_launch(shipped_launch(name)).services if s.name == "sim")
+    values = {k: "x" for k in ("world", "start", "speed", "max_sim_time", "seed", "robot", "run_dir", "arm_task",
+                               "robots", "starts", "impl", "python")}
+    values.update(movers="3", doors="1")
+    argv = sim.argv(values)
+    assert argv[argv.index("--movers") + 1] == "3" and argv[argv.index("--doors") + 1] == "1"
