@@ -151,6 +151,12 @@ class Movers:
             world's start).
         options: :class:`MoverOptions` (None: the defaults).
 
+    Attributes:
+        pos: (n, 2) [m] where the people are; writable (a test may put one somewhere, then :meth:`place`).
+        speed: (n,) [m/s] each one's speed on its current walk.
+        yields: steps a person waited for a robot, a person or a door (summed over people).
+        give_ups: walks abandoned after waiting (``give_up_s``, ``PERSON_GIVE_UP_S``).
+
     Raises:
         MovingObstacleError: an invalid argument, or a world without room for ``n`` people (the message says how
             many fit).
@@ -164,7 +170,7 @@ class Movers:
         self.world = world
         starts = np.asarray(world.start[:2] if robot_starts is None else robot_starts, dtype=float).reshape(-1, 2)
         res = world.resolution
-        self._f = f = max(1, round(opt.cell / res))
+        f = max(1, round(opt.cell / res))  # world cells per planning cell
         self._cell = f * res
         rows, cols = world.shape
         self._shape = (rows // f, cols // f)
