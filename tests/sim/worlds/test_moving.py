@@ -6,6 +6,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from sim.simulation import Simulation
 from sim.worlds import DoorOptions, Doors, Movers, add_doors, add_movers, resolve_world, world_spec
 from sim.worlds.movers import YIELD_DISTANCE
 from sim.worlds.moving import step_moving_obstacles
@@ -30,3 +31,23 @@ def test_doors_and_people_respect_every_robot_of_a_fleet() -> None:
     assert doors.closed.sum() >= len(world.doors) - 2 - 3  # the others closed (unless a person stood in one)
     assert changes >= 1 and doors.postponed >= 2
     assert closest >= YIELD_DISTANCE - 0.02, closest
+
+
+def test_a_fleet_simulation_steps_people_and_doors_with_every_robot() -> None:
+    """Simulation(starts=[two robots], movers, doors): the second robot stands in doorway 0, which stays open."""
+    world = resolve_world("default")
+    starts = [world.start, (*world.doors[0].center, 0.0)]
+    spec = world_spec(world, robots=2)
+    add_movers(spec, 2)
+    add_doors(spec, world)
+    movers = Movers(world, 2, 1, robot_starts=[s[:2] for s in starts])
+    doors = Doors(world, 1, DoorOptions(fraction=1.0, open_s=(0.5, 0.5), closed_s=(100.0, 100.0)))
+    sim = Simulation(spec, starts=starts, movers=movers, doors=doors)
+    first = movers.positions
+    kinds = set()
+    for _ in range(300):  # 3 s
+        sim.step(5)
+        kinds |= {c.kind for c in sim.contacts()}
+    assert not doors.closed[0] and doors.closed[1:].sum() >= len(world.doors) - 1 - 2
+    assert np.linalg.norm(movers.positions - first, axis=1).max() > 0.5
+    assert "door" not in kinds and "mover" not in kinds
