@@ -2,12 +2,17 @@
 collisions; takes base velocity commands and timed arm trajectories.
 
     python -m services.sim_service --world NAME|PATH.yaml [--start X,Y,YAW] [--speed F|max] [--run-dir DIR]
-                                   [--arm-task SCENE]
+                                   [--arm-task SCENE] [--movers N] [--doors] [--seed S]
 
 With ``--arm-task`` the arm scene's obstacles are real bodies of the world (:mod:`sim.worlds.task_obstacles`):
 parked until the first arm trajectory arrives, then placed where the scene puts them for the arm as it stands,
 so that the arm touching one is a counted collision; their edges go out on ``sim/arm_obstacles`` for the
 recording.
+
+With ``--movers N`` N people walk through the world (:mod:`sim.worlds.movers`), with ``--doors`` a third of the
+world's doorways close and open (:mod:`sim.worlds.doors`), both seeded by ``--seed``; their positions go out on
+``sim/movers`` (10 Hz) and the closed doors on ``sim/doors`` (1 Hz and at every change). A touch is a collision
+of its kind ("mover", "door", "world").
 
 Sim time is the run's clock: everything is stamped with it. ``--speed 1`` keeps pace with the wall
 clock, ``--speed 4`` runs four times faster, ``--speed max`` as fast as the machine allows.
@@ -23,10 +28,10 @@ from pathlib import Path
 
 import numpy as np
 
-from sim.errors import WorldError
+from sim.errors import MovingObstacleError, WorldError
 from sim.robot.lidar import Lidar
-from sim.simulation import Contact, Simulation
-from sim.worlds import resolve_world, world_spec
+from sim.simulation import Simulation
+from sim.worlds import Doors, Movers, add_doors, add_movers, resolve_world, world_spec
 from sim.worlds.fleet import FLEET_SPACING, check_starts, fleet_starts, parse_starts
 from sim.worlds.task_obstacles import add_task_obstacles, place_task_obstacles
 
@@ -69,7 +74,7 @@ class SimService:
         ns = 1e9
         self.periods = {"clock": int(ns / clock_hz), "odom": int(ns / odom_hz), "scan": int(ns / scan_hz),
                         "joint_states": int(ns / joints_hz), "ground_truth": int(ns / truth_hz),
-                        "world": int(world_period_s * ns)}
+                        "world": int(world_period_s * ns), "movers": int(ns / 10.0), "doors": int(ns / 1.0)}
         self.next_due = dict.fromkeys(self.periods, 0)
         # commands arrive on Zenoh's threads; they are queued and applied by the stepping thread only, so
         # a callback never waits for the physics (a blocked callback stalls the session's receive path)
@@ -93,6 +98,7 @@ class SimService:
         self.collisions = 0  # contact events (a new touch), not steps in contact
         self.collisions_by_kind: dict[str, int] = {}  # world, robot, mover, door -> contact events
         self.collisions_by_robot = [0] * n
+        self._doors_sent = -1  # the Doors.version last published
         self._touching: set[tuple[str, str]] = set()
         self.scan_ms: list[float] = []
         self.arm_runs: list[dict] = []  # per executed arm trajectory: duration and tracking error
@@ -209,6 +215,11 @@ class SimService:
                 node.publish(keys.scan, m.LaserScan(stamp_ns=now, angle_min=lid.angle_min,
                                                     angle_increment=lid.angle_increment, sensor_x=lx, sensor_y=ly,
                                                     sensor_yaw=lyaw, ranges=ranges))
+        if sim.movers is not None and self._due("movers", now):
+            node.publish("movers", m.Points(stamp_ns=now, points=sim.movers.positions, values=sim.movers.radii))
+        if sim.doors is not None and (self._due("doors", now) or sim.doors.version != self._doors_sent):
+            self._doors_sent = sim.doors.version
+            node.publish("doors", m.TreeEdges(stamp_ns=now, segments=sim.doors.closed_segments()))
         if self._due("world", now):
             self.world_msg.stamp_ns, self.world_msg.seq = now, 0
             node.publish("world", self.world_msg)
@@ -227,7 +238,7 @@ class SimService:
         for c in contacts:
             if (c.robot_geom, c.world_geom) not in new:
                 continue
-            kind = contact_kind(c)
+            kind = c.kind
             self.collisions_by_kind[kind] = self.collisions_by_kind.get(kind, 0) + 1
             robots = [c.robot] if c.other < 0 else [c.robot, c.other]
             for r in robots:
@@ -308,16 +319,6 @@ class SimService:
                     time.sleep(ahead)
 
 
-def contact_kind(contact: Contact) -> str:
-    """What a robot touched: "robot" (another of the fleet), "mover", "door" or "world" (by the geom's name)."""
-    if contact.other >= 0:
-        return "robot"
-    for kind in ("mover", "door"):
-        if contact.world_geom.startswith(f"{kind}_"):
-            return kind
-    return "world"
-
-
 def world_info(world) -> m.WorldInfo:
     """The WorldInfo message of a world."""
     return m.WorldInfo(name=world.name, boxes=np.asarray(world.boxes, dtype=float))
@@ -359,7 +360,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--beams", type=int, default=360, help="lidar beams (default 360)")
     p.add_argument("--range", type=float, default=8.0, help="lidar range [m] (default 8)")
     p.add_argument("--noise", type=float, default=0.0, help="lidar range noise std [m] (default 0)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the lidar noise")
+    p.add_argument("--seed", type=int, default=0, help="seed of the lidar noise, the people and the doors")
+    p.add_argument("--movers", type=int, default=0, metavar="N", help="people walking through the world (default 0)")
+    p.add_argument("--doors", nargs="?", const="1", default="0", choices=("0", "1"), metavar="0|1",
+                   help="a third of the world's doorways close and open (--doors or --doors 1; a launch file passes "
+                        "--doors {doors})")
     p.add_argument("--run-dir", type=Path, default=None, help="write metrics/sim.json here at exit")
     p.add_argument("--arm-task", default="none", metavar="SCENE",
                    help="the arm scene whose obstacles become bodies of the world when the arm task starts "
@@ -392,12 +397,23 @@ def main(argv: list[str] | None = None) -> int:
         obstacles = resolve_arm_scene(args.arm_task).obstacles
     spec = world_spec(world, robots=len(starts))
     add_task_obstacles(spec, obstacles)
+    mover_rng, door_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(args.seed).spawn(2))
+    try:
+        movers = (Movers(world, args.movers, mover_rng, robot_starts=[p[:2] for p in starts]) if args.movers
+                  else None)
+        doors = Doors(world, door_rng) if args.doors == "1" else None
+    except MovingObstacleError as exc:  # a negative count, no room for the people, a world without doorways
+        p.error(f"--movers/--doors: {exc}")
+    if movers is not None:
+        add_movers(spec, movers.n)
+    if doors is not None:
+        add_doors(spec, world)
 
     def lidar(model, idx):  # each robot's own, passing through its own base body (a fleet robot's shell)
         return Lidar(model, model.site(idx.lidar_site).name, n_beams=args.beams, max_range=args.range,
                      noise_std=args.noise, exclude_body=idx.base_body, rng=args.seed + idx.base_body)
 
-    sim = Simulation(spec, lidar_factory=lidar, starts=starts)
+    sim = Simulation(spec, lidar_factory=lidar, starts=starts, movers=movers, doors=doors)
     with Node("sim", BusConfig.from_args(args), impl="mujoco") as node:
         service = SimService(node, sim, world_info(world), task_obstacles=obstacles, scan_hz=args.scan_hz,
                              odom_hz=args.odom_hz, joints_hz=args.odom_hz, names=names or None)
@@ -411,6 +427,9 @@ def main(argv: list[str] | None = None) -> int:
                   + (f"start {start}" if len(starts) == 1 else
                      "robots " + ", ".join(f"{n} at {p}" for n, p in zip(service.names, starts, strict=True)))
                   + f"; speed {args.speed}")
+        if movers is not None or doors is not None:
+            node.info(f"{args.movers} people walking; "
+                      + (f"doors {list(doors.active)} of {len(world.doors)} close and open" if doors else "no doors"))
         service.run(speed, args.max_sim_time)
         stepping = service.stepping_wall[1] - service.stepping_wall[0]
         write_service_metrics(args.run_dir, "sim", {
@@ -420,6 +439,8 @@ def main(argv: list[str] | None = None) -> int:
             "robot_robot_collisions": service.collisions_by_kind.get("robot", 0),
             "robots": [{"name": n, "start": list(p), "collisions": c} for n, p, c in
                        zip(service.names, starts, service.collisions_by_robot, strict=True)],
+            "mover_collisions": service.collisions_by_kind.get("mover", 0),
+            "door_collisions": service.collisions_by_kind.get("door", 0),
             "scan_ms_median": float(np.median(service.scan_ms)) if service.scan_ms else None,
             "waits_for_controller": service.lag_waits, "arm_trajectories": service.arm_runs,
             "commands_refused": service.commands_refused, "commands_clamped": service.commands_clamped,

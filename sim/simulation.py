@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import TYPE_CHECKING, Literal, Protocol
 
 import mujoco
 import numpy as np
@@ -27,8 +27,17 @@ from .robot.constants import (
     ROBOT_GEOM_GROUP,
 )
 from .robot.model import RobotIndices, base_twist_to_ctrl, fleet_prefix, fleet_size
+from .worlds.doors import DOOR_NAME
+from .worlds.movers import MOVER_NAME
+from .worlds.moving import step_moving_obstacles
 
-__all__ = ["CMD_TIMEOUT_S", "Contact", "RobotState", "Scanner", "Simulation"]
+if TYPE_CHECKING:
+    from .worlds.doors import Doors
+    from .worlds.movers import Movers
+
+__all__ = ["CMD_TIMEOUT_S", "Contact", "ContactKind", "RobotState", "Scanner", "Simulation", "contact_kind"]
+
+ContactKind = Literal["world", "robot", "mover", "door"]
 
 #: A base command older than this (sim time) is dropped and the base brakes to a stop.
 CMD_TIMEOUT_S = 0.5
@@ -54,6 +63,17 @@ class Contact:
     depth: float  # penetration [m] (> 0 when the geoms overlap)
     robot: int = 0  # the fleet index of the robot whose geom ``robot_geom`` is
     other: int = -1  # the other robot's fleet index, -1: the world
+    kind: ContactKind = "world"  # "robot" when other >= 0, else contact_kind(world_geom)
+
+
+def contact_kind(world_geom: str) -> ContactKind:
+    """What a world geom is, by its name: ``"mover"`` (a person, ``mover_<i>``: :mod:`sim.worlds.movers`), ``"door"``
+    (``door_<i>``: :mod:`sim.worlds.doors`) or ``"world"`` (walls, furniture, anything else)."""
+    if world_geom.startswith(MOVER_NAME.format("")):
+        return "mover"
+    if world_geom.startswith(DOOR_NAME.format("")):
+        return "door"
+    return "world"
 
 
 @dataclass
@@ -81,11 +101,16 @@ class Simulation:
         lidar_factory: builds a robot's lidar from the compiled model and the robot's indices (optional).
         floor_geom: the floor's geom name, ignored in contact reports.
         starts: every robot's initial pose (a fleet's; overrides ``start``), one per robot of the model.
+        movers: people walking in the world (:class:`sim.worlds.movers.Movers`; the model built with
+            :func:`sim.worlds.movers.add_movers`), stepped by :meth:`step`; they yield to every robot.
+        doors: doors closing and opening (:class:`sim.worlds.doors.Doors`; the model built with
+            :func:`sim.worlds.doors.add_doors`), stepped by :meth:`step`; they never close onto a robot or a person.
     """
 
     def __init__(self, model: mujoco.MjSpec | mujoco.MjModel | str, start: tuple[float, float, float] = (0.0, 0.0, 0.0),
                  lidar_factory: Callable[[mujoco.MjModel, RobotIndices], Scanner] | None = None,
-                 floor_geom: str = "floor", starts: Sequence[tuple[float, float, float]] | None = None) -> None:
+                 floor_geom: str = "floor", starts: Sequence[tuple[float, float, float]] | None = None,
+                 movers: Movers | None = None, doors: Doors | None = None) -> None:
         if isinstance(model, mujoco.MjSpec):
             model = model.compile()
         elif isinstance(model, str):
@@ -108,6 +133,8 @@ class Simulation:
         roots = {r.idx.base_body: r.index for r in self.robots}
         # (ngeom,) the fleet index of the robot a geom belongs to, -1 for the world's
         self._geom_robot = np.array([roots.get(int(self.model.body_rootid[b]), -1) for b in self.model.geom_bodyid])
+        self.movers = movers
+        self.doors = doors
         self.reset(starts)
 
     # -- state ------------------------------------------------------------------------------------
@@ -124,6 +151,10 @@ class Simulation:
             r.applied[:] = 0.0
             r.cmd_time = -math.inf
             r.traj = None
+        if self.movers is not None:
+            self.movers.place(self.model, self.data)
+        if self.doors is not None:
+            self.doors.place(self.model, self.data)
         mujoco.mj_forward(self.model, self.data)
 
     @property
@@ -218,7 +249,11 @@ class Simulation:
 
     # -- stepping ---------------------------------------------------------------------------------
     def step(self, n: int = 1) -> None:
-        """Advance ``n`` physics steps, applying the commands."""
+        """Advance ``n`` physics steps, applying the commands. People and doors move once per call, by
+        ``n`` timesteps, before the physics."""
+        if self.movers is not None or self.doors is not None:
+            robot_xy = np.array([self.data.qpos[r.idx.base_qpos[:2]] for r in self.robots])  # (k, 2) [m]
+            step_moving_obstacles(self.model, self.data, n * self.dt, robot_xy, self.movers, self.doors)
         for _ in range(n):
             for r in self.robots:
                 self._apply_commands(r)
@@ -261,8 +296,8 @@ class Simulation:
                 continue
             robot, world = (g1, g2) if o1 >= 0 and (o2 < 0 or o1 < o2) else (g2, g1)
             other = int(self._geom_robot[world])
+            world_name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, world) or f"geom{world}"
             out.append(Contact(mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, robot) or f"geom{robot}",
-                               mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, world) or f"geom{world}",
-                               tuple(float(v) for v in c.pos), float(-c.dist), int(self._geom_robot[robot]),
-                               other))
+                               world_name, tuple(float(v) for v in c.pos), float(-c.dist), int(self._geom_robot[robot]),
+                               other, "robot" if other >= 0 else contact_kind(world_name)))
         return out
