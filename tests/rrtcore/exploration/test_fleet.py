@@ -45,12 +45,18 @@ def test_the_fleet_assigner_sends_two_robots_to_different_frontiers_and_the_base
     assert b0[0] > 5.0 and b1[0] > 5.0, (b0, b1)  # both race to the nearer end
 
 
-def test_a_robot_stopped_by_another_waits_instead_of_replanning_then_goes_on() -> None:
+def on_their_way(a_x: float, b_x: float) -> tuple[Fleet, list[FakePort]]:
+    """A coordinated fleet after its first decisions, robot0 at ``a_x`` and robot1 at ``b_x`` on y = 2 m."""
     f, ports = fleet(coordinated=True)
     f.cycle(1.0)
+    f.members[0].set_pose(a_x, 2.0, 0.0)
+    f.members[1].set_pose(b_x, 2.0, 0.0)
+    return f, ports
+
+
+def test_a_robot_stopped_by_another_waits_instead_of_replanning_then_goes_on() -> None:
+    f, ports = on_their_way(3.6, 3.0)
     a, b = f.members
-    b.set_pose(3.0, 2.0, 0.0)
-    a.set_pose(3.6, 2.0, 0.0)
     requests = len(ports[0].requests)
     a.set_nav(NavStatus("blocked", a.path_seq, "an obstacle at (3.25, 2.00) is on the path ahead"))
     f.cycle(2.0)
@@ -65,11 +71,8 @@ def test_a_robot_stopped_by_another_waits_instead_of_replanning_then_goes_on() -
 
 
 def test_of_two_robots_blocking_each_other_the_later_backs_off_and_a_wait_ends_by_itself() -> None:
-    f, ports = fleet(coordinated=True)
-    f.cycle(1.0)
+    f, ports = on_their_way(3.2, 2.6)
     a, b = f.members
-    b.set_pose(2.6, 2.0, 0.0)
-    a.set_pose(3.2, 2.0, 0.0)
     a.set_nav(NavStatus("blocked", a.path_seq, "an obstacle at (2.85, 2.00) is within 0.3 m of the base ahead"))
     b.set_nav(NavStatus("blocked", b.path_seq, "an obstacle at (2.95, 2.00) is within 0.3 m of the base ahead"))
     f.cycle(2.0)
@@ -83,10 +86,8 @@ def test_of_two_robots_blocking_each_other_the_later_backs_off_and_a_wait_ends_b
 
 
 def test_a_robot_that_yielded_too_often_for_one_goal_handles_the_block_as_any_other() -> None:
-    f, ports = fleet(coordinated=True)
-    f.cycle(1.0)
-    a, b = f.members
-    b.set_pose(3.0, 2.0, 0.0)
+    f, ports = on_their_way(3.6, 3.0)
+    a = f.members[0]
     t = 2.0
     for _ in range(MAX_YIELDS):
         a.set_pose(3.6, 2.0, 0.0)
