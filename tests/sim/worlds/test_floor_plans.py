@@ -104,3 +104,14 @@ def test_doorways_are_wide_enough_and_open(plan, size: tuple[float, float]) -> N
     assert min(p.door_widths) * p.res > 2 * (BASE_INFLATION + p.res * math.sqrt(2.0))
     if plan is not hall_layout:
         assert len(layout.doors) >= 20
+
+
+@pytest.mark.parametrize("name", list(HELD_OUT))
+def test_held_out_world_compiles_in_mujoco(name: str) -> None:
+    import mujoco
+
+    from sim.worlds import world_mjcf
+
+    world = resolve_world(name)
+    model = mujoco.MjModel.from_xml_string(world_mjcf(world))
+    assert model.ngeom == len(world.boxes) + 1  # the boxes and the floor
