@@ -269,6 +269,9 @@ def main(argv: list[str] | None = None) -> int:
         p.error("--robots needs fleet sizes >= 1 and --coordination fleet and/or none")
     fleets = [(n, c) for n in sizes for c in (hows if n > 1 else ["fleet"])]
     args.out.mkdir(parents=True, exist_ok=True)
+    # the kernels compile into numba's cache first: a fresh clone's first run compiled them in its first decision
+    # cycle, while its sim ran on (60 s of sim time with the robot standing at the start, on campus)
+    subprocess.run([sys.executable, "-m", "rrtcore.kernels.warm", "--quiet"], check=False)
     runs = []
     total = len(worlds) * len(assigners) * args.seeds * len(fleets)
     for world in worlds:
