@@ -41,6 +41,8 @@ what went wrong. Invalid arguments (an unknown planner or retiming name, bad opt
 
 from __future__ import annotations
 
+import contextlib
+import dataclasses
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -461,7 +463,7 @@ def _min_clearance(model: ArmCollisionModel, qs: NDArray[np.float64], stride: in
 
 
 # ------------------------------------------------------------------------------------------------ plan_arm
-_WARM: set[str] = set()
+_WARM: set[str | tuple[str, str]] = set()
 
 
 def _warm_up(method: str) -> float:
@@ -506,6 +508,13 @@ def plan_arm(scene: ArmScene, planner: str = "p_rrt_star", retime: str = "toppra
     search_opt = opt.search if opt.search is not None else TaskPlannerOptions()
     result = ArmPlanResult(False, "", planner, retime, holds_orientation=planner != "rrt_connect_joint")
     result.setup_s = _warm_up(retime)
+    if ("search", planner) not in _WARM:  # a short search first: the kernels only the search and smoothing call
+        t_warm = time.perf_counter()  # (numba compiles them on a machine's first run) compile outside the budget
+        _WARM.add(("search", planner))
+        with contextlib.suppress(_Failure, ArmPlanningError, IKError, ArmCollisionError):  # found or not: a warm-up
+            _run(scene, planner, retime, int(seed), opt, dataclasses.replace(search_opt, max_iterations=50),
+                 ArmPlanResult(False, "", planner, retime))
+        result.setup_s += time.perf_counter() - t_warm
     t_start = time.perf_counter()
     try:
         _run(scene, planner, retime, int(seed), opt, search_opt, result)
