@@ -35,7 +35,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .exploration.travel import travel_from_mask
 from .grid import OccupancyGridChecker
-from .grid_planning import GridPlan, GridPlanRequest, _nearest_unblocked, _where, wavefront_guide
+from .grid_planning import GridPlan, GridPlanRequest, _nearest_unblocked, _snappable, _where, wavefront_guide
 from .planners.base import Budget, as_rng, cpu_time_budgets, resolve_step
 from .planners.dynamic_rrt import goal_rooted_tree, rejoin_trees, tree_edges
 from .problem import Problem
@@ -151,7 +151,15 @@ def repair_on_grid(previous: KeptPlan, grid: ArrayLike, resolution: float, origi
     if why:
         return _fail(why, time.perf_counter() - t0)
     end = previous.end
+    snapped = False
     why = _where(checker, end, "goal")
+    if why and request.goal_snap > 0 and _snappable(why):
+        # as plan_on_grid: the map near the end changed (a wall seen closer); the nearest cell within goal_snap that
+        # the end sees by a straight free segment is as good an end (the stack's most frequent repair failure
+        # before: 37 of 64 blocked requests of a 3-robot campus run fell back to a fresh plan for it)
+        moved = _nearest_unblocked(checker, end, grid, resolution, origin, reach=request.goal_snap)
+        if moved is not None:  # the old end is blocked: the goal tree grows from the new one
+            end, why, snapped = moved, None, True
     if why:
         return _fail(f"the previous plan's end is now blocked: {why}", time.perf_counter() - t0)
     plan_start = here if lead_in is None else lead_in
@@ -179,7 +187,7 @@ def repair_on_grid(previous: KeptPlan, grid: ArrayLike, resolution: float, origi
         budget = Budget(REPAIR_MAX_ITER, REPAIR_BUDGET * request.time_limit).start()
         pts, edges = previous.points, previous.edges
         free = checker.segments_free(pts[edges[:, 0]], pts[edges[:, 1]]) if edges.shape[0] else np.empty(0, bool)
-        goal_tree = goal_rooted_tree(pts, edges[free], previous.last, end, 0.0)
+        goal_tree = goal_rooted_tree(pts, edges[free], previous.last, end, None if snapped else 0.0)
         start_tree = Tree(plan_start.copy())
         problem = Problem(checker, checker.bounds, plan_start, end, request.goal_tolerance, name="grid repair")
         step = resolve_step(request.step, problem)

@@ -113,6 +113,19 @@ def test_a_plan_kept_without_its_tree_repairs_from_its_path(planned) -> None:
     assert checker.segments_free(plan.path[:-1], plan.path[1:]).all()
 
 
+def test_an_end_a_new_wall_puts_inside_the_inflation_moves_by_the_goal_snap(planned) -> None:
+    kept = keep_plan(planned, request(), RES)
+    robot = point_at(planned.path, 2.0)
+    end = planned.raw_path[-1]
+    near = with_box(corridor(), np.array([end[0] + 0.4, end[1]]), 0.1)  # a wall seen 0.3 m beyond the end
+    checker = OccupancyGridChecker(near, RES, (0.0, 0.0), inflation_radius=INFLATION)
+    assert not checker.point_free(end)  # the old end is in the new inflation
+    plan = repair_on_grid(kept, near, RES, (0.0, 0.0), robot, request(tuple(robot)), rng=6)
+    assert plan.success, plan.error
+    assert checker.segments_free(plan.path[:-1], plan.path[1:]).all()
+    assert np.linalg.norm(plan.path[-1] - end) <= request().goal_snap + 1e-9
+
+
 def test_a_repair_fails_with_a_reason(planned) -> None:
     kept = keep_plan(planned, request(), RES)
     robot = point_at(planned.path, 2.0)
