@@ -235,9 +235,11 @@ class SimService:
         if not new:
             return
         self.collisions += len(new)
+        first = {}  # a new touching pair's first contact point (two boxes touch at up to four)
         for c in contacts:
-            if (c.robot_geom, c.world_geom) not in new:
-                continue
+            first.setdefault((c.robot_geom, c.world_geom), c)
+        for pair in sorted(new):
+            c = first[pair]
             kind = c.kind
             self.collisions_by_kind[kind] = self.collisions_by_kind.get(kind, 0) + 1
             robots = [c.robot] if c.other < 0 else [c.robot, c.other]
