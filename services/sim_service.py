@@ -32,7 +32,7 @@ from sim.errors import MovingObstacleError, WorldError
 from sim.robot.lidar import Lidar
 from sim.simulation import Simulation
 from sim.worlds import Doors, Movers, add_doors, add_movers, resolve_world, world_spec
-from sim.worlds.fleet import FLEET_SPACING, check_starts, fleet_starts, parse_starts
+from sim.worlds.fleet import FLEET_SPACING, fleet_start_poses
 from sim.worlds.task_obstacles import add_task_obstacles, place_task_obstacles
 
 from .bus import BoundedQueue, BusConfig, Node, add_bus_arguments, robot_names
@@ -326,21 +326,6 @@ def world_info(world) -> m.WorldInfo:
     return m.WorldInfo(name=world.name, boxes=np.asarray(world.boxes, dtype=float))
 
 
-def fleet_start_poses(world, start: tuple, n: int, text: str = "") -> list[tuple[float, float, float]]:
-    """The fleet's start poses: ``text`` (``X,Y,YAW;...``, one per robot) or ``start`` then free cells near it;
-    raises ValueError / WorldError saying what is wrong."""
-    if text:
-        starts = parse_starts(text)
-        if len(starts) != n:
-            raise ValueError(f"--starts gives {len(starts)} pose(s) for {n} robot(s)")
-    else:
-        starts = [tuple(start), *fleet_starts(world, n)[1:]] if n > 1 else [tuple(start)]
-    problems = check_starts(world, starts) if n > 1 else []
-    if problems:
-        raise ValueError("; ".join(problems))
-    return starts
-
-
 def parse_speed(text: str) -> float | None:
     if text == "max":
         return None
@@ -389,7 +374,7 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:
         p.error(f"--robots: {exc}")
     try:
-        starts = fleet_start_poses(world, start, max(1, len(names)), args.starts)
+        starts = fleet_start_poses(world, max(1, len(names)), start, args.starts)
     except (ValueError, WorldError) as exc:
         p.error(str(exc))
     obstacles: tuple = ()

@@ -294,11 +294,12 @@ class Explorer:
         for reply in replies:
             self._planned(reply)
 
-    def cycle(self, now_s: float) -> str | None:
-        """One decision cycle at sim time ``now_s`` [s]; returns why exploration is over, or None."""
+    def cycle(self, now_s: float, coverage: float | None = None) -> str | None:
+        """One decision cycle at sim time ``now_s`` [s]; returns why exploration is over, or None. ``coverage``:
+        the latest map's, when the caller measured it already (a fleet's robots share one map)."""
         self.apply_replies()
         got = self.port.latest_map()
-        cov = 0.0 if got is None else self.meter.coverage(*got[0])
+        cov = 0.0 if got is None else coverage if coverage is not None else self.meter.coverage(*got[0])
         self.curve.append([round(now_s, 3), round(cov, 5)])
         if got is None or self.pose is None or self.planning:
             return None

@@ -121,10 +121,13 @@ class Fleet:
         """One decision cycle of every robot at sim time ``now_s`` [s]; why exploration is over, or None."""
         if len(self.members) > 1:
             self._yield(now_s)
+        coverage = None  # the one map's, measured by the first robot's cycle for all
         for i, member in enumerate(self.members):
             if self.coordinated and len(self.members) > 1:
                 member.assigner.set_claims(self.claims_for(i))
-            reason = member.cycle(now_s)
+            reason = member.cycle(now_s, coverage)
+            if coverage is None and member.curve:
+                coverage = member.curve[-1][1]
             if reason is None:
                 self.done.pop(i, None)
             else:

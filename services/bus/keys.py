@@ -212,7 +212,8 @@ class Keys:
 
     @property
     def everything(self) -> str:
-        """Wildcard over every key of this robot (what the recorder subscribes to)."""
+        """Wildcard over every key of the run's namespace (the recorder subscribes to it and to each fleet robot's
+        ``member(name).everything``)."""
         return f"{self.prefix}/**"
 
 

@@ -121,25 +121,15 @@ def _fleet_values(args: argparse.Namespace, world) -> tuple[list[str], list[str]
     if not 0 <= movers <= 50:
         raise CommandError(f"--movers must be 0 to 50, got {movers}")
     from sim.errors import WorldError
-    from sim.worlds.fleet import check_starts, fleet_starts, parse_starts
+    from sim.worlds.fleet import fleet_start_poses
 
     names = fleet_names(args.robot, n)
-    text = getattr(args, "starts", None)
-    try:
-        if text:
-            poses = parse_starts(text)
-            if len(poses) != n:
-                raise ValueError(f"it gives {len(poses)} pose(s) for --robots {n}")
-        elif n > 1:
-            first = tuple(float(v) for v in args.start.split(",")) if args.start else world.start
-            poses = [first, *fleet_starts(world, n)[1:]]
-        else:
-            poses = []
+    text = getattr(args, "starts", None) or ""
+    first = tuple(float(v) for v in args.start.split(",")) if args.start else None
+    try:  # a robot alone without --starts keeps --start (the launch file's {start})
+        poses = fleet_start_poses(world, n, first, text) if n > 1 or text else []
     except (ValueError, WorldError) as exc:
         raise CommandError(f"--starts: {exc}") from None
-    problems = check_starts(world, poses) if poses else []
-    if problems:
-        raise CommandError(f"--starts: {'; '.join(problems)}")
     starts = [",".join(f"{v:g}" for v in pose) for pose in poses]
     values = {"robots": ",".join(names), "starts": ";".join(starts), "movers": str(movers),
               "doors": "1" if getattr(args, "doors", False) else "0",

@@ -15,7 +15,7 @@ from ..errors import WorldError
 from .constants import START_CLEARANCE
 from .world import World, tour_violations
 
-__all__ = ["FLEET_SPACING", "check_starts", "fleet_starts", "parse_starts"]
+__all__ = ["FLEET_SPACING", "check_starts", "fleet_start_poses", "fleet_starts", "parse_starts"]
 
 FLEET_SPACING = 1.2
 """[m] the least distance between two robots' starts (base centre to centre): two bases (0.5 x 0.4 m) with
@@ -86,3 +86,21 @@ def check_starts(world: World, starts: list[tuple[float, float, float]], spacing
                 problems.append(f"starts {j + 1} and {i + 1} are {d:.2f} m apart (at least {spacing:g} m: the "
                                 "bases would touch)")
     return problems
+
+
+def fleet_start_poses(world: World, n: int, first: tuple[float, float, float] | None = None,
+                      text: str = "") -> list[tuple[float, float, float]]:
+    """The ``n`` robots' start poses: ``text`` (``X,Y,YAW;...``, one per robot), or ``first`` (default: the
+    world's start) and then free cells near it (:func:`fleet_starts`), checked (:func:`check_starts`) when there is
+    more than one robot or ``text`` names them. Raises ValueError / WorldError saying what is wrong."""
+    if text:
+        starts = parse_starts(text)
+        if len(starts) != n:
+            raise ValueError(f"it gives {len(starts)} pose(s) for {n} robot(s)")
+    else:
+        head = tuple(float(v) for v in (first if first is not None else world.start))
+        starts = [head, *fleet_starts(world, n)[1:]] if n > 1 else [head]  # type: ignore[list-item]
+    problems = check_starts(world, starts) if n > 1 or text else []
+    if problems:
+        raise ValueError("; ".join(problems))
+    return starts

@@ -176,7 +176,7 @@ def test_a_request_may_plan_at_a_smaller_inflation(planner: Node) -> None:
 
 
 @pytest.mark.slow
-def test_a_blocked_robot_gets_its_plan_repaired(bus_pair, tmp_path: Path) -> None:
+def test_a_blocked_robot_gets_its_plan_repaired(bus_pair, tmp_path: Path, wait_for) -> None:
     """PlanRequest.repair: the robot's latest plan is repaired on the blocked map (PlanReply.repaired), a fresh
     plan is timed beside it (fresh_plan_time_s), the path shows on the robot's own key, and the counts reach
     metrics/global_planner.json at exit."""
@@ -212,9 +212,7 @@ def test_a_blocked_robot_gets_its_plan_repaired(bus_pair, tmp_path: Path) -> Non
         ask.robot = "r2"
         other = planner.request("plan", ask, timeout_s=20)
         assert not other.repaired and other.path.shape[0] >= 2
-        deadline = time.monotonic() + 5
-        while len(shown) < 2 and time.monotonic() < deadline:
-            time.sleep(0.05)
+        wait_for(lambda: len(shown) >= 2, 5.0)
         assert len(shown) == 2  # r1's two plans on r1's key; r2's went to r2's
     metrics = json.loads((tmp_path / "metrics" / "global_planner.json").read_text())
     assert metrics["repair_requests"] == 2 and metrics["plan_repairs"] == 1 and metrics["repair_failures"] == 1
